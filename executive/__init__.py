@@ -1,0 +1,1 @@
+"""The executive: CLI and (later) the py_trees behaviour trees."""

@@ -1,0 +1,155 @@
+"""The ``toolsmith`` command line: argument parsing only; the work is in :mod:`executive.commands`.
+
+Heavy libraries are imported by the command that needs them, so ``toolsmith plan`` starts fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from planner.benchmark import CONFIGS
+from planner.heuristics import HEURISTICS
+from planner.planning import SEARCHES
+
+DESCRIPTION = """\
+toolsmith: a robot executive that improvises missing tools with Feature Guided Search (FGS).
+
+Exit codes: 0 success, 1 the task could not be done (no plan, no construction left),
+2 bad input (the message names the file, line or field)."""
+
+
+def _plan_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add ``toolsmith plan``."""
+    p = commands.add_parser(
+        "plan",
+        help="plan a PDDL task with FGS and print the validated plan",
+        description="Parse, ground and search a PDDL task; print the plan (validated by replay) "
+        "and search statistics. With no DOMAIN/PROBLEM it plans the embedded default: a "
+        "fried-eggs task whose spatula must be built from ten objects, scored by a shipped "
+        "example table.",
+        epilog="example: toolsmith plan ../shared/data/robogyver/pddl/cooking/domain.pddl "
+        "../shared/data/robogyver/pddl/cooking/flip/task01.pddl "
+        "--scores ../shared/data/robogyver/scores --set ../shared/data/examples/flip_example.json",
+    )
+    p.add_argument("domain", nargs="?", help="domain file (default: the embedded cooking domain)")
+    p.add_argument("problem", nargs="?", help="problem file (default: the embedded eggs task)")
+    p.add_argument("--search", choices=SEARCHES, default="astar", help="search (default astar)")
+    p.add_argument(
+        "--heuristic",
+        choices=list(HEURISTICS),
+        default="lmcount",
+        help="heuristic (default lmcount; ucs ignores it)",
+    )
+    p.add_argument("--weight", type=float, default=5.0, help="weight w of wastar (default 5)")
+    p.add_argument(
+        "--scores",
+        metavar="DIR",
+        help="score tables (shape.csv, material_class.csv, pierce.csv, grasp.csv, "
+        "magnets.csv) for the feature score",
+    )
+    p.add_argument(
+        "--set",
+        metavar="MANIFEST",
+        dest="scene_set",
+        help="scene-set manifest binding obj0..obj9 to real objects",
+    )
+    p.add_argument("--no-phi", action="store_true", help="plain planning, no feature score")
+    p.add_argument(
+        "--no-escalate",
+        action="store_true",
+        help="never drop trust in the sensors (no search of rejected constructions)",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wall-clock limit of the search in seconds",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+
+
+def _bench_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+    """Add ``toolsmith bench real`` and ``toolsmith bench sets``."""
+    bench = commands.add_parser(
+        "bench",
+        help="benchmarks on recorded data",
+        description="Benchmarks that reproduce the paper's tables.",
+    )
+    sub = bench.add_subparsers(dest="bench_command", metavar="{real,sets}", required=True)
+    real = sub.add_parser(
+        "real",
+        help="run scene sets with an oracle, replanning after each failed construction",
+        description="Run every scene-set manifest under --sets (recursively) for every config; "
+        "an oracle accepts only the manifest's truth, and the planner replans until success, "
+        "exhaustion or the budget. Prints the paper's Table 1 (per domain) and Table 3 (per "
+        "tool, trusted vs escalated) and writes every case to --out.",
+        epilog="configs: " + ", ".join(CONFIGS) + ". example: toolsmith bench real --sets "
+        "sets/ --pddl ../shared/data/robogyver/pddl --scores ../shared/data/robogyver/scores "
+        "--config fs+h,h --jobs 2 --out results.json",
+    )
+    real.add_argument("--sets", required=True, metavar="DIR", help="folder of *.json manifests")
+    real.add_argument(
+        "--pddl",
+        required=True,
+        metavar="DIR",
+        help="folder with <domain>/domain.pddl and <domain>/<tool>/task01.pddl",
+    )
+    real.add_argument("--scores", required=True, metavar="DIR", help="score-table folder")
+    real.add_argument(
+        "--config", default="fs+h", metavar="CONFIGS", help="comma-separated configs (default fs+h)"
+    )
+    real.add_argument(
+        "--budget", type=int, default=None, metavar="N", help="stop a case after N failed attempts"
+    )
+    real.add_argument(
+        "--no-escalate", action="store_true", help="keep trust (the paper's trust columns)"
+    )
+    real.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes")
+    real.add_argument(
+        "--time-limit",
+        type=float,
+        default=120.0,
+        metavar="S",
+        help="per-search wall-clock limit (default 120 s)",
+    )
+    real.add_argument("--out", required=True, metavar="FILE.json", help="results file")
+    sets = sub.add_parser(
+        "sets",
+        help="generate scene-set manifests from a score table",
+        description="Draw cases from the objects of a score table: per tool, a working "
+        "construction among the attachable pairs plus distractors, shuffled (seeded).",
+        epilog="example: toolsmith bench sets --scores ../shared/data/robogyver/scores "
+        "--out sets/ --per-tool 10 --seed 0",
+    )
+    sets.add_argument("--scores", required=True, metavar="DIR", help="score-table folder")
+    sets.add_argument("--out", required=True, metavar="DIR", help="folder to write into")
+    sets.add_argument("--per-tool", type=int, default=10, metavar="N", help="cases per tool")
+    sets.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the parser of every ``toolsmith`` command."""
+    parser = argparse.ArgumentParser(
+        prog="toolsmith",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    _plan_parser(commands)
+    _bench_parser(commands)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``toolsmith`` command line and return its exit code."""
+    args = build_parser().parse_args(argv)
+    from executive.commands import run_command
+
+    return run_command(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

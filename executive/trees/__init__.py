@@ -1,0 +1,1 @@
+"""Tree factories for the executive."""

@@ -1,0 +1,1 @@
+"""Manipulation: IK, motion planning, trajectories and skills (later issues)."""

@@ -1,0 +1,1 @@
+"""Perception: point clouds, shape descriptors, spectra, grasps (later issues)."""

@@ -1,0 +1,1 @@
+"""Feature Guided Search planner: PDDL parsing, grounding, search, heuristics, feature scores."""

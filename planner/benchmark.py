@@ -1,0 +1,295 @@
+"""The real-data benchmark: every scene set, every configuration, attempts until success.
+
+Each construction attempt is answered by an oracle that accepts only the manifest's ``truth``;
+the planner replans with the failed construction excluded until it succeeds, runs out of
+constructions, or reaches the budget of failed attempts. Parsed and grounded tasks, and the
+heuristics' precomputation, are shared by every case of a worker process.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+from collections.abc import Callable, Iterable, Mapping
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from planner.errors import PlannerError, ScoreError
+from planner.grounding import ground
+from planner.heuristics.base import Heuristic
+from planner.parsing import parse_domain, parse_problem
+from planner.planning import SearchConfig
+from planner.replanning import FeatureGuidedPlanner, phi_or_none
+from planner.scene_sets import SceneSet
+from planner.score_table import TableScoreSource
+from planner.task import Task
+
+logger = logging.getLogger(__name__)
+
+CONFIGS: dict[str, SearchConfig] = {
+    "fs+h": SearchConfig("astar", "lmcount", use_phi=True),
+    "h": SearchConfig("astar", "lmcount", use_phi=False),
+    "fs": SearchConfig("ucs", "blind", use_phi=True),
+    "ucs": SearchConfig("ucs", "blind", use_phi=False),
+    "wastar+ff": SearchConfig("wastar", "ff", weight=5.0, use_phi=True),
+    "ehc+ff": SearchConfig("ehc", "ff", use_phi=True),
+    "fs+lmcut": SearchConfig("astar", "lmcut", use_phi=True),
+}
+"""Benchmark configurations: FS = feature score, H = heuristic (the paper's Table 1 and 2)."""
+
+
+def config_named(name: str) -> SearchConfig:
+    """Return the configuration called ``name``.
+
+    Raises:
+        PlannerError: Unknown name (the message lists the known ones).
+
+    """
+    if name not in CONFIGS:
+        raise PlannerError(f"unknown config {name!r} (known: {', '.join(CONFIGS)})")
+    return CONFIGS[name]
+
+
+def task_files(pddl_root: Path, domain: str, tool: str) -> tuple[Path, Path]:
+    """Return ``(domain.pddl, task01.pddl)`` for a domain and tool under ``pddl_root``.
+
+    Raises:
+        ScoreError: The folder lacks them (the message lists the domains present).
+
+    """
+    domain_file = pddl_root / domain / "domain.pddl"
+    problem_file = pddl_root / domain / tool / "task01.pddl"
+    if not domain_file.is_file() or not problem_file.is_file():
+        present = (
+            sorted(p.name for p in pddl_root.iterdir() if p.is_dir()) if pddl_root.is_dir() else []
+        )
+        raise ScoreError(
+            f"{pddl_root}: expected {domain}/domain.pddl and {domain}/{tool}/task01.pddl "
+            f"(domains present: {', '.join(present) or 'none'})"
+        )
+    return domain_file, problem_file
+
+
+class TaskCache:
+    """Parses and grounds each (domain, tool) task once, and shares heuristics between cases."""
+
+    def __init__(self, pddl_root: Path) -> None:
+        self.pddl_root = pddl_root
+        self._tasks: dict[tuple[str, str], Task] = {}
+        self.heuristics: dict[tuple[str, str, str], dict[frozenset[int], Heuristic]] = {}
+
+    def task(self, domain: str, tool: str) -> Task:
+        """Return the grounded task for ``domain``/``tool``."""
+        key = (domain, tool)
+        if key not in self._tasks:
+            domain_file, problem_file = task_files(self.pddl_root, domain, tool)
+            parsed = parse_domain(domain_file)
+            self._tasks[key] = ground(parsed, parse_problem(problem_file, parsed))
+        return self._tasks[key]
+
+
+@dataclass(frozen=True)
+class BenchmarkOptions:
+    """What to run.
+
+    Attributes:
+        pddl_root: Folder with ``<domain>/domain.pddl`` and ``<domain>/<tool>/task01.pddl``.
+        scores: Score-table folder.
+        configs: Configuration names.
+        budget: Maximum failed attempts per case, or ``None`` for no cap.
+        escalate: Search rejected constructions without trust when the trusted ones run out.
+        time_limit_s: Per-search wall-clock limit.
+
+    """
+
+    pddl_root: Path
+    scores: Path
+    configs: tuple[str, ...]
+    budget: int | None = None
+    escalate: bool = True
+    time_limit_s: float | None = 120.0
+
+
+def run_case(
+    scene: SceneSet,
+    config_name: str,
+    options: BenchmarkOptions,
+    cache: TaskCache,
+    scores: TableScoreSource,
+) -> dict[str, Any]:
+    """Run one scene set under one configuration until success, exhaustion or the budget.
+
+    Returns:
+        The case record of the results JSON.
+
+    """
+    base = config_named(config_name)
+    config = SearchConfig(
+        base.search, base.heuristic, base.weight, base.use_phi, options.time_limit_s
+    )
+    task = cache.task(scene.domain, scene.tool)
+    shared = cache.heuristics.setdefault((scene.domain, scene.tool, config.heuristic_name), {})
+    planner = FeatureGuidedPlanner(
+        task,
+        config,
+        scores if config.use_phi else None,
+        scene.binding,
+        escalate=options.escalate,
+        heuristic_cache=shared,
+    )
+    attempts: list[dict[str, Any]] = []
+    success, failed, plan_length, status = False, 0, 0, "exhausted"
+    while True:
+        attempt = planner.next_plan()
+        result = attempt.result
+        if result.plan is None:
+            status = result.status.value
+            break
+        plan_length = len(result.plan)
+        part, handle = (planner.real_name(s) for s in attempt.symbols or ("", ""))
+        attempts.append(
+            {
+                "action_part": part,
+                "handle": handle,
+                "trust": attempt.trust,
+                "phi": phi_or_none(attempt.candidate, attempt.trust),
+                "nodes_expanded": result.expanded,
+                "seconds": round(result.seconds, 6),
+            }
+        )
+        if attempt.op is None or (part, handle) == scene.truth:
+            success, status = True, "success"
+            break
+        failed += 1
+        planner.record_failure(attempt.op)
+        if options.budget is not None and failed >= options.budget:
+            status = "budget"
+            break
+    return {
+        "tool": scene.tool,
+        "domain": scene.domain,
+        "case": scene.name,
+        "config": config_name,
+        "success": success,
+        "trusted_success": success and bool(attempts) and attempts[-1]["trust"],
+        "failed_attempts": failed,
+        "status": status,
+        "nodes_expanded": sum(a["nodes_expanded"] for a in attempts)
+        + (0 if success else result.expanded),
+        "plan_length": plan_length,
+        "search_seconds": round(
+            sum(a["seconds"] for a in attempts) + (0 if success else result.seconds), 6
+        ),
+        "attempts": attempts,
+    }
+
+
+def _run_unit(
+    scenes: list[SceneSet], config_name: str, options: BenchmarkOptions
+) -> list[dict[str, Any]]:
+    """Run the cases of one (domain, tool, config) unit in this process."""
+    cache = TaskCache(options.pddl_root)
+    scores = TableScoreSource(options.scores)
+    return [run_case(s, config_name, options, cache, scores) for s in scenes]
+
+
+def run_benchmark(
+    scenes: Iterable[SceneSet],
+    options: BenchmarkOptions,
+    jobs: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run every scene set under every configuration.
+
+    Args:
+        scenes: The cases.
+        options: Configurations, budget, paths.
+        jobs: Worker processes (1 runs in this process).
+        progress: Called with (cases done, cases in all) as cases finish.
+
+    Returns:
+        Case records ordered by configuration, tool and case name.
+
+    """
+    for name in options.configs:
+        config_named(name)
+    scenes = list(scenes)
+    # Check the inputs up front, so a bad path fails before any worker starts.
+    scores = TableScoreSource(options.scores)
+    for scene in scenes:
+        task_files(options.pddl_root, scene.domain, scene.tool)
+        for name in scene.objects:
+            scores.features(name)
+    units: dict[tuple[str, str, str], list[SceneSet]] = {}
+    for config_name in options.configs:
+        for scene in scenes:
+            units.setdefault((config_name, scene.domain, scene.tool), []).append(scene)
+    total = len(scenes) * len(options.configs)
+    records: list[dict[str, Any]] = []
+    chunks = [
+        (key[0], group[i : i + 4]) for key, group in units.items() for i in range(0, len(group), 4)
+    ]
+    if jobs <= 1:
+        cache = TaskCache(options.pddl_root)
+        for config_name, chunk in chunks:
+            for scene in chunk:
+                records.append(run_case(scene, config_name, options, cache, scores))
+                if progress:
+                    progress(len(records), total)
+    else:
+        with ProcessPoolExecutor(max_workers=min(jobs, os.cpu_count() or jobs)) as pool:
+            futures = [pool.submit(_run_unit, chunk, name, options) for name, chunk in chunks]
+            for future in as_completed(futures):
+                records.extend(future.result())
+                if progress:
+                    progress(len(records), total)
+    order = {name: i for i, name in enumerate(options.configs)}
+    records.sort(key=lambda r: (order[r["config"]], r["tool"], r["case"]))
+    return records
+
+
+def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """Aggregate case records per configuration, per domain and per tool.
+
+    Returns:
+        ``{"configs": {config: stats}, "domains": {domain: {config: stats}},
+        "tools": {tool: {config: stats}}}``, where stats hold cases, successes, trusted
+        successes, mean failed attempts, mean nodes expanded and mean search seconds.
+
+    """
+
+    def stats(rows: list[dict[str, Any]]) -> dict[str, float]:
+        n = len(rows)
+        return {
+            "cases": n,
+            "success": sum(r["success"] for r in rows),
+            "trusted_success": sum(r["trusted_success"] for r in rows),
+            "mean_failed_attempts": sum(r["failed_attempts"] for r in rows) / n,
+            "mean_nodes_expanded": sum(r["nodes_expanded"] for r in rows) / n,
+            "mean_search_seconds": sum(r["search_seconds"] for r in rows) / n,
+        }
+
+    def grouped(key: str) -> dict[str, dict[str, dict[str, float]]]:
+        out: dict[str, dict[str, dict[str, float]]] = {}
+        for value in sorted({r[key] for r in records}):
+            for config in dict.fromkeys(r["config"] for r in records):
+                rows = [r for r in records if r[key] == value and r["config"] == config]
+                if rows:
+                    out.setdefault(value, {})[config] = stats(rows)
+        return out
+
+    configs = {
+        c: stats([r for r in records if r["config"] == c])
+        for c in dict.fromkeys(r["config"] for r in records)
+    }
+    return {"configs": configs, "domains": grouped("domain"), "tools": grouped("tool")}
+
+
+def cases_by(records: list[dict[str, Any]], key: str) -> Mapping[str, list[dict[str, Any]]]:
+    """Group case records by one of their fields, in first-seen order."""
+    out: dict[str, list[dict[str, Any]]] = {}
+    for record in records:
+        out.setdefault(str(record[key]), []).append(record)
+    return out

@@ -1,0 +1,1 @@
+"""Data the planner ships: the default cooking task and its score table."""

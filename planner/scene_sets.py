@@ -1,0 +1,194 @@
+"""Scene-set manifests of the real benchmark: read, validate, and generate.
+
+A manifest is one JSON file (format in ``../shared/data/README.md``): the tool, the domain, ten
+object names bound to ``obj0 .. obj9`` in list order, the one construction that works
+(``truth``), and optional point-cloud files.
+"""
+
+from __future__ import annotations
+
+import json
+import random
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from planner.errors import ScoreError
+from planner.feature_score import TOOLS, is_attachable
+from planner.score_table import TableScoreSource
+
+TOOL_DOMAINS = {
+    "hit": "assembly",
+    "screw": "assembly",
+    "flip": "cooking",
+    "scoop": "cooking",
+    "rake": "cleaning",
+    "squeegee": "cleaning",
+}
+"""The domain folder of each tool in the paper's PDDL layout."""
+
+
+@dataclass(frozen=True)
+class SceneSet:
+    """One benchmark case.
+
+    Attributes:
+        name: The manifest's file name without ``.json``.
+        tool: The tool action (``flip``, ...).
+        domain: The domain folder name (``cooking``, ...).
+        objects: Real object names bound to ``obj0``, ``obj1``, ... in order.
+        truth: The working construction as (action part, handle).
+        clouds: Object -> point-cloud file name (optional).
+        source: The manifest's path.
+
+    """
+
+    name: str
+    tool: str
+    domain: str
+    objects: tuple[str, ...]
+    truth: tuple[str, str]
+    clouds: Mapping[str, str] = field(default_factory=dict)
+    source: str = "<manifest>"
+
+    def __post_init__(self) -> None:
+        """Check the tool, the object list and the truth."""
+        where = self.source
+        if self.tool not in TOOLS:
+            raise ScoreError(
+                f"{where}: tool: expected one of {', '.join(TOOLS)}, got {self.tool!r}"
+            )
+        if len(set(self.objects)) != len(self.objects):
+            raise ScoreError(f"{where}: objects: names must be distinct")
+        for i, part in enumerate(self.truth):
+            if part not in self.objects:
+                key = ("action_part", "handle")[i]
+                raise ScoreError(f"{where}: truth.{key}: {part!r} is not in objects")
+
+    @property
+    def binding(self) -> dict[str, str]:
+        """Planning symbol -> real name: ``obj0`` is the first object, and so on."""
+        return {f"obj{i}": name for i, name in enumerate(self.objects)}
+
+
+def _field(data: Mapping[str, object], key: str, kind: type, where: str) -> object:
+    """Return ``data[key]`` checked to be of ``kind``, or raise naming the field."""
+    if key not in data:
+        raise ScoreError(f"{where}: missing field {key!r}")
+    value = data[key]
+    if not isinstance(value, kind):
+        raise ScoreError(f"{where}: {key}: expected {kind.__name__}, got {type(value).__name__}")
+    return value
+
+
+def load_scene_set(path: str | Path) -> SceneSet:
+    """Read and validate one manifest.
+
+    Raises:
+        ScoreError: The file is missing, not JSON, or a field is wrong (named in the message).
+
+    """
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScoreError(f"{path}: no such manifest") from None
+    except json.JSONDecodeError as exc:
+        raise ScoreError(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScoreError(f"{path}: cannot read: {exc}") from None
+    where = str(path)
+    if not isinstance(data, dict):
+        raise ScoreError(f"{where}: expected a JSON object")
+    objects = _field(data, "objects", list, where)
+    for i, name in enumerate(objects):  # type: ignore[arg-type]
+        if not isinstance(name, str):
+            raise ScoreError(f"{where}: objects[{i}]: expected a string, got {name!r}")
+    truth = _field(data, "truth", dict, where)
+    parts = [_field(truth, key, str, f"{where}: truth") for key in ("action_part", "handle")]  # type: ignore[arg-type]
+    clouds = data.get("clouds", {})
+    if not isinstance(clouds, dict):
+        raise ScoreError(f"{where}: clouds: expected an object")
+    return SceneSet(
+        name=path.stem,
+        tool=str(_field(data, "tool", str, where)),
+        domain=str(_field(data, "domain", str, where)),
+        objects=tuple(objects),  # type: ignore[arg-type]
+        truth=(str(parts[0]), str(parts[1])),
+        clouds={str(k): str(v) for k, v in clouds.items()},
+        source=where,
+    )
+
+
+def find_scene_sets(folder: str | Path) -> list[SceneSet]:
+    """Read every ``*.json`` manifest under ``folder``, recursively, in path order.
+
+    Raises:
+        ScoreError: The folder is missing or holds no manifest, or a manifest is bad.
+
+    """
+    root = Path(folder)
+    if not root.is_dir():
+        raise ScoreError(f"{root}: no such folder of scene sets")
+    paths = sorted(root.rglob("*.json"))
+    if not paths:
+        raise ScoreError(f"{root}: no *.json scene-set manifests found")
+    return [load_scene_set(p) for p in paths]
+
+
+def generate_scene_sets(
+    scores: TableScoreSource, per_tool: int, seed: int, size: int = 10
+) -> list[SceneSet]:
+    """Draw benchmark cases from the objects of a score table.
+
+    For each tool the working construction is drawn uniformly among the ordered pairs that can
+    be attached by the paper's rule (attachment is physical; material and shape scores are
+    sensor judgements and play no part in choosing it), and ``size - 2`` distractors are drawn
+    from the other objects; the list is shuffled so the truth's position is random.
+
+    Args:
+        scores: The table whose objects are drawn.
+        per_tool: Cases per tool.
+        seed: Seed of the random draw.
+        size: Objects per case (10 in the paper's tasks: ``obj0 .. obj9``).
+
+    Returns:
+        ``per_tool * 6`` cases named ``<tool>_<nn>``.
+
+    """
+    rng = random.Random(seed)
+    names = sorted(scores.names)
+    features = {n: scores.features(n) for n in names}
+    sets = []
+    for tool in TOOLS:
+        pairs = [
+            (x, y)
+            for x in names
+            for y in names
+            if x != y and is_attachable(features[x], features[y])
+        ]
+        for k in range(per_tool):
+            part, handle = rng.choice(pairs)
+            others = rng.sample([n for n in names if n not in (part, handle)], size - 2)
+            objects = [part, handle, *others]
+            rng.shuffle(objects)
+            sets.append(
+                SceneSet(
+                    f"{tool}_{k:02d}", tool, TOOL_DOMAINS[tool], tuple(objects), (part, handle)
+                )
+            )
+    return sets
+
+
+def write_scene_set(scene: SceneSet, folder: Path) -> Path:
+    """Write ``scene`` as ``folder/<tool>/<name>.json`` and return the path."""
+    path = folder / scene.tool / f"{scene.name}.json"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = {
+        "tool": scene.tool,
+        "domain": scene.domain,
+        "objects": list(scene.objects),
+        "truth": {"action_part": scene.truth[0], "handle": scene.truth[1]},
+    }
+    path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    return path

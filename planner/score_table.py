@@ -1,0 +1,134 @@
+"""The feature-score source read from the authors' per-object CSV tables.
+
+A score folder holds ``shape.csv``, ``material_class.csv``, ``pierce.csv``, ``grasp.csv`` and
+``magnets.csv`` (format in ``../shared/data/README.md``). Object names may end in ``.ply``,
+which is stripped; header cells may carry spaces; ``inf`` in the material table marks an
+unsuitable material. Errors name the file, the line and the field.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping
+from pathlib import Path
+
+from planner.errors import ScoreError
+from planner.feature_score import TOOLS, ObjectFeatures
+
+TABLES = ("shape.csv", "material_class.csv", "pierce.csv", "grasp.csv", "magnets.csv")
+
+
+def object_name(cell: str) -> str:
+    """Return an object name without surrounding spaces and a ``.ply`` suffix."""
+    name = cell.strip()
+    return name[:-4] if name.lower().endswith(".ply") else name
+
+
+def _number(value: str, where: str) -> float:
+    """Parse a table cell as a float (``inf`` allowed), or raise naming the cell."""
+    try:
+        return float(value.strip())
+    except ValueError:
+        raise ScoreError(f"{where}: expected a number, got {value.strip()!r}") from None
+
+
+def read_table(path: Path, columns: tuple[str, ...]) -> dict[str, dict[str, float]]:
+    """Read one score table: object -> column -> value.
+
+    Args:
+        path: The CSV file; its first column names the object.
+        columns: Columns that must be present (compared without spaces, case-insensitively).
+
+    Raises:
+        ScoreError: The file is missing, lacks a column, or has a bad cell.
+
+    """
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except FileNotFoundError:
+        raise ScoreError(
+            f"{path}: no such file (a score folder needs {', '.join(TABLES)})"
+        ) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScoreError(f"{path}: cannot read: {exc}") from None
+    rows = list(csv.reader(text.splitlines()))
+    if not rows:
+        raise ScoreError(f"{path}: empty file, expected a header row")
+    header = [cell.strip().lower() for cell in rows[0]]
+    index = {}
+    for column in columns:
+        if column.lower() not in header[1:]:
+            raise ScoreError(f"{path}:1: missing column {column!r} (header: {', '.join(header)})")
+        index[column] = header.index(column.lower())
+    table: dict[str, dict[str, float]] = {}
+    for line, row in enumerate(rows[1:], start=2):
+        if not row or not "".join(row).strip():
+            continue
+        if len(row) < len(header):
+            raise ScoreError(f"{path}:{line}: expected {len(header)} cells, got {len(row)}")
+        name = object_name(row[0])
+        if name in table:
+            raise ScoreError(f"{path}:{line}: object {name!r} appears twice")
+        table[name] = {c: _number(row[i], f"{path}:{line}: {header[i]}") for c, i in index.items()}
+    return table
+
+
+class TableScoreSource:
+    """Feature scores from a folder of the authors' tables.
+
+    Args:
+        folder: The folder with the five CSV files.
+
+    Raises:
+        ScoreError: A table is missing or malformed, or the tables list different objects.
+
+    """
+
+    def __init__(self, folder: str | Path) -> None:
+        self.folder = Path(folder)
+        if not self.folder.is_dir():
+            raise ScoreError(f"{self.folder}: no such score folder")
+        self._shape = read_table(self.folder / "shape.csv", (*TOOLS, "handle"))
+        self._material = read_table(self.folder / "material_class.csv", TOOLS)
+        self._pierce = read_table(self.folder / "pierce.csv", ("pierce",))
+        self._grasp = read_table(self.folder / "grasp.csv", ("grasp",))
+        self._magnets = read_table(self.folder / "magnets.csv", ("magnets",))
+        self._cache: dict[str, ObjectFeatures] = {}
+
+    @property
+    def names(self) -> list[str]:
+        """Objects with a shape score, in table order."""
+        return list(self._shape)
+
+    def _lookup(
+        self, table: Mapping[str, dict[str, float]], file: str, name: str
+    ) -> dict[str, float]:
+        """Return the row of ``name`` in one table, or raise naming the file."""
+        if name not in table:
+            raise ScoreError(f"{self.folder / file}: no row for object {name!r}")
+        return table[name]
+
+    def features(self, name: str) -> ObjectFeatures:
+        """Return the features of ``name`` from the five tables.
+
+        Raises:
+            ScoreError: A table has no row for the object.
+
+        """
+        if name in self._cache:
+            return self._cache[name]
+        shape = self._lookup(self._shape, "shape.csv", name)
+        material = self._lookup(self._material, "material_class.csv", name)
+        features = ObjectFeatures(
+            name=name,
+            shape={tool: shape[tool] for tool in TOOLS},
+            handle=shape["handle"],
+            # The authors write ``inf`` for an unsuitable material: a hard reject.
+            material={t: (-math.inf if math.isinf(v) else v) for t, v in material.items()},
+            pierceable=self._lookup(self._pierce, "pierce.csv", name)["pierce"] > 0,
+            grasps=int(self._lookup(self._grasp, "grasp.csv", name)["grasp"]),
+            magnets=int(self._lookup(self._magnets, "magnets.csv", name)["magnets"]),
+        )
+        self._cache[name] = features
+        return features

@@ -1,0 +1,1 @@
+"""Search algorithms over grounded STRIPS tasks."""

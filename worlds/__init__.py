@@ -1,0 +1,1 @@
+"""Simulated worlds: scenarios, PyBullet tabletop, sensors (later issues)."""
