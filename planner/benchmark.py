@@ -24,6 +24,7 @@ from planner.planning import SearchConfig
 from planner.replanning import FeatureGuidedPlanner, phi_or_none
 from planner.scene_sets import SceneSet
 from planner.score_table import TableScoreSource
+from planner.search.space import OperatorGroups
 from planner.task import Task
 
 logger = logging.getLogger(__name__)
@@ -78,6 +79,7 @@ class TaskCache:
     def __init__(self, pddl_root: Path) -> None:
         self.pddl_root = pddl_root
         self._tasks: dict[tuple[str, str], Task] = {}
+        self.groups: dict[tuple[str, str], OperatorGroups] = {}
         self.heuristics: dict[tuple[str, str, str], dict[frozenset[int], Heuristic]] = {}
 
     def task(self, domain: str, tool: str) -> Task:
@@ -87,6 +89,7 @@ class TaskCache:
             domain_file, problem_file = task_files(self.pddl_root, domain, tool)
             parsed = parse_domain(domain_file)
             self._tasks[key] = ground(parsed, parse_problem(problem_file, parsed))
+            self.groups[key] = OperatorGroups(self._tasks[key])
         return self._tasks[key]
 
 

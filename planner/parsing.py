@@ -11,7 +11,7 @@ from __future__ import annotations
 import re
 from functools import cache
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from planner.errors import PDDLSemanticError, PDDLSyntaxError
 from planner.pddl_model import OBJECT, Atom, Domain, Literal, Problem
@@ -33,7 +33,7 @@ SUPPORTED_REQUIREMENTS = frozenset({"strips", "typing", "negative-preconditions"
 def _lark(start: str) -> Lark:
     """Return the ``pddl`` library's LALR parser for ``start``, with the tables cached on disk."""
     from lark import Lark
-    from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY
+    from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY  # type: ignore[import-untyped]
 
     return Lark(
         GRAMMAR_FILE.read_text(),
@@ -89,7 +89,7 @@ def _where(source: str, text: str, token: str | None) -> str:
     return f"{source}:{position}" if position else source
 
 
-def _transform(text: str, start: str, source: str) -> object:
+def _transform(text: str, start: str, source: str) -> Any:
     """Parse ``text`` with the library and return its Domain or Problem object.
 
     Raises:
@@ -97,8 +97,8 @@ def _transform(text: str, start: str, source: str) -> object:
 
     """
     from lark.exceptions import UnexpectedInput, VisitError
-    from pddl.parser.domain import DomainTransformer
-    from pddl.parser.problem import ProblemTransformer
+    from pddl.parser.domain import DomainTransformer  # type: ignore[import-untyped]
+    from pddl.parser.problem import ProblemTransformer  # type: ignore[import-untyped]
 
     try:
         tree = _lark(start).parse(text)
@@ -149,7 +149,7 @@ def parse_domain(path: str | Path) -> Domain:
     source = str(path)
     text = _read(Path(path))
     lib = _transform(text, "domain", source)
-    requirements = frozenset(str(r).lstrip(":") for r in lib.requirements)  # type: ignore[attr-defined]
+    requirements = frozenset(str(r).lstrip(":") for r in lib.requirements)
     unsupported = sorted(requirements - SUPPORTED_REQUIREMENTS)
     if unsupported:
         names = ", ".join(":" + r for r in unsupported)
@@ -159,22 +159,28 @@ def parse_domain(path: str | Path) -> Domain:
         )
     types = {
         str(name): str(parent or OBJECT) for name, parent in lib.types.items() if name != OBJECT
-    }  # type: ignore[attr-defined]
+    }
     constants = {
         str(c.name): _single_type(c.type_tags, source, text, str(c.name))
-        for c in sorted(lib.constants, key=lambda c: natural_key(c.name))  # type: ignore[attr-defined]
+        for c in sorted(lib.constants, key=lambda c: natural_key(c.name))
     }
     predicates: dict[str, tuple[str, ...]] = {}
-    for pred in lib.predicates:  # type: ignore[attr-defined]
+    for pred in lib.predicates:
+        if str(pred.name) in predicates:
+            # The library keeps both declarations in a set; which one won was up to hashing.
+            raise PDDLSemanticError(
+                f"{_where(source, text, str(pred.name))}: predicate {pred.name!r} "
+                "is declared twice with different arguments"
+            )
         predicates[str(pred.name)] = tuple(
             _single_type(t.type_tags, source, text, pred.name) for t in pred.terms
         )
-    order = {name: text.find(name) for name in (a.name for a in lib.actions)}  # type: ignore[attr-defined]
+    order = {name: text.find(name) for name in (a.name for a in lib.actions)}
     actions = tuple(
         convert_action(a, source, text)
-        for a in sorted(lib.actions, key=lambda a: (order[a.name], a.name))  # type: ignore[attr-defined]
+        for a in sorted(lib.actions, key=lambda a: (order[a.name], a.name))
     )
-    domain = Domain(str(lib.name), requirements, types, constants, predicates, actions, source)  # type: ignore[attr-defined]
+    domain = Domain(str(lib.name), requirements, types, constants, predicates, actions, source)
     from planner.pddl_validation import validate_domain
 
     validate_domain(domain, text)
@@ -209,25 +215,25 @@ def parse_problem(path: str | Path, domain: Domain) -> Problem:
     source = str(path)
     text = _read(Path(path))
     lib = _transform(text, "problem", source)
-    if str(lib.domain_name) != domain.name:  # type: ignore[attr-defined]
+    if str(lib.domain_name) != domain.name:
         raise PDDLSemanticError(
-            f"{_where(source, text, lib.domain_name)}: problem is for domain "  # type: ignore[attr-defined]
-            f"{lib.domain_name!r} but the domain file defines {domain.name!r}"  # type: ignore[attr-defined]
+            f"{_where(source, text, lib.domain_name)}: problem is for domain "
+            f"{lib.domain_name!r} but the domain file defines {domain.name!r}"
         )
     objects = {
         str(o.name): _single_type(o.type_tags, source, text, str(o.name))
-        for o in sorted(lib.objects, key=lambda o: natural_key(o.name))  # type: ignore[attr-defined]
+        for o in sorted(lib.objects, key=lambda o: natural_key(o.name))
     }
     init: set[Atom] = set()
-    for fact in lib.init:  # type: ignore[attr-defined]
+    for fact in lib.init:
         atom = atom_from_library(fact, source, text)
         if atom is None:
             raise PDDLSemanticError(f"{source}: init: expected ground atoms, got {fact}")
         init.add(atom)
-    goal: tuple[Literal, ...] = convert_goal(lib.goal, source, text)  # type: ignore[attr-defined]
+    goal: tuple[Literal, ...] = convert_goal(lib.goal, source, text)
     if not goal:
         where = _where(source, text, ":goal")
         raise PDDLSemanticError(f"{where}: the goal is empty (expected (:goal (and ...)))")
-    problem = Problem(str(lib.name), domain.name, objects, frozenset(init), goal, source)  # type: ignore[attr-defined]
+    problem = Problem(str(lib.name), domain.name, objects, frozenset(init), goal, source)
     validate_problem(domain, problem, text)
     return problem

@@ -82,6 +82,14 @@ def convert_action(action: Any, source: str, text: str) -> ActionSchema:
     for lit in effects:
         if lit.atom.predicate == EQUALITY:
             raise PDDLSemanticError(f"{source}: {context}: an effect cannot be an equality")
+    names = [var for var, _ in params]
+    for lit in (*precondition, *effects):
+        for term in lit.atom.terms:
+            if term.startswith("?") and term not in names:
+                raise PDDLSemanticError(
+                    f"{_where(source, text, term, context)}: {context}: variable {term} in "
+                    f"{lit.atom} is not a parameter (parameters: {', '.join(names) or 'none'})"
+                )
     return ActionSchema(
         name=str(action.name),
         parameters=tuple(params),

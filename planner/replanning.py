@@ -20,12 +20,10 @@ from planner.feature_score import FeatureWeights, ScoreSource, ToolCandidate, sc
 from planner.heuristics import make_heuristic
 from planner.heuristics.base import Heuristic
 from planner.planning import PlanResult, PlanStatus, SearchConfig, run_search
-from planner.search.space import SearchSpace
+from planner.search.space import JOIN_PREFIX, OperatorGroups, SearchSpace
 from planner.task import Task
 
 logger = logging.getLogger(__name__)
-
-JOIN_PREFIX = "join-"
 
 
 @dataclass(frozen=True)
@@ -72,6 +70,7 @@ class FeatureGuidedPlanner:
         escalate: Search O_reject without trust once the trusted candidates are used up.
         heuristic_cache: Heuristics by disabled-operator set, shared with other planners on
             the same task and heuristic (the precomputation does not depend on the scores).
+        groups: The task's operator groups and their successor cache, shared likewise.
 
     Raises:
         ScoreError: Feature guidance without a score source, or an object the source lacks.
@@ -87,6 +86,7 @@ class FeatureGuidedPlanner:
         weights: FeatureWeights | None = None,
         escalate: bool = True,
         heuristic_cache: dict[frozenset[int], Heuristic] | None = None,
+        groups: OperatorGroups | None = None,
     ) -> None:
         if config.use_phi and scores is None:
             raise ScoreError("feature-guided search needs a score source (--scores DIR)")
@@ -97,9 +97,8 @@ class FeatureGuidedPlanner:
         self.trust = True
         self.failed: set[int] = set()
         self._heuristics = heuristic_cache if heuristic_cache is not None else {}
-        self.construction_ops = frozenset(
-            i for i, op in enumerate(task.operators) if op.name.startswith(JOIN_PREFIX)
-        )
+        self.groups = groups if groups is not None else OperatorGroups(task)
+        self.construction_ops = self.groups.construction_ops
         # An object cannot be joined to itself; such groundings are never proposed.
         self._never = frozenset(
             i for i in self.construction_ops if len(set(task.operators[i].args[:2])) < 2
@@ -146,9 +145,8 @@ class FeatureGuidedPlanner:
 
     def _search(self, trust: bool) -> PlanResult:
         """Run one search with the current exclusions."""
-        space = SearchSpace(
-            self.task, self._phi(trust), self.construction_ops, frozenset(self.failed) | self._never
-        )
+        excluded = frozenset(self.failed) | self._never
+        space = SearchSpace(self.task, self._phi(trust), excluded, self.groups)
         return run_search(space, self._heuristic(space), self.config)
 
     def next_plan(self) -> Attempt:

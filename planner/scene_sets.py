@@ -100,8 +100,8 @@ def load_scene_set(path: str | Path) -> SceneSet:
     where = str(path)
     if not isinstance(data, dict):
         raise ScoreError(f"{where}: expected a JSON object")
-    objects = _field(data, "objects", list, where)
-    for i, name in enumerate(objects):  # type: ignore[arg-type]
+    objects: list[object] = _field(data, "objects", list, where)  # type: ignore[assignment]
+    for i, name in enumerate(objects):
         if not isinstance(name, str):
             raise ScoreError(f"{where}: objects[{i}]: expected a string, got {name!r}")
     truth = _field(data, "truth", dict, where)
@@ -113,7 +113,7 @@ def load_scene_set(path: str | Path) -> SceneSet:
         name=path.stem,
         tool=str(_field(data, "tool", str, where)),
         domain=str(_field(data, "domain", str, where)),
-        objects=tuple(objects),  # type: ignore[arg-type]
+        objects=tuple(str(o) for o in objects),
         truth=(str(parts[0]), str(parts[1])),
         clouds={str(k): str(v) for k, v in clouds.items()},
         source=where,

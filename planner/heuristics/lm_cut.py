@@ -23,6 +23,26 @@ from planner.node import SearchNode
 from planner.task import Task, facts_of
 
 
+class Justification:
+    """The h_max values and precondition choice function of one LM-cut evaluation.
+
+    Attributes:
+        h: Fact -> its h_max under the remaining costs (``math.inf`` if unreachable).
+        pcf: Operator -> its chosen precondition (-1 while unreachable).
+        pcf_cost: Operator -> the h_max of its chosen precondition.
+        by_pcf: Fact -> the operators that chose it, the justification graph's out-edges.
+
+    """
+
+    __slots__ = ("by_pcf", "h", "pcf", "pcf_cost")
+
+    def __init__(self, n_facts: int, n_operators: int) -> None:
+        self.h = [math.inf] * n_facts
+        self.pcf = [-1] * n_operators
+        self.pcf_cost = [math.inf] * n_operators
+        self.by_pcf: list[list[int]] = [[] for _ in range(n_facts)]
+
+
 class LMCutHeuristic:
     """The LM-cut heuristic (admissible, dominates h_max)."""
 
@@ -67,24 +87,22 @@ class LMCutHeuristic:
             return 0.0
         sources = [*facts_of(node.state), self._start]
         cost = self._base_cost.copy()
-        h, pcf, pcf_cost = self._first_exploration(sources, cost)
-        if h[self._goal] == math.inf:
+        graph = self._first_exploration(sources, cost)
+        if graph.h[self._goal] == math.inf:
             return math.inf
         total = 0.0
         # Each round zeroes at least one cost in the cut, and a zero-cost operator is never cut
         # again, so this ends after at most one round per operator.
-        while h[self._goal] > 0.0:
-            cut = self._find_cut(sources, pcf, cost)
+        while graph.h[self._goal] > 0.0:
+            cut = self._find_cut(sources, graph, cost)
             least = min(cost[op] for op in cut)
             total += least
             for op in cut:
                 cost[op] -= least
-            self._update_exploration(cut, cost, h, pcf, pcf_cost)
+            self._update_exploration(cut, cost, graph)
         return total
 
-    def _first_exploration(
-        self, sources: list[int], cost: list[float]
-    ) -> tuple[list[float], list[int], list[float]]:
+    def _first_exploration(self, sources: list[int], cost: list[float]) -> Justification:
         """Compute h_max from the source facts, choosing each operator's costliest precondition.
 
         Args:
@@ -92,13 +110,11 @@ class LMCutHeuristic:
             cost: The remaining operator costs.
 
         Returns:
-            ``(h, pcf, pcf_cost)``: h_max per fact, the chosen precondition per operator (-1 if
-            unreachable) and that precondition's h_max.
+            The h_max values and the justification graph.
 
         """
-        h = [math.inf] * len(self._precondition_of)
-        pcf = [-1] * len(self._pre)
-        pcf_cost = [math.inf] * len(self._pre)
+        graph = Justification(len(self._precondition_of), len(self._pre))
+        h, pcf, pcf_cost, by_pcf = graph.h, graph.pcf, graph.pcf_cost, graph.by_pcf
         unsat = self._num_pre.copy()
         heap = [(0.0, fact) for fact in sources]  # ascending facts: already a valid heap
         for fact in sources:
@@ -114,12 +130,13 @@ class LMCutHeuristic:
                     # Facts settle in nondecreasing h_max, so the last one is a costliest.
                     pcf[op] = fact
                     pcf_cost[op] = dist
+                    by_pcf[fact].append(op)
                     value = dist + cost[op]
                     for effect in add[op]:
                         if value < h[effect]:
                             h[effect] = value
                             heappush(heap, (value, effect))
-        return h, pcf, pcf_cost
+        return graph
 
     def _goal_zone(self, pcf: list[int], cost: list[float]) -> list[bool]:
         """Mark the facts from which the goal fact is reached over zero-cost justification edges."""
@@ -134,21 +151,19 @@ class LMCutHeuristic:
                     stack.append(chosen)
         return zone
 
-    def _find_cut(self, sources: list[int], pcf: list[int], cost: list[float]) -> list[int]:
+    def _find_cut(self, sources: list[int], graph: Justification, cost: list[float]) -> list[int]:
         """Return the operators leading from the source side of the graph into the goal zone."""
-        zone = self._goal_zone(pcf, cost)
+        zone = self._goal_zone(graph.pcf, cost)
         seen = [False] * len(zone)
         for fact in sources:
             seen[fact] = True
         stack = list(sources)
         cut: list[int] = []
+        add, by_pcf = self._add, graph.by_pcf
         while stack:
-            fact = stack.pop()
-            for op in self._precondition_of[fact]:
-                if pcf[op] != fact:
-                    continue
+            for op in by_pcf[stack.pop()]:
                 crosses = False
-                for effect in self._add[op]:
+                for effect in add[op]:
                     if zone[effect]:
                         crosses = True
                     elif not seen[effect]:
@@ -158,20 +173,14 @@ class LMCutHeuristic:
                     cut.append(op)
         return cut
 
-    def _update_exploration(
-        self,
-        cut: list[int],
-        cost: list[float],
-        h: list[float],
-        pcf: list[int],
-        pcf_cost: list[float],
-    ) -> None:
-        """Bring ``h``, ``pcf`` and ``pcf_cost`` up to date after the cut's costs went down.
+    def _update_exploration(self, cut: list[int], cost: list[float], graph: Justification) -> None:
+        """Bring ``graph`` up to date after the costs of the ``cut`` operators went down.
 
         Values only decrease, so improvements propagate from the cut's effects. When a chosen
         precondition improves, the operator picks its costliest precondition again; if that is
         still to improve, its own improvement reaches the operator later.
         """
+        h, pcf, pcf_cost, by_pcf = graph.h, graph.pcf, graph.pcf_cost, graph.by_pcf
         heap: list[tuple[float, int]] = []
         for op in cut:
             value = pcf_cost[op] + cost[op]
@@ -180,16 +189,17 @@ class LMCutHeuristic:
                     h[effect] = value
                     heap.append((value, effect))
         heapify(heap)
-        pre, add, precondition_of = self._pre, self._add, self._precondition_of
+        pre, add = self._pre, self._add
         while heap:
             dist, fact = heappop(heap)
             if dist > h[fact]:
                 continue
-            for op in precondition_of[fact]:
-                if pcf[op] != fact or pcf_cost[op] <= dist:
-                    continue
+            for op in [op for op in by_pcf[fact] if pcf_cost[op] > dist]:
                 chosen = max(pre[op], key=h.__getitem__)
-                pcf[op] = chosen
+                if chosen != fact:
+                    by_pcf[fact].remove(op)
+                    by_pcf[chosen].append(op)
+                    pcf[op] = chosen
                 if h[chosen] < pcf_cost[op]:
                     pcf_cost[op] = h[chosen]
                     value = h[chosen] + cost[op]
