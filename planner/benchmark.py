@@ -11,7 +11,6 @@ from __future__ import annotations
 import logging
 import os
 from collections.abc import Callable, Iterable, Mapping
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -242,6 +241,8 @@ def run_benchmark(
                 if progress:
                     progress(len(records), total)
     else:
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
         with ProcessPoolExecutor(max_workers=min(jobs, os.cpu_count() or jobs)) as pool:
             futures = [pool.submit(_run_unit, chunk, name, options) for name, chunk in chunks]
             for future in as_completed(futures):
