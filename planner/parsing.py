@@ -64,7 +64,7 @@ def locate(text: str, token: str, after: str | None = None) -> str:
         text: The file's text.
         token: A name (predicate, type, object) or an atom's text such as ``(at a b)``;
             whitespace inside it matches any whitespace. Comments are skipped.
-        after: A regular expression for where to start looking, e.g. ``\\(:action\\s+flip``;
+        after: A regular expression for where to start looking, e.g. ``\(:action\s+flip``;
             the whole file is searched when it is absent or not found.
 
     """

@@ -2,8 +2,8 @@
 
 Operators with the same preconditions and effects reach the same successor from any state; the
 90 groundings of ``join-flip(?x ?y)`` are the typical case once the static ``isDiff`` facts are
-eliminated. :class:`OperatorGroups` merges them once per task, indexes each group under one of
-its precondition facts, and caches which groups apply in each state it has seen, so later
+eliminated. :class:`OperatorGroups` merges them once per task, indexes the groups by their
+precondition facts in lookup tables, and caches which groups apply in each state, so later
 searches on the same task (replanning after a failed construction) reuse that work.
 :class:`SearchSpace` then picks, for one search call, each group's representative: the allowed
 member with the highest feature score phi (ties: the first grounding). The feature score thus
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from planner.task import Task
+from planner.task import Task, facts_of
 
 Successor = tuple[int, int, float, float]
 """One successor: (operator index of the group's chosen member, state, cost, phi contributed)."""
@@ -30,8 +30,17 @@ def construction_operators(task: Task) -> frozenset[int]:
     return frozenset(i for i, op in enumerate(task.operators) if op.name.startswith(JOIN_PREFIX))
 
 
+_CHUNK_BITS = 8
+"""Facts per lookup table of the successor generator (256 entries per table)."""
+
+
 class OperatorGroups:
     """The task's operators merged by identical preconditions, effects and cost.
+
+    Successor generation is table-driven: the facts are cut into chunks of eight, and for each
+    chunk and each of its 256 possible values a precomputed bitset says which groups that
+    value rules out (a precondition fact false, or a negative precondition fact true). A state
+    is then one table lookup per chunk; the groups left are exactly the applicable ones.
 
     Args:
         task: The grounded task.
@@ -51,34 +60,39 @@ class OperatorGroups:
             tool_mask &= ~task.initial_state
         keyed: dict[tuple[int, int, int, int, float], list[int]] = {}
         for i, op in enumerate(task.operators):
-            keyed.setdefault(
-                (op.pre_mask, op.neg_mask, op.add_mask, op.keep_mask, op.cost), []
-            ).append(i)
+            key = (op.pre_mask, op.neg_mask, op.add_mask, op.keep_mask, op.cost)
+            keyed.setdefault(key, []).append(i)
         self.members: list[tuple[int, ...]] = [tuple(m) for m in keyed.values()]
         self.cost: list[float] = []
-        self._always: list[tuple[int, int, int, int, int]] = []
-        self._by_fact: dict[int, list[tuple[int, int, int, int, int]]] = {}
+        self._effects: list[tuple[int, int]] = []
+        needs_true = [0] * len(task.facts)
+        needs_false = [0] * len(task.facts)
         for gid, members in enumerate(self.members):
             op = task.operators[members[0]]
             self.cost.append(op.cost)
+            self._effects.append((op.keep_mask, op.add_mask))
             builds = any(i in self.construction_ops for i in members)
-            entry = (
-                gid,
-                op.pre_mask,
-                op.neg_mask | (tool_mask if builds else 0),
-                op.keep_mask,
-                op.add_mask,
-            )
-            if not op.pre:
-                self._always.append(entry)
-            else:
-                # Watch a precondition that is false initially if there is one: most states
-                # still resemble the initial one, so it is the more selective key.
-                init = task.initial_state
-                key = next((f for f in reversed(op.pre) if not init >> f & 1), op.pre[-1])
-                self._by_fact.setdefault(key, []).append(entry)
-        self._watched = sorted(self._by_fact)
+            for f in op.pre:
+                needs_true[f] |= 1 << gid
+            for f in facts_of(op.neg_mask | (tool_mask if builds else 0)):
+                needs_false[f] |= 1 << gid
+        self._all = (1 << len(self.members)) - 1
+        self._tables = [
+            self._chunk_table(needs_true[lo : lo + _CHUNK_BITS], needs_false[lo : lo + _CHUNK_BITS])
+            for lo in range(0, len(task.facts), _CHUNK_BITS)
+        ]
         self._cache: dict[int, list[tuple[int, int]]] = {}
+
+    @staticmethod
+    def _chunk_table(needs_true: list[int], needs_false: list[int]) -> list[int]:
+        """Return, for each value of a chunk of facts, the groups that value rules out."""
+        table = [0] * (1 << len(needs_true))
+        for value in range(len(table)):
+            blocked = 0
+            for bit, (need, forbid) in enumerate(zip(needs_true, needs_false, strict=True)):
+                blocked |= forbid if value >> bit & 1 else need
+            table[value] = blocked
+        return table
 
     def applicable(self, state: int) -> list[tuple[int, int]]:
         """Return ``(group, successor state)`` for every group applicable in ``state``.
@@ -88,15 +102,22 @@ class OperatorGroups:
         cached = self._cache.get(state)
         if cached is not None:
             return cached
+        blocked = 0
+        rest = state
+        for table in self._tables:
+            blocked |= table[rest & 0xFF]
+            rest >>= _CHUNK_BITS
+        groups = self._all & ~blocked
         result: list[tuple[int, int]] = []
-        buckets = [self._always]
-        buckets.extend(self._by_fact[f] for f in self._watched if state >> f & 1)
-        for bucket in buckets:
-            for gid, pre, neg, keep, add in bucket:
-                if state & pre == pre and not state & neg:
-                    succ = (state & keep) | add
-                    if succ != state:
-                        result.append((gid, succ))
+        effects = self._effects
+        while groups:
+            low = groups & -groups
+            gid = low.bit_length() - 1
+            groups ^= low
+            keep, add = effects[gid]
+            succ = (state & keep) | add
+            if succ != state:
+                result.append((gid, succ))
         if len(self._cache) >= _CACHE_LIMIT:
             self._cache.clear()
         self._cache[state] = result
