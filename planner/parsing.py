@@ -30,8 +30,8 @@ SUPPORTED_REQUIREMENTS = frozenset({"strips", "typing", "negative-preconditions"
 
 
 @cache
-def _lark(start: str) -> Lark:
-    """Return the ``pddl`` library's LALR parser for ``start``, with the tables cached on disk."""
+def _lark() -> Lark:
+    """Return the ``pddl`` library's LALR parser for domains and problems, cached on disk."""
     from lark import Lark
     from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY  # type: ignore[import-untyped]
 
@@ -39,7 +39,7 @@ def _lark(start: str) -> Lark:
         GRAMMAR_FILE.read_text(),
         parser="lalr",
         import_paths=[PARSERS_DIRECTORY],
-        start=start,
+        start=["domain", "problem"],
         propagate_positions=True,
         cache=True,
     )
@@ -101,7 +101,7 @@ def _transform(text: str, start: str, source: str) -> Any:
     from pddl.parser.problem import ProblemTransformer  # type: ignore[import-untyped]
 
     try:
-        tree = _lark(start).parse(text)
+        tree = _lark().parse(text, start=start)
     except UnexpectedInput as exc:
         found = getattr(exc, "token", None) or getattr(exc, "char", None)
         what = f"unexpected {found!r}" if found else "unexpected end of file"

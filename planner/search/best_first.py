@@ -50,29 +50,40 @@ def best_first_search(
     best: dict[int, SearchNode] = {root.state: root}
     tie = count()
     frontier: list[tuple[float, float, int, SearchNode]] = [(priority(0.0, h, 0.0), h, 0, root)]
+    # Hot loop: counters and functions are kept in locals.
+    push, pop, lookup, inf = heapq.heappush, heapq.heappop, best.get, math.inf
+    successors, is_goal = space.successors, space.is_goal
+    expanded = generated = evaluated = 0
+    goal = None
     while frontier:
-        _, _, _, node = heapq.heappop(frontier)
-        if best.get(node.state) is not node:
+        node = pop(frontier)[3]
+        if lookup(node.state) is not node:
             continue
-        if space.is_goal(node.state):
-            return node
+        if is_goal(node.state):
+            goal = node
+            break
         if deadline is not None and deadline.passed():
-            return None
-        stats.expanded += 1
-        for op, succ, cost, phi in space.successors(node.state):
-            stats.generated += 1
-            g = node.g + cost
-            total_phi = node.phi + phi
-            old = best.get(succ)
+            break
+        expanded += 1
+        g0, phi0 = node.g, node.phi
+        for op, succ, cost, phi in successors(node.state):
+            generated += 1
+            g = g0 + cost
+            total_phi = phi0 + phi
+            old = lookup(succ)
             if old is not None and (g > old.g or (g == old.g and total_phi <= old.phi)):
                 continue
             child = SearchNode(succ, g, total_phi, node, op)
             h = heuristic(child)
-            stats.evaluated += 1
+            evaluated += 1
             best[succ] = child
-            if not math.isinf(h):
-                heapq.heappush(frontier, (priority(g, h, total_phi), h, -next(tie), child))
-    return None
+            if h != inf:
+                # Ties: lower h first, then the newest node (LIFO), which dives on plateaus.
+                push(frontier, (priority(g, h, total_phi), h, -next(tie), child))
+    stats.expanded += expanded
+    stats.generated += generated
+    stats.evaluated += evaluated
+    return goal
 
 
 def astar_priority(use_phi: bool = True) -> Priority:
