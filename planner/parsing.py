@@ -126,9 +126,18 @@ def _transform(text: str, start: str, source: str) -> Any:
         raise PDDLSemanticError(f"{source}: {_library_message(exc)}") from None
 
 
+_UNKNOWN_TYPE = re.compile(r"types \['([^']+)'\] of (.+?) are not in available types \{(.*)\}")
+
+
 def _library_message(exc: BaseException) -> str:
     """Return a one-line message for an exception raised inside the ``pddl`` library."""
     message = " ".join(str(exc).split()) or type(exc).__name__
+    unknown = _UNKNOWN_TYPE.search(message)
+    if unknown:
+        # The library lists the known types as a set, in hash order: sort them.
+        known = sorted(t.strip(" '") for t in unknown.group(3).split(",") if t.strip())
+        what = unknown.group(2).replace("Variable(", "?").replace("Constant(", "").rstrip(")")
+        return f"unknown type '{unknown.group(1)}' for {what} (known: {', '.join(known)})"
     return message[:300]
 
 

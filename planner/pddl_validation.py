@@ -227,4 +227,10 @@ def validate_problem(domain: Domain, problem: Problem, text: str) -> None:
             raise PDDLSemanticError(f"{source}: :init cannot state an equality ({atom})")
         _check_atom(domain, atom, term_types, (source, text, ":init"))
     for lit in problem.goal:
+        negated_fluent = not lit.positive and lit.atom.predicate != EQUALITY
+        if negated_fluent and "negative-preconditions" not in domain.requirements:
+            raise PDDLSemanticError(
+                f"{_where(source, text, str(lit.atom), ':goal')}: :goal: negative goal "
+                f"(not {lit.atom}) needs the :negative-preconditions requirement"
+            )
         _check_atom(domain, lit.atom, term_types, (source, text, ":goal"))

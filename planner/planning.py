@@ -124,9 +124,8 @@ class PlanResult:
     def __post_init__(self) -> None:
         """Check that a plan is present exactly when solved."""
         if (self.plan is not None) != (self.status is PlanStatus.SOLVED):
-            raise ValueError(
-                f"a {self.status.value} result must {'' if self.plan else 'not '}carry a plan"
-            )
+            must = "must" if self.status is PlanStatus.SOLVED else "must not"
+            raise ValueError(f"a {self.status.value} result {must} carry a plan")
 
 
 def validate_plan(task: Task, operators: tuple[Operator, ...]) -> None:

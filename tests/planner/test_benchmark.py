@@ -21,14 +21,18 @@ needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="../shared/data is abs
 
 
 def _options(**kw: object) -> BenchmarkOptions:
-    return BenchmarkOptions(DATA / "robogyver" / "pddl", DATA / "robogyver" / "scores", ("fs+h",), **kw)  # type: ignore[arg-type]
+    return BenchmarkOptions(
+        DATA / "robogyver" / "pddl", DATA / "robogyver" / "scores", ("fs+h",), **kw
+    )  # type: ignore[arg-type]
 
 
 @needs_data
 def test_flip_example_needs_escalation_and_succeeds() -> None:
     scene = load_scene_set(DATA / "examples" / "flip_example.json")
     options = _options()
-    record = run_case(scene, "fs+h", options, TaskCache(options.pddl_root), TableScoreSource(options.scores))
+    record = run_case(
+        scene, "fs+h", options, TaskCache(options.pddl_root), TableScoreSource(options.scores)
+    )
     assert record["success"] and not record["trusted_success"]
     last = record["attempts"][-1]
     assert (last["action_part"], last["handle"]) == ("metal_square", "tongs") and not last["trust"]
@@ -74,19 +78,35 @@ def test_real_flip_task_choice_does_not_depend_on_object_order() -> None:
         attempt = FeatureGuidedPlanner(task, SearchConfig(), scores, binding).next_plan()
         assert attempt.candidate is not None
         chosen.append((attempt.candidate.action_part, attempt.candidate.handle))
-        best = max((c for c in FeatureGuidedPlanner(task, SearchConfig(), scores, binding).candidates.values()
-                    if c.tool == "flip"), key=lambda c: c.score)
+        best = max(
+            (
+                c
+                for c in FeatureGuidedPlanner(
+                    task, SearchConfig(), scores, binding
+                ).candidates.values()
+                if c.tool == "flip"
+            ),
+            key=lambda c: c.score,
+        )
         assert attempt.candidate.score == best.score
     assert chosen[0] == chosen[1]
 
 
 @needs_data
 def test_run_benchmark_parallel_equals_serial_and_summarizes(tmp_path: Path) -> None:
-    scenes = [load_scene_set(DATA / "examples" / f) for f in ("flip_example.json", "squeegee_example.json")]
-    options = BenchmarkOptions(DATA / "robogyver" / "pddl", DATA / "robogyver" / "scores", ("fs+h", "ucs"))
+    scenes = [
+        load_scene_set(DATA / "examples" / f)
+        for f in ("flip_example.json", "squeegee_example.json")
+    ]
+    options = BenchmarkOptions(
+        DATA / "robogyver" / "pddl", DATA / "robogyver" / "scores", ("fs+h", "ucs")
+    )
     serial = run_benchmark(scenes, options, jobs=1)
     parallel = run_benchmark(scenes, options, jobs=2)
-    strip = lambda rs: [{k: v for k, v in r.items() if k not in ("search_seconds", "attempts")} for r in rs]  # noqa: E731
+
+    def strip(rs: list[dict]) -> list[dict]:
+        return [{k: v for k, v in r.items() if k not in ("search_seconds", "attempts")} for r in rs]
+
     assert strip(serial) == strip(parallel)
     summary = summarize(serial)
     assert summary["configs"]["fs+h"]["cases"] == 2
@@ -95,5 +115,5 @@ def test_run_benchmark_parallel_equals_serial_and_summarizes(tmp_path: Path) -> 
 
 
 def test_unknown_config_and_missing_pddl_are_reported(tmp_path: Path) -> None:
-    with pytest.raises(PlannerError, match="unknown config 'fast'.*fs\\+h"):
+    with pytest.raises(PlannerError, match=r"unknown config 'fast'.*fs\+h"):
         run_benchmark([], BenchmarkOptions(tmp_path, tmp_path, ("fast",)))

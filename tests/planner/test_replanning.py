@@ -126,7 +126,9 @@ def test_a_rejected_pair_is_never_proposed_under_trust_and_is_in_the_untrusted_p
     # Escalation starts only after every trusted candidate failed.
     assert seen.index(untrusted[0]) == len(trusted)
     # Untrusted candidates are exactly the rejected ones, ranked by shape alone.
-    rejected = {(c.tool, c.action_part, c.handle) for c in planner.candidates.values() if c.rejected}
+    rejected = {
+        (c.tool, c.action_part, c.handle) for c in planner.candidates.values() if c.rejected
+    }
     assert {s[:3] for s in untrusted} == rejected
     # Nothing is proposed twice.
     assert len(set(seen)) == len(seen)
@@ -171,7 +173,9 @@ def test_a_plan_builds_one_tool(task) -> None:  # type: ignore[no-untyped-def]
     strong = _features("strong", {"flip": 1.0, "scoop": 1.0}, material=1.0)
     stick = _features("stick", handle=1.0)
     binding = {"obj0": "strong", "obj1": "stick", "obj2": "good_blade", "obj3": "poor_blade"}
-    planner = FeatureGuidedPlanner(task, SearchConfig(), _scores(strong=strong, stick=stick), binding)
+    planner = FeatureGuidedPlanner(
+        task, SearchConfig(), _scores(strong=strong, stick=stick), binding
+    )
     plan = planner.next_plan().result.plan
     assert plan is not None
     assert sum(op.name.startswith("join-") for op in plan.operators) == 1

@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 
 from planner.heuristics import HEURISTICS
-from planner.heuristics.lm_cut import LMCutHeuristic
+from planner.heuristics.lm_cut import Justification, LMCutHeuristic
 from planner.heuristics.relaxation import FFHeuristic, HAddHeuristic, HMaxHeuristic
 from planner.node import SearchNode
 from planner.task import Task, facts_of
@@ -18,13 +18,14 @@ EPS = 1e-9
 ADMISSIBLE = ("blind", "hmax", "lmcount", "lmcut")
 
 
-def evaluate_along_paths(task: Task, space: Any, name: str, disabled: frozenset[int]) -> dict:
-    """Return state -> heuristic value, evaluating each root-to-state chain in order."""
-    values = {}
+def evaluate_along_paths(
+    task: Task, space: Any, name: str, disabled: frozenset[int]
+) -> list[tuple[int, float]]:
+    """Return (state, value) for every node of every root-to-state chain, evaluated in order."""
+    values = []
     for state in space.parent:
         heuristic = HEURISTICS[name](task, disabled)
-        for node in space.chain(state):
-            values[node.state] = heuristic(node)
+        values.extend((node.state, heuristic(node)) for node in space.chain(state))
     return values
 
 
@@ -35,7 +36,7 @@ def test_admissible_heuristics_never_exceed_the_optimal_cost(
         space = state_space(task)
         for name in ADMISSIBLE:
             values = evaluate_along_paths(task, space, name, frozenset())
-            for state, value in values.items():
+            for state, value in values:
                 assert value <= space.h_star[state] + EPS, (task.name, name, state)
 
 
@@ -80,19 +81,18 @@ def test_lm_cut_keeps_h_max_exact_between_rounds(
     rounds = []
 
     def checked(
-        self: LMCutHeuristic,
-        cut: list[int],
-        cost: list[float],
-        h: list[float],
-        pcf: list[int],
-        pcf_cost: list[float],
+        self: LMCutHeuristic, cut: list[int], cost: list[float], graph: Justification
     ) -> None:
-        update(self, cut, cost, h, pcf, pcf_cost)
-        fresh, _, _ = self._first_exploration(sources, cost)
-        assert fresh == h
-        for op, chosen in enumerate(pcf):
+        update(self, cut, cost, graph)
+        fresh = self._first_exploration(sources, cost)
+        assert fresh.h == graph.h
+        for op, chosen in enumerate(graph.pcf):
             if chosen >= 0:
-                assert h[chosen] == pcf_cost[op] == max(h[p] for p in self._pre[op])
+                assert op in graph.by_pcf[chosen]
+                assert (
+                    graph.h[chosen] == graph.pcf_cost[op] == max(graph.h[p] for p in self._pre[op])
+                )
+        assert sum(map(len, graph.by_pcf)) == sum(chosen >= 0 for chosen in graph.pcf)
         rounds.append(len(cut))
 
     monkeypatch.setattr(LMCutHeuristic, "_update_exploration", checked)
