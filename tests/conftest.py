@@ -2,19 +2,12 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
-# pytest puts tests/ on sys.path for this conftest, and the editable install finds the project
-# through a meta-path finder that runs after the path finder, so tests/planner and
-# tests/executive (folders without __init__.py) would shadow the real packages as namespace
-# packages. A regular package on sys.path wins over namespace portions.
-if str(REPO_ROOT) not in sys.path:
-    sys.path.insert(0, str(REPO_ROOT))
 SHARED_DATA = (REPO_ROOT / ".." / "shared" / "data").resolve()
 
 REAL_TASKS = {
