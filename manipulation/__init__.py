@@ -1,1 +1,1 @@
-"""Manipulation: IK, motion planning, trajectories and skills (later issues)."""
+"""Manipulation: Panda arm, IK, collision checks, planning, trajectories, execution, grasping."""
