@@ -20,7 +20,7 @@ Exit codes: 0 success, 1 the task could not be done (no plan, no construction le
 2 bad input (the message names the file, line or field)."""
 
 
-def _plan_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def _plan_parser(commands: argparse._SubParsersAction) -> None:
     """Add ``toolsmith plan``."""
     p = commands.add_parser(
         "plan",
@@ -71,7 +71,7 @@ def _plan_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[
     p.add_argument("--json", action="store_true", help="print the result as JSON")
 
 
-def _bench_parser(commands: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def _bench_parser(commands: argparse._SubParsersAction) -> None:
     """Add ``toolsmith bench real`` and ``toolsmith bench sets``."""
     bench = commands.add_parser(
         "bench",

@@ -47,11 +47,11 @@ def _plan_inputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None, Pat
         scores = Path(args.scores) if args.scores else DEFAULT_SCORES
         scene = Path(args.scene_set) if args.scene_set else DEFAULT_SET
         return DEFAULT_DOMAIN, DEFAULT_PROBLEM, scores, scene
-    scores = Path(args.scores) if args.scores else None
-    scene = Path(args.scene_set) if args.scene_set else None
-    if scene is not None and scores is None:
+    given_scores = Path(args.scores) if args.scores else None
+    given_scene = Path(args.scene_set) if args.scene_set else None
+    if given_scene is not None and given_scores is None:
         raise PlannerError("--set needs --scores DIR (the manifest binds objects to score rows)")
-    return Path(args.domain), Path(args.problem), scores, scene
+    return Path(args.domain), Path(args.problem), given_scores, given_scene
 
 
 def plan_command(args: argparse.Namespace) -> int:
