@@ -4,4 +4,4 @@ from __future__ import annotations
 
 
 class ScenarioError(Exception):
-    """Bad world input: a scenario, catalogue or data file that is malformed (file and field named)."""
+    """Bad world input: a malformed scenario, catalogue or data file (file and field named)."""
