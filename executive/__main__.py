@@ -9,9 +9,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from planner.benchmark import CONFIGS
-from planner.heuristics import HEURISTICS
-from planner.planning import SEARCHES
+# The registries' names, spelled out so that starting the CLI imports no planner module;
+# tests/executive/test_cli_names.py checks them against the registries.
+SEARCH_NAMES = ("astar", "wastar", "gbfs", "ehc", "ucs")
+HEURISTIC_NAMES = ("blind", "hmax", "hadd", "ff", "lmcount", "lmcut")
+CONFIG_NAMES = ("fs+h", "h", "fs", "ucs", "wastar+ff", "ehc+ff", "fs+lmcut")
 
 DESCRIPTION = """\
 toolsmith: a robot executive that improvises missing tools with Feature Guided Search (FGS).
@@ -35,10 +37,10 @@ def _plan_parser(commands: argparse._SubParsersAction) -> None:
     )
     p.add_argument("domain", nargs="?", help="domain file (default: the embedded cooking domain)")
     p.add_argument("problem", nargs="?", help="problem file (default: the embedded eggs task)")
-    p.add_argument("--search", choices=SEARCHES, default="astar", help="search (default astar)")
+    p.add_argument("--search", choices=SEARCH_NAMES, default="astar", help="search (default astar)")
     p.add_argument(
         "--heuristic",
-        choices=list(HEURISTICS),
+        choices=HEURISTIC_NAMES,
         default="lmcount",
         help="heuristic (default lmcount; ucs ignores it)",
     )
@@ -86,7 +88,7 @@ def _bench_parser(commands: argparse._SubParsersAction) -> None:
         "an oracle accepts only the manifest's truth, and the planner replans until success, "
         "exhaustion or the budget. Prints the paper's Table 1 (per domain) and Table 3 (per "
         "tool, trusted vs escalated) and writes every case to --out.",
-        epilog="configs: " + ", ".join(CONFIGS) + ". example: toolsmith bench real --sets "
+        epilog="configs: " + ", ".join(CONFIG_NAMES) + ". example: toolsmith bench real --sets "
         "sets/ --pddl ../shared/data/robogyver/pddl --scores ../shared/data/robogyver/scores "
         "--config fs+h,h --jobs 2 --out results.json",
     )
