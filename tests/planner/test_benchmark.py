@@ -99,7 +99,7 @@ def test_run_benchmark_parallel_equals_serial_and_summarizes(tmp_path: Path) -> 
         for f in ("flip_example.json", "squeegee_example.json")
     ]
     options = BenchmarkOptions(
-        DATA / "robogyver" / "pddl", DATA / "robogyver" / "scores", ("fs+h", "h")
+        DATA / "robogyver" / "pddl", DATA / "robogyver" / "scores", ("fs+h", "h"), budget=8
     )
     serial = run_benchmark(scenes, options, jobs=1)
     parallel = run_benchmark(scenes, options, jobs=2)
