@@ -61,17 +61,33 @@ def bench_real_command(args: argparse.Namespace) -> int:
         MofNCompleteColumn(),
         TimeRemainingColumn(),
     )
+    header = _header(args, options)
+    partial: list[dict[str, Any]] = []
+    saved = [time.perf_counter()]
+
+    def finished(done: int, total: int, records: list[dict[str, Any]]) -> None:
+        progress.update(bar, completed=done)
+        partial.extend(records)
+        # Save what is done every few seconds: an interrupted run keeps its finished cases.
+        if time.perf_counter() - saved[0] > 5.0 and done < total:
+            _write_json(Path(args.out), {**header, "complete": False, "cases": partial})
+            saved[0] = time.perf_counter()
+
     with Progress(*columns, console=err, transient=False) as progress:
         bar = progress.add_task("cases", total=len(scenes) * len(options.configs))
-        records = run_benchmark(
-            scenes,
-            options,
-            jobs=args.jobs,
-            progress=lambda done, total: progress.update(bar, completed=done),
-        )
+        records = run_benchmark(scenes, options, jobs=args.jobs, progress=finished)
     summary = summarize(records)
     summary["wall_seconds"] = round(time.perf_counter() - started, 3)
-    results = {
+    results = {**header, "complete": True, "cases": records, "summary": summary}
+    _write_json(Path(args.out), results)
+    _print_tables(summary, options.configs, Console())
+    err.print(f"wrote {args.out} ({len(records)} cases, {summary['wall_seconds']:.1f} s)")
+    return 0
+
+
+def _header(args: argparse.Namespace, options: BenchmarkOptions) -> dict[str, Any]:
+    """Return the results file's description of the run."""
+    return {
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
         "command": "toolsmith " + " ".join(sys.argv[1:]),
         "machine": {"python": platform.python_version(), "platform": platform.platform()},
@@ -84,13 +100,7 @@ def bench_real_command(args: argparse.Namespace) -> int:
             "escalate": options.escalate,
             "jobs": args.jobs,
         },
-        "cases": records,
-        "summary": summary,
     }
-    _write_json(Path(args.out), results)
-    _print_tables(summary, options.configs, Console())
-    err.print(f"wrote {args.out} ({len(records)} cases, {summary['wall_seconds']:.1f} s)")
-    return 0
 
 
 def _print_tables(summary: dict[str, Any], configs: tuple[str, ...], console: Any) -> None:

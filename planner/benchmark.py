@@ -201,7 +201,7 @@ def run_benchmark(
     scenes: Iterable[SceneSet],
     options: BenchmarkOptions,
     jobs: int = 1,
-    progress: Callable[[int, int], None] | None = None,
+    progress: Callable[[int, int, list[dict[str, Any]]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run every scene set under every configuration.
 
@@ -209,7 +209,8 @@ def run_benchmark(
         scenes: The cases.
         options: Configurations, budget, paths.
         jobs: Worker processes (1 runs in this process).
-        progress: Called with (cases done, cases in all) as cases finish.
+        progress: Called as cases finish with (cases done, cases in all, the records that
+            just finished), so a caller can save partial results.
 
     Returns:
         Case records ordered by configuration, tool and case name.
@@ -239,16 +240,17 @@ def run_benchmark(
             for scene in chunk:
                 records.append(run_case(scene, config_name, options, cache, scores))
                 if progress:
-                    progress(len(records), total)
+                    progress(len(records), total, records[-1:])
     else:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
         with ProcessPoolExecutor(max_workers=min(jobs, os.cpu_count() or jobs)) as pool:
             futures = [pool.submit(_run_unit, chunk, name, options) for name, chunk in chunks]
             for future in as_completed(futures):
-                records.extend(future.result())
+                finished = future.result()
+                records.extend(finished)
                 if progress:
-                    progress(len(records), total)
+                    progress(len(records), total, finished)
     order = {name: i for i, name in enumerate(options.configs)}
     records.sort(key=lambda r: (order[r["config"]], r["tool"], r["case"]))
     return records
