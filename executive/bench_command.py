@@ -80,7 +80,8 @@ def bench_real_command(args: argparse.Namespace) -> int:
     summary["wall_seconds"] = round(time.perf_counter() - started, 3)
     results = {**header, "complete": True, "cases": records, "summary": summary}
     _write_json(Path(args.out), results)
-    _print_tables(summary, options.configs, Console())
+    # Off a terminal rich assumes 80 columns, which truncates the tables' cells.
+    _print_tables(summary, options.configs, Console(width=None if sys.stdout.isatty() else 160))
     err.print(f"wrote {args.out} ({len(records)} cases, {summary['wall_seconds']:.1f} s)")
     return 0
 
@@ -134,7 +135,9 @@ def _print_tables(summary: dict[str, Any], configs: tuple[str, ...], console: An
             stats = per_config.get(name)
             if stats:
                 n = stats["cases"]
-                cells += [f"{stats['trusted_success']}/{n}", f"{stats['success']}/{n}"]
+                # Without the feature score there is no trust to drop: no trusted column.
+                trusted = f"{stats['trusted_success']}/{n}" if config_named(name).use_phi else "-"
+                cells += [trusted, f"{stats['success']}/{n}"]
             else:
                 cells += ["-", "-"]
         table3.add_row(tool, *cells)
