@@ -132,6 +132,42 @@ def _bench_parser(commands: argparse._SubParsersAction) -> None:
     sets.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
 
 
+def _world_parsers(commands: argparse._SubParsersAction) -> None:
+    """Add ``toolsmith scenarios``, ``snapshot`` and ``try``."""
+    commands.add_parser(
+        "scenarios",
+        help="list the built-in simulated scenarios",
+        description="List the built-in scenarios: name, domain, task and number of candidate "
+        "objects; the default one is marked.",
+    )
+    snapshot = commands.add_parser(
+        "snapshot",
+        help="save the camera's RGB and depth views of a scenario as a PNG",
+        description="Build the scenario's world and save the fixed RGB-D camera's colour and "
+        "depth images side by side (and with --overview a wide view of the whole scene).",
+        epilog="example: toolsmith snapshot cooking-flip-eggs --out eggs.png --overview",
+    )
+    snapshot.add_argument("scenario", metavar="SCENARIO", help="built-in name or scenario file")
+    snapshot.add_argument("--out", required=True, metavar="FILE.png", help="image to write")
+    snapshot.add_argument("--overview", action="store_true", help="add a wide view of the scene")
+    attempt = commands.add_parser(
+        "try",
+        help="make the arm join two objects into a tool and use it on the scenario's task",
+        description="Build the scenario's world; the Panda grasps HANDLE, attaches ACTION_PART "
+        "to it (pierce, grasp or magnets, as the handle allows) and uses the tool on the "
+        "scenario's task. Prints each step's outcome with what was measured. Exit code 0 when "
+        "the tool worked, 1 when the join or the use failed, 2 on bad input.",
+        epilog="example: toolsmith try woodworking-hit-nail metal_square wood_long_endPoint",
+    )
+    attempt.add_argument("scenario", metavar="SCENARIO", help="built-in name or scenario file")
+    attempt.add_argument("action_part", metavar="ACTION_PART", help="object that does the work")
+    attempt.add_argument("handle", metavar="HANDLE", help="object the arm holds")
+    attempt.add_argument("--gui", action="store_true", help="watch in PyBullet's GUI (real time)")
+    attempt.add_argument(
+        "--seed", type=int, default=None, metavar="N", help="world seed (default the scenario's)"
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Return the parser of every ``toolsmith`` command."""
     parser = argparse.ArgumentParser(
@@ -142,6 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     _plan_parser(commands)
     _bench_parser(commands)
+    _world_parsers(commands)
     return parser
 
 

@@ -8,13 +8,22 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from manipulation.errors import ManipulationError
 from planner.errors import PlannerError
+from worlds.errors import ScenarioError
 
 DATA = Path(__file__).resolve().parent.parent / "planner" / "data"
 DEFAULT_DOMAIN = DATA / "cooking" / "domain.pddl"
 DEFAULT_PROBLEM = DATA / "cooking" / "eggs.pddl"
 DEFAULT_SCORES = DATA / "scores"
 DEFAULT_SET = DATA / "eggs_set.json"
+
+WORLD_COMMANDS = {
+    "scenarios": "scenarios_command",
+    "snapshot": "snapshot_command",
+    "try": "try_command",
+}
+"""Commands of the simulated world -> their function in :mod:`executive.try_command`."""
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -30,8 +39,12 @@ def run_command(args: argparse.Namespace) -> int:
             from executive.bench_command import bench_sets_command
 
             return bench_sets_command(args)
+        if args.command in WORLD_COMMANDS:
+            from executive import try_command
+
+            return int(getattr(try_command, WORLD_COMMANDS[args.command])(args))
         raise PlannerError(f"unknown command {args.command!r}")
-    except PlannerError as exc:
+    except (PlannerError, ScenarioError, ManipulationError) as exc:
         print(f"toolsmith: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

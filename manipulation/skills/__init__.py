@@ -1,0 +1,84 @@
+"""Robot skills in the simulated world: ``scan``, ``join`` and ``use``, each polled and cancellable.
+
+Build a :class:`SkillContext` from a world, then run skills with :func:`run_skill` (blocking,
+with a :class:`CancelToken` checked every physics step) or poll them (``start``/``step``/
+``cancel``, the :class:`Skill` protocol) from a behaviour tree. Cancelling brakes the arm with
+a ruckig jerk-limited stop (``TrajectoryExecutor.cancel``). ``SKILLS`` names the skill classes.
+Every arm motion is a trajectory timed by toppra (:mod:`.keyframes`, or the existing
+``MotionGenerator``) and tracked by the ``TrajectoryExecutor``; every outcome of a use is the
+prop's physical check.
+
+Simplifications, each explained where it is made:
+
+- The hand holds the grasped handle with a ``JOINT_FIXED`` constraint limited to 10 N and
+  10 N m rather than by finger friction alone, and the robot stops colliding with the tool
+  (:mod:`.tool`).
+- The hand always points down; the tool's tilts come from a virtual wrist, a rotation of that
+  constraint about the grasp point timed with the arm's joints; its flick to turn an egg over
+  runs at up to 24 rad/s, beyond the Panda's wrist (:mod:`.tool`, :mod:`.cooking`).
+- The catalogue's pliers and tongs are rigid and always open: their lower jaw passes through
+  the table while sliding under a part, and the closing is a fit rule plus a squaring-up of
+  the part by the join's constraint (:mod:`.jaws`).
+- Whether a tip goes in is the part's ``pierceable`` flag; a pierced part stops colliding with
+  the tip (:mod:`.join`).
+- While a tool is used, its handle does not collide with the prop, only its action part does
+  (:mod:`.use`).
+- The spectrometer is a ray cast from the hand that reads the true material of the body it hits
+  (:mod:`.scan`).
+- Bodies at rest are let sleep (PyBullet's deactivation) for speed (:mod:`.context`).
+"""
+
+from __future__ import annotations
+
+from manipulation.skills.context import SkillConfig, SkillContext
+from manipulation.skills.join import JoinSkill
+from manipulation.skills.results import CancelToken, Skill, SkillResult, run_skill
+from manipulation.skills.scan import ScanSkill
+from manipulation.skills.tool import HeldTool, Join
+from manipulation.skills.use import TASK_PROPS, UseSkill
+
+SKILLS: dict[str, type[ScanSkill] | type[JoinSkill] | type[UseSkill]] = {
+    "scan": ScanSkill,
+    "join": JoinSkill,
+    "use": UseSkill,
+}
+"""Skill name -> skill class."""
+
+
+def scan(ctx: SkillContext, name: str, token: CancelToken | None = None) -> SkillResult:
+    """Run :class:`ScanSkill` on object ``name`` to the end."""
+    return run_skill(ScanSkill(ctx, name), token)
+
+
+def join(
+    ctx: SkillContext, action_part: str, handle: str, token: CancelToken | None = None
+) -> SkillResult:
+    """Run :class:`JoinSkill` to the end; the result's ``tool`` is the held tool."""
+    return run_skill(JoinSkill(ctx, action_part, handle), token)
+
+
+def use(
+    ctx: SkillContext, tool: HeldTool | None, task: str, token: CancelToken | None = None
+) -> SkillResult:
+    """Run :class:`UseSkill` for ``task`` with ``tool`` (default the held one) to the end."""
+    return run_skill(UseSkill(ctx, tool, task), token)
+
+
+__all__ = [
+    "SKILLS",
+    "TASK_PROPS",
+    "CancelToken",
+    "HeldTool",
+    "Join",
+    "JoinSkill",
+    "ScanSkill",
+    "Skill",
+    "SkillConfig",
+    "SkillContext",
+    "SkillResult",
+    "UseSkill",
+    "join",
+    "run_skill",
+    "scan",
+    "use",
+]

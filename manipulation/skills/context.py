@@ -1,0 +1,252 @@
+"""What every skill acts on: the arm and its executor, the named bodies, their specs, the props.
+
+A :class:`SkillContext` is built once per world (``SkillContext.from_world``) and shared by the
+skills run in it; it also remembers the tool in the hand between a join and a use.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pybullet as p
+
+from manipulation.arm import PandaArm
+from manipulation.errors import ManipulationError
+from manipulation.execution import TrajectoryExecutor
+from manipulation.grasping import GraspConfig, Grasper
+from manipulation.motion_generator import MotionGenerator
+from worlds.object_spec import ObjectSpec
+from worlds.props.base import Prop
+from worlds.spectrometer import SpectrumSensor
+
+if TYPE_CHECKING:
+    from manipulation.skills.tool import HeldTool
+    from worlds.world import World
+
+TIME_STEP_S = 1.0 / 240.0
+"""The physics step the skills assume (the world's)."""
+
+
+@dataclass(frozen=True)
+class SkillConfig:
+    """Settings shared by the skills.
+
+    Attributes:
+        hand_force_n: largest force (N, and torque in N m) of the constraint that holds the
+            handle in the hand. 10 N carries, presses and swings these light tools (under
+            0.5 kg) and stays below the nail's 30 N resistance, so a blow drives the nail only
+            by the momentum of the tool, never by the arm pushing through a foam head.
+        safe_height_m: least height above the table top of the hand while it carries or
+            turns a tool above the objects (m); the crossing is collision-checked with the
+            tool attached, so this only keeps it from skimming the table.
+        speed: share of the Panda's joint velocity and acceleration limits used for free
+            motions (contact motions use their own, lower, shares).
+        wrist_velocity_rad_s: velocity limit of the virtual wrist (see ``tool``).
+        wrist_acceleration_rad_s2: acceleration limit of the virtual wrist.
+        grip_force_n: closing force of each finger on the handle, N.
+        seed: seed of IK restarts and sampling planners.
+        sleeping: let bodies at rest sleep (PyBullet's deactivation): objects lying on the
+            table then cost nothing per step, which makes the simulation 5-10 times faster.
+            A sleeping body wakes when something awake touches it; held tool bodies never
+            sleep.
+    """
+
+    hand_force_n: float = 10.0
+    safe_height_m: float = 0.22
+    speed: float = 0.8
+    wrist_velocity_rad_s: float = 3.0
+    wrist_acceleration_rad_s2: float = 12.0
+    grip_force_n: float = 20.0
+    seed: int = 0
+    sleeping: bool = True
+
+    def __post_init__(self) -> None:
+        """Check that every setting is positive and the speed share at most 1."""
+        for name in self.__dataclass_fields__:
+            if name not in ("seed", "sleeping") and not getattr(self, name) > 0.0:
+                raise ValueError(f"SkillConfig.{name} must be > 0, got {getattr(self, name)}")
+        if self.speed > 1.0:
+            raise ValueError(f"SkillConfig.speed must be <= 1, got {self.speed}")
+
+
+@dataclass
+class SkillContext:
+    """The world as the skills see it.
+
+    Attributes:
+        client_id: PyBullet physics client.
+        arm: the Panda.
+        executor: tracks the arm's trajectories (shared by every skill).
+        motion: plans collision-free arm motions among ``obstacles``.
+        grasper: the gripper primitives (finger-force checks).
+        table_id: the table body.
+        bodies: object name -> body id.
+        specs: object name -> catalogue spec (true material, magnets, tool roles).
+        props: the task props.
+        spectrometer: the sensor ``scan`` reads, or None.
+        config: shared settings.
+        obstacles: static bodies and objects the arm must avoid in free motion.
+        held: the tool in the hand, if any (set by ``join``).
+    """
+
+    client_id: int
+    arm: PandaArm
+    executor: TrajectoryExecutor
+    motion: MotionGenerator
+    grasper: Grasper
+    table_id: int
+    bodies: Mapping[str, int]
+    specs: Mapping[str, ObjectSpec]
+    props: tuple[Prop, ...]
+    spectrometer: SpectrumSensor | None
+    config: SkillConfig
+    obstacles: tuple[int, ...] = ()
+    held: HeldTool | None = field(default=None)
+
+    @classmethod
+    def from_world(
+        cls,
+        world: World,
+        specs: Mapping[str, ObjectSpec] | None = None,
+        spectrometer: SpectrumSensor | None = None,
+        config: SkillConfig | None = None,
+    ) -> SkillContext:
+        """Build the context of a :class:`worlds.world.World`.
+
+        Args:
+            world: the built world.
+            specs: object specs by name; default the built-in catalogue's.
+            spectrometer: the sensor for ``scan``; default none.
+            config: shared settings.
+
+        Raises:
+            ManipulationError: when an object of the world has no spec.
+        """
+        specs = _specs_of(world, specs)
+        cfg = config or SkillConfig()
+        cid = world.client_id
+        arm = PandaArm(cid, world.robot_id)
+        executor = TrajectoryExecutor(cid, arm, TIME_STEP_S)
+        obstacles = _obstacles(cid, world.table_id, world.bodies.values(), world.props)
+        motion = MotionGenerator(cid, arm, obstacles, seed=cfg.seed, dt=TIME_STEP_S)
+        grasper = Grasper(arm, executor, motion, GraspConfig(grip_force_n=cfg.grip_force_n))
+        if cfg.sleeping:
+            allow_sleeping(cid, world.robot_id)
+        return cls(
+            client_id=cid,
+            arm=arm,
+            executor=executor,
+            motion=motion,
+            grasper=grasper,
+            table_id=world.table_id,
+            bodies=MappingProxyType(dict(world.bodies)),
+            specs=specs,
+            props=tuple(world.props),
+            spectrometer=spectrometer,
+            config=cfg,
+            obstacles=obstacles,
+        )
+
+    def body(self, name: str) -> int:
+        """Return the body id of object ``name``.
+
+        Raises:
+            ManipulationError: for an unknown name (the known ones are listed).
+        """
+        if name not in self.bodies:
+            raise ManipulationError(f"unknown object {name!r} (known: {', '.join(self.bodies)})")
+        return self.bodies[name]
+
+    def spec(self, name: str) -> ObjectSpec:
+        """Return the catalogue spec of object ``name`` (raises like :meth:`body`)."""
+        self.body(name)
+        return self.specs[name]
+
+    def name_of(self, body_id: int) -> str | None:
+        """Return the object name of ``body_id``, or None when it is not a scenario object."""
+        for name, body in self.bodies.items():
+            if body == body_id:
+                return name
+        return None
+
+    def describe(self, body_id: int) -> str:
+        """Name a body for people: an object's name, the table, a prop's kind or the robot."""
+        name = self.name_of(body_id)
+        if name is not None:
+            return name
+        if body_id == self.table_id:
+            return "the table"
+        if body_id == self.arm.body_id:
+            return "the robot"
+        for prop in self.props:
+            if body_id in prop.body_ids:
+                return f"the {prop.kind} prop"
+        return "the scene"
+
+    def prop(self, kind: str) -> Prop:
+        """Return the first prop of ``kind`` (e.g. ``"nail"``).
+
+        Raises:
+            ManipulationError: when the world has none (the present kinds are listed).
+        """
+        for prop in self.props:
+            if prop.kind == kind:
+                return prop
+        present = ", ".join(prop.kind for prop in self.props) or "none"
+        raise ManipulationError(f"the world has no {kind!r} prop (props: {present})")
+
+
+def _specs_of(world: World, specs: Mapping[str, ObjectSpec] | None) -> Mapping[str, ObjectSpec]:
+    """The specs of the world's objects (default from the built-in catalogue), read-only."""
+    if specs is None:
+        from worlds.catalogue import load_catalogue
+
+        specs = load_catalogue()
+    missing = [name for name in world.bodies if name not in specs]
+    if missing:
+        raise ManipulationError(f"no catalogue spec for objects {missing}")
+    return MappingProxyType({name: specs[name] for name in world.bodies})
+
+
+def allow_sleeping(
+    client_id: int, robot_id: int, rest_speed_m_s: float = 0.005, rest_spin_rad_s: float = 0.2
+) -> None:
+    """Let every dynamic body but the robot sleep, and put those already at rest to sleep.
+
+    A body is at rest below ``rest_speed_m_s`` and ``rest_spin_rad_s``: small flat bodies (the
+    dirt on the pane) keep rocking at a few hundredths of a rad/s and would never fall asleep
+    by themselves.
+    """
+    for index in range(p.getNumBodies(physicsClientId=client_id)):
+        body = p.getBodyUniqueId(index, physicsClientId=client_id)
+        if body == robot_id or p.getDynamicsInfo(body, -1, physicsClientId=client_id)[0] == 0.0:
+            continue
+        p.changeDynamics(
+            body, -1, activationState=p.ACTIVATION_STATE_ENABLE_SLEEPING, physicsClientId=client_id
+        )
+        linear, angular = p.getBaseVelocity(body, physicsClientId=client_id)
+        if np.linalg.norm(linear) < rest_speed_m_s and np.linalg.norm(angular) < rest_spin_rad_s:
+            p.changeDynamics(
+                body, -1, activationState=p.ACTIVATION_STATE_SLEEP, physicsClientId=client_id
+            )
+
+
+def _obstacles(
+    client_id: int, table_id: int, objects: Iterable[int], props: Sequence[Prop]
+) -> tuple[int, ...]:
+    """Return the table, every scenario object and every static prop body.
+
+    Moving prop parts, such as spheres and dirt, are small and left out of free-motion planning.
+    """
+    static = [
+        body
+        for prop in props
+        for body in prop.body_ids
+        if p.getDynamicsInfo(body, -1, physicsClientId=client_id)[0] == 0.0
+        and p.getCollisionShapeData(body, -1, physicsClientId=client_id)
+    ]
+    return (table_id, *(int(b) for b in objects), *static)

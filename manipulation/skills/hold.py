@@ -1,0 +1,152 @@
+"""Picking up a handle: a top-down grasp on its handle part, then the bounded hand constraint.
+
+The grasp point lies on the handle's long axis, at the centre of its ``handle``-role parts
+moved a third of their length away from the join feature (magnet, tip or jaws), so the
+feature end stays free. The fingers close across the long axis at a height that keeps their
+tips 3 mm above the table; they must each feel at least ``GraspConfig.min_finger_force_n``
+(the grasper's contact-force check) before the hand constraint of
+:class:`~manipulation.skills.tool.HeldTool` takes the handle.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Generator, Sequence
+
+import numpy as np
+import pybullet as p
+from numpy.typing import NDArray
+
+from manipulation.grasping import TopDownGrasp
+from manipulation.motion_generator import MotionGenerator
+from manipulation.skills.base import SkillBase, SkillFailed
+from manipulation.skills.context import TIME_STEP_S
+from manipulation.skills.geometry import Vector, body_pose, to_world
+from manipulation.skills.keyframes import PlannedMotion
+from manipulation.skills.tool import HeldTool
+from manipulation.trajectory import Trajectory
+from worlds.layout import TABLE_TOP_Z_M
+from worlds.object_spec import ObjectSpec
+from worlds.parts import local_aabb
+
+FINGERTIP_BELOW_M = 0.0113
+"""How far the Panda's fingertips reach below the grasp frame (panda_grasptarget), m."""
+
+TIP_CLEARANCE_M = 0.003
+"""Gap kept between the fingertips and the table while grasping, m."""
+
+CLOSE_TIME_S = 0.5
+"""Time given to the fingers to close on the handle, s."""
+
+CLOSE_SPEED_M_S = 0.1
+"""Finger closing speed, m/s (0.04 m of travel in 0.4 s)."""
+
+LIFT_M = 0.10
+"""Straight lift after the grasp, m."""
+
+
+def grip_point(spec: ObjectSpec, feature: Vector | None) -> NDArray[np.float64]:
+    """Return the grasp point (3,) in the handle's frame, m.
+
+    Args:
+        spec: the handle.
+        feature: the join feature (magnet, tip, jaws) in the handle's frame, if any.
+    """
+    parts = spec.parts_with_role("handle") or spec.parts
+    low, high = local_aabb(parts)
+    centre = (low + high) / 2.0
+    axis = int(np.argmax(spec.dimensions_m))
+    if feature is None:
+        return centre
+    side = -1.0 if feature[axis] >= centre[axis] else 1.0
+    length = float(high[axis] - low[axis])
+    shift = min(0.35 * length, max(0.0, length / 2.0 - 0.02))
+    point = centre.copy()
+    point[axis] += side * shift
+    point[(axis + 1) % 3] = point[(axis + 2) % 3] = 0.0
+    return point
+
+
+def grasp_handle(
+    skill: SkillBase, name: str, feature: Vector | None = None
+) -> Generator[None, None, HeldTool]:
+    """Approach, grasp and lift the handle ``name``; it is then ``skill.ctx.held``.
+
+    Raises (inside the body):
+        SkillFailed: when no motion reaches the handle or the fingers feel no grip.
+    """
+    ctx = skill.ctx
+    body, spec = ctx.body(name), ctx.spec(name)
+    grasp = _top_down_grasp(ctx.client_id, body, spec, grip_point(spec, feature))
+    skill.phase(f"approaching {name}")
+    ctx.arm.open()
+    approach = ctx.grasper.config.approach_height_m
+    plan = _first_plan(ctx.motion, [grasp, _turned(grasp)], approach)
+    if isinstance(plan, str):
+        raise SkillFailed(f"cannot reach {name}: {plan}")
+    grasp, trajectory = plan
+    yield from skill.execute(PlannedMotion(trajectory, None, "approach"))
+    skill.phase(f"grasping {name}")
+    careful = MotionGenerator(
+        ctx.client_id, ctx.arm, ctx.obstacles, ctx.config.seed, TIME_STEP_S, margin_m=0.001
+    )
+    descend = careful.linear(grasp.pose(), ignore=[body])
+    if descend.trajectory is None:
+        raise SkillFailed(f"cannot descend onto {name}: {descend.reason}")
+    yield from skill.execute(PlannedMotion(descend.trajectory, None, "descend"))
+    ctx.arm.close(ctx.grasper.config.grip_force_n, CLOSE_SPEED_M_S)
+    yield from skill.wait(CLOSE_TIME_S)
+    forces = ctx.grasper.finger_forces(body)
+    skill.measured["grip_force_n"] = min(forces)
+    if min(forces) < ctx.grasper.config.min_finger_force_n:
+        raise SkillFailed(f"no grip on {name}: fingers feel {forces[0]:.1f} N / {forces[1]:.1f} N")
+    held = HeldTool(ctx.arm, name, body, ctx.config.hand_force_n)
+    ctx.held = held
+    _hold_fingers(ctx.client_id, ctx.arm.body_id, ctx.arm.finger_indices)
+    skill.phase(f"lifting {name}")
+    yield from skill.move([skill.keyframe().moved((0.0, 0.0, LIFT_M))], checker=skill.arm_checker())
+    return held
+
+
+def _top_down_grasp(
+    client_id: int, body: int, spec: ObjectSpec, local: NDArray[np.float64]
+) -> TopDownGrasp:
+    """The grasp at ``local`` (handle frame) with the fingers across the handle's long axis."""
+    frame = body_pose(client_id, body)
+    axis = frame[1][:, int(np.argmax(spec.dimensions_m))]
+    point = to_world(frame, local)
+    _, high = p.getAABB(body, -1, physicsClientId=client_id)
+    lowest = TABLE_TOP_Z_M + FINGERTIP_BELOW_M + TIP_CLEARANCE_M
+    z = min(max(float(point[2]), lowest), float(high[2]) - 0.002)
+    return TopDownGrasp((float(point[0]), float(point[1]), z), math.atan2(axis[1], axis[0]))
+
+
+def _turned(grasp: TopDownGrasp) -> TopDownGrasp:
+    """The same grasp with the hand turned half a turn (the fingers swap sides)."""
+    return TopDownGrasp(grasp.position, math.remainder(grasp.yaw + math.pi, 2 * math.pi))
+
+
+def _first_plan(
+    motion: MotionGenerator, grasps: Sequence[TopDownGrasp], approach_m: float
+) -> tuple[TopDownGrasp, Trajectory] | str:
+    """The first grasp whose pre-grasp pose has a collision-free motion, with that motion."""
+    reasons = []
+    for grasp in grasps:
+        plan = motion.to_pose(grasp.pose(approach_m))
+        if plan.trajectory is not None:
+            return grasp, plan.trajectory
+        reasons.append(plan.reason)
+    return "; ".join(reasons)
+
+
+def _hold_fingers(client_id: int, robot: int, fingers: tuple[int, int]) -> None:
+    """Keep the fingers where they closed (the tool no longer collides with them)."""
+    states = p.getJointStates(robot, fingers, physicsClientId=client_id)
+    p.setJointMotorControlArray(
+        robot,
+        fingers,
+        p.POSITION_CONTROL,
+        targetPositions=[s[0] for s in states],
+        forces=[20.0, 20.0],
+        physicsClientId=client_id,
+    )

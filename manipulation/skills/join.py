@@ -1,0 +1,262 @@
+"""``join(action_part, handle)``: the arm holds the handle and attaches the action part to it.
+
+Every kind starts the same way: the arm grasps the handle (:mod:`manipulation.skills.hold`)
+and turns it with the virtual wrist so that its join feature faces the action part, which lies
+on the table; the rules and strengths are in :mod:`manipulation.skills.attachments`.
+
+- pierce: the screwdriver points down and its tip is lowered onto the middle of the part's top
+  face. A pierceable part lets the tip in (the tip and the part stop colliding and the tip is
+  driven 12 mm deep); anything else stops the tip, which presses with the bounded hand force,
+  and the join fails with "tip does not pierce <material>".
+- grasp: the tool turns so its jaws close across the part's thinnest axis, slides them over
+  the part's edge and clamps it (:mod:`manipulation.skills.jaws`, which also says what is
+  modelled of the catalogue's rigid, always-open jaws); a part thicker than the jaw width
+  fails with "part does not fit the jaws".
+- magnetic: the handle's magnet turns to face down and is brought onto the part's surface
+  above the part's magnet; within 1 cm the magnets hold, otherwise the join fails.
+
+Each join ends in a ``JOINT_FIXED`` constraint whose strength is monitored from then on.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from typing import TYPE_CHECKING
+
+import numpy as np
+import pybullet as p
+from numpy.typing import NDArray
+
+from manipulation.errors import ManipulationError
+from manipulation.skills import attachments as rules
+from manipulation.skills.base import SkillBase, SkillFailed
+from manipulation.skills.context import SkillContext
+from manipulation.skills.geometry import (
+    DOWN,
+    body_pose,
+    rotation_between,
+    up,
+)
+from manipulation.skills.hold import grasp_handle
+from manipulation.skills.jaws import clamp, jaw_precheck
+from manipulation.skills.results import SkillResult
+from manipulation.skills.tool import HeldTool
+from manipulation.skills.transport import (
+    carry,
+    comfortable,
+    frame_for_handle,
+    ideal_point,
+    measured_point,
+    placed,
+    world_point,
+)
+from worlds.object_spec import ObjectSpec
+
+if TYPE_CHECKING:
+    from worlds.spectrometer import SpectrumReading
+
+APPROACH_M = 0.05
+"""The feature stops this far above (or before) its target before the slow final move, m."""
+
+CONTACT_SPEED = 0.15
+"""Share of the joint limits for the final contact moves."""
+
+
+class JoinSkill(SkillBase):
+    """Attach ``action_part`` to ``handle``; the result carries the held tool."""
+
+    name = "join"
+
+    def __init__(self, ctx: SkillContext, action_part: str, handle: str) -> None:
+        """Check the names; nothing moves before ``step``.
+
+        Raises:
+            ManipulationError: on an unknown object or when both names are the same.
+        """
+        super().__init__(ctx)
+        if action_part == handle:
+            raise ManipulationError(f"join: the action part and the handle are both {handle!r}")
+        self.part_name, self.handle_name = action_part, handle
+        self.part_spec, self.handle_spec = ctx.spec(action_part), ctx.spec(handle)
+        self.part_id = ctx.body(action_part)
+        self.kind = rules.join_kind(self.handle_spec)
+
+    def _body(self) -> Generator[None, None, SkillResult]:
+        feature = self._precheck()
+        held = self.ctx.held
+        if held is not None and held.handle_name != self.handle_name:
+            raise SkillFailed(f"the hand already holds {held.handle_name}")
+        if held is None:
+            held = yield from grasp_handle(self, self.handle_name, feature)
+        if held.join is not None:
+            raise SkillFailed(f"{self.handle_name} already holds {held.join.part_name}")
+        steps = {"pierce": self._pierce, "grasp": self._grasp, "magnetic": self._magnetic}
+        reason = yield from steps[self.kind](held)
+        self.phase("lifting the tool")
+        yield from self.move([self.keyframe().moved((0.0, 0.0, 0.08))], speed=0.3)
+        self.measured["strength_n"] = _strength(held)
+        return self._outcome(True, reason, tool=held)
+
+    def _outcome(
+        self,
+        success: bool,
+        reason: str,
+        spectrum: SpectrumReading | None = None,
+        tool: HeldTool | None = None,
+    ) -> SkillResult:
+        """The result, carrying the held tool (also after a failed join that holds the handle)."""
+        return super()._outcome(success, reason, spectrum, tool or self.ctx.held)
+
+    def _precheck(self) -> NDArray[np.float64] | None:
+        """Fail before moving when the pair lacks what the kind needs; return the feature."""
+        handle, part = self.handle_spec, self.part_spec
+        if self.kind == "magnetic":
+            for spec in (handle, part):
+                if not spec.magnets:
+                    raise SkillFailed(f"no magnet on {spec.name}")
+            return np.asarray(_far_magnet(handle))
+        if self.kind == "pierce":
+            tip = rules.tip_of(handle)
+            if tip is None:
+                raise SkillFailed(f"{handle.name} has no tip")
+            return tip.point
+        return jaw_precheck(handle, part, self.measured).centre
+
+    # -- magnetic ---------------------------------------------------------------------------
+
+    def _magnetic(self, held: HeldTool) -> Generator[None, None, str]:
+        self.phase(f"bringing the magnet to {self.part_name}")
+        magnet = np.asarray(_far_magnet(self.handle_spec))
+        normal = rules.surface_normal(self.handle_spec.parts, magnet)
+        target, part_magnet = self._magnet_target()
+        point = ideal_point(held, magnet)
+        rotation = comfortable(self._pointing(held, normal, DOWN), point, target)
+        yaw = self.keyframe().yaw
+        yield from carry(self, placed(rotation, point, target + up(APPROACH_M), yaw))
+        point = measured_point(held, world_point(self.ctx.client_id, held.handle_id, magnet))
+        kf = placed(rotation, point, target - up(0.002), self.keyframe().yaw)
+        yield from self.move([kf], speed=CONTACT_SPEED)
+        yield from self.wait(0.2)
+        gap = float(
+            np.linalg.norm(world_point(self.ctx.client_id, held.handle_id, magnet) - part_magnet)
+        )
+        self.measured["magnet_gap_mm"] = 1000 * gap
+        if gap > rules.MAGNET_RANGE_M:
+            yield from self.move([self.keyframe().moved((0, 0, APPROACH_M))], speed=0.3)
+            raise SkillFailed(
+                f"magnets {1000 * gap:.1f} mm apart (> {1000 * rules.MAGNET_RANGE_M:.0f} mm)"
+            )
+        pivot = world_point(self.ctx.client_id, held.handle_id, magnet)
+        held.attach("magnetic", self.part_name, self.part_id, rules.MAGNET_STRENGTH_N, pivot)
+        return f"{self.handle_name}'s magnet holds {self.part_name}'s, {1000 * gap:.1f} mm apart"
+
+    def _magnet_target(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The part's surface above its most accessible magnet, and that magnet (world)."""
+        best: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None
+        for magnet in self.part_spec.magnets:
+            point = world_point(self.ctx.client_id, self.part_id, magnet)
+            surface = self._surface_above(point)
+            depth = float(np.linalg.norm(surface - point))
+            if best is None or depth < best[0]:
+                best = (depth, surface, point)
+        assert best is not None
+        return best[1], best[2]
+
+    # -- pierce ----------------------------------------------------------------------------
+
+    def _pierce(self, held: HeldTool) -> Generator[None, None, str]:
+        self.phase(f"pressing the tip onto {self.part_name}")
+        tip = rules.tip_of(self.handle_spec)
+        assert tip is not None
+        centre = body_pose(self.ctx.client_id, self.part_id)[0]
+        target = self._surface_above(centre)
+        rotation = comfortable(
+            self._pointing(held, tip.axis, DOWN), ideal_point(held, tip.point), target
+        )
+        yaw = self.keyframe().yaw
+        yield from carry(
+            self, placed(rotation, ideal_point(held, tip.point), target + up(APPROACH_M), yaw)
+        )
+        point = measured_point(held, world_point(self.ctx.client_id, held.handle_id, tip.point))
+        yield from self.move(
+            [placed(rotation, point, target + up(0.003), self.keyframe().yaw)],
+            speed=CONTACT_SPEED,
+        )
+        if not self.part_spec.pierceable:
+            return (yield from self._blocked_tip(held, rotation, point, target))
+        low = p.getAABB(self.part_id, -1, physicsClientId=self.ctx.client_id)[0][2]
+        depth = min(rules.PIERCE_DEPTH_M, rules.PIERCE_SHARE * (float(target[2]) - low))
+        held.ignore_pair(held.handle_id, self.part_id)
+        yield from self.move(
+            [placed(rotation, point, target - up(depth), self.keyframe().yaw)], speed=0.05
+        )
+        yield from self.wait(0.2)
+        self.measured["pierce_depth_mm"] = 1000 * depth
+        strength = rules.pierce_strength(self.part_spec)
+        tip_world = world_point(self.ctx.client_id, held.handle_id, tip.point)
+        held.attach("pierce", self.part_name, self.part_id, strength, tip_world)
+        return (
+            f"{self.handle_name}'s tip is {1000 * depth:.0f} mm into {self.part_name} "
+            f"({self.part_spec.material})"
+        )
+
+    def _blocked_tip(
+        self,
+        held: HeldTool,
+        rotation: NDArray[np.float64],
+        point: NDArray[np.float64],
+        target: NDArray[np.float64],
+    ) -> Generator[None, None, str]:
+        """Press the tip on a part it cannot pierce, measure the force, and back off."""
+        yield from self.move(
+            [placed(rotation, point, target - up(0.006), self.keyframe().yaw)], speed=0.05
+        )
+        yield from self.wait(0.3)
+        contacts = p.getContactPoints(
+            held.handle_id, self.part_id, physicsClientId=self.ctx.client_id
+        )
+        force = float(sum(c[9] for c in contacts))
+        self.measured["press_force_n"] = force
+        yield from self.move([self.keyframe().moved((0, 0, APPROACH_M))], speed=0.3)
+        raise SkillFailed(
+            f"tip does not pierce {self.part_spec.material} (pressed on {self.part_name} "
+            f"with {force:.1f} N)"
+        )
+
+    # -- grasp -----------------------------------------------------------------------------
+
+    def _grasp(self, held: HeldTool) -> Generator[None, None, str]:
+        return (yield from clamp(self, held))
+
+    # -- shared ----------------------------------------------------------------------------
+
+    def _pointing(
+        self, held: HeldTool, local_axis: NDArray[np.float64], world_dir: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """The M rotation that turns the handle's ``local_axis`` onto ``world_dir``."""
+        rotation = body_pose(self.ctx.client_id, held.handle_id)[1]
+        long_axis = rotation[:, int(np.argmax(self.handle_spec.dimensions_m))]
+        turn = rotation_between(rotation @ local_axis, world_dir, fallback_axis=long_axis)
+        return frame_for_handle(held, turn @ rotation)
+
+    def _surface_above(self, point: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Return the part's top surface straight above ``point``.
+
+        A ray is cast down from over the part; when it misses the part, ``point`` itself.
+        """
+        cid = self.ctx.client_id
+        low, high = p.getAABB(self.part_id, -1, physicsClientId=cid)
+        start = [float(point[0]), float(point[1]), high[2] + 0.002]
+        end = [float(point[0]), float(point[1]), low[2] - 0.01]
+        body, _, _, position, _ = p.rayTest(start, end, physicsClientId=cid)[0]
+        return np.asarray(position, dtype=np.float64) if body == self.part_id else point
+
+
+def _strength(held: HeldTool) -> float:
+    """The strength (N) of the held tool's join (0 without one)."""
+    return held.join.strength_n if held.join is not None else 0.0
+
+
+def _far_magnet(handle: ObjectSpec) -> tuple[float, float, float]:
+    """The handle's magnet farthest from its centre of mass (the free end of a stick)."""
+    return max(handle.magnets, key=lambda m: float(np.linalg.norm(m)))

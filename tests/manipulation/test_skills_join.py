@@ -1,0 +1,148 @@
+"""The join skill in DIRECT worlds: each attachment kind holds or fails with a reason; cancel."""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+
+import numpy as np
+import pybullet as p
+import pytest
+from skill_worlds import skill_world
+
+from manipulation.errors import ManipulationError
+from manipulation.skills import CancelToken, JoinSkill, SkillContext, UseSkill, run_skill
+from manipulation.skills.base import SkillBase
+from manipulation.skills.context import TIME_STEP_S
+from manipulation.skills.results import SkillResult
+
+
+def _gap(ctx: SkillContext) -> float:
+    """Distance (m) between the held tool's handle and part origins."""
+    held = ctx.held
+    assert held is not None and held.join is not None
+    a = p.getBasePositionAndOrientation(held.handle_id, physicsClientId=ctx.client_id)[0]
+    b = p.getBasePositionAndOrientation(held.join.part_id, physicsClientId=ctx.client_id)[0]
+    return float(np.linalg.norm(np.subtract(a, b)))
+
+
+def test_magnetic_join_holds_through_a_hammer_blow() -> None:
+    with skill_world("woodworking-hit-nail") as (_, ctx):
+        joined = run_skill(JoinSkill(ctx, "metal_square", "wood_long_endPoint"))
+        assert joined.success, joined.reason
+        assert joined.tool is ctx.held and joined.tool is not None
+        assert joined.tool.join is not None and joined.tool.join.kind == "magnetic"
+        assert joined.measured["strength_n"] == 40.0
+        assert joined.measured["magnet_gap_mm"] <= 10.0
+        before = _gap(ctx)
+        used = run_skill(UseSkill(ctx, joined.tool, "hit"))
+        assert used.success, used.reason
+        assert joined.tool.broken is None
+        assert used.measured["join_peak_load_n"] < 40.0
+        assert _gap(ctx) == pytest.approx(before, abs=0.002)
+
+
+def test_pierce_join_holds_a_foam_head_through_the_swing() -> None:
+    with skill_world("woodworking-hit-nail") as (_, ctx):
+        joined = run_skill(JoinSkill(ctx, "yellow_foam", "screwdriver_small"))
+        assert joined.success, joined.reason
+        assert joined.tool is not None and joined.tool.join is not None
+        assert joined.tool.join.kind == "pierce"
+        assert joined.measured["pierce_depth_mm"] == pytest.approx(12.0)
+        before = _gap(ctx)
+        run_skill(UseSkill(ctx, joined.tool, "hit"))
+        assert joined.tool.broken is None
+        assert _gap(ctx) == pytest.approx(before, abs=0.002)
+
+
+def test_grasp_join_holds_a_coin_through_the_twist() -> None:
+    with skill_world("woodworking-screw-slot") as (_, ctx):
+        joined = run_skill(JoinSkill(ctx, "coin", "pliers"))
+        assert joined.success, joined.reason
+        assert joined.tool is not None and joined.tool.join is not None
+        assert joined.tool.join.kind == "grasp"
+        assert joined.measured["thickness_mm"] == pytest.approx(2.0)
+        before = _gap(ctx)
+        used = run_skill(UseSkill(ctx, joined.tool, "screw"))
+        assert used.success, used.reason
+        assert joined.tool.broken is None
+        assert _gap(ctx) == pytest.approx(before, abs=0.003)
+
+
+def test_magnetic_join_needs_magnets_on_both() -> None:
+    with skill_world("woodworking-hit-nail") as (_, ctx):
+        result = run_skill(JoinSkill(ctx, "yellow_foam", "wood_long_endPoint"))
+        assert not result.success
+        assert result.reason == "no magnet on yellow_foam"
+        assert ctx.held is None  # the pair was rejected before the arm moved
+        assert result.sim_time_s == 0.0
+
+
+def test_tip_does_not_pierce_metal() -> None:
+    with skill_world("woodworking-hit-nail") as (_, ctx):
+        result = run_skill(JoinSkill(ctx, "metal_square", "screwdriver_small"))
+        assert not result.success
+        assert result.reason.startswith("tip does not pierce metal")
+        assert result.measured["press_force_n"] > 1.0  # the tip pressed on the plate
+        assert ctx.held is not None and ctx.held.join is None  # still holding the screwdriver
+
+
+def test_part_too_thick_for_the_jaws() -> None:
+    with skill_world("woodworking-screw-slot") as (_, ctx):
+        result = run_skill(JoinSkill(ctx, "tuna_can", "pliers"))
+        assert not result.success
+        assert result.reason == "part does not fit the jaws (thickness 40.0 mm > jaw 20.0 mm)"
+        assert result.measured["thickness_mm"] == pytest.approx(40.0)
+
+
+def test_join_rejects_bad_names() -> None:
+    with skill_world("woodworking-hit-nail") as (_, ctx):
+        with pytest.raises(ManipulationError, match=r"unknown object 'anvil' \(known: beans_tin"):
+            JoinSkill(ctx, "anvil", "wood_long_endPoint")
+        with pytest.raises(ManipulationError, match="both 'metal_square'"):
+            JoinSkill(ctx, "metal_square", "metal_square")
+
+
+class _Hold(SkillBase):
+    """Hold the tool still for a while (the join is checked every step)."""
+
+    def _body(self) -> Generator[None, None, SkillResult]:
+        yield from self.wait(1.0)
+        held = self.ctx.held
+        assert held is not None
+        return self._outcome(held.broken is None, held.broken or "held")
+
+
+def test_joins_come_apart_under_too_much_load() -> None:
+    with skill_world("woodworking-hit-nail") as (_, ctx):
+        joined = run_skill(JoinSkill(ctx, "metal_square", "wood_long_endPoint"))
+        assert joined.success, joined.reason
+        held = joined.tool
+        assert held is not None and held.part_id is not None
+        part = held.part_id
+        z0 = p.getBasePositionAndOrientation(part, physicsClientId=ctx.client_id)[0][2]
+        held.set_hand_force(200.0)  # a grip stronger than the magnets: the join gives way first
+        p.changeDynamics(part, -1, mass=6.0, physicsClientId=ctx.client_id)  # 59 N > 40 N
+        result: SkillResult = run_skill(_Hold(ctx))
+        assert not result.success
+        assert result.reason.startswith("came apart: magnetic join of metal_square")
+        z1 = p.getBasePositionAndOrientation(part, physicsClientId=ctx.client_id)[0][2]
+        assert z1 < z0 - 0.05  # it fell
+
+
+def test_cancel_mid_join_stops_the_arm_smoothly() -> None:
+    with skill_world("woodworking-hit-nail") as (_, ctx):
+        speeds: list[np.ndarray] = []
+        result = run_skill(
+            JoinSkill(ctx, "metal_square", "wood_long_endPoint"),
+            CancelToken(after_sim_s=0.5),
+            on_step=lambda _: speeds.append(ctx.arm.joint_velocities()),
+        )
+        assert result.cancelled and not result.success
+        assert result.reason == "cancelled while approaching wood_long_endPoint"
+        velocities = np.array(speeds)
+        cancel_step = round(0.5 / TIME_STEP_S)
+        assert np.abs(velocities[cancel_step]).max() > 0.5  # it was moving fast
+        assert np.abs(velocities[-1]).max() < 0.02  # and came to rest
+        accelerations = np.abs(np.diff(velocities[cancel_step:], axis=0)) / TIME_STEP_S
+        assert np.all(accelerations.max(axis=0) <= 1.05 * ctx.arm.acceleration_limits)
+        assert result.sim_time_s < 0.5 + 0.6  # the ruckig stop is short

@@ -1,0 +1,59 @@
+"""The scan skill: the spectrometer in the hand reads 331 values over an object, or says why not."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from skill_worlds import skill_world
+
+from manipulation.errors import ManipulationError
+from manipulation.skills import ScanSkill, run_skill
+from manipulation.skills.scan import SCAN_STANDOFF_M
+from worlds.spectrometer import WAVELENGTHS_NM
+
+
+def test_scan_over_the_object_reads_its_spectrum() -> None:
+    with skill_world("cooking-flip-eggs", spectrometer=True) as (_, ctx):
+        result = run_skill(ScanSkill(ctx, "metal_square"))
+        assert result.success, result.reason
+        reading = result.spectrum
+        assert reading is not None
+        assert reading.values.shape == (331,)
+        np.testing.assert_array_equal(reading.wavelengths_nm, WAVELENGTHS_NM)
+        assert reading.wavelengths_nm[0] == 740.0 and reading.wavelengths_nm[-1] == 1070.0
+        assert result.measured["sensor_distance_m"] == pytest.approx(SCAN_STANDOFF_M, abs=0.01)
+        assert result.reason.startswith("scanned metal_square")
+        assert 0.2 < result.sim_time_s < 3.0
+
+
+def test_scan_beside_the_object_fails_with_a_reason() -> None:
+    with skill_world("cooking-flip-eggs", spectrometer=True) as (_, ctx):
+        result = run_skill(ScanSkill(ctx, "metal_square", offset_m=(0.0, -0.12)))
+        assert not result.success
+        assert result.spectrum is None
+        assert result.reason == "spectrometer not over metal_square (it sees the table)"
+
+
+def test_scan_polls_one_step_at_a_time() -> None:
+    with skill_world("cooking-flip-eggs", spectrometer=True) as (_, ctx):
+        skill = ScanSkill(ctx, "yellow_foam")
+        skill.start()
+        steps = 0
+        while not skill.step(1):
+            steps += 1
+            assert skill.result is None
+        assert skill.result is not None and skill.result.success
+        assert skill.sim_time_s == pytest.approx(steps * ctx.executor.sim_dt)  # one per step
+
+
+def test_scan_needs_a_spectrometer_and_a_known_object() -> None:
+    with (
+        skill_world("cooking-flip-eggs") as (_, ctx),
+        pytest.raises(ManipulationError, match="no spectrometer"),
+    ):
+        ScanSkill(ctx, "metal_square")
+    with (
+        skill_world("cooking-flip-eggs", spectrometer=True) as (_, ctx),
+        pytest.raises(ManipulationError, match=r"unknown object 'anvil'"),
+    ):
+        ScanSkill(ctx, "anvil")
