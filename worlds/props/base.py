@@ -111,8 +111,9 @@ def _check_number(name: str, value: object, annotation: object, params: PropPara
 class Prop(ABC):
     """A task prop in a PyBullet client whose success is read from the physics state.
 
-    Subclasses build their bodies in ``__init__`` and implement ``measure``, ``_passes``,
-    ``threshold`` and ``target_position``. ``check`` never reads a flag: it calls ``measure``.
+    Subclasses build their bodies in ``_build`` (called once by ``__init__`` after ``params``
+    is checked) and implement ``measure``, ``_passes``, ``threshold`` and ``target_position``.
+    ``check`` never reads a flag: it calls ``measure``.
 
     Attributes:
         kind: the registry name, e.g. ``"nail"``.
@@ -124,6 +125,7 @@ class Prop(ABC):
 
     kind: ClassVar[str]
     params_type: ClassVar[type[PropParams]]
+    params: PropParams
 
     def __init__(
         self,
@@ -132,7 +134,7 @@ class Prop(ABC):
         params: PropParams | None = None,
         rng: np.random.Generator | None = None,
     ) -> None:
-        """Record the client and pose; subclasses check ``params`` and draw from ``rng``.
+        """Record the client and pose, check ``params`` and build the bodies.
 
         Args:
             client_id: the PyBullet physics client.
@@ -143,6 +145,12 @@ class Prop(ABC):
         self.client_id = client_id
         self.pose = pose
         self.body_ids: list[int] = []
+        self.params = params_or_default(self.kind, params, self.params_type)
+        self._build(rng)
+
+    @abstractmethod
+    def _build(self, rng: np.random.Generator | None) -> None:
+        """Create the prop's bodies from ``self.params`` and add them to ``body_ids``."""
 
     @abstractmethod
     def measure(self) -> dict[str, float]:

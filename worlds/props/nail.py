@@ -9,8 +9,7 @@ import numpy as np
 import pybullet as p
 
 from worlds.errors import ScenarioError
-from worlds.pose import Pose
-from worlds.props.base import Prop, PropParams, params_or_default
+from worlds.props.base import Prop, PropParams
 from worlds.props.shapes import JointedLink, box, create_jointed_body, cylinder, resist_joint
 
 _WOOD = (0.72, 0.53, 0.32, 1.0)
@@ -91,19 +90,14 @@ class NailProp(Prop):
     kind = "nail"
     params_type = NailParams
 
-    def __init__(
-        self,
-        client_id: int,
-        pose: Pose,
-        params: PropParams | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> None:
-        super().__init__(client_id, pose, params, rng)
-        self.params = params_or_default(self.kind, params, NailParams)
-        self.body_id = self._build()
+    params: NailParams
+
+    def _build(self, rng: np.random.Generator | None) -> None:
+        """Create the prop's bodies (see the class docstring)."""
+        self.body_id = self._make_body()
         self.body_ids.append(self.body_id)
 
-    def _build(self) -> int:
+    def _make_body(self) -> int:
         """Create the block and nail multibody and set the joint limit and resistance."""
         prm = self.params
         half = prm.block_height_m / 2

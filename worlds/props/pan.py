@@ -10,7 +10,7 @@ import numpy as np
 
 from worlds.errors import ScenarioError
 from worlds.pose import Pose
-from worlds.props.base import Prop, PropParams, params_or_default
+from worlds.props.base import Prop, PropParams
 from worlds.props.shapes import (
     Part,
     body_pose,
@@ -95,15 +95,11 @@ class PanProp(Prop):
     kind = "pan"
     params_type = PanParams
 
-    def __init__(
-        self,
-        client_id: int,
-        pose: Pose,
-        params: PropParams | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> None:
-        super().__init__(client_id, pose, params, rng)
-        self.params = params_or_default(self.kind, params, PanParams)
+    params: PanParams
+
+    def _build(self, rng: np.random.Generator | None) -> None:
+        """Create the prop's bodies (see the class docstring)."""
+        client_id, pose = self.client_id, self.pose
         prm = self.params
         self.pan_id = create_body(client_id, self._pan_parts(), pose, 0.0, _IRON, friction=0.5)
         disc_z = prm.base_thickness_m + prm.pancake_thickness_m / 2

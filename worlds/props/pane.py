@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from worlds.errors import ScenarioError
 from worlds.pose import Pose
-from worlds.props.base import Prop, PropParams, params_or_default, seeded_rng
+from worlds.props.base import Prop, PropParams, seeded_rng
 from worlds.props.shapes import (
     body_pose,
     body_positions,
@@ -101,15 +101,11 @@ class PaneProp(Prop):
     kind = "pane"
     params_type = PaneParams
 
-    def __init__(
-        self,
-        client_id: int,
-        pose: Pose,
-        params: PropParams | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> None:
-        super().__init__(client_id, pose, params, rng)
-        self.params = params_or_default(self.kind, params, PaneParams)
+    params: PaneParams
+
+    def _build(self, rng: np.random.Generator | None) -> None:
+        """Create the prop's bodies (see the class docstring)."""
+        client_id, pose = self.client_id, self.pose
         prm = self.params
         tilt = math.radians(prm.tilt_deg)
         half = (prm.pane_length_m / 2, prm.pane_width_m / 2, prm.pane_thickness_m / 2)

@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from worlds.errors import ScenarioError
 from worlds.pose import Pose
-from worlds.props.base import Prop, PropParams, params_or_default, seeded_rng
+from worlds.props.base import Prop, PropParams, seeded_rng
 from worlds.props.shapes import (
     Part,
     body_pose,
@@ -126,15 +126,11 @@ class PotProp(Prop):
     kind = "pot"
     params_type = PotParams
 
-    def __init__(
-        self,
-        client_id: int,
-        pose: Pose,
-        params: PropParams | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> None:
-        super().__init__(client_id, pose, params, rng)
-        self.params = params_or_default(self.kind, params, PotParams)
+    params: PotParams
+
+    def _build(self, rng: np.random.Generator | None) -> None:
+        """Create the prop's bodies (see the class docstring)."""
+        client_id, pose = self.client_id, self.pose
         prm = self.params
         pot_parts = open_box_parts(prm.pot_inner_m / 2, prm.pot_height_m, prm.wall_m)
         bowl_parts = open_box_parts(prm.bowl_inner_m / 2, prm.bowl_height_m, prm.wall_m)

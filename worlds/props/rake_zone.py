@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 
 from worlds.errors import ScenarioError
 from worlds.pose import Pose
-from worlds.props.base import Prop, PropParams, params_or_default, seeded_rng
+from worlds.props.base import Prop, PropParams, seeded_rng
 from worlds.props.shapes import (
     body_positions,
     box,
@@ -90,15 +90,11 @@ class RakeZoneProp(Prop):
     kind = "rake_zone"
     params_type = RakeZoneParams
 
-    def __init__(
-        self,
-        client_id: int,
-        pose: Pose,
-        params: PropParams | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> None:
-        super().__init__(client_id, pose, params, rng)
-        self.params = params_or_default(self.kind, params, RakeZoneParams)
+    params: RakeZoneParams
+
+    def _build(self, rng: np.random.Generator | None) -> None:
+        """Create the prop's bodies (see the class docstring)."""
+        client_id, pose = self.client_id, self.pose
         prm = self.params
         self.zone_pose = compose(pose, Pose((-prm.zone_offset_m, 0.0, 0.0)))
         zone_half = (prm.zone_length_m / 2, prm.zone_width_m / 2, _ZONE_THICKNESS_M / 2)

@@ -10,8 +10,7 @@ import numpy as np
 import pybullet as p
 
 from worlds.errors import ScenarioError
-from worlds.pose import Pose
-from worlds.props.base import Prop, PropParams, params_or_default
+from worlds.props.base import Prop, PropParams
 from worlds.props.shapes import JointedLink, box, create_jointed_body, cylinder, resist_joint
 
 _WOOD = (0.72, 0.53, 0.32, 1.0)
@@ -77,19 +76,14 @@ class ScrewProp(Prop):
     kind = "screw"
     params_type = ScrewParams
 
-    def __init__(
-        self,
-        client_id: int,
-        pose: Pose,
-        params: PropParams | None = None,
-        rng: np.random.Generator | None = None,
-    ) -> None:
-        super().__init__(client_id, pose, params, rng)
-        self.params = params_or_default(self.kind, params, ScrewParams)
-        self.body_id = self._build()
+    params: ScrewParams
+
+    def _build(self, rng: np.random.Generator | None) -> None:
+        """Create the prop's bodies (see the class docstring)."""
+        self.body_id = self._make_body()
         self.body_ids.append(self.body_id)
 
-    def _build(self) -> int:
+    def _make_body(self) -> int:
         """Create the block and screw-head multibody and set its friction torque."""
         prm = self.params
         half = prm.block_height_m / 2
