@@ -161,7 +161,11 @@ def _bench_sim_parser(sub: argparse._SubParsersAction) -> None:
         "--models", default=None, metavar="DIR", help="trained models (default perception/models)"
     )
     sim.add_argument(
-        "--backend", default="local", choices=("local", "ray"), help="local process pool (default)"
+        "--backend",
+        default="local",
+        choices=("local", "ray"),
+        help="local process pool (default), or ray: Ray tasks on the cluster at RAY_ADDRESS, "
+        "else on a local Ray with --jobs CPUs",
     )
     sim.add_argument("--out", required=True, metavar="FILE.json", help="results file (resumed)")
 

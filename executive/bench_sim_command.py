@@ -1,4 +1,7 @@
-"""``toolsmith bench sim``: every suite scene under every config, over a process pool, resumable.
+"""``toolsmith bench sim``: every suite scene under every config, in parallel, resumable.
+
+The cases run over a local spawn process pool (``--backend local``) or as Ray tasks
+(``--backend ray``: the cluster at ``RAY_ADDRESS``, else a local Ray with ``--jobs`` CPUs).
 
 The results file is written (atomically) after every finished case with ``complete: false``
 until all cases are in; a rerun with the same ``--out`` skips the (scene, config) pairs it
@@ -25,7 +28,7 @@ from executive.errors import ExecutiveError
 from executive.json_files import write_json_atomic
 
 BACKENDS = ("local", "ray")
-"""Accepted ``--backend`` values; only ``local`` runs for now."""
+"""Accepted ``--backend`` values: ``local`` (a process pool, the default) or ``ray`` (Ray tasks)."""
 
 
 def bench_sim_command(args: argparse.Namespace) -> int:
@@ -42,10 +45,8 @@ def bench_sim_command(args: argparse.Namespace) -> int:
     from executive.live_scores import load_components
     from executive.perception_commands import DEFAULT_MODELS
 
-    if args.backend != "local":
-        raise ExecutiveError(
-            f"--backend {args.backend}: the Ray backend is not available yet; use --backend local"
-        )
+    if args.backend not in BACKENDS:
+        raise ExecutiveError(f"unknown --backend {args.backend!r} (known: {', '.join(BACKENDS)})")
     if args.jobs < 1:
         raise ExecutiveError(f"--jobs must be >= 1, got {args.jobs}")
     if args.budget is not None and args.budget < 1:
@@ -64,7 +65,8 @@ def bench_sim_command(args: argparse.Namespace) -> int:
     records = list(done.values())
     started = time.perf_counter()
     with CaseProgress(err, len(configs) * len(listing.scenes), len(done)) as advance:
-        for record in _run_all(todo, models, args.budget, args.jobs, not args.no_escalate):
+        cases = _run_all(todo, models, args.budget, args.jobs, not args.no_escalate, args.backend)
+        for record in cases:
             records.append(record)
             advance(f"{record['case']} {record['config']}")
             write_json_atomic(out, _results(header, records, configs, listing, False))
@@ -125,8 +127,14 @@ def _run_all(
     budget: int | None,
     jobs: int,
     escalate: bool = True,
+    backend: str = "local",
 ) -> Iterator[dict[str, Any]]:
-    """Yield each case's record as it finishes (in this process with one job)."""
+    """Yield each case's record as it finishes (locally: in this process with one job)."""
+    if backend == "ray":
+        from executive.ray_backend import run_all_ray
+
+        yield from run_all_ray(todo, models, budget, jobs, escalate)
+        return
     if jobs <= 1 or len(todo) <= 1:
         for scene, config in todo:
             yield run_case(scene, config, models, budget, escalate)

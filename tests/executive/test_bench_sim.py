@@ -119,7 +119,6 @@ def test_bench_sim_records_resume_and_jobs_agree(
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (["--backend", "ray"], "the Ray backend is not available yet"),
         (["--jobs", "0"], "--jobs must be >= 1, got 0"),
         (["--budget", "0"], "--budget must be >= 1, got 0"),
         (["--config", "fs+h,nope"], "unknown config 'nope' (known: fs+h, h, fs"),
