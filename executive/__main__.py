@@ -428,7 +428,7 @@ def _run_parsers(commands: argparse._SubParsersAction) -> None:
 
 
 def _suite_parser(commands: argparse._SubParsersAction) -> None:
-    """Add ``toolsmith suite build``."""
+    """Add ``toolsmith suite build`` and ``toolsmith suite faults``."""
     suite = commands.add_parser(
         "suite", help="generate physics-verified scenario suites", description="Scenario suites."
     )
@@ -453,6 +453,24 @@ def _suite_parser(commands: argparse._SubParsersAction) -> None:
     build.add_argument("--max-attempts", type=int, default=8, metavar="N",
                        help="draws per scene before giving it up")  # fmt: skip
     build.add_argument("--out", required=True, metavar="DIR", help="folder to write")
+    faults = sub.add_parser(
+        "faults",
+        help="derive a failure-injection suite whose sensors lie about the designated pair",
+        description="Copy every accepted scene of a `toolsmith suite build` folder with sensor "
+        "faults that make its designated pair rejected while the sensors are trusted: a "
+        "magnetic pair's handle gets its magnets undeclared, any other pair's action part a "
+        "lying spectrum of a material its tool cannot use. Each fault is checked by "
+        "perceiving and scoring the faulted scene (no join or use): the pair's trusted score "
+        "must be -inf and its trust = false score finite, else the next fault is tried. The "
+        "physics verification is the source scene's. Exit code 0 when every scene was "
+        "accepted, 1 when some was not, 2 on bad input.",
+        epilog="example: toolsmith suite faults --from suites/paper-sim --out suites/faults-sim",
+    )
+    faults.add_argument("--from", dest="source", required=True, metavar="DIR",
+                        help="a built suite folder (manifest.json)")  # fmt: skip
+    faults.add_argument("--out", required=True, metavar="DIR", help="folder to write")
+    faults.add_argument("--models", default=None, metavar="DIR",
+                        help="trained perception models (default perception/models)")  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -76,6 +76,10 @@ def run_command(args: argparse.Namespace) -> int:
             from executive.suite_command import suite_build_command
 
             return suite_build_command(args)
+        if args.command == "suite" and args.suite_command == "faults":
+            from executive.suite_faults_command import suite_faults_command
+
+            return suite_faults_command(args)
         if args.command in PERCEPTION_COMMANDS:
             from executive import perception_commands
 

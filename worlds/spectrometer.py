@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from worlds.errors import ScenarioError
 from worlds.materials import MATERIALS
+from worlds.scenario import SensorFaults
 from worlds.scio import SCIO_WAVELENGTHS_NM, ScanLibrary, load_scio_scans
 from worlds.spectral_models import PARAMETRIC_MODELS
 from worlds.spectral_noise import SpectrumCorrupter, default_corrupter
@@ -29,6 +30,7 @@ __all__ = [
     "DEFAULT_SCANS_PATH",
     "SCAN_MATERIALS",
     "WAVELENGTHS_NM",
+    "LyingSpectrometer",
     "Spectrometer",
     "SpectrumReading",
     "SpectrumSensor",
@@ -211,3 +213,28 @@ class Spectrometer:
         if material not in MATERIALS or material not in PARAMETRIC_MODELS:
             valid = ", ".join(sorted(PARAMETRIC_MODELS))
             raise ScenarioError(f"spectrometer: unknown material {material!r} (valid: {valid})")
+
+
+class LyingSpectrometer:
+    """A spectrometer that reads some objects as another material (failure injection).
+
+    Reading object X of true material M returns ``inner``'s reading of X as the material
+    ``faults.sensed_material(X, M)``, so a lied-about object gets a genuine spectrum of the lie,
+    with the inner sensor's noise.
+
+    Args:
+        inner: The sensor that produces the readings.
+        faults: Which objects read as which material.
+    """
+
+    def __init__(self, inner: SpectrumSensor, faults: SensorFaults) -> None:
+        self.inner = inner
+        self.faults = faults
+
+    def read(self, material: str, object_name: str) -> SpectrumReading:
+        """Return one reading of ``object_name`` as the material the faults say it reads as.
+
+        Raises:
+            ScenarioError: On an unknown material (from the inner sensor).
+        """
+        return self.inner.read(self.faults.sensed_material(object_name, material), object_name)

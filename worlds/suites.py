@@ -266,7 +266,7 @@ def scenario_json(scenario: Scenario) -> dict[str, object]:
     """Return a scenario as the JSON document :func:`worlds.scenario.load_scenario` reads.
 
     Objects resting on the table are written by x, y and yaw (deg); props by x, y, yaw and
-    their parameters.
+    their parameters; the sensor ``faults`` only when there are some.
     """
     document: dict[str, object] = {
         "name": scenario.name,
@@ -284,6 +284,8 @@ def scenario_json(scenario: Scenario) -> dict[str, object]:
             "action_part": scenario.truth.action_part,
             "handle": scenario.truth.handle,
         }
+    if scenario.faults:
+        document["faults"] = scenario.faults.to_json()
     return document
 
 

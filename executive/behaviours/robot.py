@@ -33,7 +33,7 @@ from manipulation.skills.results import Skill
 from manipulation.skills.use import TASK_PROPS
 from worlds.camera import CameraFrame
 from worlds.object_spec import GraspTool
-from worlds.spectrometer import Spectrometer
+from worlds.spectrometer import LyingSpectrometer, Spectrometer, SpectrumSensor
 from worlds.world import World
 
 if TYPE_CHECKING:
@@ -107,8 +107,16 @@ class SimRobot:
         return frozenset(a for a, kind in TASK_PROPS.items() if kind in kinds)
 
     def magnets(self) -> dict[str, int]:
-        """Declared magnets per object (from the catalogue specs; not sensed)."""
-        return {name: len(spec.magnets) for name, spec in self.ctx.specs.items()}
+        """Declared magnets per object (from the catalogue specs; not sensed).
+
+        An object among the scenario's ``faults.undeclared_magnets`` is declared with none,
+        although its magnets are still in the world and still attach.
+        """
+        hidden = set(self.world.scenario.faults.undeclared_magnets)
+        return {
+            name: 0 if name in hidden else len(spec.magnets)
+            for name, spec in self.ctx.specs.items()
+        }
 
     def jaws(self) -> GraspTool | None:
         """The jaws of the first pliers or tongs on the table, if any."""
@@ -130,7 +138,8 @@ def build_services(
     """Return the services of a run in ``world``: robot, task, perception, world facts.
 
     The skills and the spectrometer are seeded with the world's seed; the default segmenter is
-    perception's :func:`~perception.segmentation.segment_scene`.
+    perception's :func:`~perception.segmentation.segment_scene`. When the scenario has
+    ``faults``, the spectrometer lies about the objects they name.
 
     Raises:
         ScenarioError: The scenario has no PDDL problem to start from.
@@ -138,8 +147,12 @@ def build_services(
     """
     from perception.segmentation import declared_objects, segment_scene
 
+    faults = world.scenario.faults
+    spectrometer: SpectrumSensor = Spectrometer(seed=world.seed)
+    if faults:
+        spectrometer = LyingSpectrometer(spectrometer, faults)
     ctx = SkillContext.from_world(
-        world, spectrometer=Spectrometer(seed=world.seed), config=SkillConfig(seed=world.seed)
+        world, spectrometer=spectrometer, config=SkillConfig(seed=world.seed)
     )
     robot = SimRobot(world, ctx)
     grounded = ground_scenario(world.scenario)
