@@ -204,6 +204,13 @@ def _world_parsers(commands: argparse._SubParsersAction) -> None:
     attempt.add_argument(
         "--seed", type=int, default=None, metavar="N", help="world seed (default the scenario's)"
     )
+    attempt.add_argument(
+        "--use",
+        metavar="ACTION",
+        default=None,
+        help="tool-use action to build and use the tool for; needed when the scenario's task "
+        "allows two (fasten: hit or screw, cook: flip or scoop, clean: rake or squeegee)",
+    )
 
 
 def _perception_parsers(commands: argparse._SubParsersAction) -> None:

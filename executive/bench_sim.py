@@ -157,7 +157,8 @@ def run_case(
     Returns:
         ``bench real``'s case fields (tool, domain, case, config, success, trusted_success,
         failed_attempts, status, nodes_expanded, plan_length, search_seconds, attempts) plus
-        seed, truth, wall_s, sim_s, phases_wall_s and tool_built.
+        seed, truth, wall_s, sim_s, phases_wall_s, tool_built, first_tool (the tool the first
+        attempt built) and task (the scenario's task: its tool, or an adaptability task).
     """
     from executive.runner import run_scenario
     from worlds.scenario import load_scenario
@@ -171,7 +172,8 @@ def run_case(
         trace=collector,
         handle_interrupts=False,
     )
-    return case_record(scene, config_name, scenario.domain, result, collector.plans)
+    return case_record(scene, config_name, scenario.domain, result, collector.plans,
+                       scenario.task.tool)  # fmt: skip
 
 
 def case_record(
@@ -180,8 +182,13 @@ def case_record(
     domain: str,
     result: RunResult,
     plans: list[dict[str, Any]],
+    task: str | None = None,
 ) -> dict[str, Any]:
-    """Turn a run's result and its ``plan`` events into the case record."""
+    """Turn a run's result and its ``plan`` events into the case record.
+
+    ``task`` is the scenario's task (default the scene's tool).
+    """
+    task = task or scene.tool
     searched = {int(p["n"]): p for p in plans if p.get("status") != "edited"}
     attempts = [
         {
@@ -218,6 +225,8 @@ def case_record(
         "sim_s": round(result.sim_s, 4),
         "phases_wall_s": {k: round(v, 3) for k, v in sorted(result.phases.items())},
         "tool_built": built[-1].tool if built else None,
+        "first_tool": result.attempts[0].tool if result.attempts else None,
+        "task": task,
         "attempts": attempts,
     }
 

@@ -4,8 +4,8 @@ A plan from the FGS planner is a sequence of grounded operators. Two kinds run p
 
 - ``join-<tool> ?x ?y`` -> :class:`manipulation.skills.JoinSkill` (action part ``x``, handle
   ``y``, real names through the scenario's binding);
-- the scenario's tool-use action (``flip``, ``hit``, ...) -> :class:`manipulation.skills.UseSkill`,
-  judged by the task prop's physical check.
+- the scenario's tool-use action (``flip``, ``hit``, ...; either of two for an adaptability task)
+  -> :class:`manipulation.skills.UseSkill`, judged by the task prop's physical check.
 
 Every other operator (grab, pour, fry, ... in richer domains) is symbolic: the executive checks
 its preconditions against the believed state and applies its effects. :data:`STEP_KINDS` is the
@@ -14,7 +14,7 @@ registry of the kinds.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 
 from planner.planning import Plan
@@ -60,21 +60,28 @@ class PlanStep:
             raise ValueError(f"{self.label}: a join step needs a tool, an action part and a handle")
 
 
-def step_kind(op: Operator, use_action: str) -> str:
-    """Return how ``op`` runs when the scenario's tool-use action is ``use_action``."""
+UseActions = str | Collection[str]
+"""The scenario's tool-use action, or the actions of an adaptability task."""
+
+
+def step_kind(op: Operator, use_actions: UseActions) -> str:
+    """Return how ``op`` runs when the scenario's tool-use actions are ``use_actions``."""
     if op.name.startswith(JOIN_PREFIX):
         return JOIN
-    if op.name == use_action:
+    uses = (use_actions,) if isinstance(use_actions, str) else use_actions
+    if op.name in uses:
         return USE
     return SYMBOLIC
 
 
-def map_step(task: Task, index: int, binding: Mapping[str, str], use_action: str) -> PlanStep:
+def map_step(
+    task: Task, index: int, binding: Mapping[str, str], use_actions: UseActions
+) -> PlanStep:
     """Return the step that runs operator ``index`` of ``task``."""
     op = task.operators[index]
     names = [binding.get(a, a) for a in op.args]
     label = "(" + " ".join((op.name, *names)) + ")"
-    kind = step_kind(op, use_action)
+    kind = step_kind(op, use_actions)
     if kind == JOIN:
         return PlanStep(index, kind, label, op.name[len(JOIN_PREFIX) :], names[0], names[1])
     if kind == USE:
@@ -83,7 +90,7 @@ def map_step(task: Task, index: int, binding: Mapping[str, str], use_action: str
 
 
 def map_plan(
-    plan: Plan, task: Task, binding: Mapping[str, str], use_action: str
+    plan: Plan, task: Task, binding: Mapping[str, str], use_actions: UseActions
 ) -> tuple[PlanStep, ...]:
     """Return the steps of ``plan`` in order.
 
@@ -91,9 +98,10 @@ def map_plan(
         plan: A plan for ``task``.
         task: The grounded task.
         binding: Part symbol -> real object name.
-        use_action: The scenario's tool-use action (the one its prop checks).
+        use_actions: The scenario's tool-use action (the one its prop checks), or the actions
+            of an adaptability task.
     """
-    return tuple(map_step(task, i, binding, use_action) for i in plan.indices)
+    return tuple(map_step(task, i, binding, use_actions) for i in plan.indices)
 
 
 def construction_index(task: Task, tool: str, part_symbol: str, handle_symbol: str) -> int | None:

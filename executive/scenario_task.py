@@ -5,7 +5,9 @@ built in code or read from another file (a test's small table, say) has none; it
 then written from the built-in problem of the same domain and tool with the scenario's parts
 ``obj0 .. obj<n-1>`` declared instead (``worlds/data/pddl/README.md``: "a problem of the same
 shape with the parts it perceives"). The part symbols stand for the scenario's objects in file
-order (:func:`worlds.scenario.part_binding`).
+order (:func:`worlds.scenario.part_binding`). An adaptability task (``fasten``, ``cook``,
+``clean``: either of two tools) has no built-in scenario; its template is
+``worlds/data/pddl/<domain>/adapt-<task>.pddl``.
 """
 
 from __future__ import annotations
@@ -34,9 +36,11 @@ class ScenarioTask:
     Attributes:
         task: The grounded STRIPS task.
         binding: Part symbol (``obj3``) -> the scenario's object name.
-        tool: The scenario's tool-use action (``flip``, ``hit``, ...).
+        tool: The scenario's tool-use action (``flip``, ``hit``, ...), or its adaptability
+            task (``fasten``, ...).
         domain_file: The PDDL domain it was parsed from.
         problem_text: The PDDL problem it was parsed from (written, for custom scenarios).
+        uses: The tool-use actions that achieve the task (``(tool,)``, or an adapt task's two).
     """
 
     task: Task
@@ -44,6 +48,12 @@ class ScenarioTask:
     tool: str
     domain_file: Path
     problem_text: str
+    uses: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        """Default ``uses`` to the one tool."""
+        if not self.uses:
+            object.__setattr__(self, "uses", (self.tool,))
 
     def symbol_of(self, name: str) -> str | None:
         """Return the part symbol bound to object ``name``, or None when it has none."""
@@ -81,7 +91,9 @@ def problem_text(scenario: Scenario) -> str:
 
 
 def _template(scenario: Scenario) -> Path:
-    """Return the built-in problem of a scenario with the same domain and tool."""
+    """Return the built-in problem of a scenario with the same domain and tool (or task)."""
+    if scenario.task.adaptive:
+        return PDDL_DIR / scenario.domain / f"adapt-{scenario.task.tool}.pddl"
     for name, path in builtin_scenarios().items():
         builtin = load_scenario(path)
         if builtin.domain == scenario.domain and builtin.task.tool == scenario.task.tool:
@@ -113,4 +125,4 @@ def ground_scenario(scenario: Scenario) -> ScenarioTask:
             problem_file.write_text(text, encoding="utf-8")
             task = ground(domain, parse_problem(problem_file, domain))
     binding = MappingProxyType(part_binding(scenario))
-    return ScenarioTask(task, binding, scenario.task.tool, domain_file, text)
+    return ScenarioTask(task, binding, scenario.task.tool, domain_file, text, scenario.task.uses)

@@ -4,8 +4,11 @@ A drawn scene (:func:`worlds.suites.generate_scene`) is verified by running, eac
 DIRECT world, the join and (when the join holds) the use of its designated pair and of every
 other ordered pair the static rules let attach (:func:`worlds.suites.attachable_pairs`). The
 scene is accepted when exactly one pair succeeds, the designated one; otherwise the builder
-redraws it (a bounded number of seeded attempts). Pairs run over a process pool; the pool's
-workers read the scene from its JSON file, so nothing unpicklable crosses processes.
+redraws it (a bounded number of seeded attempts). For an adaptability scene (a task either of
+two tools achieves) every attachable pair is also tried as the other tool, and the scene is kept
+only when the designated pair, as the designated tool, is the one construction that works. Pairs
+run over a process pool; the pool's workers read the scene from its JSON file, so nothing
+unpicklable crosses processes.
 """
 
 from __future__ import annotations
@@ -24,7 +27,14 @@ from typing import Any
 from executive.json_files import write_json_atomic
 from worlds.catalogue import load_catalogue
 from worlds.scenario import Construction, Scenario, load_scenario
-from worlds.suites import SuiteSpec, attachable_pairs, generate_scene, scenario_json, scene_name
+from worlds.suites import (
+    SuiteSpec,
+    attachable_pairs,
+    designated_tool,
+    generate_scene,
+    scenario_json,
+    scene_name,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -41,6 +51,7 @@ class PairOutcome:
         handle: The part the arm holds.
         kind: The attachment kind the handle makes (pierce, grasp, magnetic).
         outcome: One of :data:`OUTCOMES`.
+        tool: The tool-use action the pair was built and used for.
         join_reason: The join's reason.
         use_reason: The use's reason, or None when the join failed.
         measured: The join's and the use's measurements (``join.strength_n``,
@@ -53,6 +64,7 @@ class PairOutcome:
     handle: str
     kind: str
     outcome: str
+    tool: str
     join_reason: str
     use_reason: str | None
     measured: dict[str, float] = field(default_factory=dict)
@@ -70,14 +82,15 @@ class PairOutcome:
 
     @property
     def construction(self) -> Construction:
-        """The pair as a construction."""
-        return Construction(self.action_part, self.handle)
+        """The pair as a construction for its tool."""
+        return Construction(self.action_part, self.handle, self.tool)
 
     def to_json(self, designated: bool) -> dict[str, Any]:
         """Return the record written to the verification file."""
         return {
             "action_part": self.action_part,
             "handle": self.handle,
+            "tool": self.tool,
             "designated": designated,
             "kind": self.kind,
             "outcome": self.outcome,
@@ -95,7 +108,7 @@ class SceneVerification:
 
     Attributes:
         scenario: The scene's name.
-        designated: The designated pair.
+        designated: The designated pair, with its tool.
         pairs: The outcome of every pair tried, designated first, then in
             :func:`attachable_pairs` order.
         accepted: Whether exactly the designated pair succeeded (and every pair was tried).
@@ -117,6 +130,7 @@ class SceneVerification:
             "designated": {
                 "action_part": self.designated.action_part,
                 "handle": self.designated.handle,
+                "tool": self.designated.tool,
             },
             "accepted": self.accepted,
             "reason": self.reason,
@@ -125,13 +139,16 @@ class SceneVerification:
         }
 
 
-def verify_pair(scenario_file: str, action_part: str, handle: str) -> PairOutcome:
+def verify_pair(
+    scenario_file: str, action_part: str, handle: str, tool: str | None = None
+) -> PairOutcome:
     """Join ``action_part`` to ``handle`` in a fresh DIRECT world and use it when it holds.
 
     Args:
         scenario_file: The scene's scenario JSON (a path, so that pool workers can read it).
         action_part: The action part's name.
         handle: The handle's name.
+        tool: The tool-use action to build and use it for; default the scenario's task.
 
     Returns:
         The pair's outcome with the join's and the use's measurements.
@@ -145,9 +162,10 @@ def verify_pair(scenario_file: str, action_part: str, handle: str) -> PairOutcom
 
     started = time.perf_counter()
     scenario = load_scenario(Path(scenario_file))
+    tool = tool or scenario.task.tool
     with World.create(scenario) as world:
         ctx = SkillContext.from_world(world)
-        use = UseSkill(ctx, None, scenario.task.tool)
+        use = UseSkill(ctx, None, tool)
         joined = run_skill(JoinSkill(ctx, action_part, handle))
         measured = {f"join.{k}": v for k, v in joined.measured.items()}
         used = run_skill(use) if joined.success else None
@@ -163,6 +181,7 @@ def verify_pair(scenario_file: str, action_part: str, handle: str) -> PairOutcom
         handle,
         kind,
         outcome,
+        tool,
         joined.reason,
         used.reason if used is not None else None,
         measured,
@@ -184,8 +203,9 @@ def verify_scene(
     """Verify a scene written to ``scenario_file``: the designated pair first, then the others.
 
     The designated pair runs alone; when it fails the scene is rejected at once. The other
-    attachable pairs then run over ``pool`` (in this process when None); the first of them that
-    succeeds rejects the scene and the pairs not yet started are cancelled.
+    attachable pairs then run over ``pool`` (in this process when None), as every tool the task
+    allows; the first of them that succeeds rejects the scene and the pairs not yet started are
+    cancelled.
 
     Args:
         scenario: The scene, with ``truth`` its designated pair.
@@ -202,8 +222,9 @@ def verify_scene(
     if scenario.truth is None:
         raise ValueError(f"{scenario.name}: no designated pair (truth)")
     started = time.perf_counter()
-    designated = scenario.truth
-    first = verify_pair(str(scenario_file), designated.action_part, designated.handle)
+    truth = scenario.truth
+    designated = Construction(truth.action_part, truth.handle, truth.tool or scenario.task.tool)
+    first = verify_pair(str(scenario_file), truth.action_part, truth.handle, designated.tool)
     outcomes = [first]
     if on_pair is not None:
         on_pair(first)
@@ -211,13 +232,17 @@ def verify_scene(
         reason = f"designated pair {first.outcome}: {first.use_reason or first.join_reason}"
         return SceneVerification(scenario.name, designated, (first,), False, reason,
                                  time.perf_counter() - started)  # fmt: skip
-    others = [c for c in attachable_pairs(scenario.object_names, load_catalogue())
-              if c != designated]  # fmt: skip
+    pairs = attachable_pairs(scenario.object_names, load_catalogue())
+    others = [Construction(c.action_part, c.handle, tool) for tool in scenario.task.uses
+              for c in pairs]  # fmt: skip
+    others = [c for c in others if c != designated]
     outcomes.extend(_run_others(scenario_file, others, pool, on_pair))
     rivals = [o for o in outcomes[1:] if o.outcome == "success"]
     accepted = not rivals and len(outcomes) == len(others) + 1
     if rivals:
         reason = f"{rivals[0].action_part} on {rivals[0].handle} works too"
+        if scenario.task.adaptive:
+            reason += f" (as the {rivals[0].tool} tool)"
     else:
         reason = f"only the designated pair works ({len(outcomes)} pairs tried)"
     return SceneVerification(scenario.name, designated, tuple(outcomes), accepted, reason,
@@ -234,14 +259,14 @@ def _run_others(
     done: list[PairOutcome] = []
     if pool is None:
         for pair in pairs:
-            done.append(verify_pair(str(scenario_file), pair.action_part, pair.handle))
+            done.append(verify_pair(str(scenario_file), pair.action_part, pair.handle, pair.tool))
             if on_pair is not None:
                 on_pair(done[-1])
             if done[-1].outcome == "success":
                 break
         return done
     futures: list[Future[PairOutcome]] = [
-        pool.submit(verify_pair, str(scenario_file), c.action_part, c.handle) for c in pairs
+        pool.submit(verify_pair, str(scenario_file), c.action_part, c.handle, c.tool) for c in pairs
     ]
     try:
         for future in futures:
@@ -366,8 +391,10 @@ def _build_scene(
     name = scene_name(config.suite.name, tool, index)
     scene_file = config.out / f"{name}.json"
     check_file = config.out / f"{name}.verification.json"
-    entry: dict[str, Any] = {"scenario": name, "tool": tool, "file": scene_file.name,
-                             "verification": check_file.name}  # fmt: skip
+    entry: dict[str, Any] = {"scenario": name, "tool": designated_tool(config.suite, tool, index),
+                             "file": scene_file.name, "verification": check_file.name}  # fmt: skip
+    if config.suite.adapt:
+        entry["task"] = tool
     if scene_file.is_file() and check_file.is_file():
         previous = json.loads(check_file.read_text(encoding="utf-8"))
         emit(BuildEvent("skipped", name, "already written"))

@@ -37,7 +37,8 @@ def example_plan_tree(scenario_name: str) -> py_trees.behaviour.Behaviour:
     task = grounded.task
     part = grounded.symbol_of(scenario.truth.action_part)
     handle = grounded.symbol_of(scenario.truth.handle)
-    op = construction_index(task, scenario.task.tool, part or "", handle or "")
+    tool = scenario.truth.tool or scenario.task.tool
+    op = construction_index(task, tool, part or "", handle or "")
     found = FeatureGuidedPlanner(task, SearchConfig(use_phi=False)).next_plan().result.plan
     if op is None or found is None:
         raise ExecutiveError(f"{scenario.origin}: its task has no plan with its truth")

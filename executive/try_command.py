@@ -71,9 +71,9 @@ def try_command(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     _check_objects(scenario, args.action_part, args.handle)
+    task = _use_action(scenario, args.use)
     with World.create(scenario, gui=args.gui, seed=args.seed) as world:
         ctx = SkillContext.from_world(world)
-        task = scenario.task.tool
         use = UseSkill(ctx, None, task)
         join = JoinSkill(ctx, args.action_part, args.handle)
         joined = run_skill(join, on_step=_real_time() if args.gui else None)
@@ -85,6 +85,21 @@ def try_command(args: argparse.Namespace) -> int:
             results.append(used)
         print(_timing(results))
     return 0 if all(r.success for r in results) and len(results) == 2 else 1
+
+
+def _use_action(scenario: Scenario, use: str | None) -> str:
+    """Return the tool-use action to run: ``--use``, else the task's only one."""
+    uses = scenario.task.uses
+    if use is None:
+        if len(uses) > 1:
+            raise ScenarioError(
+                f"--use: the {scenario.task.tool} task of {scenario.name} allows "
+                f"{' or '.join(uses)}; say which tool to build"
+            )
+        return uses[0]
+    if use not in uses:
+        raise ScenarioError(f"--use: expected one of {', '.join(uses)}, got {use!r}")
+    return use
 
 
 def _check_objects(scenario: Scenario, action_part: str, handle: str) -> None:

@@ -8,6 +8,12 @@ This module is the only place that parses scenario files. A file looks like::
      "props": [{"kind": "pan", "x": 0.45, "y": -0.3, "parameters": {"pan_radius_m": 0.12}}],
      "truth": {"action_part": "metal_square", "handle": "tongs"}}
 
+A task's ``tool`` is one tool-use action of its domain, or one of the domain's adaptability
+tasks (:data:`ADAPT_TASKS`: ``fasten``, ``cook``, ``clean``) that either of two tools achieves;
+such a scenario has the props of both. ``faults`` (optional) makes the sensors lie, for the
+failure-injection experiments: ``{"spectra": {"coin": "foam"}, "undeclared_magnets":
+["wood_long_endPoint"]}`` reads coin's spectrum as foam's and declares no magnets on the stick.
+
 Object names are catalogue names (``worlds/data/objects``); ``x``, ``y`` (m, world frame) and
 ``yaw_deg`` place them. Without ``z`` an object rests on the table: the world lowers it until its
 lowest point touches the table top. With ``z`` (the object origin, its centre of mass, in m) and
@@ -50,25 +56,50 @@ DOMAIN_TOOLS: Mapping[str, tuple[str, ...]] = MappingProxyType(
 )
 """Each domain and the tool-use actions of its PDDL domain."""
 
+ADAPT_TASKS: Mapping[str, Mapping[str, tuple[str, str]]] = MappingProxyType(
+    {
+        "woodworking": MappingProxyType({"fasten": ("hit", "screw")}),
+        "cooking": MappingProxyType({"cook": ("flip", "scoop")}),
+        "cleaning": MappingProxyType({"clean": ("rake", "squeegee")}),
+    }
+)
+"""Each domain's adaptability tasks and the two tool-use actions either of which achieves one
+(its problem: ``worlds/data/pddl/<domain>/adapt-<task>.pddl``)."""
+
+_ADAPT_USES: Mapping[str, tuple[str, str]] = MappingProxyType(
+    {task: uses for tasks in ADAPT_TASKS.values() for task, uses in tasks.items()}
+)
+
 JsonValue = str | int | float | bool | None | tuple["JsonValue", ...] | Mapping[str, "JsonValue"]
 """A frozen JSON value: lists become tuples and objects read-only mappings."""
 
 _NAME = re.compile(r"[a-z0-9]+(-[a-z0-9]+)*")
-_TOP_FIELDS = ("name", "domain", "task", "objects", "props", "seed", "truth")
+_TOP_FIELDS = ("name", "domain", "task", "objects", "props", "seed", "truth", "faults")
 _POSE_FIELDS = ("x", "y", "z", "yaw_deg", "quaternion")
 
 
 @dataclass(frozen=True)
 class ScenarioTask:
-    """What the robot must do: a tool-use action and a description for people.
+    """What the robot must do: a tool-use action (or an adaptability task) and a description.
 
     Attributes:
-        tool: The tool-use action, one of hit, screw, flip, scoop, rake, squeegee.
+        tool: The tool-use action, one of hit, screw, flip, scoop, rake, squeegee; or an
+            adaptability task of :data:`ADAPT_TASKS` (fasten, cook, clean).
         description: One sentence for people, e.g. "Flip the egg over in the pan".
     """
 
     tool: str
     description: str
+
+    @property
+    def uses(self) -> tuple[str, ...]:
+        """The tool-use actions that achieve the task: ``(tool,)``, or an adapt task's two."""
+        return _ADAPT_USES.get(self.tool, (self.tool,))
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether either of two tools achieves the task (an adaptability task)."""
+        return self.tool in _ADAPT_USES
 
 
 @dataclass(frozen=True)
@@ -105,10 +136,45 @@ class PropSpec:
 
 @dataclass(frozen=True)
 class Construction:
-    """A tool made of two parts: the action part and the handle (grasp part)."""
+    """A tool made of two parts: the action part and the handle (grasp part).
+
+    ``tool`` names the tool-use action it is built for where the task allows two (an
+    adaptability task); None means the task's one tool.
+    """
 
     action_part: str
     handle: str
+    tool: str | None = None
+
+
+@dataclass(frozen=True)
+class SensorFaults:
+    """Sensors that lie about some objects (the failure-injection experiments).
+
+    Attributes:
+        spectra: Object name -> the material whose spectrum the spectrometer reads on it.
+        undeclared_magnets: Objects whose magnets are not declared to the robot (they are still
+            in the world and still attach).
+    """
+
+    spectra: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    undeclared_magnets: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        """Freeze the mapping."""
+        object.__setattr__(self, "spectra", MappingProxyType(dict(self.spectra)))
+
+    def __bool__(self) -> bool:
+        """Whether any sensor lies."""
+        return bool(self.spectra or self.undeclared_magnets)
+
+    def sensed_material(self, name: str, material: str) -> str:
+        """Return the material whose spectrum is read on ``name`` (made of ``material``)."""
+        return self.spectra.get(name, material)
+
+    def to_json(self) -> dict[str, object]:
+        """Return the ``faults`` entry of a scenario file."""
+        return {"spectra": dict(self.spectra), "undeclared_magnets": list(self.undeclared_magnets)}
 
 
 @dataclass(frozen=True)
@@ -124,6 +190,7 @@ class Scenario:
         seed: Seed of everything random in the world built from it (camera noise, props).
         source: The file it was read from, None when built in code.
         truth: The intended valid construction, whose parts are among ``objects``; or None.
+        faults: Sensors that lie about some objects (none by default).
     """
 
     name: str
@@ -134,6 +201,7 @@ class Scenario:
     seed: int = 0
     source: Path | None = None
     truth: Construction | None = None
+    faults: SensorFaults = field(default_factory=SensorFaults)
 
     def __post_init__(self) -> None:
         """Check the name, the domain and tool, distinct objects and the truth.
@@ -152,6 +220,8 @@ class Scenario:
             )
         tools = DOMAIN_TOOLS[self.domain]
         every_tool = [t for domain_tools in DOMAIN_TOOLS.values() for t in domain_tools]
+        tools = (*tools, *ADAPT_TASKS[self.domain])
+        every_tool = [*every_tool, *_ADAPT_USES]
         if self.task.tool not in every_tool:
             raise ScenarioError(
                 f"{where}: task.tool: expected one of {', '.join(every_tool)}, "
@@ -180,6 +250,30 @@ class Scenario:
                         f"{where}: truth.{key}: {getattr(self.truth, key)!r} is "
                         f"not among the objects"
                     )
+            if self.truth.tool is not None and self.truth.tool not in self.task.uses:
+                raise ScenarioError(
+                    f"{where}: truth.tool: expected one of {', '.join(self.task.uses)}, "
+                    f"got {self.truth.tool!r}"
+                )
+        self._check_faults(where, names)
+
+    def _check_faults(self, where: str, names: list[str]) -> None:
+        """Check that the faults name objects of the scenario and known materials."""
+        from worlds.materials import MATERIALS
+
+        for name, material in self.faults.spectra.items():
+            if name not in names:
+                raise ScenarioError(f"{where}: faults.spectra: {name!r} is not among the objects")
+            if material not in MATERIALS:
+                raise ScenarioError(
+                    f"{where}: faults.spectra.{name}: expected one of "
+                    f"{', '.join(MATERIALS)}, got {material!r}"
+                )
+        for i, name in enumerate(self.faults.undeclared_magnets):
+            if name not in names:
+                raise ScenarioError(
+                    f"{where}: faults.undeclared_magnets[{i}]: {name!r} is not among the objects"
+                )
 
     @property
     def origin(self) -> str:
@@ -238,6 +332,7 @@ def load_scenario(path_or_name: str | Path) -> Scenario:
         seed=seed,
         source=path,
         truth=_truth(top) if top.has("truth") else None,
+        faults=_faults(top) if top.has("faults") else SensorFaults(),
     )
 
 
@@ -285,8 +380,23 @@ def _prop(top: JsonObject, index: int, raw: object) -> PropSpec:
 
 def _truth(top: JsonObject) -> Construction:
     """Return the ``truth`` construction."""
-    truth = JsonObject(top.get("truth"), top.file, "truth", ("action_part", "handle"))
-    return Construction(truth.string("action_part"), truth.string("handle"))
+    truth = JsonObject(top.get("truth"), top.file, "truth", ("action_part", "handle", "tool"))
+    tool = truth.string("tool") if truth.has("tool") else None
+    return Construction(truth.string("action_part"), truth.string("handle"), tool)
+
+
+def _faults(top: JsonObject) -> SensorFaults:
+    """Return the ``faults`` entry."""
+    faults = JsonObject(top.get("faults"), top.file, "faults", ("spectra", "undeclared_magnets"))
+    spectra = faults.data.get("spectra", {})
+    if not isinstance(spectra, dict) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in spectra.items()
+    ):
+        raise faults.error("spectra", f"expected an object of name -> material, got {spectra!r}")
+    hidden = faults.data.get("undeclared_magnets", [])
+    if not isinstance(hidden, list) or not all(isinstance(n, str) for n in hidden):
+        raise faults.error("undeclared_magnets", f"expected a list of names, got {hidden!r}")
+    return SensorFaults(spectra, tuple(hidden))
 
 
 def _freeze(value: object) -> JsonValue:

@@ -6,6 +6,12 @@ construction (action part, handle) meant to be the only one that works. Physics 
 it is: the executive's ``suite build`` joins and uses every ordered pair that can attach at all
 (:func:`attachable_pairs`, the paper's static rules) and keeps a scene only when the designated
 pair alone succeeds. Generation is a pure function of (seed, tool, scene index, attempt).
+
+An adaptability suite (``adapt-sim``) has scenes of the three adaptability tasks
+(:data:`worlds.scenario.ADAPT_TASKS`: fasten, cook, clean), each with the props of both its tools
+(:data:`ADAPT_PROPS`); the designated pair is the built-in scenario's of the tool in
+:data:`ADAPT_DESIGNATED`, and verification keeps a scene only when no pair works as the other
+tool either.
 """
 
 from __future__ import annotations
@@ -24,7 +30,15 @@ from worlds.layout import TABLE_TOP_Z_M, is_on_table, is_reachable
 from worlds.object_spec import ObjectSpec
 from worlds.placement import MIN_CLEARANCE_M, ObjectSpawner, catalogue_spawner, rest_on_table
 from worlds.pose import Pose
-from worlds.scenario import Construction, PlacedObject, Scenario, load_scenario
+from worlds.scenario import (
+    ADAPT_TASKS,
+    Construction,
+    PlacedObject,
+    PropSpec,
+    Scenario,
+    ScenarioTask,
+    load_scenario,
+)
 
 TOOL_SCENARIOS: Mapping[str, str] = MappingProxyType(
     {
@@ -42,6 +56,39 @@ OBJECT_AREA_M: tuple[float, float, float, float] = (0.28, 0.72, -0.12, 0.5)
 """Where candidate objects are drawn: ``(x_min, x_max, y_min, y_max)`` in m, clear of the
 props on the -y side and within the arm's comfortable reach, as in the built-in scenarios."""
 
+ADAPT_DESCRIPTIONS: Mapping[str, str] = MappingProxyType(
+    {
+        "fasten": "Fasten the block: drive the nail 5 mm or turn the screw 90 degrees, with a "
+        "hammer or a screwdriver built from two of the objects.",
+        "cook": "Ready the meal: flip the egg in the pan or carry 3 beans from the pot to the "
+        "bowl, with a spatula or a ladle built from two of the objects.",
+        "clean": "Tidy up: rake 3 blocks into the zone or wipe the pane, with a rake or a "
+        "squeegee built from two of the objects.",
+    }
+)
+"""Each adaptability task's description."""
+
+ADAPT_PROPS: Mapping[str, tuple[tuple[str, float, float, Mapping[str, float]], ...]] = (
+    MappingProxyType(
+        {
+            "fasten": (("nail", 0.36, -0.3, {}), ("screw", 0.64, -0.3, {})),
+            "cook": (("pan", 0.64, -0.3, {}), ("pot", 0.24, -0.34, {"bowl_offset_x_m": 0.2})),
+            "clean": (("rake_zone", 0.58, -0.26, {}), ("pane", 0.3, -0.29, {})),
+        }
+    )
+)
+"""Each adaptability task's two props: kind, x, y (m) and parameters. Placed so that each tool's
+built-in pair does its use with the other prop on the table (checked by the suite tests)."""
+
+PAIR_KEEP_OUT_M: Mapping[str, float] = MappingProxyType(
+    {"rake": 0.06, "squeegee": 0.06, "fasten": 0.06, "cook": 0.06, "clean": 0.06}
+)
+"""Per tool (or adaptability task): distractors are kept at least this far from the designated
+pair (m), clear of the hand's approach. Drawn with none, 15 of 20 draws of the first rake scene
+failed their own designated pair (the hand could not descend onto the tongs past a neighbour);
+the hit, screw, flip and scoop scenes of paper-sim were drawn with none and keep it, so that the
+suite rebuilds as it was written."""
+
 PAIR_JITTER_M = 0.02
 """Seeded jitter of the designated pair around its built-in scenario's poses (m)."""
 
@@ -57,6 +104,8 @@ class SuiteSpec:
         objects: Candidate objects per scene (the designated pair included).
         max_magnetic_distractors: At most this many distractors carry magnets; magnet pairs
             are the easiest accidental second construction.
+        adapt: Whether ``tools`` are adaptability tasks (fasten, cook, clean), each scene
+            allowing either of two tools by its domain and only one by its objects.
     """
 
     name: str
@@ -64,6 +113,7 @@ class SuiteSpec:
     per_tool: int
     objects: int = 10
     max_magnetic_distractors: int = 2
+    adapt: bool = False
 
     def __post_init__(self) -> None:
         """Check tools, counts.
@@ -71,18 +121,22 @@ class SuiteSpec:
         Raises:
             ScenarioError: Naming the field.
         """
-        unknown = [t for t in self.tools if t not in TOOL_SCENARIOS]
+        valid = tuple(ADAPT_PROPS) if self.adapt else tuple(TOOL_SCENARIOS)
+        unknown = [t for t in self.tools if t not in valid]
         if unknown:
             raise ScenarioError(
                 f"suite {self.name!r}: tools: unknown {', '.join(unknown)} "
-                f"(valid: {', '.join(TOOL_SCENARIOS)})"
+                f"(valid: {', '.join(valid)})"
             )
         if self.per_tool < 1 or self.objects < 2:
             raise ScenarioError(f"suite {self.name!r}: expected per_tool >= 1 and objects >= 2")
 
 
 SUITES: Mapping[str, SuiteSpec] = MappingProxyType(
-    {"paper-sim": SuiteSpec("paper-sim", tuple(TOOL_SCENARIOS), per_tool=10)}
+    {
+        "paper-sim": SuiteSpec("paper-sim", tuple(TOOL_SCENARIOS), per_tool=10),
+        "adapt-sim": SuiteSpec("adapt-sim", tuple(ADAPT_PROPS), per_tool=10, adapt=True),
+    }
 )
 """The suites ``toolsmith suite build`` knows."""
 
@@ -123,6 +177,46 @@ def attachable_pairs(names: Sequence[str], catalogue: Catalogue) -> list[Constru
     ]
 
 
+def adapt_uses(task: str) -> tuple[str, str]:
+    """Return the two tool-use actions of adaptability task ``task``."""
+    for tasks in ADAPT_TASKS.values():
+        if task in tasks:
+            return tasks[task]
+    raise ScenarioError(f"unknown adaptability task {task!r} (valid: {', '.join(ADAPT_PROPS)})")
+
+
+ADAPT_DESIGNATED: Mapping[str, str] = MappingProxyType(
+    {"fasten": "screw", "cook": "scoop", "clean": "squeegee"}
+)
+"""The tool whose built-in pair each adaptability task's scenes designate. The other tool's
+built-in pairs cannot be the one construction of a scene (``toolsmith try`` on the two-prop
+layout): metal_square on wood_long_endPoint also turns the screw, plastic_claw in the tongs also
+wipes the pane, and metal_square in the tongs did not flip the egg beside the pot."""
+
+
+def designated_tool(suite: SuiteSpec, tool: str, index: int) -> str:
+    """Return the tool whose built-in pair scene ``index`` of ``tool`` designates."""
+    if not suite.adapt:
+        return tool
+    if ADAPT_DESIGNATED[tool] not in adapt_uses(tool):
+        raise ScenarioError(f"{tool}: designated tool {ADAPT_DESIGNATED[tool]!r} is not its tool")
+    return ADAPT_DESIGNATED[tool]
+
+
+def _adapt_base(task: str, tool: str) -> Scenario:
+    """Return ``tool``'s built-in scenario turned into adaptability task ``task`` (both props)."""
+    base = load_scenario(TOOL_SCENARIOS[tool])
+    props = tuple(
+        PropSpec(kind, Pose.from_xyz_yaw(x, y, TABLE_TOP_Z_M, 0.0), MappingProxyType(dict(prm)))
+        for kind, x, y, prm in ADAPT_PROPS[task]
+    )
+    assert base.truth is not None
+    truth = Construction(base.truth.action_part, base.truth.handle, tool)
+    adapt_task = ScenarioTask(task, ADAPT_DESCRIPTIONS[task])
+    return Scenario(f"{base.name}-{task}", base.domain, adapt_task, base.objects, props, base.seed,
+                    truth=truth)  # fmt: skip
+
+
 def scene_name(suite: str, tool: str, index: int) -> str:
     """Return the scenario name of a suite scene, e.g. ``paper-sim-hit-03``."""
     return f"{suite}-{tool}-{index:02d}"
@@ -140,7 +234,7 @@ def generate_scene(
 
     Args:
         suite: The suite.
-        tool: One of ``suite.tools``.
+        tool: One of ``suite.tools`` (an adaptability task for an adapt suite).
         index: The scene's index within the tool, from 0.
         seed: The suite seed.
         attempt: The redraw number; each gives a different, reproducible scene.
@@ -156,13 +250,16 @@ def generate_scene(
         raise ScenarioError(f"unknown tool {tool!r} for suite {suite.name!r} "
                             f"(valid: {', '.join(suite.tools)})")  # fmt: skip
     catalogue = catalogue or load_catalogue()
-    base = load_scenario(TOOL_SCENARIOS[tool])
+    if suite.adapt:
+        base = _adapt_base(tool, designated_tool(suite, tool, index))
+    else:
+        base = load_scenario(TOOL_SCENARIOS[tool])
     if base.truth is None:
         raise ScenarioError(f"{base.origin}: truth: needed as the designated pair")
     rng = np.random.default_rng([seed, suite.tools.index(tool), index, attempt])
     for _ in range(20):
         distractors = _draw_distractors(suite, base.truth, catalogue, rng)
-        placed = _place(base, distractors, rng)
+        placed = _place(base, distractors, rng, PAIR_KEEP_OUT_M.get(tool, 0.0))
         if placed is not None:
             order = rng.permutation(len(placed))
             return Scenario(
@@ -197,9 +294,11 @@ def _draw_distractors(
 
 
 def _place(
-    base: Scenario, distractors: Sequence[str], rng: np.random.Generator
+    base: Scenario, distractors: Sequence[str], rng: np.random.Generator, keep_out_m: float = 0.0
 ) -> list[PlacedObject] | None:
     """Place the jittered designated pair, then each distractor clear of everything spawned.
+
+    Distractors also keep at least ``keep_out_m`` from the pair.
 
     Returns:
         The placed objects (pair first), or None when some distractor found no free spot.
@@ -210,12 +309,17 @@ def _place(
     pair_names = (base.truth.action_part, base.truth.handle)
     pair = tuple(_jitter(o, rng) for o in base.objects if o.name in pair_names)
     start = Scenario(f"{base.name}-pair", base.domain, base.task, pair, base.props, base.seed)
-    with World.create(start) as world:
+    try:
+        world_context = World.create(start)
+    except ScenarioError:  # the jittered pair overlaps a prop: redraw
+        return None
+    with world_context as world:
         spawn = catalogue_spawner()
         placed = list(pair)
+        pair_ids = tuple(world.bodies[name] for name in pair_names)
         for name in distractors:
             floor = (world.plane_id, world.table_id)
-            spot = _free_spot(world.client_id, spawn, name, rng, floor)
+            spot = _free_spot(world.client_id, spawn, name, rng, floor, pair_ids, keep_out_m)
             if spot is None:
                 return None
             placed.append(spot)
@@ -235,9 +339,14 @@ def _free_spot(
     name: str,
     rng: np.random.Generator,
     floor: tuple[int, int],
+    pair_ids: tuple[int, ...] = (),
+    keep_out_m: float = 0.0,
     tries: int = 60,
 ) -> PlacedObject | None:
-    """Spawn ``name`` at random spots until one is clear of every body but ``floor``."""
+    """Spawn ``name`` at random spots until one is clear of every body but ``floor``.
+
+    A spot must also be at least ``keep_out_m`` from each of the bodies ``pair_ids``.
+    """
     x_min, x_max, y_min, y_max = OBJECT_AREA_M
     count = p.getNumBodies(physicsClientId=client_id)
     bodies = [p.getBodyUniqueId(i, physicsClientId=client_id) for i in range(count)]
@@ -250,7 +359,11 @@ def _free_spot(
         pose = Pose.from_xyz_yaw(x, y, TABLE_TOP_Z_M, math.radians(yaw_deg))
         body = int(spawn(client_id, name, pose))
         rest_on_table(client_id, body)
-        if all(_clear(client_id, body, other) for other in others):
+        if all(_clear(client_id, body, other) for other in others) and not any(
+            p.getClosestPoints(body, pair, keep_out_m, physicsClientId=client_id)
+            for pair in pair_ids
+            if keep_out_m > 0.0
+        ):
             return PlacedObject(name, pose)
         p.removeBody(body, physicsClientId=client_id)
     return None
@@ -280,10 +393,10 @@ def scenario_json(scenario: Scenario) -> dict[str, object]:
         ],
     }
     if scenario.truth is not None:
-        document["truth"] = {
-            "action_part": scenario.truth.action_part,
-            "handle": scenario.truth.handle,
-        }
+        truth = {"action_part": scenario.truth.action_part, "handle": scenario.truth.handle}
+        if scenario.truth.tool is not None:
+            truth["tool"] = scenario.truth.tool
+        document["truth"] = truth
     if scenario.faults:
         document["faults"] = scenario.faults.to_json()
     return document

@@ -175,7 +175,7 @@ class PlanOrRepair(ExecutiveBehaviour):
         if plan is None:
             return ()
         grounded = self.services.grounded
-        return map_plan(plan, grounded.task, grounded.binding, grounded.tool)
+        return map_plan(plan, grounded.task, grounded.binding, grounded.uses)
 
     def _decide(
         self, decision: Decision, plan: CurrentPlan, attempt: Attempt, state: int
@@ -243,5 +243,5 @@ class PlanOrRepair(ExecutiveBehaviour):
         if not replays(grounded.task, state, indices):
             return f"edit: the plan with {part} and {handle} does not reach the goal"
         phi = phi_or_none(planner.candidates.get(op), plan.trust)
-        steps = tuple(map_step(grounded.task, i, grounded.binding, grounded.tool) for i in indices)
+        steps = tuple(map_step(grounded.task, i, grounded.binding, grounded.uses) for i in indices)
         return CurrentPlan(plan.n, steps, op, plan.trust, phi, plan.expanded)

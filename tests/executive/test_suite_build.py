@@ -18,13 +18,13 @@ from executive.suite_build import (
     verify_scene,
 )
 from worlds.pose import Pose
-from worlds.scenario import Construction, PlacedObject, Scenario, load_scenario
+from worlds.scenario import Construction, PlacedObject, Scenario, ScenarioTask, load_scenario
 from worlds.suites import SUITES, SuiteSpec, scenario_json
 
 HIT = load_scenario("woodworking-hit-nail")
 
 
-def _hit_scene(objects: dict[str, tuple[float, float]], truth: Construction) -> Scenario:
+def _hit_scene(objects: dict[str, tuple[float, float]], truth: Construction | None) -> Scenario:
     """The hit-nail task with only ``objects`` (name -> x, y) and ``truth`` designated."""
     placed = tuple(
         PlacedObject(name, Pose.from_xyz_yaw(x, y, 0.6, math.radians(0.0)))
@@ -58,7 +58,7 @@ def test_tiny_hit_scene_is_accepted_with_every_pair_recorded(tmp_path: Path) -> 
         ("wood_long_endPoint", "metal_square"),
         ("yellow_foam", "screwdriver_small"),
     }
-    assert result.pairs[0].construction == truth
+    assert result.pairs[0].construction == Construction("metal_square", "wood_long_endPoint", "hit")
     assert result.accepted, result.reason
     assert [o.outcome for o in result.pairs].count("success") == 1
     designated = tried[("metal_square", "wood_long_endPoint")]
@@ -85,13 +85,21 @@ def test_designated_pair_that_fails_rejects_the_scene_at_once(tmp_path: Path) ->
     assert result.reason.startswith("designated pair ")
 
 
-def _fake_verify(working: set[tuple[str, str]]) -> Callable[[str, str, str], PairOutcome]:
-    """A stand-in for physics: exactly the ``working`` pairs succeed."""
+def _fake_verify(working: set[tuple[str, ...]]) -> Callable[..., PairOutcome]:
+    """A stand-in for physics: exactly the ``working`` pairs (as any tool, or as the named one)
+    succeed; every call is remembered in ``verify.calls``."""
+    calls: list[tuple[str, str, str]] = []
 
-    def verify(scenario_file: str, action_part: str, handle: str) -> PairOutcome:
-        ok = (action_part, handle) in working
+    def verify(
+        scenario_file: str, action_part: str, handle: str, tool: str | None = None
+    ) -> PairOutcome:
+        used = tool or "hit"
+        calls.append((action_part, handle, used))
+        ok = (action_part, handle) in working or (action_part, handle, used) in working
         outcome = "success" if ok else "attach_failed"
-        return PairOutcome(action_part, handle, "magnetic", outcome, "fake", None, {}, 0.01)
+        return PairOutcome(action_part, handle, "magnetic", outcome, used, "fake", None, {}, 0.01)
+
+    verify.calls = calls  # type: ignore[attr-defined]
 
     return verify
 
@@ -168,3 +176,43 @@ def test_cli_builds_a_scene(
     assert code == 0
     assert "1/1 scenes accepted" in capsys.readouterr().out
     assert (out / "paper-sim-screw-00.verification.json").is_file()
+
+
+def _fasten_scene(truth: Construction) -> Scenario:
+    """An adaptability (fasten: hit or screw) scene of two magnetic parts and the pliers."""
+    base = _hit_scene(
+        {"metal_square": (0.5, 0.24), "wood_long_endPoint": (0.5, 0.42), "pliers": (0.32, 0.1)},
+        None,
+    )
+    task = ScenarioTask("fasten", "Fasten the block with a hammer or a screwdriver.")
+    return Scenario("tiny-fasten", base.domain, task, base.objects, HIT.props, HIT.seed,
+                    truth=truth)  # fmt: skip
+
+
+def test_adapt_scene_tries_every_pair_as_both_tools(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    truth = Construction("metal_square", "pliers", "screw")
+    scene = _fasten_scene(truth)
+    fake = _fake_verify({("metal_square", "pliers", "screw")})
+    monkeypatch.setattr("executive.suite_build.verify_pair", fake)
+    result = verify_scene(scene, _write(scene, tmp_path))
+    assert result.accepted, result.reason
+    assert fake.calls[0] == ("metal_square", "pliers", "screw")  # type: ignore[attr-defined]
+    tried = {(o.action_part, o.handle, o.tool) for o in result.pairs}
+    assert ("metal_square", "pliers", "hit") in tried  # the designated pair as the other tool
+    assert {tool for *_, tool in tried} == {"hit", "screw"}
+    assert len(tried) == len(result.pairs)
+    assert result.to_json()["designated"]["tool"] == "screw"
+
+
+def test_adapt_scene_whose_pair_also_works_as_the_other_tool_is_rejected(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scene = _fasten_scene(Construction("metal_square", "wood_long_endPoint", "screw"))
+    monkeypatch.setattr(
+        "executive.suite_build.verify_pair", _fake_verify({("metal_square", "wood_long_endPoint")})
+    )
+    result = verify_scene(scene, _write(scene, tmp_path))
+    assert not result.accepted
+    assert result.reason == "metal_square on wood_long_endPoint works too (as the hit tool)"

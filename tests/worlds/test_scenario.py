@@ -148,7 +148,8 @@ def test_nested_parameters_are_frozen(tmp_path: Path) -> None:
         ),
         (
             edited(task={"tool": "hit", "description": "x"}),
-            r"flip\.json: task\.tool: 'hit' is not a cooking task \(expected one of flip, scoop\)",
+            r"flip\.json: task\.tool: 'hit' is not a cooking task "
+            r"\(expected one of flip, scoop, cook\)",
         ),
         (
             edited(task={"tool": "saw", "description": "x"}),

@@ -13,10 +13,13 @@ from worlds.errors import ScenarioError
 from worlds.placement import MIN_CLEARANCE_M
 from worlds.scenario import Construction, Scenario, load_scenario
 from worlds.suites import (
+    ADAPT_DESIGNATED,
     SUITES,
     TOOL_SCENARIOS,
+    SuiteSpec,
     attachable_pairs,
     can_attach,
+    designated_tool,
     generate_scene,
     get_suite,
     scenario_json,
@@ -91,7 +94,31 @@ def test_static_rules(catalogue: Catalogue) -> None:
 
 
 def test_unknown_names_list_the_valid_ones() -> None:
-    with pytest.raises(ScenarioError, match=r"unknown suite 'nope' \(valid: paper-sim\)"):
+    valid = r"\(valid: paper-sim, adapt-sim\)"
+    with pytest.raises(ScenarioError, match=r"unknown suite 'nope' " + valid):
         get_suite("nope")
     with pytest.raises(ScenarioError, match=r"unknown tool 'saw'.*valid: hit, screw"):
         generate_scene(PAPER, "saw", 0, seed=0)
+
+
+def test_adapt_scenes_have_both_props_an_adapt_task_and_a_designated_tool(tmp_path: Path) -> None:
+    adapt = SUITES["adapt-sim"]
+    for task, kinds in (("fasten", {"nail", "screw"}), ("cook", {"pan", "pot"}),
+                        ("clean", {"rake_zone", "pane"})):  # fmt: skip
+        scene = generate_scene(adapt, task, 0, seed=1)
+        assert scene.name == f"adapt-sim-{task}-00"
+        assert {prop.kind for prop in scene.props} == kinds
+        assert scene.task.tool == task and scene.task.adaptive and len(scene.task.uses) == 2
+        assert scene.truth is not None
+        assert scene.truth.tool == ADAPT_DESIGNATED[task] == designated_tool(adapt, task, 3)
+        file = tmp_path / f"{scene.name}.json"
+        file.write_text(json.dumps(scenario_json(scene)), encoding="utf-8")
+        again = load_scenario(file)
+        assert again.truth == scene.truth and again.task == scene.task
+        with World.create(again) as world:  # builds: no overlap with either prop
+            assert len(world.props) == 2
+
+
+def test_adapt_suite_refuses_single_tools() -> None:
+    with pytest.raises(ScenarioError, match=r"tools: unknown hit \(valid: fasten, cook, clean\)"):
+        SuiteSpec("x", ("hit",), per_tool=1, adapt=True)

@@ -2,7 +2,8 @@
 ; The robot has no rake and no squeegee; it builds one from two parts on the table with
 ; join-<tool> ?x ?y, where ?x is the action part and ?y the handle (grasp part). The tool-use
 ; actions are exactly those the world checks in physics: rake pulls scattered items into a zone
-; (items_in_zone) and squeegee wipes the dirt off a pane (dirt_wiped_fraction).
+; (items_in_zone) and squeegee wipes the dirt off a pane (dirt_wiped_fraction). Either tidies
+; up (the adaptability task adapt-clean: a rake or a squeegee, whichever the objects allow).
 (define (domain cleaning)
   (:requirements :strips :typing :equality :negative-preconditions)
   (:types cons-part items zone pane - object)
@@ -13,7 +14,8 @@
     (scattered ?i - items)
     (gathered ?i - items ?z - zone)
     (dirty ?w - pane)
-    (clean ?w - pane))
+    (clean ?w - pane)
+    (tidied))
 
   (:action join-rake
     :parameters (?x - cons-part ?y - cons-part)
@@ -28,9 +30,9 @@
   (:action rake
     :parameters (?i - items ?z - zone)
     :precondition (and (has-rake) (scattered ?i))
-    :effect (and (gathered ?i ?z) (not (scattered ?i))))
+    :effect (and (gathered ?i ?z) (tidied) (not (scattered ?i))))
 
   (:action squeegee
     :parameters (?w - pane)
     :precondition (and (has-squeegee) (dirty ?w))
-    :effect (and (clean ?w) (not (dirty ?w)))))
+    :effect (and (clean ?w) (tidied) (not (dirty ?w)))))
