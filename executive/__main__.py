@@ -309,18 +309,27 @@ def _report_parser(commands: argparse._SubParsersAction) -> None:
     """Add ``toolsmith report``."""
     report = commands.add_parser(
         "report",
-        help="write a benchmark results JSON as a Markdown report with tables and PNG plots",
-        description="Read a results file written by `toolsmith bench real` (or `bench sim`) and "
-        "write a Markdown report: overall successes and means, the paper's Table 1 (mean failed "
-        "attempts and nodes expanded per config and domain/tool), Table 2 (wastar+ff, ehc+ff) "
-        "and Table 3 (trusted vs escalated successes) when the data has them, the success rate "
-        "within a budget of k failed attempts, and three PNG plots written beside the report "
-        "(<out stem>_failed_attempts.png, _success_budget.png, _nodes_expanded.png). Exit code "
+        help="write benchmark results JSON files as a Markdown report with tables and PNG plots",
+        description="Read one or more results files written by `toolsmith bench real` or `bench "
+        "sim` and write a Markdown report: overall successes and means, the paper's Table 1 "
+        "(mean failed attempts and nodes expanded per config and domain/tool), Table 2 "
+        "(wastar+ff, ehc+ff), Table 3 (trusted vs escalated successes) and adaptability (right "
+        "tool built, right first tool) when the data has them, the success rate within a budget "
+        "of k failed attempts, and three PNG plots written beside the report (<out "
+        "stem>_failed_attempts.png, _success_budget.png, _nodes_expanded.png). With several "
+        "files: a headline (per file and config: successes, mean failed attempts), then one "
+        "section per file titled by its suite (options.suite, else the file stem), with the "
+        "paper's figures quoted beside paper-sim's and adapt-sim's, and PNGs named <out "
+        "stem>_<suite>_<plot>.png. Every file is checked before anything is written. Exit code "
         "0 when written, 2 on a missing or malformed results file.",
-        epilog="example: toolsmith report benchmarks/results/real_12_sets_all_configs.json "
-        "--out docs/results.md",
+        epilog="examples: toolsmith report benchmarks/results/real_12_sets_all_configs.json "
+        "--out docs/real_benchmark.md; toolsmith report benchmarks/results/sim_paper.json "
+        "benchmarks/results/sim_faults.json benchmarks/results/sim_adapt.json --out "
+        "docs/results.md",
     )
-    report.add_argument("results", metavar="FILE.json", help="results file of a benchmark run")
+    report.add_argument(
+        "results", metavar="FILE.json", nargs="+", help="results files of benchmark runs"
+    )
     report.add_argument(
         "--out",
         default="docs/results.md",

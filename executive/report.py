@@ -1,15 +1,17 @@
 """Benchmark results JSON -> the paper's tables as Markdown and PNG plots (``toolsmith report``).
 
 Reads the ``cases`` of a results file written by ``toolsmith bench real`` (or ``bench sim``, whose
-cases may add ``wall_s``, ``sim_s`` and, for adapt-sim, ``tool_built``). The functions here are
-pure except :func:`load_results` (reads the file) and :func:`write_plots` (writes PNGs); matplotlib
-is imported only inside :func:`write_plots`.
+cases may add ``wall_s``, ``sim_s``, ``tool_built`` and ``first_tool``). Several files make one
+report (:func:`render_report`): a headline, then one section per file. The functions here are pure
+except :func:`load_results` (reads the file) and :func:`write_plots` (writes PNGs); matplotlib is
+imported only inside :func:`write_plots`.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+import re
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -18,6 +20,18 @@ from executive.errors import ExecutiveError
 
 TABLE2_CONFIGS = ("wastar+ff", "ehc+ff")
 """The paper's Table 2 configs (weighted A* and enforced hill climbing with FF)."""
+
+ADAPT_SUITE = "adapt-sim"
+"""The suite whose headline adds the right tool built and the right first tool."""
+
+PAPER_NOTES = {
+    "paper-sim": {
+        "budget": "Paper (real objects): FS+H: about 2.3 failed attempts on average with trusted "
+        "sensors; 86.67% success within a budget of 8 failed attempts; 100% only within 39",
+    },
+    ADAPT_SUITE: {"adaptability": "Paper (real objects): adaptability: 27/30 right tool"},
+}
+"""Suite -> report section -> the paper's figures quoted there (multi-file reports only)."""
 
 _REQUIRED = {
     "tool": str,
@@ -34,6 +48,7 @@ _OPTIONAL = {
     "wall_s": float,
     "sim_s": float,
     "tool_built": str,
+    "first_tool": str,
 }
 
 
@@ -57,6 +72,7 @@ class CaseResult:
     wall_s: float | None = None
     sim_s: float | None = None
     tool_built: str | None = None
+    first_tool: str | None = None
 
 
 @dataclass(frozen=True)
@@ -124,6 +140,13 @@ def load_results(path: Path) -> Results:
     cases = tuple(parse_case(c, f"{path}: cases[{i}]") for i, c in enumerate(data["cases"]))
     header = {k: v for k, v in data.items() if k not in ("cases", "summary")}
     return Results(str(path), header, cases)
+
+
+def suite_of(results: Results) -> str:
+    """Return the results' suite: header ``options.suite``, else the file stem."""
+    options = results.header.get("options")
+    suite = options.get("suite") if isinstance(options, dict) else None
+    return suite if isinstance(suite, str) and suite else Path(results.source).stem
 
 
 def configs_of(cases: Sequence[CaseResult]) -> tuple[str, ...]:
@@ -270,18 +293,39 @@ def overall_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
     return _table(head, rows)
 
 
-def adaptability_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str | None:
-    """Return per config how often the tool built was the right one; None without ``tool_built``."""
+def adapt_counts(cases: Sequence[CaseResult]) -> tuple[int, int | None, int] | None:
+    """Return (right tool built, right first tool, cases) over the cases with ``tool_built``.
+
+    The right first tool is None when no such case has ``first_tool`` (older files); the whole
+    result is None when no case has ``tool_built``.
+    """
     with_tool = [c for c in cases if c.tool_built is not None]
     if not with_tool:
         return None
+    right = sum(c.tool_built == c.tool for c in with_tool)
+    first = None
+    if any(c.first_tool is not None for c in with_tool):
+        first = sum(c.first_tool == c.tool for c in with_tool)
+    return right, first, len(with_tool)
+
+
+def adaptability_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str | None:
+    """Return per config how often the tool built (and the first tool) was the right one.
+
+    Returns None without ``tool_built``; the "right first tool" column needs ``first_tool``.
+    """
+    counts = {name: adapt_counts([c for c in cases if c.config == name]) for name in configs}
+    if not any(counts.values()):
+        return None
+    has_first = any(c.first_tool is not None for c in cases if c.tool_built is not None)
     rows = []
-    for name in configs:
-        group = [c for c in with_tool if c.config == name]
-        if group:
-            right = sum(c.tool_built == c.tool for c in group)
-            rows.append([name, f"{right}/{len(group)}", f"{100 * right / len(group):.1f}%"])
-    return _table(["config", "right tool", "accuracy"], rows)
+    for name, count in counts.items():
+        if count is not None:
+            right, first, n = count
+            firsts = [f"{first}/{n}" if first is not None else "-"] if has_first else []
+            rows.append([name, f"{right}/{n}", *firsts, f"{100 * right / n:.1f}%"])
+    head = ["config", "right tool", *(["right first tool"] if has_first else []), "accuracy"]
+    return _table(head, rows)
 
 
 PLOTS = {
@@ -292,48 +336,119 @@ PLOTS = {
 """Plot name (file suffix) -> its caption in the report."""
 
 
-def plot_paths(out: Path) -> dict[str, Path]:
-    """Return the PNG beside the report ``out`` for each plot (``<stem>_<plot>.png``)."""
-    return {name: out.with_name(f"{out.stem}_{name}.png") for name in PLOTS}
+def plot_paths(out: Path, suite: str | None = None) -> dict[str, Path]:
+    """Return the PNG beside the report ``out`` for each plot.
+
+    The name is ``<stem>_<plot>.png``, or ``<stem>_<suite>_<plot>.png`` when ``suite`` is given
+    (characters other than letters, digits, ``.``, ``_`` and ``-`` become ``-``).
+    """
+    stem = out.stem if suite is None else f"{out.stem}_{re.sub(r'[^A-Za-z0-9._-]+', '-', suite)}"
+    return {name: out.with_name(f"{stem}_{name}.png") for name in PLOTS}
 
 
-def render_markdown(
-    results: Results, plots: dict[str, Path], uses_trust: Callable[[str], bool]
-) -> str:
-    """Return the whole report: source, tables, success against budget and plot links."""
+def render_body(
+    results: Results,
+    plots: dict[str, Path],
+    uses_trust: Callable[[str], bool],
+    level: int = 2,
+    notes: Mapping[str, str] | None = None,
+) -> list[str]:
+    """Return one file's report lines below its title: source, tables, budget and plot links.
+
+    Args:
+        results: The results file.
+        plots: Its PNGs, from :func:`plot_paths`.
+        uses_trust: Whether a config has sensor trust to drop (else Table 3 shows ``-``).
+        level: The Markdown heading level of the sections.
+        notes: A line to add at the end of a section, by key: ``table1``, ``table2``, ``table3``,
+            ``adaptability``, ``budget``.
+
+    """
     cases, configs = results.cases, configs_of(results.cases)
     table1 = [c for c in configs if c not in TABLE2_CONFIGS]
     table2 = [c for c in configs if c in TABLE2_CONFIGS]
     if table2 and "fs+h" in configs:
         table2.insert(0, "fs+h")
-    parts = ["# Benchmark results", "", f"Source: `{results.source}`, {len(cases)} cases."]
+    parts = [f"Source: `{results.source}`, {len(cases)} cases."]
     for key in ("created", "command", "complete"):
         if key in results.header:
             parts.append(f"- {key}: `{results.header[key]}`")
-    parts += ["", "## Overall", "", overall_table(cases, configs)]
+
+    def section(key: str, title: str, *body: str) -> None:
+        parts.extend(["", f"{'#' * level} {title}", "", *body])
+        if notes and key in notes:
+            parts.extend(["", notes[key]])
+
+    section("overall", "Overall", overall_table(cases, configs))
     if table1:
-        parts += ["", "## Table 1: mean failed attempts and nodes expanded", ""]
-        parts.append(means_table([c for c in cases if c.config in table1], table1))
+        table = means_table([c for c in cases if c.config in table1], table1)
+        section("table1", "Table 1: mean failed attempts and nodes expanded", table)
     if table2:
-        parts += ["", "## Table 2: weighted A* and enforced hill climbing with FF", ""]
-        parts.append(means_table([c for c in cases if c.config in table2], table2))
+        table = means_table([c for c in cases if c.config in table2], table2)
+        section("table2", "Table 2: weighted A* and enforced hill climbing with FF", table)
     trust = trust_table(cases, configs, uses_trust)
     if trust is not None:
-        parts += ["", "## Table 3: successes with trusted sensors vs escalated to shape only", ""]
-        parts.append(trust)
+        title = "Table 3: successes with trusted sensors vs escalated to shape only"
+        section("table3", title, trust)
     adapt = adaptability_table(cases, configs)
     if adapt is not None:
-        parts += ["", "## Adaptability: the right tool built", "", adapt]
-    parts += ["", "## Success against the budget of failed attempts", ""]
-    parts += [
-        "Fraction of cases solved within k failed attempts.",
-        "",
-        budget_table(cases, configs),
-    ]
-    parts += ["", "## Plots", ""]
+        section("adaptability", "Adaptability: the right tool built", adapt)
+    fraction = "Fraction of cases solved within k failed attempts."
+    table = budget_table(cases, configs)
+    section("budget", "Success against the budget of failed attempts", fraction, "", table)
+    section("plots", "Plots")
     for name, path in plots.items():
         parts += [f"![{PLOTS[name]}]({path.name})", ""]
-    return "\n".join(parts)
+    return parts
+
+
+def render_markdown(
+    results: Results, plots: dict[str, Path], uses_trust: Callable[[str], bool]
+) -> str:
+    """Return the whole report of one file: source, tables, success against budget and plots."""
+    return "\n".join(["# Benchmark results", "", *render_body(results, plots, uses_trust)])
+
+
+HEADLINE_KEY = "Per config: successes/cases, mean failed attempts."
+"""The line above the headlines that says what their numbers are."""
+
+
+def headline(title: str, results: Results) -> str:
+    """Return one file's headline line, led by ``title``: per config successes/cases, mean failed.
+
+    For the adapt-sim suite each config adds the right tool built and the right first tool.
+    """
+    cells = []
+    for name in configs_of(results.cases):
+        group = [c for c in results.cases if c.config == name]
+        failed = mean_of(group, name, "failed_attempts")
+        cell = f"{name} {sum(c.success for c in group)}/{len(group)}, {failed:.2f} failed"
+        counts = adapt_counts(group) if suite_of(results) == ADAPT_SUITE else None
+        if counts is not None:
+            right, first, n = counts
+            cell += f", right tool built {right}/{n}"
+            cell += "" if first is None else f", right first tool {first}/{n}"
+        cells.append(cell)
+    return f"- **{title}** ({len(results.cases)} cases): " + "; ".join(cells)
+
+
+def render_report(
+    sections: Sequence[tuple[str, Results, dict[str, Path]]], uses_trust: Callable[[str], bool]
+) -> str:
+    """Return the report of several files: a headline, then a section per file.
+
+    Args:
+        sections: Per file its section title, results and PNGs (from :func:`plot_paths`).
+        uses_trust: As for :func:`render_body`.
+
+    """
+    parts = ["# Benchmark results", "", "## Headline", "", HEADLINE_KEY, ""]
+    parts += [headline(title, results) for title, results, _ in sections]
+    for title, results, plots in sections:
+        notes = PAPER_NOTES.get(suite_of(results))
+        body = render_body(results, plots, uses_trust, level=3, notes=notes)
+        parts += ["", f"## {title}", "", *body[:-1]]
+    return "\n".join(parts) + "\n"
 
 
 def write_plots(cases: Sequence[CaseResult], plots: dict[str, Path]) -> None:

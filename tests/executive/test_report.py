@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 from executive.__main__ import main
-from executive.report import ReportError, load_results, success_by_budget
+from executive.report import PLOTS, ReportError, load_results, success_by_budget
 
 ROOT = Path(__file__).resolve().parents[2]
 REAL = ROOT / "benchmarks" / "results" / "real_12_sets_all_configs.json"
@@ -171,3 +171,79 @@ def test_help_imports_no_matplotlib() -> None:
     )
     assert "toolsmith report benchmarks/results/" in out.stdout
     assert out.stdout.strip().endswith("[]")
+
+
+def _suites(tmp_path: Path) -> list[Path]:
+    """Write a paper-sim, a faults-sim and an adapt-sim results file (adapt-sim by its stem)."""
+    paper = {"options": {"suite": "paper-sim"}, "cases": CASES}
+    faults = {"options": {"suite": "faults-sim"}, "cases": CASES[:3]}
+    adapt = [
+        _case("flip", "fs+h", True, 0, 10, tool_built="flip", first_tool="flip"),
+        _case("flip", "fs+h", True, 1, 20, tool_built="flip", first_tool="hit"),
+        _case("hit", "fs+h", False, 2, 30, tool_built="flip", first_tool="flip"),
+    ]
+    return [
+        _write(tmp_path, paper, "sim_paper.json"),
+        _write(tmp_path, faults, "sim_faults.json"),
+        _write(tmp_path, {"cases": adapt}, "adapt-sim.json"),
+    ]
+
+
+def test_several_files_one_report(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "docs" / "results.md"
+    assert main(["report", *map(str, _suites(tmp_path)), "--out", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    text = out.read_text(encoding="utf-8")
+    headings = [line for line in text.splitlines() if line.startswith("## ")]
+    assert headings == ["## Headline", "## paper-sim", "## faults-sim", "## adapt-sim"]
+    assert "- **paper-sim** (4 cases): fs+h 2/3, 1.67 failed; h 1/1, 1.00 failed" in text
+    assert "- **faults-sim** (3 cases): fs+h 2/3, 1.67 failed" in text
+    assert (
+        "- **adapt-sim** (3 cases): fs+h 2/3, 1.00 failed, right tool built 2/3, "
+        "right first tool 1/3"
+    ) in text
+    assert text.count("### Overall") == 3
+    assert text.count("### Table 3") == 2  # paper-sim and faults-sim have trusted_success
+    assert "| config | right tool | right first tool | accuracy |" in text
+    assert "| fs+h | 2/3 | 1/3 | 66.7% |" in text
+    assert text.count("Paper (real objects): ") == 2
+    paper = text.index("## paper-sim")
+    budget = text.index("Paper (real objects): FS+H: about 2.3 failed attempts on average")
+    assert paper < text.index("### Success against the budget", paper) < budget
+    assert budget < text.index("## faults-sim")
+    assert "86.67% success within a budget of 8 failed attempts; 100% only within 39" in text
+    assert text.index("Paper (real objects): adaptability: 27/30 right tool") > text.index(
+        "### Adaptability", text.index("## adapt-sim")
+    )
+    links = re.findall(r"!\[[^\]]+\]\(([^)]+)\)", text)
+    assert len(links) == len(set(links)) == 9
+    assert links[:3] == [f"results_paper-sim_{name}.png" for name in PLOTS]
+    assert links[6:] == [f"results_adapt-sim_{name}.png" for name in PLOTS]
+    for name in links:
+        assert (tmp_path / "docs" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_adaptability_without_first_tool(tmp_path: Path) -> None:
+    cases = [_case("flip", "fs+h", True, 0, 10, tool_built="flip")]
+    text = _report(tmp_path, {"cases": cases})
+    assert "| config | right tool | accuracy |" in text
+    assert "right first tool" not in text and "Paper" not in text
+
+
+def test_bad_second_file_writes_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    good, _, _ = _suites(tmp_path)
+    bad = _write(tmp_path, {"cases": [{**CASES[0], "success": "yes"}]}, "bad.json")
+    out = tmp_path / "docs" / "results.md"
+    assert main(["report", str(good), str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.json: cases[0]: field 'success': expected bool, got 'yes'" in err
+    assert not (tmp_path / "docs").exists()
+
+
+def test_same_suite_twice_gets_numbered(tmp_path: Path) -> None:
+    paper = _suites(tmp_path)[0]
+    out = tmp_path / "r.md"
+    assert main(["report", str(paper), str(paper), "--out", str(out)]) == 0
+    text = out.read_text(encoding="utf-8")
+    assert "## paper-sim-2" in text and "- **paper-sim-2** (4 cases)" in text
+    assert (tmp_path / "r_paper-sim-2_nodes_expanded.png").exists()
