@@ -294,19 +294,18 @@ def overall_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
 
 
 def adapt_counts(cases: Sequence[CaseResult]) -> tuple[int, int | None, int] | None:
-    """Return (right tool built, right first tool, cases) over the cases with ``tool_built``.
+    """Return (right tool built, right first tool, cases); a case that built nothing is wrong.
 
     The right first tool is None when no such case has ``first_tool`` (older files); the whole
     result is None when no case has ``tool_built``.
     """
-    with_tool = [c for c in cases if c.tool_built is not None]
-    if not with_tool:
+    if not any(c.tool_built is not None for c in cases):
         return None
-    right = sum(c.tool_built == c.tool for c in with_tool)
+    right = sum(c.tool_built == c.tool for c in cases)
     first = None
-    if any(c.first_tool is not None for c in with_tool):
-        first = sum(c.first_tool == c.tool for c in with_tool)
-    return right, first, len(with_tool)
+    if any(c.first_tool is not None for c in cases):
+        first = sum(c.first_tool == c.tool for c in cases)
+    return right, first, len(cases)
 
 
 def adaptability_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str | None:

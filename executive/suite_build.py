@@ -28,6 +28,7 @@ from executive.json_files import write_json_atomic
 from worlds.catalogue import load_catalogue
 from worlds.scenario import Construction, Scenario, load_scenario
 from worlds.suites import (
+    EXCLUDE_RIVALS,
     SuiteSpec,
     attachable_pairs,
     designated_tool,
@@ -403,8 +404,10 @@ def _build_scene(
     work = config.out / ".work"
     work.mkdir(exist_ok=True)
     catalogue = load_catalogue()
+    excluded: set[str] = set()
     for attempt in range(config.max_attempts):
-        scene = generate_scene(config.suite, tool, index, config.seed, attempt, catalogue)
+        scene = generate_scene(config.suite, tool, index, config.seed, attempt, catalogue,
+                               frozenset(excluded))  # fmt: skip
         draft = work / f"{name}.json"
         write_json_atomic(draft, scenario_json(scene))
         verification = verify_scene(
@@ -416,15 +419,34 @@ def _build_scene(
         if verification.accepted:
             document = {**verification.to_json(), "attempt": attempt,
                         "scene_seconds": round(time.perf_counter() - started, 3)}  # fmt: skip
+            if excluded:
+                document["excluded_distractors"] = sorted(excluded)
             write_json_atomic(check_file, document)
             draft.replace(scene_file)
             emit(BuildEvent("scene", name, verification.reason))
             return {**entry, **_summary(document), "resumed": False}
         emit(BuildEvent("rejected", name, f"attempt {attempt}: {verification.reason}"))
+        if tool in EXCLUDE_RIVALS:
+            excluded |= rival_distractors(verification)
     emit(BuildEvent("failed", name, f"no draw accepted in {config.max_attempts} attempts"))
     seconds = round(time.perf_counter() - started, 3)
     return {**entry, "accepted": False, "attempts": config.max_attempts, "resumed": False,
             "scene_seconds": seconds}  # fmt: skip
+
+
+def rival_distractors(verification: SceneVerification) -> set[str]:
+    """Return the distractors of the rival constructions that worked besides the designated one.
+
+    A rival's action part is left out, or its handle when the part is the designated one.
+    """
+    designated = {verification.designated.action_part, verification.designated.handle}
+    out = set()
+    for outcome in verification.pairs:
+        if outcome.outcome != "success" or outcome.construction == verification.designated:
+            continue
+        part = outcome.action_part
+        out.add(part if part not in designated else outcome.handle)
+    return out - designated
 
 
 def _pair_events(name: str, emit: BuildCallback) -> PairCallback:

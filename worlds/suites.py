@@ -89,6 +89,14 @@ failed their own designated pair (the hand could not descend onto the tongs past
 the hit, screw, flip and scoop scenes of paper-sim were drawn with none and keep it, so that the
 suite rebuilds as it was written."""
 
+EXCLUDE_RIVALS = frozenset({"rake", "squeegee", "clean"})
+"""Tools whose redraws leave out the distractors of the rival constructions that rejected the
+scene's earlier draws. Raking and wiping hold in physics with many parts in the tongs or on a
+screwdriver (a card, a wooden square, most foams): drawn afresh, 8 of the first 8 rake draws and
+5 of the first 6 squeegee draws had a second working construction, as did the first 5 draws
+of the first clean (rake or squeegee) scene. The other tools' and tasks' scenes were
+accepted without this and keep being drawn without it, so that the suite rebuilds as written."""
+
 PAIR_JITTER_M = 0.02
 """Seeded jitter of the designated pair around its built-in scenario's poses (m)."""
 
@@ -229,6 +237,7 @@ def generate_scene(
     seed: int,
     attempt: int = 0,
     catalogue: Catalogue | None = None,
+    exclude: frozenset[str] = frozenset(),
 ) -> Scenario:
     """Draw one scene: the tool's props, its designated pair and distractors, without overlap.
 
@@ -239,6 +248,7 @@ def generate_scene(
         seed: The suite seed.
         attempt: The redraw number; each gives a different, reproducible scene.
         catalogue: The object catalogue; default the built-in one.
+        exclude: Objects not to draw as distractors (the rivals of earlier draws).
 
     Returns:
         The scene, with ``truth`` the designated pair and a seed of its own.
@@ -258,7 +268,7 @@ def generate_scene(
         raise ScenarioError(f"{base.origin}: truth: needed as the designated pair")
     rng = np.random.default_rng([seed, suite.tools.index(tool), index, attempt])
     for _ in range(20):
-        distractors = _draw_distractors(suite, base.truth, catalogue, rng)
+        distractors = _draw_distractors(suite, base.truth, catalogue, rng, exclude)
         placed = _place(base, distractors, rng, PAIR_KEEP_OUT_M.get(tool, 0.0))
         if placed is not None:
             order = rng.permutation(len(placed))
@@ -275,10 +285,15 @@ def generate_scene(
 
 
 def _draw_distractors(
-    suite: SuiteSpec, truth: Construction, catalogue: Catalogue, rng: np.random.Generator
+    suite: SuiteSpec,
+    truth: Construction,
+    catalogue: Catalogue,
+    rng: np.random.Generator,
+    exclude: frozenset[str] = frozenset(),
 ) -> list[str]:
     """Draw the distractor names from the core catalogue, capping the magnetic ones."""
-    pool = [n for n in catalogue.core().names() if n not in (truth.action_part, truth.handle)]
+    left_out = {truth.action_part, truth.handle, *exclude}
+    pool = [n for n in catalogue.core().names() if n not in left_out]
     chosen: list[str] = []
     magnetic = 0
     for i in rng.permutation(len(pool)):

@@ -247,3 +247,13 @@ def test_same_suite_twice_gets_numbered(tmp_path: Path) -> None:
     text = out.read_text(encoding="utf-8")
     assert "## paper-sim-2" in text and "- **paper-sim-2** (4 cases)" in text
     assert (tmp_path / "r_paper-sim-2_nodes_expanded.png").exists()
+
+
+def test_adaptability_counts_a_case_that_built_nothing_as_wrong() -> None:
+    from executive.report import adapt_counts, parse_case
+
+    cases = [
+        parse_case(_case("hit", "fs+h", True, 0, 10, tool_built="hit", first_tool="hit"), "a"),
+        parse_case(_case("hit", "fs+h", False, 10, 90, tool_built=None, first_tool="flip"), "b"),
+    ]
+    assert adapt_counts(cases) == (1, 1, 2)

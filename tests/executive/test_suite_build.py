@@ -14,7 +14,9 @@ from executive.suite_build import (
     BuildConfig,
     BuildEvent,
     PairOutcome,
+    SceneVerification,
     build_suite,
+    rival_distractors,
     verify_scene,
 )
 from worlds.pose import Pose
@@ -216,3 +218,29 @@ def test_adapt_scene_whose_pair_also_works_as_the_other_tool_is_rejected(
     result = verify_scene(scene, _write(scene, tmp_path))
     assert not result.accepted
     assert result.reason == "metal_square on wood_long_endPoint works too (as the hit tool)"
+
+
+def test_redraws_leave_out_the_rivals_distractors(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    scene = _hit_scene(
+        {"metal_square": (0.5, 0.24), "wood_long_endPoint": (0.5, 0.42), "pliers": (0.32, 0.1),
+         "coin": (0.6, 0.0)},  # fmt: skip
+        Construction("metal_square", "wood_long_endPoint"),
+    )
+    working = {("metal_square", "wood_long_endPoint"), ("coin", "pliers"),
+               ("metal_square", "pliers")}  # fmt: skip
+    monkeypatch.setattr("executive.suite_build.verify_pair", _fake_verify(working))
+    result = verify_scene(scene, _write(scene, tmp_path))
+    assert not result.accepted
+    # Whichever rivals ran: coin (a rival's part) and pliers (the handle of the designated
+    # part's rival) are distractors to leave out; the designated parts never are.
+    assert rival_distractors(result) <= {"coin", "pliers"}
+    assert rival_distractors(result)
+    every = SceneVerification(
+        result.scenario, result.designated, result.pairs + tuple(
+            PairOutcome(a, h, "grasp", "success", "hit", "fake", None) for a, h in
+            (("coin", "pliers"), ("metal_square", "pliers"))
+        ), False, "rivals", 0.0,
+    )  # fmt: skip
+    assert rival_distractors(every) == {"coin", "pliers"}
