@@ -224,8 +224,12 @@ def test_redraws_leave_out_the_rivals_distractors(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     scene = _hit_scene(
-        {"metal_square": (0.5, 0.24), "wood_long_endPoint": (0.5, 0.42), "pliers": (0.32, 0.1),
-         "coin": (0.6, 0.0)},  # fmt: skip
+        {
+            "metal_square": (0.5, 0.24),
+            "wood_long_endPoint": (0.5, 0.42),
+            "pliers": (0.32, 0.1),
+            "coin": (0.6, 0.0),
+        },  # fmt: skip
         Construction("metal_square", "wood_long_endPoint"),
     )
     working = {("metal_square", "wood_long_endPoint"), ("coin", "pliers"),
