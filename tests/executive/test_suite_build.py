@@ -17,6 +17,7 @@ from executive.suite_build import (
     SceneVerification,
     build_suite,
     rival_distractors,
+    verify_pair,
     verify_scene,
 )
 from worlds.pose import Pose
@@ -229,7 +230,7 @@ def test_redraws_leave_out_the_rivals_distractors(
             "wood_long_endPoint": (0.5, 0.42),
             "pliers": (0.32, 0.1),
             "coin": (0.6, 0.0),
-        },  # fmt: skip
+        },
         Construction("metal_square", "wood_long_endPoint"),
     )
     working = {("metal_square", "wood_long_endPoint"), ("coin", "pliers"),
@@ -248,3 +249,24 @@ def test_redraws_leave_out_the_rivals_distractors(
         ), False, "rivals", 0.0,
     )  # fmt: skip
     assert rival_distractors(every) == {"coin", "pliers"}
+
+
+@pytest.mark.parametrize(
+    ("action_part", "handle"),
+    [("coin", "wood_long_endPoint"), ("metal_square", "screwdriver_small")],
+)
+def test_pairs_the_static_rules_rule_out_fail_in_the_join_skill_too(
+    tmp_path: Path, action_part: str, handle: str
+) -> None:
+    """Why suite verification runs only attachable pairs: the rest fail the join anyway (a part
+    without a magnet before the arm moves, a part that cannot be pierced with the tip blocked)."""
+    from worlds.catalogue import load_catalogue
+    from worlds.suites import can_attach
+
+    catalogue = load_catalogue()
+    assert not can_attach(catalogue.spec(action_part), catalogue.spec(handle))
+    scene = _hit_scene(
+        {action_part: (0.5, 0.24), handle: (0.5, 0.42)}, Construction(action_part, handle)
+    )
+    outcome = verify_pair(str(_write(scene, tmp_path)), action_part, handle)
+    assert outcome.outcome == "attach_failed", outcome.join_reason
