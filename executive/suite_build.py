@@ -26,6 +26,7 @@ from typing import Any
 
 from executive.json_files import write_json_atomic
 from worlds.catalogue import load_catalogue
+from worlds.errors import ScenarioError
 from worlds.scenario import Construction, Scenario, load_scenario
 from worlds.suites import (
     EXCLUDE_RIVALS,
@@ -410,12 +411,13 @@ def _build_scene(
                                frozenset(excluded))  # fmt: skip
         draft = work / f"{name}.json"
         write_json_atomic(draft, scenario_json(scene))
-        verification = verify_scene(
-            load_scenario(draft),
-            draft,
-            pool,
-            _pair_events(name, emit),
-        )
+        try:
+            verification = verify_scene(load_scenario(draft), draft, pool, _pair_events(name, emit))
+        except ScenarioError as exc:
+            # The props' seeded items (rake blocks, say) can land on a distractor placed clear
+            # of them under the placement world's seed: a draw that does not build is redrawn.
+            emit(BuildEvent("rejected", name, f"attempt {attempt}: does not build: {exc}"))
+            continue
         if verification.accepted:
             document = {**verification.to_json(), "attempt": attempt,
                         "scene_seconds": round(time.perf_counter() - started, 3)}  # fmt: skip

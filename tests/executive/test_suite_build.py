@@ -270,3 +270,30 @@ def test_pairs_the_static_rules_rule_out_fail_in_the_join_skill_too(
     )
     outcome = verify_pair(str(_write(scene, tmp_path)), action_part, handle)
     assert outcome.outcome == "attach_failed", outcome.join_reason
+
+
+def test_a_draw_that_does_not_build_is_redrawn(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import executive.suite_build
+    from worlds.errors import ScenarioError
+
+    _designated_only(monkeypatch)
+    fake = executive.suite_build.verify_pair
+    calls = {"n": 0}
+
+    def overlaps_once(*args: object) -> PairOutcome:
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise ScenarioError("x.json: objects[3] (coin): overlaps props[0] (rake_zone)")
+        return fake(*args)  # type: ignore[no-any-return]
+
+    monkeypatch.setattr("executive.suite_build.verify_pair", overlaps_once)
+    config = BuildConfig(SUITES["paper-sim"], ("hit",), 1, seed=3, out=tmp_path / "out")
+    events: list[BuildEvent] = []
+    manifest = build_suite(config, events.append)
+    assert manifest["accepted"] == 1
+    assert manifest["scenes"][0]["attempts"] == 2
+    rejected = [e.detail for e in events if e.kind == "rejected"]
+    assert rejected == ["attempt 0: does not build: x.json: objects[3] (coin): overlaps "
+                        "props[0] (rake_zone)"]  # fmt: skip
