@@ -5,7 +5,9 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
+from collections.abc import Set as AbstractSet
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -88,7 +90,7 @@ def test_designated_pair_that_fails_rejects_the_scene_at_once(tmp_path: Path) ->
     assert result.reason.startswith("designated pair ")
 
 
-def _fake_verify(working: set[tuple[str, ...]]) -> Callable[..., PairOutcome]:
+def _fake_verify(working: AbstractSet[tuple[str, ...]]) -> Callable[..., PairOutcome]:
     """A stand-in for physics: exactly the ``working`` pairs (as any tool, or as the named one)
     succeed; every call is remembered in ``verify.calls``."""
     calls: list[tuple[str, str, str]] = []
@@ -282,11 +284,12 @@ def test_a_draw_that_does_not_build_is_redrawn(
     fake = executive.suite_build.verify_pair
     calls = {"n": 0}
 
-    def overlaps_once(*args: object) -> PairOutcome:
+    def overlaps_once(*args: Any) -> PairOutcome:
         calls["n"] += 1
         if calls["n"] == 1:
             raise ScenarioError("x.json: objects[3] (coin): overlaps props[0] (rake_zone)")
-        return fake(*args)  # type: ignore[no-any-return]
+        outcome: PairOutcome = fake(*args)
+        return outcome
 
     monkeypatch.setattr("executive.suite_build.verify_pair", overlaps_once)
     config = BuildConfig(SUITES["paper-sim"], ("hit",), 1, seed=3, out=tmp_path / "out")
