@@ -12,8 +12,8 @@ from executive.report import (
     render_markdown,
     render_report,
     suite_of,
-    write_plots,
 )
+from executive.report_plots import write_plots
 
 
 def _uses_trust(config: str) -> bool:
