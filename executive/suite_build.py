@@ -389,10 +389,15 @@ def build_suite(config: BuildConfig, on_event: BuildCallback | None = None) -> d
 def _build_scene(
     config: BuildConfig, tool: str, index: int, pool: Executor | None, emit: BuildCallback
 ) -> dict[str, Any]:
-    """Draw, verify and write one scene (or skip it when written); return its manifest entry."""
+    """Draw, verify and write one scene (or skip it when written); return its manifest entry.
+
+    A scene no draw was accepted for gets ``<name>.rejected.json`` (every draw's reason); a
+    later build with no more attempts skips it, one with more draws the attempts after those.
+    """
     name = scene_name(config.suite.name, tool, index)
     scene_file = config.out / f"{name}.json"
     check_file = config.out / f"{name}.verification.json"
+    rejected_file = config.out / f"{name}.rejected.json"
     entry: dict[str, Any] = {"scenario": name, "tool": designated_tool(config.suite, tool, index),
                              "file": scene_file.name, "verification": check_file.name}  # fmt: skip
     if config.suite.adapt:
@@ -401,12 +406,21 @@ def _build_scene(
         previous = json.loads(check_file.read_text(encoding="utf-8"))
         emit(BuildEvent("skipped", name, "already written"))
         return {**entry, **_summary(previous), "resumed": True}
+    rejections: list[str] = []
+    excluded: set[str] = set()
+    if rejected_file.is_file():
+        earlier = json.loads(rejected_file.read_text(encoding="utf-8"))
+        rejections, excluded = list(earlier["rejections"]), set(earlier["excluded"])
+        if len(rejections) >= config.max_attempts:
+            emit(BuildEvent("skipped", name, f"no draw accepted in {len(rejections)} attempts"))
+            return {**entry, "accepted": False, "attempts": len(rejections), "resumed": True}
     started = time.perf_counter()
     work = config.out / ".work"
     work.mkdir(exist_ok=True)
     catalogue = load_catalogue()
-    excluded: set[str] = set()
     for attempt in range(config.max_attempts):
+        if attempt < len(rejections):
+            continue  # drawn and rejected by an earlier build
         scene = generate_scene(config.suite, tool, index, config.seed, attempt, catalogue,
                                frozenset(excluded))  # fmt: skip
         draft = work / f"{name}.json"
@@ -416,7 +430,8 @@ def _build_scene(
         except ScenarioError as exc:
             # The props' seeded items (rake blocks, say) can land on a distractor placed clear
             # of them under the placement world's seed: a draw that does not build is redrawn.
-            emit(BuildEvent("rejected", name, f"attempt {attempt}: does not build: {exc}"))
+            rejections.append(f"attempt {attempt}: does not build: {exc}")
+            emit(BuildEvent("rejected", name, rejections[-1]))
             continue
         if verification.accepted:
             document = {**verification.to_json(), "attempt": attempt,
@@ -427,11 +442,14 @@ def _build_scene(
             draft.replace(scene_file)
             emit(BuildEvent("scene", name, verification.reason))
             return {**entry, **_summary(document), "resumed": False}
-        emit(BuildEvent("rejected", name, f"attempt {attempt}: {verification.reason}"))
+        rejections.append(f"attempt {attempt}: {verification.reason}")
+        emit(BuildEvent("rejected", name, rejections[-1]))
         if tool in EXCLUDE_RIVALS:
             excluded |= rival_distractors(verification)
     emit(BuildEvent("failed", name, f"no draw accepted in {config.max_attempts} attempts"))
     seconds = round(time.perf_counter() - started, 3)
+    write_json_atomic(rejected_file, {"scenario": name, "rejections": rejections,
+                                      "excluded": sorted(excluded)})  # fmt: skip
     return {**entry, "accepted": False, "attempts": config.max_attempts, "resumed": False,
             "scene_seconds": seconds}  # fmt: skip
 

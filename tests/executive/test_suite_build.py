@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections.abc import Callable
@@ -300,3 +301,25 @@ def test_a_draw_that_does_not_build_is_redrawn(
     rejected = [e.detail for e in events if e.kind == "rejected"]
     assert rejected == ["attempt 0: does not build: x.json: objects[3] (coin): overlaps "
                         "props[0] (rake_zone)"]  # fmt: skip
+
+
+def test_a_scene_without_an_accepted_draw_is_recorded_and_skipped_on_resume(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr("executive.suite_build.verify_pair", _fake_verify(set()))
+    out = tmp_path / "out"
+    config = BuildConfig(SUITES["paper-sim"], ("hit",), 1, seed=3, out=out, max_attempts=2)
+    manifest = build_suite(config)
+    assert manifest["accepted"] == 0
+    record = json.loads((out / "paper-sim-hit-00.rejected.json").read_text())
+    assert len(record["rejections"]) == 2
+    assert record["rejections"][0].startswith("attempt 0: designated pair attach_failed")
+    events: list[BuildEvent] = []
+    again = build_suite(config, events.append)
+    assert [e.kind for e in events] == ["skipped"]
+    assert again["scenes"][0]["attempts"] == 2 and not again["scenes"][0]["accepted"]
+    more: list[BuildEvent] = []
+    build_suite(dataclasses.replace(config, max_attempts=3), more.append)
+    assert [e.detail for e in more if e.kind == "rejected"] == [
+        "attempt 2: designated pair attach_failed: fake"
+    ]
