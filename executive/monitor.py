@@ -84,7 +84,9 @@ class WorldFacts:
         self._held_pair = held_pair
         self._prop_check = prop_check
         self._built: dict[int, set[tuple[str, str]]] = {}
-        self._used: dict[int, tuple[str, bool]] = {}
+        # Fact -> the tool-use actions that add it (True) or delete it (False). A fact two
+        # actions add (an adaptability task's goal) holds when either's prop check passes.
+        self._used: dict[int, set[tuple[str, bool]]] = {}
         for op in task.operators:
             if op.name.startswith(JOIN_PREFIX):
                 pair = (binding.get(op.args[0], op.args[0]), binding.get(op.args[1], op.args[1]))
@@ -92,9 +94,9 @@ class WorldFacts:
                     self._built.setdefault(f, set()).add(pair)
             elif op.name in use_actions:
                 for f in op.add:
-                    self._used[f] = (op.name, True)
+                    self._used.setdefault(f, set()).add((op.name, True))
                 for f in set(op.delete) - set(op.add):
-                    self._used[f] = (op.name, False)
+                    self._used.setdefault(f, set()).add((op.name, False))
 
     @property
     def observable(self) -> frozenset[int]:
@@ -106,12 +108,18 @@ class WorldFacts:
         held = self._held_pair()
         values = {f: held is not None and held in pairs for f, pairs in self._built.items()}
         checks: dict[str, bool | None] = {}
-        for f, (action, added) in self._used.items():
-            if action not in checks:
-                checks[action] = self._prop_check(action)
-            passed = checks[action]
-            if passed is not None:
-                values[f] = passed if added else not passed
+        for f, effects in self._used.items():
+            for action, _ in effects:
+                if action not in checks:
+                    checks[action] = self._prop_check(action)
+            adds = [checks[a] for a, added in effects if added and checks[a] is not None]
+            deletes = [checks[a] for a, added in effects if not added and checks[a] is not None]
+            if any(adds):
+                values[f] = True
+            elif deletes:
+                values[f] = not any(deletes)
+            elif adds:
+                values[f] = False
         return values
 
     def reported(self, believed: int) -> int:
