@@ -70,6 +70,8 @@ def bench_sim_command(args: argparse.Namespace) -> int:
             records.append(record)
             advance(f"{record['case']} {record['config']}")
             write_json_atomic(out, _results(header, records, configs, listing, False))
+    # The sweep's own wall time (this invocation: a resumed run counts only the cases it ran).
+    header["run"] = {"cases": len(todo), "seconds": round(time.perf_counter() - started, 1)}
     write_json_atomic(out, _results(header, records, configs, listing, True))
     _print_summary(records, configs)
     err.print(f"wrote {out} ({len(records)} cases, {time.perf_counter() - started:.1f} s)")

@@ -110,6 +110,7 @@ def test_bench_sim_records_resume_and_jobs_agree(
     assert "1 cases done, 3 to run" in " ".join(capsys.readouterr().err.split())
     resumed = json.loads(out2.read_text())
     assert resumed["complete"] is True
+    assert resumed["run"]["cases"] == 3 and resumed["run"]["seconds"] > 0
     assert resumed["cases"][0] == cases[0]  # kept as it was, not rerun
     assert [without_wall_clock(c) for c in resumed["cases"]] == [
         without_wall_clock(c) for c in cases
