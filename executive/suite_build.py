@@ -450,6 +450,7 @@ def _build_scene(
     seconds = round(time.perf_counter() - started, 3)
     write_json_atomic(rejected_file, {"scenario": name, "rejections": rejections,
                                       "excluded": sorted(excluded)})  # fmt: skip
+    (work / f"{name}.json").unlink(missing_ok=True)  # the last rejected draft
     return {**entry, "accepted": False, "attempts": config.max_attempts, "resumed": False,
             "scene_seconds": seconds}  # fmt: skip
 

@@ -312,6 +312,7 @@ def test_a_scene_without_an_accepted_draw_is_recorded_and_skipped_on_resume(
     manifest = build_suite(config)
     assert manifest["accepted"] == 0
     record = json.loads((out / "paper-sim-hit-00.rejected.json").read_text())
+    assert not (out / ".work").exists()  # no draft left behind
     assert len(record["rejections"]) == 2
     assert record["rejections"][0].startswith("attempt 0: designated pair attach_failed")
     events: list[BuildEvent] = []
