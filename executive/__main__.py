@@ -452,18 +452,24 @@ def _suite_parser(commands: argparse._SubParsersAction) -> None:
     build = sub.add_parser(
         "build",
         help="draw scenes and verify them by physics",
-        description="Draw seeded scenes of candidate objects for each tool and keep a scene "
-        "only when physics says exactly its designated pair joins and works (every other "
-        "attachable ordered pair is joined and used too). Writes one scenario JSON and one "
-        "verification JSON per scene and a manifest; scenes already written are skipped. "
-        "Exit code 0 when every scene was accepted, 1 when some was not, 2 on bad input.",
+        description="Draw seeded scenes of candidate objects for each tool (paper-sim) or "
+        "adaptability task (adapt-sim: fasten, cook, clean, each allowing two tools) and keep a "
+        "scene only when physics says exactly its designated pair joins and works (every other "
+        "attachable ordered pair is joined and used too, as every tool the task allows). Writes "
+        "one scenario JSON and one verification JSON per scene, a .rejected.json for a scene no "
+        "draw was accepted for, and a manifest; scenes already written (or given up with as "
+        "many attempts) are skipped. Exit code 0 when every scene was accepted, 1 when some was "
+        "not, 2 on bad input.",
         epilog="example: toolsmith suite build --suite paper-sim --per-tool 1 --tools hit,flip "
-        "--jobs 2 --out suites/paper-sim",
+        "--jobs 2 --out suites/paper-sim; toolsmith suite build --suite adapt-sim --tools fasten "
+        "--jobs 2 --out suites/adapt-sim",
     )
-    build.add_argument("--suite", default="paper-sim", metavar="NAME", help="suite to build")
+    build.add_argument("--suite", default="paper-sim", metavar="NAME",
+                       help="suite to build: paper-sim or adapt-sim")  # fmt: skip
     build.add_argument("--per-tool", type=int, default=None, metavar="N",
                        help="scenes per tool (default the suite's)")  # fmt: skip
-    build.add_argument("--tools", default=None, metavar="T,T", help="tools (default all)")
+    build.add_argument("--tools", default=None, metavar="T,T",
+                       help="tools, or adapt-sim's tasks (default all)")  # fmt: skip
     build.add_argument("--seed", type=int, default=0, metavar="S", help="suite seed")
     build.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes")
     build.add_argument("--max-attempts", type=int, default=8, metavar="N",
