@@ -106,14 +106,15 @@ def _score(trust: bool, phi: float | None) -> str:
 
 
 def attempts_table(attempts: tuple[AttemptRecord, ...]) -> Table:
-    """Return the attempts as a table: number, pair, score, outcome, reason."""
+    """Return the attempts as a table: number, tool, pair, score, outcome, reason."""
     table = Table(title="attempts", title_justify="left", expand=False)
-    for column in ("n", "action part", "handle", "score", "outcome", "why"):
+    for column in ("n", "tool", "action part", "handle", "score", "outcome", "why"):
         table.add_column(column)
     for a in attempts:
         style = "green" if a.outcome == "success" else "red"
         table.add_row(
             str(a.n),
+            escape(a.tool),
             escape(a.action_part),
             escape(a.handle),
             _score(a.trust, a.phi),

@@ -143,3 +143,20 @@ def test_two_processes_with_different_hash_seeds_write_the_same_trace(
         assert done.returncode == 0, done.stderr[-2000:]
         traces.append(without_wall_clock(read_trace(trace)))
     assert traces[0] == traces[1]
+
+
+def test_the_attempts_table_names_each_attempts_tool() -> None:
+    from rich.console import Console
+
+    from executive.behaviours.records import AttemptRecord
+    from executive.run_command import attempts_table
+
+    attempts = (
+        AttemptRecord(1, "hit", "coin", "pliers", True, 1.0, "use_failed", "nail 1 mm"),
+        AttemptRecord(2, "screw", "coin", "pliers", True, 0.9, "success", "turned 110 deg"),
+    )
+    console = Console(width=200, record=True)
+    console.print(attempts_table(attempts))
+    rows = [line for line in console.export_text().splitlines() if "coin" in line]
+    cells = [[c.strip() for c in row.split("│")[1:3]] for row in rows]
+    assert cells == [["1", "hit"], ["2", "screw"]]
