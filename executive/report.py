@@ -49,6 +49,7 @@ _OPTIONAL = {
     "sim_s": float,
     "tool_built": str,
     "first_tool": str,
+    "task": str,
 }
 
 
@@ -73,6 +74,7 @@ class CaseResult:
     sim_s: float | None = None
     tool_built: str | None = None
     first_tool: str | None = None
+    task: str | None = None
 
 
 @dataclass(frozen=True)
@@ -311,8 +313,12 @@ def adapt_counts(cases: Sequence[CaseResult]) -> tuple[int, int | None, int] | N
 def adaptability_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str | None:
     """Return per config how often the tool built (and the first tool) was the right one.
 
-    Returns None without ``tool_built``; the "right first tool" column needs ``first_tool``.
+    Returns None without ``tool_built``, or when no case's task allows another tool than its
+    own (``task`` differs from ``tool`` only for adaptability tasks); the "right first tool"
+    column needs ``first_tool``.
     """
+    if not any(c.task is not None and c.task != c.tool for c in cases):
+        return None
     counts = {name: adapt_counts([c for c in cases if c.config == name]) for name in configs}
     if not any(counts.values()):
         return None

@@ -85,8 +85,10 @@ def test_success_against_budget(tmp_path: Path) -> None:
 
 def test_table2_sim_fields_and_adaptability(tmp_path: Path) -> None:
     cases = [
-        _case("flip", "fs+h", True, 1, 10, wall_s=2.0, sim_s=4.0, tool_built="flip"),
-        _case("flip", "wastar+ff", True, 3, 50, wall_s=1.0, sim_s=2.0, tool_built="scoop"),
+        _case("flip", "fs+h", True, 1, 10, wall_s=2.0, sim_s=4.0, tool_built="flip", task="cook"),
+        _case(
+            "flip", "wastar+ff", True, 3, 50, wall_s=1.0, sim_s=2.0, tool_built="scoop", task="cook"
+        ),
     ]
     text = _report(tmp_path, {"cases": cases})
     assert "## Table 2" in text
@@ -178,9 +180,9 @@ def _suites(tmp_path: Path) -> list[Path]:
     paper = {"options": {"suite": "paper-sim"}, "cases": CASES}
     faults = {"options": {"suite": "faults-sim"}, "cases": CASES[:3]}
     adapt = [
-        _case("flip", "fs+h", True, 0, 10, tool_built="flip", first_tool="flip"),
-        _case("flip", "fs+h", True, 1, 20, tool_built="flip", first_tool="hit"),
-        _case("hit", "fs+h", False, 2, 30, tool_built="flip", first_tool="flip"),
+        _case("flip", "fs+h", True, 0, 10, tool_built="flip", first_tool="flip", task="cook"),
+        _case("flip", "fs+h", True, 1, 20, tool_built="flip", first_tool="hit", task="cook"),
+        _case("hit", "fs+h", False, 2, 30, tool_built="flip", first_tool="flip", task="cook"),
     ]
     return [
         _write(tmp_path, paper, "sim_paper.json"),
@@ -224,7 +226,7 @@ def test_several_files_one_report(tmp_path: Path, capsys: pytest.CaptureFixture[
 
 
 def test_adaptability_without_first_tool(tmp_path: Path) -> None:
-    cases = [_case("flip", "fs+h", True, 0, 10, tool_built="flip")]
+    cases = [_case("flip", "fs+h", True, 0, 10, tool_built="flip", task="cook")]
     text = _report(tmp_path, {"cases": cases})
     assert "| config | right tool | accuracy |" in text
     assert "right first tool" not in text and "Paper" not in text
@@ -257,3 +259,12 @@ def test_adaptability_counts_a_case_that_built_nothing_as_wrong() -> None:
         parse_case(_case("hit", "fs+h", False, 10, 90, tool_built=None, first_tool="flip"), "b"),
     ]
     assert adapt_counts(cases) == (1, 1, 2)
+
+
+def test_no_adaptability_table_when_every_task_has_one_tool() -> None:
+    from executive.report import adaptability_table, parse_case
+
+    cases = [parse_case(_case("hit", "fs+h", True, 0, 10, tool_built="hit", task="hit"), "a")]
+    assert adaptability_table(cases, ["fs+h"]) is None
+    adapt = [parse_case(_case("hit", "fs+h", True, 0, 10, tool_built="hit", task="fasten"), "a")]
+    assert adaptability_table(adapt, ["fs+h"]) is not None
