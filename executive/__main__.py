@@ -150,6 +150,13 @@ def _bench_sim_parser(sub: argparse._SubParsersAction) -> None:
     )
     sim.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes")
     sim.add_argument(
+        "--per-tool",
+        type=int,
+        default=None,
+        metavar="N",
+        help="only the first N accepted scenes of each tool (default all)",
+    )
+    sim.add_argument(
         "--budget", type=int, default=None, metavar="N", help="stop a case after N failed attempts"
     )
     sim.add_argument(

@@ -65,6 +65,15 @@ class SuiteListing:
     scenes: tuple[SuiteScene, ...]
 
 
+def first_per_tool(listing: SuiteListing, per_tool: int) -> SuiteListing:
+    """Return ``listing`` with only the first ``per_tool`` scenes of each tool."""
+    kept: list[SuiteScene] = []
+    for scene in listing.scenes:
+        if sum(s.tool == scene.tool for s in kept) < per_tool:
+            kept.append(scene)
+    return SuiteListing(listing.suite, listing.folder, tuple(kept))
+
+
 def list_scenes(folder: Path) -> SuiteListing:
     """Read a ``toolsmith suite build`` folder's manifest and return its accepted scenes.
 

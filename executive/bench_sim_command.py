@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from executive.bench_command import config_names
-from executive.bench_sim import SuiteListing, SuiteScene, list_scenes, run_case
+from executive.bench_sim import SuiteListing, SuiteScene, first_per_tool, list_scenes, run_case
 from executive.errors import ExecutiveError
 from executive.json_files import write_json_atomic
 
@@ -53,6 +53,10 @@ def bench_sim_command(args: argparse.Namespace) -> int:
         raise ExecutiveError(f"--budget must be >= 1, got {args.budget}")
     configs = config_names(args.config)
     listing = list_scenes(Path(args.suite))
+    if args.per_tool is not None:
+        if args.per_tool < 1:
+            raise ExecutiveError(f"--per-tool must be >= 1, got {args.per_tool}")
+        listing = first_per_tool(listing, args.per_tool)
     models = Path(args.models) if args.models else DEFAULT_MODELS
     load_components(models)  # fail on missing models before any worker starts
     out = Path(args.out)
@@ -94,6 +98,7 @@ def _header(
             "escalate": not args.no_escalate,
             "backend": args.backend,
             "jobs": args.jobs,
+            "per_tool": args.per_tool,
         },
     }
 
@@ -184,7 +189,10 @@ def _results(
     """Return the results document, cases ordered by config then suite order."""
     config_order = {c: i for i, c in enumerate(configs)}
     scene_order = {s.name: i for i, s in enumerate(listing.scenes)}
-    cases = sorted(records, key=lambda r: (config_order[r["config"]], scene_order[r["case"]]))
+    cases = sorted(
+        records,
+        key=lambda r: (config_order[r["config"]], scene_order.get(r["case"], len(scene_order))),
+    )
     return {**header, "complete": complete, "cases": cases}
 
 

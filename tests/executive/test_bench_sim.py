@@ -122,6 +122,7 @@ def test_bench_sim_records_resume_and_jobs_agree(
     [
         (["--jobs", "0"], "--jobs must be >= 1, got 0"),
         (["--budget", "0"], "--budget must be >= 1, got 0"),
+        (["--per-tool", "0"], "--per-tool must be >= 1, got 0"),
         (["--config", "fs+h,nope"], "unknown config 'nope' (known: fs+h, h, fs"),
     ],
 )
@@ -176,3 +177,15 @@ def test_no_escalate_keeps_trust_and_is_part_of_what_a_resume_must_match(
     capsys.readouterr()
     assert _bench(tiny_suite, fast_models, out, "--budget", "3") == 2
     assert "holds a run with escalate False, not True" in capsys.readouterr().err
+
+
+def test_per_tool_keeps_the_first_scenes_of_each_tool(tmp_path: Path) -> None:
+    from executive.bench_sim import SuiteListing, SuiteScene, first_per_tool
+
+    scenes = tuple(
+        SuiteScene(f"s-{tool}-{i}", tool, tmp_path / "x.json", None)
+        for tool in ("hit", "flip")
+        for i in range(3)
+    )
+    kept = first_per_tool(SuiteListing("s", tmp_path, scenes), 2)
+    assert [s.name for s in kept.scenes] == ["s-hit-0", "s-hit-1", "s-flip-0", "s-flip-1"]
