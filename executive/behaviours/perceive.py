@@ -92,7 +92,12 @@ def scan_offsets(obj: SceneObject) -> list[tuple[float, float]]:
 
 
 class ScanObjects(ExecutiveBehaviour):
-    """Scan every perceived object with the spectrometer, one skill at a time."""
+    """Scan every perceived object with the spectrometer, one skill at a time, then go home.
+
+    The arm ends at its home configuration (the release skill with an empty hand), where every
+    construction starts: where the last scan left it, the same join can take another path and
+    fail (a suite scene's designated pair, verified from home, did).
+    """
 
     phase = "perceive"
     writes = (keys.SCENE,)
@@ -103,30 +108,36 @@ class ScanObjects(ExecutiveBehaviour):
         self._current: tuple[str, tuple[float, float]] | None = None
         self._runner: SkillRunner | None = None
         self._readings: dict[str, dict[str, object]] = {}
+        self._homed = False
 
     def initialise(self) -> None:
         """Queue the perceived objects, in declaration order."""
         scene: Mapping[str, SceneObject] = self.bb.get(keys.SCENE)
         self._queue = [(name, scan_offsets(scene[name])[0]) for name in scene]
         self._current, self._runner, self._readings = None, None, {}
+        self._homed = False
 
     def poll(self) -> Status:
         """Step the current scan; start the next one when it ends."""
         services = self.services
         if self._runner is None:
-            if not self._queue:
+            if not self._queue and self._homed:
                 services.trace.emit("perception", stage="scans", scans=self._readings)
                 scanned = sum(1 for r in self._readings.values() if r["scanned"])
                 self.feedback_message = f"{scanned} of {len(self._readings)} objects scanned"
                 return Status.SUCCESS
-            self._current = self._queue.pop(0)
-            name, offset = self._current
-            self._runner = SkillRunner(services.robot.scan(name, offset), services)
+            if not self._queue:
+                self._current, self._homed = None, True
+                self._runner = SkillRunner(services.robot.release(), services)
+            else:
+                self._current = self._queue.pop(0)
+                name, offset = self._current
+                self._runner = SkillRunner(services.robot.scan(name, offset), services)
         result = self._runner.poll()
         if result is None:
             return Status.RUNNING
-        assert self._current is not None
-        self._record(self._current, result.success, result.reason, result.spectrum)
+        if self._current is not None:
+            self._record(self._current, result.success, result.reason, result.spectrum)
         self._runner = None
         return Status.RUNNING
 

@@ -76,13 +76,15 @@ def test_scans_run_one_after_the_other_and_a_miss_is_retried_over_the_top() -> N
     perceive.tick_once()
     perceive.tick_once()
     statuses = []
-    for _ in range(12):
+    for _ in range(16):
         scan.tick_once()
         statuses.append(scan.status)
         if scan.status == Status.SUCCESS:
             break
-    # four scans (tongs twice) of 30 physics steps, 24 a tick: two ticks each, then done
-    assert statuses == [Status.RUNNING] * 8 + [Status.SUCCESS]
+    # four scans (tongs twice) of 30 physics steps, 24 a tick: two ticks each; then the arm goes
+    # home (the release skill, 60 steps: three ticks), then done
+    assert statuses == [Status.RUNNING] * 11 + [Status.SUCCESS]
+    assert robot.log[-1] == "release"
     scans = [line for line in robot.log if line.startswith("scan")]
     assert [s.split()[1] for s in scans] == ["metal_square", "tongs", "tongs", "wood_comb"]
     assert scans[1].endswith("(0.0, 0.0)") and not scans[2].endswith("(0.0, 0.0)")

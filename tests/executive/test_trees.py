@@ -125,7 +125,7 @@ def test_a_failed_use_is_repaired_and_the_next_plan_is_swapped_in() -> None:
         ("yellow_foam", "screwdriver_small", "use_failed"),
         ("metal_square", "wood_long_endPoint", "success"),
     ]
-    assert robot.log.count("release") == 1
+    assert robot.log.count("release") == 2  # home after the scans, the repair
     trees = trace.of("tree")
     assert len(trees) == 3  # the start, plan 1, plan 2
     slot = [t["tree"]["children"][1]["children"][0]["children"][PLAN_SLOT] for t in trees]
@@ -142,7 +142,7 @@ def test_the_budget_stops_the_run_after_the_repair() -> None:
     result = runner.result(SCENARIO.name, SCENARIO.seed, None)
     assert runner.root.status == Status.FAILURE
     assert result.outcome == "budget" and result.failed_attempts == 2
-    assert robot.log.count("release") == 2 and robot.held is None
+    assert robot.log.count("release") == 3 and robot.held is None  # home, two repairs
 
 
 def test_when_nothing_works_the_run_ends_exhausted() -> None:
@@ -168,18 +168,21 @@ class _FailOnce:
     def __init__(self, robot: ScriptedRobot) -> None:
         self.robot = robot
         self.log = robot.log
+        self.joined = False
 
     def __getattr__(self, name: str) -> object:
         return getattr(self.robot, name)
 
     def skill(self, step: PlanStep) -> object:
         skill = self.robot.skill(step)
+        self.joined = self.joined or step.label.startswith("(join")
         if step.label.startswith("(join") and step.label != FOAM_JOIN:
             self.robot.outcomes.clear()
         return skill
 
     def release(self) -> object:
-        self.robot.outcomes.clear()
+        if self.joined:  # a repair, not the arm going home after the scans
+            self.robot.outcomes.clear()
         return self.robot.release()
 
 
