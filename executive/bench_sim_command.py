@@ -26,6 +26,7 @@ from executive.bench_command import config_names
 from executive.bench_sim import SuiteListing, SuiteScene, first_per_tool, list_scenes, run_case
 from executive.errors import ExecutiveError
 from executive.json_files import write_json_atomic
+from executive.progress import progress_bar
 
 BACKENDS = ("local", "ray")
 """Accepted ``--backend`` values: ``local`` (a process pool, the default) or ``ray`` (Ray tasks)."""
@@ -160,11 +161,7 @@ class CaseProgress:
     """A rich progress bar with the time left; ``advance(label)`` after each case."""
 
     def __init__(self, console: Any, total: int, completed: int) -> None:
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
-
-        columns = ("[progress.description]{task.description}", BarColumn(),
-                   MofNCompleteColumn(), TimeRemainingColumn())  # fmt: skip
-        self.progress = Progress(*columns, console=console, transient=False)
+        self.progress = progress_bar(console)
         self.bar = self.progress.add_task("cases", total=total, completed=completed)
 
     def __enter__(self) -> Any:

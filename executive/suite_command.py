@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from executive.errors import ExecutiveError
+from executive.progress import progress_bar
 from executive.suite_build import BuildConfig, BuildEvent, build_suite
 
 if TYPE_CHECKING:
@@ -24,19 +25,12 @@ def suite_build_command(args: argparse.Namespace) -> int:
         ScenarioError: On an unknown suite or tool (the valid names are listed).
     """
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
     from worlds.suites import get_suite
 
     config = _config(args, get_suite(args.suite))
     err = Console(stderr=True)
-    columns = (
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, console=err) as progress:
+    with progress_bar(err) as progress:
         bar = progress.add_task("scenes", total=len(config.tools) * config.per_tool)
 
         def on_event(event: BuildEvent) -> None:

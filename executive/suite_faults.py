@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from executive.bench_sim import read_manifest
 from executive.errors import ExecutiveError
 from executive.json_files import write_json_atomic
 from planner.feature_score import TOOLS
@@ -221,25 +222,10 @@ def read_source(folder: Path) -> tuple[dict[str, Any], list[SourceScene]]:
         ExecutiveError: No folder or manifest, a malformed manifest or entry, a missing file
             (messages start with ``--from``).
     """
-    manifest_file = folder / "manifest.json"
-    if not manifest_file.is_file():
-        raise ExecutiveError(
-            f"--from: {folder}: no manifest.json (build one with `toolsmith suite build`)"
-        )
-    try:
-        manifest = json.loads(manifest_file.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ExecutiveError(f"--from: {manifest_file}: not JSON: {exc}") from None
-    if not isinstance(manifest, dict) or not isinstance(manifest.get("scenes"), list):
-        raise ExecutiveError(f"--from: {manifest_file}: expected an object with a 'scenes' list")
+    keys = ("scenario", "tool", "file", "verification")
+    manifest, accepted = read_manifest(folder, "--from", keys)
     scenes = []
-    for i, entry in enumerate(manifest["scenes"]):
-        if not isinstance(entry, dict) or not entry.get("accepted"):
-            continue
-        where = f"--from: {manifest_file}: scenes[{i}]"
-        for key in ("scenario", "tool", "file", "verification"):
-            if not isinstance(entry.get(key), str):
-                raise ExecutiveError(f"{where}: {key}: expected a string, got {entry.get(key)!r}")
+    for where, entry in accepted:
         truth = entry.get("truth")
         if not isinstance(truth, dict) or not all(
             isinstance(truth.get(k), str) for k in ("action_part", "handle")

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from executive.errors import ExecutiveError
+from executive.progress import progress_bar
 from executive.suite_faults import FaultEvent, build_fault_suite, read_source
 
 
@@ -20,7 +21,6 @@ def suite_faults_command(args: argparse.Namespace) -> int:
         PerceptionError: The perception models are missing (the message says how to train).
     """
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
     from executive.live_scores import load_components
     from executive.perception_commands import DEFAULT_MODELS
@@ -31,13 +31,7 @@ def suite_faults_command(args: argparse.Namespace) -> int:
     _, scenes = read_source(source)
     components = load_components(Path(args.models) if args.models else DEFAULT_MODELS)
     err = Console(stderr=True)
-    columns = (
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-    )
-    with Progress(*columns, console=err) as progress:
+    with progress_bar(err) as progress:
         bar = progress.add_task("scenes", total=len(scenes))
 
         def on_event(event: FaultEvent) -> None:
