@@ -440,6 +440,7 @@ def _build_scene(
                 document["excluded_distractors"] = sorted(excluded)
             write_json_atomic(check_file, document)
             draft.replace(scene_file)
+            rejected_file.unlink(missing_ok=True)  # an earlier build's record of its draws
             emit(BuildEvent("scene", name, verification.reason))
             return {**entry, **_summary(document), "resumed": False}
         rejections.append(f"attempt {attempt}: {verification.reason}")

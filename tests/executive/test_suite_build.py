@@ -324,3 +324,7 @@ def test_a_scene_without_an_accepted_draw_is_recorded_and_skipped_on_resume(
     assert [e.detail for e in more if e.kind == "rejected"] == [
         "attempt 2: designated pair attach_failed: fake"
     ]
+    _designated_only(monkeypatch)
+    accepted = build_suite(dataclasses.replace(config, max_attempts=4))
+    assert accepted["accepted"] == 1 and accepted["scenes"][0]["attempts"] == 4
+    assert not (out / "paper-sim-hit-00.rejected.json").exists()
