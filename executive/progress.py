@@ -5,7 +5,23 @@ Done of total and the time left, on a rich console (stderr).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any
+
+
+@dataclass(frozen=True)
+class SceneEvent:
+    """Progress of a command that works scene by scene (suite build, suite faults).
+
+    Attributes:
+        kind: What happened; each command names its kinds (``scene`` and ``failed`` end a scene).
+        scene: The scene's name.
+        detail: For people: what was tried and how it went, or the reason.
+    """
+
+    kind: str
+    scene: str
+    detail: str
 
 
 def progress_bar(console: Any) -> Any:

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from executive.json_files import write_json_atomic
+from executive.progress import SceneEvent
 from worlds.catalogue import load_catalogue
 from worlds.errors import ScenarioError
 from worlds.scenario import Construction, Scenario, load_scenario
@@ -295,21 +296,10 @@ def pair_pool(jobs: int) -> Iterator[Executor | None]:
         yield pool
 
 
-@dataclass(frozen=True)
-class BuildEvent:
-    """Progress of a suite build.
-
-    Attributes:
-        kind: ``pair`` (a pair verified), ``rejected`` (a drawn scene was redrawn),
-            ``scene`` (a scene accepted and written), ``skipped`` (already written),
-            ``failed`` (no draw accepted within the attempts).
-        scene: The scene's name.
-        detail: For people: the pair and its outcome, or the reason.
-    """
-
-    kind: str
-    scene: str
-    detail: str
+BuildEvent = SceneEvent
+"""Progress of a suite build; kinds: ``pair`` (a pair verified), ``rejected`` (a drawn scene was
+redrawn), ``scene`` (a scene accepted and written), ``skipped`` (already written or given up),
+``failed`` (no draw accepted within the attempts)."""
 
 
 BuildCallback = Callable[[BuildEvent], None]

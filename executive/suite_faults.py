@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 from executive.bench_sim import read_manifest
 from executive.errors import ExecutiveError
 from executive.json_files import write_json_atomic
+from executive.progress import SceneEvent
 from planner.feature_score import TOOLS
 from worlds.scenario import Construction, Scenario, SensorFaults, load_scenario
 
@@ -181,20 +182,9 @@ def check_faults(
     )
 
 
-@dataclass(frozen=True)
-class FaultEvent:
-    """Progress of a fault-suite build.
-
-    Attributes:
-        kind: ``tried`` (a candidate was checked), ``scene`` (a scene written and accepted),
-            ``failed`` (no candidate rejects its pair).
-        scene: The new scene's name.
-        detail: For people: the candidate and its scores, or the reason.
-    """
-
-    kind: str
-    scene: str
-    detail: str
+FaultEvent = SceneEvent
+"""Progress of a fault-suite build; kinds: ``tried`` (a candidate was checked), ``scene`` (a
+scene written and accepted), ``failed`` (no candidate rejects its pair)."""
 
 
 FaultCallback = Callable[[FaultEvent], None]
