@@ -66,9 +66,10 @@ ADAPT_TASKS: Mapping[str, Mapping[str, tuple[str, str]]] = MappingProxyType(
 """Each domain's adaptability tasks and the two tool-use actions either of which achieves one
 (its problem: ``worlds/data/pddl/<domain>/adapt-<task>.pddl``)."""
 
-_ADAPT_USES: Mapping[str, tuple[str, str]] = MappingProxyType(
+ADAPT_USES: Mapping[str, tuple[str, str]] = MappingProxyType(
     {task: uses for tasks in ADAPT_TASKS.values() for task, uses in tasks.items()}
 )
+"""Every adaptability task -> its two tool-use actions (:data:`ADAPT_TASKS` without domains)."""
 
 JsonValue = str | int | float | bool | None | tuple["JsonValue", ...] | Mapping[str, "JsonValue"]
 """A frozen JSON value: lists become tuples and objects read-only mappings."""
@@ -94,12 +95,12 @@ class ScenarioTask:
     @property
     def uses(self) -> tuple[str, ...]:
         """The tool-use actions that achieve the task: ``(tool,)``, or an adapt task's two."""
-        return _ADAPT_USES.get(self.tool, (self.tool,))
+        return ADAPT_USES.get(self.tool, (self.tool,))
 
     @property
     def adaptive(self) -> bool:
         """Whether either of two tools achieves the task (an adaptability task)."""
-        return self.tool in _ADAPT_USES
+        return self.tool in ADAPT_USES
 
 
 @dataclass(frozen=True)
@@ -221,7 +222,7 @@ class Scenario:
         tools = DOMAIN_TOOLS[self.domain]
         every_tool = [t for domain_tools in DOMAIN_TOOLS.values() for t in domain_tools]
         tools = (*tools, *ADAPT_TASKS[self.domain])
-        every_tool = [*every_tool, *_ADAPT_USES]
+        every_tool = [*every_tool, *ADAPT_USES]
         if self.task.tool not in every_tool:
             raise ScenarioError(
                 f"{where}: task.tool: expected one of {', '.join(every_tool)}, "

@@ -31,7 +31,7 @@ from worlds.object_spec import ObjectSpec
 from worlds.placement import MIN_CLEARANCE_M, ObjectSpawner, catalogue_spawner, rest_on_table
 from worlds.pose import Pose
 from worlds.scenario import (
-    ADAPT_TASKS,
+    ADAPT_USES,
     Construction,
     PlacedObject,
     PropSpec,
@@ -187,9 +187,8 @@ def attachable_pairs(names: Sequence[str], catalogue: Catalogue) -> list[Constru
 
 def adapt_uses(task: str) -> tuple[str, str]:
     """Return the two tool-use actions of adaptability task ``task``."""
-    for tasks in ADAPT_TASKS.values():
-        if task in tasks:
-            return tasks[task]
+    if task in ADAPT_USES:
+        return ADAPT_USES[task]
     raise ScenarioError(f"unknown adaptability task {task!r} (valid: {', '.join(ADAPT_PROPS)})")
 
 
