@@ -451,7 +451,7 @@ def _run_parsers(commands: argparse._SubParsersAction) -> None:
 
 
 def _suite_parser(commands: argparse._SubParsersAction) -> None:
-    """Add ``toolsmith suite build`` and ``toolsmith suite faults``."""
+    """Add ``toolsmith suite build``, ``faults`` and ``verify``."""
     suite = commands.add_parser(
         "suite", help="generate physics-verified scenario suites", description="Scenario suites."
     )
@@ -500,6 +500,25 @@ def _suite_parser(commands: argparse._SubParsersAction) -> None:
     faults.add_argument("--out", required=True, metavar="DIR", help="folder to write")
     faults.add_argument("--models", default=None, metavar="DIR",
                         help="trained perception models (default perception/models)")  # fmt: skip
+    verify = sub.add_parser(
+        "verify",
+        help="verify a built suite's scenes again by physics and report what changed",
+        description="Run every accepted scene's physics verification again (the designated "
+        "pair, then every other attachable pair, each in a fresh world) and compare each pair's "
+        "outcome with the stored one: after a change to the skills or the physics, this says "
+        "whether the suite's ground truth still holds. Writes a report (default "
+        "SUITE/reverification.json). With --update, kept scenes get the new verification and "
+        "scenes no longer accepted are moved aside (<name>.stale.json) so that `toolsmith suite "
+        "build` draws them again. Exit code 0 when every scene is still accepted, 1 when some "
+        "is not, 2 on bad input.",
+        epilog="example: toolsmith suite verify worlds/data/suites/paper-sim --jobs 2 --update",
+    )
+    verify.add_argument("suite", metavar="SUITE", help="a built suite folder (manifest.json)")
+    verify.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes")
+    verify.add_argument("--update", action="store_true",
+                        help="rewrite kept verifications; move rejected scenes aside")  # fmt: skip
+    verify.add_argument("--out", default=None, metavar="FILE",
+                        help="report file (default SUITE/reverification.json)")  # fmt: skip
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -80,6 +80,10 @@ def run_command(args: argparse.Namespace) -> int:
             from executive.suite_faults_command import suite_faults_command
 
             return suite_faults_command(args)
+        if args.command == "suite" and args.suite_command == "verify":
+            from executive.suite_verify_command import suite_verify_command
+
+            return suite_verify_command(args)
         if args.command in PERCEPTION_COMMANDS:
             from executive import perception_commands
 

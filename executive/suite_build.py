@@ -3,7 +3,10 @@
 A drawn scene (:func:`worlds.suites.generate_scene`) is verified by running, each in a fresh
 DIRECT world, the join and (when the join holds) the use of its designated pair and of every
 other ordered pair the static rules let attach (:func:`worlds.suites.attachable_pairs`). The
-scene is accepted when exactly one pair succeeds, the designated one; otherwise the builder
+scene is accepted when exactly one pair succeeds, the designated one, and the designated pair
+also succeeds in a world left to settle :data:`SETTLE_CHECK_S` first (a run's later attempt
+starts from a world that has settled longer, and a construction on the edge of working can fail
+there: the designated pair must not be one); otherwise the builder
 redraws it (a bounded number of seeded attempts). For an adaptability scene (a task either of
 two tools achieves) every attachable pair is also tried as the other tool, and the scene is kept
 only when the designated pair, as the designated tool, is the one construction that works. Pairs
@@ -114,9 +117,12 @@ class SceneVerification:
         designated: The designated pair, with its tool.
         pairs: The outcome of every pair tried, designated first, then in
             :func:`attachable_pairs` order.
-        accepted: Whether exactly the designated pair succeeded (and every pair was tried).
+        accepted: Whether exactly the designated pair succeeded (and every pair was tried),
+            also after the world settled.
         reason: Why it was accepted or rejected, for people.
         seconds: Wall-clock time of the verification (s).
+        settled: The designated pair's outcome in a world left idle :data:`SETTLE_CHECK_S`
+            first (None when the designated pair failed in the fresh world).
     """
 
     scenario: str
@@ -125,10 +131,11 @@ class SceneVerification:
     accepted: bool
     reason: str
     seconds: float
+    settled: PairOutcome | None = None
 
     def to_json(self) -> dict[str, Any]:
-        """Return the verification file's document."""
-        return {
+        """Return the verification file's document (``settled``: the settled-world check)."""
+        document: dict[str, Any] = {
             "scenario": self.scenario,
             "designated": {
                 "action_part": self.designated.action_part,
@@ -140,10 +147,17 @@ class SceneVerification:
             "seconds": round(self.seconds, 3),
             "pairs": [o.to_json(o.construction == self.designated) for o in self.pairs],
         }
+        if self.settled is not None:
+            document["settled"] = {**self.settled.to_json(True), "settle_s": SETTLE_CHECK_S}
+        return document
 
 
 def verify_pair(
-    scenario_file: str, action_part: str, handle: str, tool: str | None = None
+    scenario_file: str,
+    action_part: str,
+    handle: str,
+    tool: str | None = None,
+    settle_s: float = 0.0,
 ) -> PairOutcome:
     """Join ``action_part`` to ``handle`` in a fresh DIRECT world and use it when it holds.
 
@@ -152,6 +166,7 @@ def verify_pair(
         action_part: The action part's name.
         handle: The handle's name.
         tool: The tool-use action to build and use it for; default the scenario's task.
+        settle_s: Simulated seconds the world is left idle (the arm holding home) first.
 
     Returns:
         The pair's outcome with the join's and the use's measurements.
@@ -161,13 +176,14 @@ def verify_pair(
     from manipulation.skills.join import JoinSkill
     from manipulation.skills.results import run_skill
     from manipulation.skills.use import UseSkill
-    from worlds.world import World
+    from worlds.world import TIME_STEP_S, World
 
     started = time.perf_counter()
     scenario = load_scenario(Path(scenario_file))
     tool = tool or scenario.task.tool
     with World.create(scenario) as world:
         ctx = SkillContext.from_world(world)
+        world.step(round(settle_s / TIME_STEP_S))
         use = UseSkill(ctx, None, tool)
         joined = run_skill(JoinSkill(ctx, action_part, handle))
         measured = {f"join.{k}": v for k, v in joined.measured.items()}
@@ -193,6 +209,9 @@ def verify_pair(
     )
 
 
+SETTLE_CHECK_S = 10.0
+"""The designated pair is verified again in a fresh world left idle this long first, s."""
+
 PairCallback = Callable[[PairOutcome], None]
 """Called after each pair's outcome is known."""
 
@@ -205,7 +224,8 @@ def verify_scene(
 ) -> SceneVerification:
     """Verify a scene written to ``scenario_file``: the designated pair first, then the others.
 
-    The designated pair runs alone; when it fails the scene is rejected at once. The other
+    The designated pair runs alone, then again in a world left idle :data:`SETTLE_CHECK_S`
+    first; when either fails the scene is rejected at once. The other
     attachable pairs then run over ``pool`` (in this process when None), as every tool the task
     allows; the first of them that succeeds rejects the scene and the pairs not yet started are
     cancelled.
@@ -235,6 +255,13 @@ def verify_scene(
         reason = f"designated pair {first.outcome}: {first.use_reason or first.join_reason}"
         return SceneVerification(scenario.name, designated, (first,), False, reason,
                                  time.perf_counter() - started)  # fmt: skip
+    settled = verify_pair(str(scenario_file), truth.action_part, truth.handle, designated.tool,
+                          SETTLE_CHECK_S)  # fmt: skip
+    if settled.outcome != "success":
+        why = settled.use_reason or settled.join_reason
+        reason = f"designated pair {settled.outcome} after the world settled {SETTLE_CHECK_S:g} s"
+        return SceneVerification(scenario.name, designated, (first,), False, f"{reason}: {why}",
+                                 time.perf_counter() - started, settled)  # fmt: skip
     pairs = attachable_pairs(scenario.object_names, load_catalogue())
     others = [Construction(c.action_part, c.handle, tool) for tool in scenario.task.uses
               for c in pairs]  # fmt: skip
@@ -249,7 +276,7 @@ def verify_scene(
     else:
         reason = f"only the designated pair works ({len(outcomes)} pairs tried)"
     return SceneVerification(scenario.name, designated, tuple(outcomes), accepted, reason,
-                             time.perf_counter() - started)  # fmt: skip
+                             time.perf_counter() - started, settled)  # fmt: skip
 
 
 def _run_others(

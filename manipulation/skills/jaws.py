@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pybullet as p
 from numpy.typing import NDArray
 
 from manipulation.skills import attachments as rules
@@ -28,6 +29,7 @@ from manipulation.skills.base import SkillFailed
 from manipulation.skills.geometry import (
     DOWN,
     body_pose,
+    horizontal,
     rotation_angle,
     rotation_between,
     to_world,
@@ -58,6 +60,13 @@ JAW_SPARE_M = 0.002
 
 LEAD_IN_M = 0.04
 """The jaws' mouth starts this far before the part's edge, m."""
+
+ROLL_TIE_RAD = 0.05
+"""Two rolls of the jaws about the slide that turn the handle by angles this close are a tie.
+
+A part symmetric about its thin axis (a square plate) can be clamped with the tool rolled
+either way up at all but the same cost; the tie is broken by the hand, not by noise.
+"""
 
 
 def jaw_precheck(handle: ObjectSpec, part: ObjectSpec, measured: dict[str, float]) -> rules.Jaws:
@@ -127,7 +136,8 @@ def _approach(skill: JoinSkill, held: HeldTool, jaws: rules.Jaws) -> _Approach:
     reach = float(np.linalg.norm(grip_to_mouth[:2]))
     grips = rules.jaw_grips(skill.part_spec, jaws)
     grip, slide = _reachable_grip(grips, frame[1], centre, reach)
-    level = _jaw_rotation(held, jaws, frame[1][:, grip.thin_axis], slide)
+    outward = horizontal(centre - _base_position(held))
+    level = _jaw_rotation(held, jaws, frame[1][:, grip.thin_axis], slide, outward)
     tilt = _jaw_tilt(grip, jaws, float(np.linalg.norm(grip_to_mouth)), float(centre[2]))
     if tilt is None:
         raise SkillFailed(f"the jaws cannot reach around {skill.part_name} from above the table")
@@ -226,22 +236,35 @@ def _jaw_rotation(
     jaws: rules.Jaws,
     closing_world: NDArray[np.float64],
     slide: NDArray[np.float64],
+    outward: NDArray[np.float64],
 ) -> NDArray[np.float64]:
     """Return the handle rotation that puts the jaws on the part.
 
     The jaws' closing axis goes onto ``closing_world`` (either sign, whichever turns the handle
-    less) and their depth axis onto ``slide``.
+    less) and their depth axis onto ``slide``. When both signs turn the handle by angles within
+    :data:`ROLL_TIE_RAD` of each other, the one that leaves the hand's approach axis pointing
+    more along ``outward`` (away from the robot's base) wins: the turn is otherwise decided by
+    how the handle happened to settle in the fingers.
     """
     current = body_pose(held.client_id, held.handle_id)[1]
+    approach = held.hand_frame()[1][:, 2]
     local = np.column_stack([jaws.closing, jaws.depth, np.cross(jaws.closing, jaws.depth)])
-    best, best_angle = np.eye(3), math.inf
+    options = []
     for sign in (1.0, -1.0):
         closing = sign * closing_world
         closing = closing - (closing @ slide) * slide
         closing /= np.linalg.norm(closing)
         world = np.column_stack([closing, slide, np.cross(closing, slide)])
         rotation = world @ local.T
-        angle = rotation_angle(rotation @ current.T)
-        if angle < best_angle:
-            best, best_angle = rotation, angle
-    return best
+        turn = rotation @ current.T
+        options.append((rotation_angle(turn), float((turn @ approach) @ outward), rotation))
+    (angle_a, out_a, rotation_a), (angle_b, out_b, rotation_b) = options
+    if abs(angle_a - angle_b) <= ROLL_TIE_RAD:
+        return rotation_a if out_a >= out_b else rotation_b
+    return rotation_a if angle_a < angle_b else rotation_b
+
+
+def _base_position(held: HeldTool) -> NDArray[np.float64]:
+    """The robot base's position in the world, m."""
+    position, _ = p.getBasePositionAndOrientation(held.arm.body_id, physicsClientId=held.client_id)
+    return np.asarray(position, dtype=np.float64)

@@ -14,6 +14,7 @@ import pytest
 
 from executive.__main__ import main
 from executive.suite_build import (
+    SETTLE_CHECK_S,
     BuildConfig,
     BuildEvent,
     PairOutcome,
@@ -97,7 +98,11 @@ def _fake_verify(working: AbstractSet[tuple[str, ...]]) -> Callable[..., PairOut
     calls: list[tuple[str, str, str]] = []
 
     def verify(
-        scenario_file: str, action_part: str, handle: str, tool: str | None = None
+        scenario_file: str,
+        action_part: str,
+        handle: str,
+        tool: str | None = None,
+        settle_s: float = 0.0,
     ) -> PairOutcome:
         used = tool or "hit"
         calls.append((action_part, handle, used))
@@ -328,3 +333,51 @@ def test_a_scene_without_an_accepted_draw_is_recorded_and_skipped_on_resume(
     accepted = build_suite(dataclasses.replace(config, max_attempts=4))
     assert accepted["accepted"] == 1 and accepted["scenes"][0]["attempts"] == 4
     assert not (out / "paper-sim-hit-00.rejected.json").exists()
+
+
+def test_a_designated_pair_that_fails_once_the_world_settled_rejects_the_scene(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    truth = Construction("metal_square", "wood_long_endPoint")
+    scene = _hit_scene({"metal_square": (0.5, 0.24), "wood_long_endPoint": (0.5, 0.42)}, truth)
+    settles: list[float] = []
+
+    def fragile(
+        scenario_file: str,
+        action_part: str,
+        handle: str,
+        tool: str | None = None,
+        settle_s: float = 0.0,
+    ) -> PairOutcome:
+        settles.append(settle_s)
+        outcome = "success" if settle_s == 0.0 else "use_failed"
+        return PairOutcome(action_part, handle, "magnetic", outcome, tool or "hit", "ok", "bent")
+
+    monkeypatch.setattr("executive.suite_build.verify_pair", fragile)
+    result = verify_scene(scene, _write(scene, tmp_path))
+    assert not result.accepted
+    assert settles == [0.0, SETTLE_CHECK_S]
+    assert result.reason == "designated pair use_failed after the world settled 10 s: bent"
+    assert result.to_json()["settled"]["outcome"] == "use_failed"
+    assert result.to_json()["settled"]["settle_s"] == SETTLE_CHECK_S
+
+
+def test_the_settled_check_runs_the_pair_in_a_world_left_idle(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from worlds.world import TIME_STEP_S, World
+
+    steps: list[int] = []
+    step = World.step
+
+    def counted(self: World, n: int = 1) -> None:
+        steps.append(n)
+        step(self, n)
+
+    monkeypatch.setattr(World, "step", counted)
+    truth = Construction("metal_square", "wood_long_endPoint")
+    scene = _hit_scene({"metal_square": (0.5, 0.24), "wood_long_endPoint": (0.5, 0.42)}, truth)
+    path = str(_write(scene, tmp_path))
+    settled = verify_pair(path, truth.action_part, truth.handle, settle_s=2.0)
+    assert settled.outcome == "success", settled.use_reason or settled.join_reason
+    assert round(2.0 / TIME_STEP_S) in steps

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Generator
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -10,10 +11,21 @@ import pytest
 from skill_worlds import skill_world
 
 from manipulation.errors import ManipulationError
-from manipulation.skills import CancelToken, JoinSkill, SkillContext, UseSkill, run_skill
+from manipulation.skills import (
+    CancelToken,
+    JoinSkill,
+    ReleaseSkill,
+    SkillContext,
+    UseSkill,
+    run_skill,
+)
 from manipulation.skills.base import SkillBase
 from manipulation.skills.context import TIME_STEP_S
+from manipulation.skills.release import object_poses
 from manipulation.skills.results import SkillResult
+from worlds.scenario import load_scenario
+
+FLIP_01 = Path(__file__).parents[2] / "worlds/data/suites/paper-sim/paper-sim-flip-01.json"
 
 
 def _gap(ctx: SkillContext) -> float:
@@ -146,3 +158,25 @@ def test_cancel_mid_join_stops_the_arm_smoothly() -> None:
         accelerations = np.abs(np.diff(velocities[cancel_step:], axis=0)) / TIME_STEP_S
         assert np.all(accelerations.max(axis=0) <= 1.05 * ctx.arm.acceleration_limits)
         assert result.sim_time_s < 0.5 + 0.6  # the ruckig stop is short
+
+
+def test_a_square_plate_is_clamped_the_same_way_up_after_a_failed_join() -> None:
+    """The tongs can clamp a square plate rolled either way up at all but the same turn; the
+    roll must not depend on how the world settled. In paper-sim-flip-01 a failed magnet join
+    before it once rolled the tongs the other way, and the flip that verification had seen
+    work failed."""
+    clamped = []
+    for after_a_failed_join in (False, True):
+        with skill_world(load_scenario(FLIP_01)) as (_, ctx):
+            if after_a_failed_join:
+                rest = object_poses(ctx)
+                failed = run_skill(JoinSkill(ctx, "metal_square", "wood_long_midPoint"))
+                assert not failed.success
+                assert run_skill(ReleaseSkill(ctx, rest)).success
+            joined = run_skill(JoinSkill(ctx, "metal_square", "tongs"))
+            assert joined.success, joined.reason
+            assert joined.tool is not None
+            clamped.append(joined.tool.part_in_handle())
+            used = run_skill(UseSkill(ctx, joined.tool, "flip"))
+            assert used.success, used.reason
+    assert np.allclose(clamped[0], clamped[1], atol=0.05)
