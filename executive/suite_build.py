@@ -458,6 +458,8 @@ def _build_scene(
             write_json_atomic(check_file, document)
             draft.replace(scene_file)
             rejected_file.unlink(missing_ok=True)  # an earlier build's record of its draws
+            for stale in (f"{name}.stale.json", f"{name}.verification.stale.json"):
+                (config.out / stale).unlink(missing_ok=True)  # moved aside by `suite verify`
             emit(BuildEvent("scene", name, verification.reason))
             return {**entry, **_summary(document), "resumed": False}
         rejections.append(f"attempt {attempt}: {verification.reason}")

@@ -7,8 +7,10 @@ same order) and compares each pair's outcome with the stored one. A scene is *ke
 still accepted and *rejected* when its designated pair fails now or a rival works. With
 ``update``, a kept scene's verification file is rewritten with the new outcomes, and a
 rejected scene's scenario and verification files are moved aside to ``<name>.stale.json`` and
-``<name>.verification.stale.json`` and its manifest entry is marked not accepted (``stale``),
-so that ``toolsmith bench sim`` leaves it out and ``toolsmith suite build`` draws it again.
+``<name>.verification.stale.json``, its manifest entry is marked not accepted (``stale``) and
+a ``<name>.rejected.json`` records its draws up to the stored one as rejected, so that
+``toolsmith bench sim`` leaves it out and ``toolsmith suite build`` draws it again from the next
+attempt.
 """
 
 from __future__ import annotations
@@ -23,8 +25,9 @@ from executive.bench_sim import read_manifest
 from executive.errors import ExecutiveError
 from executive.json_files import write_json_atomic
 from executive.progress import SceneEvent
-from executive.suite_build import pair_pool, verify_scene
+from executive.suite_build import pair_pool, rival_distractors, verify_scene
 from worlds.scenario import load_scenario
+from worlds.suites import EXCLUDE_RIVALS
 
 VerifyEvent = SceneEvent
 """Progress of a re-verification; kinds: ``pair`` (a pair verified), ``scene`` (a scene kept),
@@ -133,12 +136,36 @@ def _reverify_scene(
                             "reason": outcome.use_reason or outcome.join_reason})  # fmt: skip
     if update:
         _update_files(scene_file, check_file, stored, verification.to_json(), verification.accepted)
+        if not verification.accepted:
+            tool = str(entry.get("task") or entry.get("tool") or scenario.task.tool)
+            record = rejected_record(name, stored, verification.reason,
+                                     rival_distractors(verification) if tool in EXCLUDE_RIVALS
+                                     else set())  # fmt: skip
+            write_json_atomic(folder / f"{name}.rejected.json", record)
     kind = "scene" if verification.accepted else "failed"
     detail = verification.reason + (f"; {len(changed)} pairs changed" if changed else "")
     emit(VerifyEvent(kind, name, detail))
     return {"scenario": name, "kept": verification.accepted, "reason": verification.reason,
             "pairs_tried": len(verification.pairs), "changed": changed,
             "seconds": round(verification.seconds, 3)}  # fmt: skip
+
+
+def rejected_record(
+    name: str, stored: dict[str, Any], reason: str, rivals: set[str]
+) -> dict[str, Any]:
+    """Return the ``.rejected.json`` of a scene no longer accepted, for the build to go on.
+
+    The draws before the stored one were rejected by the build that accepted it, and the stored
+    one is rejected now: a later ``suite build`` draws from the next attempt on, leaving out the
+    distractors the stored draw left out and those of the rivals found now (as it does after
+    any rejected draw of a rake, squeegee or clean scene).
+    """
+    attempt = int(stored.get("attempt", 0))
+    rejections = [f"attempt {i}: rejected by the build that accepted attempt {attempt}"
+                  for i in range(attempt)]  # fmt: skip
+    rejections.append(f"attempt {attempt}: no longer accepted by suite verify: {reason}")
+    excluded = set(stored.get("excluded_distractors", [])) | rivals
+    return {"scenario": name, "rejections": rejections, "excluded": sorted(excluded)}
 
 
 def _update_files(

@@ -381,3 +381,19 @@ def test_the_settled_check_runs_the_pair_in_a_world_left_idle(
     settled = verify_pair(path, truth.action_part, truth.handle, settle_s=2.0)
     assert settled.outcome == "success", settled.use_reason or settled.join_reason
     assert round(2.0 / TIME_STEP_S) in steps
+
+
+def test_a_scene_moved_aside_by_suite_verify_is_drawn_again(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    _designated_only(monkeypatch)
+    out = tmp_path / "out"
+    config = BuildConfig(SUITES["paper-sim"], ("hit",), 1, seed=3, out=out)
+    build_suite(config)
+    scene, check = out / "paper-sim-hit-00.json", out / "paper-sim-hit-00.verification.json"
+    scene.replace(out / "paper-sim-hit-00.stale.json")
+    check.replace(out / "paper-sim-hit-00.verification.stale.json")
+    manifest = build_suite(config)
+    assert manifest["accepted"] == 1 and not manifest["scenes"][0]["resumed"]
+    assert scene.is_file() and check.is_file()
+    assert not list(out.glob("*.stale.json"))

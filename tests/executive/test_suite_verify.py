@@ -87,6 +87,10 @@ def test_a_scene_whose_rival_works_now_is_rejected_and_moved_aside(
     assert (folder / "tiny-00.verification.stale.json").is_file()
     entry = json.loads((folder / "manifest.json").read_text())["scenes"][0]
     assert entry["accepted"] is False and entry["stale"] is True
+    record = json.loads((folder / "tiny-00.rejected.json").read_text())
+    assert len(record["rejections"]) == 4  # the stored draw was attempt 3
+    assert record["rejections"][3].startswith("attempt 3: no longer accepted by suite verify")
+    assert record["excluded"] == []  # a hit scene leaves no rival out
 
 
 def test_a_folder_without_a_manifest_exits_2(
@@ -94,3 +98,15 @@ def test_a_folder_without_a_manifest_exits_2(
 ) -> None:
     assert main(["suite", "verify", str(tmp_path)]) == 2
     assert "no manifest.json" in capsys.readouterr().err
+
+
+def test_the_rejected_record_lets_the_build_go_on_from_the_next_draw() -> None:
+    from executive.suite_verify import rejected_record
+
+    stored = {"attempt": 2, "excluded_distractors": ["disc"]}
+    record = rejected_record("rake-07", stored, "pizza on tongs works too", {"pizza"})
+    assert len(record["rejections"]) == 3
+    assert record["rejections"][-1] == (
+        "attempt 2: no longer accepted by suite verify: pizza on tongs works too"
+    )
+    assert record["excluded"] == ["disc", "pizza"]
