@@ -25,7 +25,8 @@ from manipulation.skills.release import object_poses
 from manipulation.skills.results import SkillResult
 from worlds.scenario import load_scenario
 
-FLIP_01 = Path(__file__).parents[2] / "worlds/data/suites/paper-sim/paper-sim-flip-01.json"
+FLIP_01 = Path(__file__).parent / "data" / "paper-sim-flip-01-v1.json"
+"""paper-sim-flip-01 as first built (the suite has since drawn it again)."""
 
 
 def _gap(ctx: SkillContext) -> float:
