@@ -12,9 +12,10 @@ lay when the run began); a body without one goes back where the hand took it
 fell. The arm then returns to its home configuration along a collision-free path (a straight
 joint move when none is found).
 
-Expected outcomes are results: a body that cannot be carried is let go where it is and the
-reason noted; with nothing in the hand the arm just goes home. The skill succeeds when the hand
-is empty and the arm home; ``measured["home_error_rad"]`` is the largest joint's distance from
+Expected outcomes are results: a body that cannot be carried to its rest pose is let go a few
+centimetres above it, or where it is when the arm cannot get there either, and the reason
+noted; with nothing in the hand the arm just goes home. The skill succeeds when the hand is
+empty and the arm home; ``measured["home_error_rad"]`` is the largest joint's distance from
 home at the end.
 """
 
@@ -39,6 +40,9 @@ SET_DOWN_CLEARANCE_M = 0.01
 
 LIFT_M = 0.08
 """Straight lift after letting go, m."""
+
+DROP_HEIGHTS_M = (0.0, 0.02, 0.05)
+"""Heights above the set-down pose tried in turn when the arm cannot reach the pose itself, m."""
 
 OPEN_TIME_S = 0.3
 """Time given to the fingers to open, s."""
@@ -112,14 +116,27 @@ class ReleaseSkill(SkillBase):
         return notes
 
     def _put_down(self, held: HeldTool, body: int, name: str) -> Generator[None, None, str]:
-        """Carry the tool so ``body`` rests at its rest pose (raised to clear the table)."""
+        """Carry the tool so ``body`` rests at its rest pose (raised to clear the table).
+
+        When the arm cannot get there (a handle that slipped in the fingers puts the fingertips
+        lower than when it was taken), the same pose a little higher is tried
+        (:data:`DROP_HEIGHTS_M`), so the body drops flat onto its place rather than tumbling
+        from wherever the hand is.
+        """
         self.phase(f"setting down {name}")
-        try:
-            yield from carry(self, self._target(held, body, name), speed=0.5)
-        except SkillFailed as failure:
-            return f"let go of {name} where it was ({failure.reason})"
-        yield from self.wait(0.1)
-        return f"set {name} down"
+        target = self._target(held, body, name)
+        reasons = []
+        for height in DROP_HEIGHTS_M:
+            try:
+                yield from carry(self, target.moved((0.0, 0.0, height)), speed=0.5)
+            except SkillFailed as failure:
+                reasons.append(failure.reason)
+                continue
+            yield from self.wait(0.1)
+            if height == 0.0:
+                return f"set {name} down"
+            return f"set {name} down from {100 * height:.0f} cm higher ({reasons[0]})"
+        return f"let go of {name} where it was ({reasons[0]})"
 
     def _target(self, held: HeldTool, body: int, name: str) -> Keyframe:
         """The keyframe whose tool frame puts ``body`` at its rest pose, above the table."""

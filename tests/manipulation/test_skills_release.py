@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Generator
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -23,6 +24,7 @@ from manipulation.skills.base import SkillBase
 from manipulation.skills.context import TIME_STEP_S
 from manipulation.skills.results import SkillResult
 from worlds.layout import TABLE_TOP_Z_M
+from worlds.scenario import load_scenario
 
 PART, HANDLE = "metal_square", "wood_long_endPoint"
 
@@ -176,3 +178,23 @@ def test_release_rejects_bad_rest_poses() -> None:
             ReleaseSkill(ctx, {"anvil": (np.zeros(3), np.eye(3))})
         with pytest.raises(ValueError, match=r"rest pose of 'metal_square': expected a \(3,\)"):
             ReleaseSkill(ctx, {PART: (np.zeros(2), np.eye(3))})
+
+
+def test_a_handle_the_arm_cannot_set_down_in_place_is_set_down_a_little_higher() -> None:
+    """In this adapt-sim scene the pliers come back from a failed clamp where the fingers would
+    touch the table at the set-down pose; they are let go 2 cm above it and land flat, not
+    dropped from wherever the hand stopped."""
+    scene = load_scenario(Path(__file__).parent / "data" / "adapt-sim-fasten-01-v2.json")
+    with skill_world(scene) as (_, ctx):
+        rest = object_poses(ctx)
+        failed = run_skill(JoinSkill(ctx, "square_wood", "pliers"))
+        assert not failed.success
+        released = run_skill(ReleaseSkill(ctx, rest))
+        assert released.success, released.reason
+        assert released.reason.startswith("set pliers down from 2 cm higher")
+        assert ctx.held is None and _home_error(ctx) <= 0.05
+        assert abs(_position(ctx, "pliers")[2] - rest["pliers"][0][2]) < 0.005
+        upright = p.getMatrixFromQuaternion(
+            p.getBasePositionAndOrientation(ctx.body("pliers"), physicsClientId=ctx.client_id)[1]
+        )
+        assert np.allclose(np.reshape(upright, (3, 3))[:, 2], rest["pliers"][1][:, 2], atol=0.05)
