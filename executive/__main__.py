@@ -504,7 +504,8 @@ def _suite_parser(commands: argparse._SubParsersAction) -> None:
         "verify",
         help="verify a built suite's scenes again by physics and report what changed",
         description="Run every accepted scene's physics verification again (the designated "
-        "pair, then every other attachable pair, each in a fresh world) and compare each pair's "
+        "pair, then every other attachable pair, each in a fresh world, after checking that the "
+        "camera sees the designated parts) and compare each pair's "
         "outcome with the stored one: after a change to the skills or the physics, this says "
         "whether the suite's ground truth still holds. Writes a report (default "
         "SUITE/reverification.json). With --update, kept scenes get the new verification and "
@@ -515,6 +516,8 @@ def _suite_parser(commands: argparse._SubParsersAction) -> None:
     )
     verify.add_argument("suite", metavar="SUITE", help="a built suite folder (manifest.json)")
     verify.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes")
+    verify.add_argument("--scenes", default=None, metavar="NAME,NAME",
+                        help="only these scenes (default every accepted scene)")  # fmt: skip
     verify.add_argument("--update", action="store_true",
                         help="rewrite kept verifications; move rejected scenes aside")  # fmt: skip
     verify.add_argument("--out", default=None, metavar="FILE",

@@ -4,7 +4,9 @@ A drawn scene (:func:`worlds.suites.generate_scene`) is verified by running, eac
 DIRECT world, the join and (when the join holds) the use of its designated pair and of every
 other ordered pair the static rules let attach (:func:`worlds.suites.attachable_pairs`). The
 scene is accepted when exactly one pair succeeds, the designated one, and the designated pair
-also succeeds in a world left to settle :data:`SETTLE_CHECK_S` first (a run's later attempt
+is seen by the camera (the executive plans only with what it perceives; a part hidden behind a
+taller one could never be chosen on its score), and it also succeeds in a world left to settle
+:data:`SETTLE_CHECK_S` first (a run's later attempt
 starts from a world that has settled longer, and a construction on the edge of working can fail
 there: the designated pair must not be one); otherwise the builder
 redraws it (a bounded number of seeded attempts). For an adaptability scene (a task either of
@@ -224,8 +226,9 @@ def verify_scene(
 ) -> SceneVerification:
     """Verify a scene written to ``scenario_file``: the designated pair first, then the others.
 
-    The designated pair runs alone, then again in a world left idle :data:`SETTLE_CHECK_S`
-    first; when either fails the scene is rejected at once. The other
+    A scene whose designated parts the camera does not see (:func:`unseen_designated`) is
+    rejected before any physics. The designated pair runs alone, then again in a world left
+    idle :data:`SETTLE_CHECK_S` first; when either fails the scene is rejected at once. The other
     attachable pairs then run over ``pool`` (in this process when None), as every tool the task
     allows; the first of them that succeeds rejects the scene and the pairs not yet started are
     cancelled.
@@ -247,6 +250,11 @@ def verify_scene(
     started = time.perf_counter()
     truth = scenario.truth
     designated = Construction(truth.action_part, truth.handle, truth.tool or scenario.task.tool)
+    hidden = unseen_designated(scenario)
+    if hidden:
+        reason = f"designated {' and '.join(hidden)} not seen by the camera"
+        return SceneVerification(scenario.name, designated, (), False, reason,
+                                 time.perf_counter() - started)  # fmt: skip
     first = verify_pair(str(scenario_file), truth.action_part, truth.handle, designated.tool)
     outcomes = [first]
     if on_pair is not None:
@@ -277,6 +285,24 @@ def verify_scene(
         reason = f"only the designated pair works ({len(outcomes)} pairs tried)"
     return SceneVerification(scenario.name, designated, tuple(outcomes), accepted, reason,
                              time.perf_counter() - started, settled)  # fmt: skip
+
+
+def unseen_designated(scenario: Scenario) -> list[str]:
+    """Return the designated parts that the camera's segmentation does not find, in order.
+
+    The scene is built in a DIRECT world and segmented as ``toolsmith run`` perceives it (one
+    frame of the fixed camera, the declared objects).
+    """
+    from perception.segmentation import declared_objects, segment_scene
+    from worlds.world import World
+
+    if scenario.truth is None:
+        return []
+    with World.create(scenario) as world:
+        segmentation = segment_scene(world.camera.capture(), declared_objects(scenario))
+    seen = {obj.name for obj in segmentation.scene_objects()}
+    parts = (scenario.truth.action_part, scenario.truth.handle)
+    return [name for name in parts if name not in seen]
 
 
 def _run_others(

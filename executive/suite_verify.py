@@ -63,7 +63,11 @@ def stored_outcomes(
 
 
 def reverify_suite(
-    folder: Path, jobs: int = 1, update: bool = False, on_event: VerifyCallback | None = None
+    folder: Path,
+    jobs: int = 1,
+    update: bool = False,
+    on_event: VerifyCallback | None = None,
+    only: frozenset[str] | None = None,
 ) -> dict[str, Any]:
     """Verify every accepted scene of the suite in ``folder`` again and compare.
 
@@ -72,16 +76,23 @@ def reverify_suite(
         jobs: Worker processes for the pairs.
         update: Rewrite kept scenes' verifications; move rejected scenes aside.
         on_event: Progress callback.
+        only: Only these scenes (names); default every accepted scene.
 
     Returns:
         The report: per scene whether it is kept and which pairs changed outcome (before and
         now), with the totals and the wall-clock seconds.
 
     Raises:
-        ExecutiveError: No manifest, a malformed entry or verification file.
+        ExecutiveError: No manifest, a malformed entry or verification file, or a scene of
+            ``only`` that is not an accepted scene of the suite.
     """
     emit = on_event or (lambda event: None)
     manifest, entries = read_manifest(folder, "SUITE", keys=("scenario", "file", "verification"))
+    if only is not None:
+        unknown = sorted(only - {entry["scenario"] for _, entry in entries})
+        if unknown:
+            raise ExecutiveError(f"--scenes: not accepted scenes of {folder}: {', '.join(unknown)}")
+        entries = [(where, entry) for where, entry in entries if entry["scenario"] in only]
     started = time.perf_counter()
     scenes = []
     with pair_pool(jobs) as pool:

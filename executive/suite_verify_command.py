@@ -39,7 +39,8 @@ def suite_verify_command(args: argparse.Namespace) -> int:
                 progress.advance(bar)
                 progress.console.print(f"{event.scene}: {event.kind}: {event.detail}")
 
-        report = reverify_suite(folder, args.jobs, args.update, on_event)
+        only = frozenset(n.strip() for n in args.scenes.split(",")) if args.scenes else None
+        report = reverify_suite(folder, args.jobs, args.update, on_event, only)
     write_json_atomic(out, report)
     total = len(report["scenes"])
     print(

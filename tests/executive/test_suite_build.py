@@ -21,6 +21,7 @@ from executive.suite_build import (
     SceneVerification,
     build_suite,
     rival_distractors,
+    unseen_designated,
     verify_pair,
     verify_scene,
 )
@@ -128,7 +129,8 @@ def test_scene_with_two_working_pairs_is_rejected(
 
 
 def _designated_only(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Make every designated pair (each tool's built-in truth) the one that works."""
+    """Make every designated pair (each tool's built-in truth) the one that works (and seen:
+    these tests are about the build's draws and files, not the camera)."""
     from worlds.suites import TOOL_SCENARIOS
 
     truths = set()
@@ -137,6 +139,7 @@ def _designated_only(monkeypatch: pytest.MonkeyPatch) -> None:
         assert truth is not None
         truths.add((truth.action_part, truth.handle))
     monkeypatch.setattr("executive.suite_build.verify_pair", _fake_verify(truths))
+    monkeypatch.setattr("executive.suite_build.unseen_designated", lambda scenario: [])
 
 
 def test_build_writes_scenes_verifications_manifest_and_resumes(
@@ -312,6 +315,7 @@ def test_a_scene_without_an_accepted_draw_is_recorded_and_skipped_on_resume(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setattr("executive.suite_build.verify_pair", _fake_verify(set()))
+    monkeypatch.setattr("executive.suite_build.unseen_designated", lambda scenario: [])
     out = tmp_path / "out"
     config = BuildConfig(SUITES["paper-sim"], ("hit",), 1, seed=3, out=out, max_attempts=2)
     manifest = build_suite(config)
@@ -397,3 +401,21 @@ def test_a_scene_moved_aside_by_suite_verify_is_drawn_again(
     assert manifest["accepted"] == 1 and not manifest["scenes"][0]["resumed"]
     assert scene.is_file() and check.is_file()
     assert not list(out.glob("*.stale.json"))
+
+
+def test_a_designated_part_the_camera_does_not_see_rejects_the_scene_before_physics(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """paper-sim-flip-01's second draw hid the metal square behind taller objects; the run
+    never scored it. Such a scene is rejected without a join."""
+    hidden = load_scenario(Path(__file__).parent / "data" / "paper-sim-flip-01-v2.json")
+    assert unseen_designated(hidden) == ["metal_square"]
+    calls = _fake_verify(set())
+    monkeypatch.setattr("executive.suite_build.verify_pair", calls)
+    result = verify_scene(hidden, tmp_path / "unused.json")
+    assert not result.accepted and result.pairs == ()
+    assert result.reason == "designated metal_square not seen by the camera"
+    assert calls.calls == []  # type: ignore[attr-defined]
+    visible = load_scenario(Path(__file__).parents[2] / "worlds/data/suites/paper-sim/"
+                            "paper-sim-hit-00.json")  # fmt: skip
+    assert unseen_designated(visible) == []

@@ -110,3 +110,12 @@ def test_the_rejected_record_lets_the_build_go_on_from_the_next_draw() -> None:
         "attempt 2: no longer accepted by suite verify: pizza on tongs works too"
     )
     assert record["excluded"] == ["disc", "pizza"]
+
+
+def test_scenes_limits_the_check_and_names_an_unknown_scene(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    folder = _suite(tmp_path / "suite")
+    assert reverify_suite(folder, only=frozenset())["scenes"] == []
+    assert main(["suite", "verify", str(folder), "--scenes", "tiny-00,tiny-99"]) == 2
+    assert "--scenes: not accepted scenes of" in capsys.readouterr().err
