@@ -3,17 +3,16 @@
 A drawn scene (:func:`worlds.suites.generate_scene`) is verified by running, each in a fresh
 DIRECT world, the join and (when the join holds) the use of its designated pair and of every
 other ordered pair the static rules let attach (:func:`worlds.suites.attachable_pairs`). The
-scene is accepted when exactly one pair succeeds, the designated one, and the designated pair
-is seen by the camera (the executive plans only with what it perceives; a part hidden behind a
-taller one could never be chosen on its score), and it also succeeds in a world left to settle
-:data:`SETTLE_CHECK_S` first (a run's later attempt
-starts from a world that has settled longer, and a construction on the edge of working can fail
-there: the designated pair must not be one); otherwise the builder
-redraws it (a bounded number of seeded attempts). For an adaptability scene (a task either of
-two tools achieves) every attachable pair is also tried as the other tool, and the scene is kept
-only when the designated pair, as the designated tool, is the one construction that works. Pairs
-run over a process pool; the pool's workers read the scene from its JSON file, so nothing
-unpicklable crosses processes.
+scene is accepted when exactly one pair succeeds, the designated one, the camera sees the
+designated parts (the executive plans only with what it perceives; a part hidden behind a taller
+one could never be chosen on its score), and the designated pair also succeeds in a world left
+to settle :data:`SETTLE_CHECK_S` first (a run's later attempt starts from a world that has
+settled longer, and a construction on the edge of working must not be designated); otherwise
+the builder redraws it (a bounded number of seeded attempts). For an adaptability scene (a task
+either of two tools achieves) every attachable pair is also tried as the other tool, and the
+scene is kept only when the designated pair, as the designated tool, is the one construction
+that works. Pairs run over a process pool; the pool's workers read the scene from its JSON
+file, so nothing unpicklable crosses processes.
 """
 
 from __future__ import annotations
@@ -484,8 +483,8 @@ def _build_scene(
             write_json_atomic(check_file, document)
             draft.replace(scene_file)
             rejected_file.unlink(missing_ok=True)  # an earlier build's record of its draws
-            for stale in (f"{name}.stale.json", f"{name}.verification.stale.json"):
-                (config.out / stale).unlink(missing_ok=True)  # moved aside by `suite verify`
+            for stale in stale_files(config.out, name):
+                stale.unlink(missing_ok=True)  # moved aside by `suite verify`
             emit(BuildEvent("scene", name, verification.reason))
             return {**entry, **_summary(document), "resumed": False}
         rejections.append(f"attempt {attempt}: {verification.reason}")
@@ -499,6 +498,11 @@ def _build_scene(
     (work / f"{name}.json").unlink(missing_ok=True)  # the last rejected draft
     return {**entry, "accepted": False, "attempts": config.max_attempts, "resumed": False,
             "scene_seconds": seconds}  # fmt: skip
+
+
+def stale_files(folder: Path, name: str) -> tuple[Path, Path]:
+    """Where ``suite verify --update`` moves a scene's scenario and verification files aside."""
+    return folder / f"{name}.stale.json", folder / f"{name}.verification.stale.json"
 
 
 def rival_distractors(verification: SceneVerification) -> set[str]:

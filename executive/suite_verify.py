@@ -25,7 +25,13 @@ from executive.bench_sim import read_manifest
 from executive.errors import ExecutiveError
 from executive.json_files import write_json_atomic
 from executive.progress import SceneEvent
-from executive.suite_build import pair_pool, rival_distractors, verify_scene
+from executive.suite_build import (
+    PairOutcome,
+    pair_pool,
+    rival_distractors,
+    stale_files,
+    verify_scene,
+)
 from worlds.scenario import load_scenario
 from worlds.suites import EXCLUDE_RIVALS
 
@@ -132,7 +138,7 @@ def _reverify_scene(
     scenario = load_scenario(scene_file)
     before = stored_outcomes(stored, str(check_file), scenario.task.tool)
 
-    def on_pair(outcome: Any) -> None:
+    def on_pair(outcome: PairOutcome) -> None:
         emit(VerifyEvent("pair", name, f"{outcome.action_part} on {outcome.handle}: "
                                        f"{outcome.outcome}"))  # fmt: skip
 
@@ -146,7 +152,8 @@ def _reverify_scene(
                             "before": was, "now": outcome.outcome,
                             "reason": outcome.use_reason or outcome.join_reason})  # fmt: skip
     if update:
-        _update_files(scene_file, check_file, stored, verification.to_json(), verification.accepted)
+        _update_files(scene_file, check_file, stored, verification.to_json(), verification.accepted,
+                      stale_files(folder, name))  # fmt: skip
         if not verification.accepted:
             tool = str(entry.get("task") or entry.get("tool") or scenario.task.tool)
             record = rejected_record(name, stored, verification.reason,
@@ -185,6 +192,7 @@ def _update_files(
     stored: dict[str, Any],
     document: dict[str, Any],
     accepted: bool,
+    stale: tuple[Path, Path],
 ) -> None:
     """Rewrite a kept scene's verification (keeping its build fields), or move both aside."""
     if accepted:
@@ -192,8 +200,8 @@ def _update_files(
         kept: dict[str, Any] = {k: stored[k] for k in build if k in stored}
         write_json_atomic(check_file, {**document, **kept})
         return
-    scene_file.replace(scene_file.with_suffix(".stale.json"))
-    check_file.replace(check_file.with_name(check_file.name.replace(".json", ".stale.json")))
+    scene_file.replace(stale[0])
+    check_file.replace(stale[1])
 
 
 def _mark_stale(folder: Path, manifest: dict[str, Any], name: str) -> None:

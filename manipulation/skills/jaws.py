@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import pybullet as p
 from numpy.typing import NDArray
 
 from manipulation.skills import attachments as rules
@@ -136,7 +135,7 @@ def _approach(skill: JoinSkill, held: HeldTool, jaws: rules.Jaws) -> _Approach:
     reach = float(np.linalg.norm(grip_to_mouth[:2]))
     grips = rules.jaw_grips(skill.part_spec, jaws)
     grip, slide = _reachable_grip(grips, frame[1], centre, reach)
-    outward = horizontal(centre - _base_position(held))
+    outward = horizontal(centre - body_pose(held.client_id, held.arm.body_id)[0])
     level = _jaw_rotation(held, jaws, frame[1][:, grip.thin_axis], slide, outward)
     tilt = _jaw_tilt(grip, jaws, float(np.linalg.norm(grip_to_mouth)), float(centre[2]))
     if tilt is None:
@@ -262,9 +261,3 @@ def _jaw_rotation(
     if abs(angle_a - angle_b) <= ROLL_TIE_RAD:
         return rotation_a if out_a >= out_b else rotation_b
     return rotation_a if angle_a < angle_b else rotation_b
-
-
-def _base_position(held: HeldTool) -> NDArray[np.float64]:
-    """The robot base's position in the world, m."""
-    position, _ = p.getBasePositionAndOrientation(held.arm.body_id, physicsClientId=held.client_id)
-    return np.asarray(position, dtype=np.float64)
