@@ -2,7 +2,8 @@
 
 The grasp point lies on the handle's long axis, at the centre of its ``handle``-role parts
 moved a third of their length away from the join feature (magnet, tip or jaws), so the
-feature end stays free. The fingers close across the long axis at a height that keeps their
+feature end stays free; when the fingers would touch a neighbour there, points 2 and 4 cm
+along the axis are tried. The fingers close across the long axis at a height that keeps their
 tips 3 mm above the table; they must each feel at least ``GraspConfig.min_finger_force_n``
 (the grasper's contact-force check) before the hand constraint of
 :class:`~manipulation.skills.tool.HeldTool` takes the handle.
@@ -44,6 +45,12 @@ CLOSE_SPEED_M_S = 0.1
 LIFT_M = 0.10
 """Straight lift after the grasp, m."""
 
+REGRIP_SHIFTS_M = (0.02, -0.02, 0.04, -0.04)
+"""Shifts along the handle's long axis of the grasp points tried when the first is blocked, m."""
+
+REGRIP_END_M = 0.015
+"""A shifted grasp point stays this far inside the handle parts' ends, m."""
+
 
 def grip_point(spec: ObjectSpec, feature: Vector | None) -> NDArray[np.float64]:
     """Return the grasp point (3,) in the handle's frame, m.
@@ -67,32 +74,63 @@ def grip_point(spec: ObjectSpec, feature: Vector | None) -> NDArray[np.float64]:
     return point
 
 
+def grip_points(spec: ObjectSpec, feature: Vector | None) -> list[NDArray[np.float64]]:
+    """Return the grasp points (3,) to try in turn, in the handle's frame, m.
+
+    :func:`grip_point` first, then the points :data:`REGRIP_SHIFTS_M` from it along the long
+    axis, nearest first, that stay :data:`REGRIP_END_M` inside the handle parts' ends.
+    """
+    first = grip_point(spec, feature)
+    parts = spec.parts_with_role("handle") or spec.parts
+    low, high = local_aabb(parts)
+    axis = int(np.argmax(spec.dimensions_m))
+    points = [first]
+    for shift in REGRIP_SHIFTS_M:
+        point = first.copy()
+        point[axis] += shift
+        if low[axis] + REGRIP_END_M <= point[axis] <= high[axis] - REGRIP_END_M:
+            points.append(point)
+    return points
+
+
 def grasp_handle(
     skill: SkillBase, name: str, feature: Vector | None = None
 ) -> Generator[None, None, HeldTool]:
     """Approach, grasp and lift the handle ``name``; it is then ``skill.ctx.held``.
+
+    When the fingers cannot descend at the first grasp point (they would touch a neighbour),
+    the next points of :func:`grip_points` are tried from above.
 
     Raises (inside the body):
         SkillFailed: when no motion reaches the handle or the fingers feel no grip.
     """
     ctx = skill.ctx
     body, spec = ctx.body(name), ctx.spec(name)
-    grasp = _top_down_grasp(ctx.client_id, body, spec, grip_point(spec, feature))
-    skill.phase(f"approaching {name}")
-    ctx.arm.open()
-    approach = ctx.grasper.config.approach_height_m
-    plan = _first_plan(ctx.motion, [grasp, _turned(grasp)], approach)
-    if isinstance(plan, str):
-        raise SkillFailed(f"cannot reach {name}: {plan}")
-    grasp, trajectory = plan
-    yield from skill.execute(PlannedMotion(trajectory, None, "approach"))
-    skill.phase(f"grasping {name}")
     careful = MotionGenerator(
         ctx.client_id, ctx.arm, ctx.obstacles, ctx.config.seed, TIME_STEP_S, margin_m=0.001
     )
-    descend = careful.linear(grasp.pose(), ignore=[body])
-    if descend.trajectory is None:
-        raise SkillFailed(f"cannot descend onto {name}: {descend.reason}")
+    approach = ctx.grasper.config.approach_height_m
+    blocked: list[str] = []
+    for local in grip_points(spec, feature):
+        grasp = _top_down_grasp(ctx.client_id, body, spec, local)
+        skill.phase(f"approaching {name}")
+        ctx.arm.open()
+        plan = _first_plan(ctx.motion, [grasp, _turned(grasp)], approach)
+        if isinstance(plan, str):
+            if blocked:
+                continue
+            raise SkillFailed(f"cannot reach {name}: {plan}")
+        grasp, trajectory = plan
+        yield from skill.execute(PlannedMotion(trajectory, None, "approach"))
+        skill.phase(f"grasping {name}")
+        descend = careful.linear(grasp.pose(), ignore=[body])
+        if descend.trajectory is not None:
+            break
+        blocked.append(descend.reason)
+    else:
+        raise SkillFailed(f"cannot descend onto {name}: {blocked[0]}")
+    if blocked:
+        skill.measured["regrip_points"] = float(len(blocked))
     yield from skill.execute(PlannedMotion(descend.trajectory, None, "descend"))
     ctx.arm.close(ctx.grasper.config.grip_force_n, CLOSE_SPEED_M_S)
     yield from skill.wait(CLOSE_TIME_S)

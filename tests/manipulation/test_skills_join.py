@@ -21,12 +21,24 @@ from manipulation.skills import (
 )
 from manipulation.skills.base import SkillBase
 from manipulation.skills.context import TIME_STEP_S
+from manipulation.skills.hold import grip_point, grip_points
 from manipulation.skills.release import object_poses
 from manipulation.skills.results import SkillResult
+from worlds.catalogue import load_catalogue
+from worlds.parts import local_aabb
 from worlds.scenario import load_scenario
 
 FLIP_01 = Path(__file__).parent / "data" / "paper-sim-flip-01-v1.json"
 """paper-sim-flip-01 as first built (the suite has since drawn it again)."""
+
+FASTEN_01 = Path(__file__).parent / "data" / "adapt-sim-fasten-01-v2.json"
+"""adapt-sim-fasten-01: after a failed clamp the pliers come back beside the gripper sleeve."""
+
+
+def _position(ctx: SkillContext, name: str) -> tuple[float, float, float]:
+    """World position (m) of the object ``name``."""
+    position = p.getBasePositionAndOrientation(ctx.body(name), physicsClientId=ctx.client_id)[0]
+    return (position[0], position[1], position[2])
 
 
 def _gap(ctx: SkillContext) -> float:
@@ -181,3 +193,40 @@ def test_a_square_plate_is_clamped_the_same_way_up_after_a_failed_join() -> None
             used = run_skill(UseSkill(ctx, joined.tool, "flip"))
             assert used.success, used.reason
     assert np.allclose(clamped[0], clamped[1], atol=0.05)
+
+
+def test_a_handle_set_down_beside_a_neighbour_is_grasped_a_little_along() -> None:
+    """In adapt-sim-fasten-01 the pliers slip in the hand during a failed clamp and are set
+    down 8 cm from where they lay, beside the gripper sleeve: a finger descending at the first
+    grasp point would touch the sleeve. The next point along the handle is taken instead, and
+    the designated screwdriver is built."""
+    with skill_world(load_scenario(FASTEN_01)) as (_, ctx):
+        rest = object_poses(ctx)
+        assert not run_skill(JoinSkill(ctx, "square_wood", "pliers")).success
+        assert run_skill(ReleaseSkill(ctx, rest)).success
+        moved = np.linalg.norm(np.subtract(_position(ctx, "pliers"), rest["pliers"][0]))
+        assert moved > 0.05
+        joined = run_skill(JoinSkill(ctx, "coin", "pliers"))
+        assert joined.success, joined.reason
+        assert joined.measured["regrip_points"] >= 1.0
+        used = run_skill(UseSkill(ctx, joined.tool, "screw"))
+        assert used.success, used.reason
+
+
+def test_a_handle_in_open_space_is_grasped_at_the_first_point() -> None:
+    with skill_world(load_scenario(FASTEN_01)) as (_, ctx):
+        joined = run_skill(JoinSkill(ctx, "coin", "pliers"))
+        assert joined.success, joined.reason
+        assert "regrip_points" not in joined.measured
+
+
+def test_grip_points_start_at_the_grip_point_and_stay_on_the_handle() -> None:
+    spec = load_catalogue().spec("pliers")
+    feature = np.array([0.08, 0.0, 0.0])
+    points = grip_points(spec, feature)
+    assert np.allclose(points[0], grip_point(spec, feature))
+    axis = int(np.argmax(spec.dimensions_m))
+    low, high = local_aabb(spec.parts_with_role("handle") or spec.parts)
+    shifts = [round(float(q[axis] - points[0][axis]), 3) for q in points[1:]]
+    assert shifts and set(shifts) <= {0.02, -0.02, 0.04, -0.04}
+    assert all(low[axis] + 0.015 <= q[axis] <= high[axis] - 0.015 for q in points)
