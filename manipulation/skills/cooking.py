@@ -1,9 +1,9 @@
 """Cooking tool motions: ``flip`` the egg in the pan, ``scoop`` beans from the pot to the bowl.
 
 flip: the action part (the blade) is levelled (its thinnest axis vertical) and pitched 8
-degrees nose down along the slide direction, set on the pan floor (pressed 1 mm into it)
-before the egg and slid under it until the blade's leading edge nears the far wall, where the
-egg rides up onto the blade.
+degrees nose down along the slide direction, set on the pan floor (pressed 1 mm into it when
+the egg lies off centre) before the egg and slid under it until the blade's leading edge nears
+the far wall, where the egg rides up onto the blade.
 The blade is lifted 6 cm and levelled, then turned over by half a turn about the slide
 direction through the egg's centre (a quick flick of the virtual wrist, 0.5 s), and pulled away.
 
@@ -31,10 +31,16 @@ from worlds.props.pan import PanProp
 from worlds.props.pot import PotProp
 
 BLADE_PITCH_RAD = math.radians(8.0)
+BLADE_CLEAR_M = 0.0004
+"""The blade's lowest point is aimed this far above the pan floor for an egg in the middle, m."""
 BLADE_PRESS_M = 0.001
-"""The blade's lowest point is aimed this far below the pan floor, m: the arm's compliance
-keeps its edge pressed on the floor, so it gets under an egg lying off centre rather than
-standing it on edge against the wall (``benchmarks/flip_robustness.py`` measures it)."""
+"""For an egg lying more than :data:`OFF_CENTRE_M` off the pan's centre (where a failed
+attempt may leave it), the blade's lowest point is aimed this far below the pan floor, m: the
+arm's compliance keeps its edge pressed on the floor, so it gets under the egg rather than
+standing it on edge against the wall (``benchmarks/flip_robustness.py`` measures it). Pressed
+for an egg in the middle, the default scenario's flip failed."""
+OFF_CENTRE_M = 0.01
+"""How far off the pan's centre an egg must lie for the blade to be pressed, m."""
 START_PITCH_RAD = math.radians(25.0)
 """The blade starts steep, so its trailing end clears the pan wall, and flattens as it slides."""
 STEEP_SLIDE_M = 0.04
@@ -102,8 +108,10 @@ def _slide_under(
     """Set the blade steep before the egg, slide it flattening toward the far wall, lift it."""
     prm = pan.params
     centre = np.asarray(pan.pose.position)
-    floor = np.array([centre[0], centre[1], centre[2] + prm.base_thickness_m - BLADE_PRESS_M])
     egg = np.asarray(pan.target_position())
+    off_centre = float(np.linalg.norm((egg - centre)[:2])) > OFF_CENTRE_M
+    aim = -BLADE_PRESS_M if off_centre else BLADE_CLEAR_M
+    floor = np.array([centre[0], centre[1], centre[2] + prm.base_thickness_m + aim])
     start = np.array([egg[0], egg[1], floor[2]]) - slide * (prm.pancake_radius_m + 0.015)
     steep = _pitched(level, slide, START_PITCH_RAD)
     lead = skill.shape(tool).leading(steep, slide)
