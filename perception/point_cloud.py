@@ -8,9 +8,12 @@ The pipeline, per call of :func:`extract_object_points`:
    :mod:`worlds.layout`, up to the largest object size over it) are dropped; the box only bounds
    the search, the table itself is still estimated.
 3. **Table plane**: the cropped points of all frames are voxel-downsampled and a plane is fitted
-   with RANSAC (``open3d`` ``segment_plane``, seeded), then refitted by least squares to the
+   with a seeded RANSAC of this module's own, then refitted by least squares to the
    full-resolution inliers (voxel averages at the table's edges and at object feet pull a
    RANSAC fit off level by a few tenths of a millimetre, which thin objects cannot afford).
+   open3d's ``segment_plane`` is not used: its RANSAC runs on several threads and, even
+   seeded, returned one of two planes for the same frame from call to call, and the perceived
+   objects with it.
 4. **Height test**: a pixel is an object point when it and at least two of its eight
    neighbours are more than ``min_height_m`` above the plane, or when the median height of
    its ``smoothing_px`` x ``smoothing_px`` window is above ``min_smoothed_height_m``. The
@@ -112,7 +115,7 @@ class CloudConfig:
         outlier_neighbours: Neighbours of the statistical outlier removal.
         outlier_std_ratio: A point whose mean neighbour distance is more than this many standard
             deviations above the cloud's average is an outlier.
-        seed: Seed of open3d's RANSAC.
+        seed: Seed of the RANSAC's samples.
     """
 
     workspace_min_m: tuple[float, float, float] = field(default_factory=_default_min_corner)
@@ -274,14 +277,11 @@ def fit_table_plane(points: NDArray[np.float64], config: CloudConfig) -> TablePl
         raise PerceptionError(
             f"table plane: need at least 3 points in the workspace, got {len(points)}"
         )
-    o3d.utility.random.seed(config.seed)
-    grid = to_open3d(points).voxel_down_sample(config.voxel_size_m)
-    if len(grid.points) < 3:
+    grid = np.asarray(to_open3d(points).voxel_down_sample(config.voxel_size_m).points)
+    if len(grid) < 3:
         raise PerceptionError("table plane: the workspace points span fewer than 3 voxels")
-    model, _ = grid.segment_plane(config.plane_distance_m, 3, config.plane_iterations)
-    normal = np.asarray(model[:3], dtype=np.float64)
-    scale = float(np.linalg.norm(normal))
-    normal, offset = normal / scale, float(model[3]) / scale
+    normal, offset = ransac_plane(grid, config.plane_distance_m, config.plane_iterations,
+                                  config.seed)  # fmt: skip
     inliers = np.abs(points @ normal + offset) <= config.plane_distance_m
     for _ in range(config.plane_refits):
         if inliers.sum() < 3:
@@ -300,6 +300,46 @@ def fit_table_plane(points: NDArray[np.float64], config: CloudConfig) -> TablePl
             f"(limit {config.max_tilt_deg} deg): no table in view"
         )
     return TablePlane(normal / np.linalg.norm(normal), offset, int(inliers.sum()))
+
+
+def ransac_plane(
+    points: NDArray[np.float64], distance_m: float, iterations: int, seed: int
+) -> tuple[NDArray[np.float64], float]:
+    """Return the plane through the most points: RANSAC on seeded triples, one thread.
+
+    Each iteration draws three points (``numpy``'s generator seeded with ``seed``); the plane
+    through them with the most points within ``distance_m`` wins, the first drawn on a tie.
+    The same points and seed give the same plane on every call.
+
+    Args:
+        points: (N, 3) float64 points, N >= 3.
+        distance_m: Inlier distance (m).
+        iterations: Triples drawn.
+        seed: Seed of the draws.
+
+    Returns:
+        The unit normal and the offset ``d`` of ``normal . x + d = 0``.
+
+    Raises:
+        PerceptionError: Every triple drawn was collinear (no plane).
+    """
+    rng = np.random.default_rng(seed)
+    triples = points[rng.integers(0, len(points), size=(iterations, 3))]
+    normals = np.cross(triples[:, 1] - triples[:, 0], triples[:, 2] - triples[:, 0])
+    lengths = np.linalg.norm(normals, axis=1)
+    usable = lengths > 1e-12
+    if not usable.any():
+        raise PerceptionError("table plane: every RANSAC sample was collinear")
+    normals = normals[usable] / lengths[usable, None]
+    offsets = -np.einsum("ij,ij->i", normals, triples[usable, 0])
+    counts = np.empty(len(normals), dtype=np.int64)
+    batch = max(1, 2_000_000 // len(points))
+    for start in range(0, len(normals), batch):
+        block = slice(start, start + batch)
+        heights = points @ normals[block].T + offsets[block]
+        counts[block] = (np.abs(heights) <= distance_m).sum(axis=0)
+    best = int(np.argmax(counts))
+    return normals[best], float(offsets[best])
 
 
 def _share_above(height: NDArray[np.float64], threshold: float, window: int) -> NDArray[np.float64]:

@@ -43,12 +43,14 @@ def shape_metrics(
             "brier": float(np.mean((score - labels[:, i]) ** 2)),
             "positives": int(truth.sum()),
         }
-    aucs = [m["auc"] for m in outputs.values() if m["auc"] is not None]
+    aucs = [float(m["auc"]) for m in outputs.values() if m["auc"] is not None]
+    accuracies = [float(m["accuracy"] or 0.0) for m in outputs.values()]
+    briers = [float(m["brier"] or 0.0) for m in outputs.values()]
     return {
         "outputs": outputs,
         "mean_auc": float(np.mean(aucs)) if aucs else None,
-        "mean_accuracy": float(np.mean([m["accuracy"] for m in outputs.values()])),
-        "mean_brier": float(np.mean([m["brier"] for m in outputs.values()])),
+        "mean_accuracy": float(np.mean(accuracies)),
+        "mean_brier": float(np.mean(briers)),
         "clouds": len(labels),
     }
 

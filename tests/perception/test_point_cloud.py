@@ -7,7 +7,13 @@ import pytest
 from perception_scenes import TABLE_Z_M, Block, overhead_frame
 
 from perception.errors import PerceptionError, PointCloudError
-from perception.point_cloud import CloudConfig, as_points, extract_object_points, fit_table_plane
+from perception.point_cloud import (
+    CloudConfig,
+    as_points,
+    extract_object_points,
+    fit_table_plane,
+    ransac_plane,
+)
 from worlds.camera import CameraFrame
 from worlds.depth_noise import DepthNoise
 
@@ -94,6 +100,37 @@ def test_no_table_in_view_is_an_error() -> None:
         extract_object_points(blank)
     with pytest.raises(PerceptionError, match="expected at least one frame"):
         extract_object_points([])
+
+
+def test_ransac_finds_the_dominant_plane_among_clutter() -> None:
+    rng = np.random.default_rng(4)
+    xy = rng.uniform(-0.3, 0.3, (3000, 2))
+    # A plane tilted 0.05 rad about x, with 1 mm noise, and a third as many points off it.
+    z = 0.6 + 0.05 * xy[:, 1] + rng.normal(0.0, 0.001, 3000)
+    clutter = rng.uniform([-0.3, -0.3, 0.62], [0.3, 0.3, 0.9], (1000, 3))
+    points = np.vstack([np.column_stack([xy, z]), clutter])
+    normal, offset = ransac_plane(points, 0.004, 200, seed=0)
+    expected = np.array([0.0, -0.05, 1.0]) / np.linalg.norm([0.0, -0.05, 1.0])
+    assert abs(abs(float(normal @ expected)) - 1.0) < 1e-3
+    heights = np.abs(points @ normal + offset)
+    assert (heights[:3000] <= 0.004).mean() > 0.95
+    assert (heights[3000:] <= 0.004).mean() < 0.1
+
+
+def test_the_plane_and_the_objects_are_the_same_on_every_call() -> None:
+    frame = overhead_frame([BOX, COIN], noise=DepthNoise(), seed=8)
+    first = extract_object_points(frame)
+    for _ in range(8):
+        again = extract_object_points(frame)
+        assert np.array_equal(again.plane.normal, first.plane.normal)
+        assert again.plane.offset_m == first.plane.offset_m
+        assert np.array_equal(again.points, first.points)
+
+
+def test_ransac_on_collinear_points_finds_no_plane() -> None:
+    line = np.column_stack([np.linspace(0, 1, 50), np.zeros(50), np.zeros(50)])
+    with pytest.raises(PerceptionError, match="collinear"):
+        ransac_plane(line, 0.004, 20, seed=0)
 
 
 def test_a_wall_is_not_a_table() -> None:
