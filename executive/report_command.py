@@ -7,6 +7,7 @@ from pathlib import Path
 
 from executive.report import (
     ReportError,
+    Results,
     load_results,
     plot_paths,
     render_markdown,
@@ -35,6 +36,13 @@ def _unique(names: list[str]) -> list[str]:
     return out
 
 
+def _title(results: Results) -> str:
+    """Return a file's section title: its suite, with ``-no-escalate`` for a trusted-only run."""
+    options = results.header.get("options")
+    trusted_only = isinstance(options, dict) and options.get("escalate") is False
+    return suite_of(results) + ("-no-escalate" if trusted_only else "")
+
+
 def report_command(args: argparse.Namespace) -> int:
     """Read the files ``args.results``, write the report to ``args.out`` and its PNGs beside it.
 
@@ -55,7 +63,7 @@ def report_command(args: argparse.Namespace) -> int:
         plots = [plot_paths(out)]
         text = render_markdown(loaded[0], plots[0], _uses_trust) + "\n"
     else:
-        titles = _unique([suite_of(results) for results in loaded])
+        titles = _unique([_title(results) for results in loaded])
         plots = [plot_paths(out, title) for title in titles]
         text = render_report(list(zip(titles, loaded, plots, strict=True)), _uses_trust)
     try:

@@ -268,3 +268,15 @@ def test_no_adaptability_table_when_every_task_has_one_tool() -> None:
     assert adaptability_table(cases, ["fs+h"]) is None
     adapt = [parse_case(_case("hit", "fs+h", True, 0, 10, tool_built="hit", task="fasten"), "a")]
     assert adaptability_table(adapt, ["fs+h"]) is not None
+
+
+def test_a_trusted_only_run_is_titled_apart_from_the_escalated_one(tmp_path: Path) -> None:
+    faults = _suites(tmp_path)[1]
+    trusted = {"options": {"suite": "faults-sim", "escalate": False}, "cases": CASES[:3]}
+    out = tmp_path / "r.md"
+    trusted_file = _write(tmp_path, trusted, "sim_faults_trusted.json")
+    assert main(["report", str(faults), str(trusted_file), "--out", str(out)]) == 0
+    text = out.read_text(encoding="utf-8")
+    headings = [line for line in text.splitlines() if line.startswith("## ")]
+    assert headings == ["## Headline", "## faults-sim", "## faults-sim-no-escalate"]
+    assert (tmp_path / "r_faults-sim-no-escalate_nodes_expanded.png").exists()
