@@ -31,14 +31,16 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from executive.bench_sim import read_manifest  # noqa: E402
 from executive.errors import ExecutiveError  # noqa: E402
 from worlds.scenario import load_scenario  # noqa: E402
+
+# isort: split
+# After the project's packages, which pin the BLAS kernels first (worlds.numerics).
+import numpy as np  # noqa: E402
 
 DEFAULT_SUITE = REPO / "worlds" / "data" / "suites" / "paper-sim"
 DEFAULT_OUT = REPO / "benchmarks" / "results" / "flip_robustness.json"

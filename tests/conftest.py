@@ -6,6 +6,11 @@ from pathlib import Path
 
 import pytest
 
+from worlds.numerics import pin_blas_kernels
+
+# Before any test module imports numpy: the same BLAS kernels as `toolsmith` (see worlds.numerics).
+pin_blas_kernels()
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 SHARED_DATA = (REPO_ROOT / ".." / "shared" / "data").resolve()
