@@ -35,17 +35,22 @@ def shape_metrics(
     if probabilities.shape != labels.shape:
         raise PerceptionError(f"expected {labels.shape} probabilities, got {probabilities.shape}")
     outputs: dict[str, dict[str, float | int | None]] = {}
+    aucs: list[float] = []
+    accuracies: list[float] = []
+    briers: list[float] = []
     for i, name in enumerate(OUTPUTS):
         truth, score = labels[:, i] >= 0.5, probabilities[:, i]
+        auc = _auc(score, truth)
+        accuracies.append(float(np.mean((score >= 0.5) == truth)))
+        briers.append(float(np.mean((score - labels[:, i]) ** 2)))
+        if auc is not None:
+            aucs.append(auc)
         outputs[name] = {
-            "auc": _auc(score, truth),
-            "accuracy": float(np.mean((score >= 0.5) == truth)),
-            "brier": float(np.mean((score - labels[:, i]) ** 2)),
+            "auc": auc,
+            "accuracy": accuracies[-1],
+            "brier": briers[-1],
             "positives": int(truth.sum()),
         }
-    aucs = [float(m["auc"]) for m in outputs.values() if m["auc"] is not None]
-    accuracies = [float(m["accuracy"] or 0.0) for m in outputs.values()]
-    briers = [float(m["brier"] or 0.0) for m in outputs.values()]
     return {
         "outputs": outputs,
         "mean_auc": float(np.mean(aucs)) if aucs else None,
