@@ -264,6 +264,23 @@ def scoop(client_id: int, parts: Sequence[Part], depth_m: float, half_m: float) 
     simulate(client_id, 0.5)
 
 
+@pytest.mark.parametrize(("moved", "passes"), [(2, True), (1, False)])
+def test_pot_counts_spheres_set_in_the_bowl(client: int, moved: int, passes: bool) -> None:
+    """Two spheres in the bowl pass the default check (N = 2 of 12), one sphere does not."""
+    pot = PotProp(client, Pose.from_xyz_yaw(0.1, -0.2, 0.0, 0.4), rng=np.random.default_rng(2))
+    bx, by, bz = pot.bowl_position()
+    floor = bz - pot.params.bowl_height_m + pot.params.sphere_radius_m + 0.002
+    for k, body in enumerate(pot.sphere_ids[:moved]):
+        p.resetBasePositionAndOrientation(
+            body, [bx + 0.03 * k, by, floor], [0, 0, 0, 1], physicsClientId=client
+        )
+    simulate(client, 0.5)
+    result = pot.check()
+    assert result.measured["spheres_in_bowl"] == moved
+    assert result.success is passes
+    assert result.threshold == "spheres_in_bowl >= 2"
+
+
 @pytest.mark.parametrize(("shape", "passes"), [("cup", True), ("flat", False)])
 def test_spheres_carried_by_cup_not_by_flat_plate(client: int, shape: str, passes: bool) -> None:
     pot = PotProp(client, Pose.from_xyz_yaw(0.0, 0.0, 0.0), rng=np.random.default_rng(0))

@@ -9,7 +9,7 @@ quantities and ``prop.check()`` a ``PropCheck``.
 | hammer      | nail      | nail_depth_mm                    | depth >= 5 mm (F_res 30 N)     |
 | screwdriver | screw     | screw_turn_deg                   | turn >= 90 deg (tau_f 0.3 N·m) |
 | spatula     | pan       | pancake_normal_z, pancake_in_pan | normal_z < -0.5 and in the pan |
-| ladle       | pot       | spheres_in_bowl                  | >= 3 of 12 spheres in the bowl |
+| ladle       | pot       | spheres_in_bowl                  | >= 2 of 12 spheres in the bowl |
 | rake        | rake_zone | items_in_zone                    | >= 3 of 6 items in the zone    |
 | squeegee    | pane      | dirt_wiped_fraction              | >= 0.6 of 40 particles wiped   |
 

@@ -68,7 +68,7 @@ class PotParams(PropParams):
         sphere_radius_m: radius of each sphere [0.01].
         sphere_mass_kg: mass of each sphere [0.005].
         sphere_friction: lateral friction of the spheres [0.4].
-        min_spheres: N, the spheres that must end in the bowl [3].
+        min_spheres: N, the spheres that must end in the bowl [2].
     """
 
     ANY_SIGN = frozenset({"bowl_offset_x_m", "bowl_offset_y_m"})
@@ -84,7 +84,7 @@ class PotParams(PropParams):
     sphere_radius_m: float = 0.01
     sphere_mass_kg: float = 0.005
     sphere_friction: float = 0.4
-    min_spheres: int = 3
+    min_spheres: int = 2
 
     def _check_relations(self) -> None:
         """N <= K, the spheres fit in one layer, and the bowl does not overlap the pot."""
@@ -111,13 +111,18 @@ class PotProp(Prop):
     Both containers are static square boxes open on top. The spheres start in one layer on the
     pot's floor, in cells drawn without replacement from a grid (seeded), with a little jitter.
 
-    Threshold: ``spheres_in_bowl >= min_spheres`` (N = 3 of K = 12). A sphere counts when its
+    Threshold: ``spheres_in_bowl >= min_spheres`` (N = 2 of K = 12). A sphere counts when its
     centre is inside the bowl's inner square and between the bowl floor and its rim. Why: a
     concave scoop of a few centimetres lifts several spheres at once and keeps them while it
     moves, while a flat piece loses them as it tilts or accelerates (in the tests one sweep of
-    a 7 cm cup lands 5 to 7 spheres in the bowl, a 7.6 cm flat plate on the same path none);
-    N = 3 is a quarter of the spheres, so luck (a sphere flicked over) is not enough, and a
-    small ladle does not need several trips.
+    a 7 cm cup lands 5 to 7 spheres in the bowl, a 7.6 cm flat plate on the same path none),
+    and one sphere flicked over is not enough. N sits in the gap the suites measured: in
+    paper-sim's and adapt-sim's physics verification the designated ladles land 3 to 5
+    spheres (27 of their 40 uses, fresh and settled, exactly 3) and every other scoop use
+    none (75 uses). N was 3 at first, the working ladles' lower edge: a disturbance as small
+    as a run's scans before the join changed a count by one (adapt-sim cook-01: 3 spheres in
+    its verification, 2 in the run), which flipped a scene's ground truth. With N = 2 a
+    working ladle and a failing piece are each at least one sphere away from the threshold.
 
     The prop frame is ``pose``: origin at the centre of the pot's bottom face, z up; the bowl
     sits at (``bowl_offset_x_m``, ``bowl_offset_y_m``) in that frame.
