@@ -4,12 +4,12 @@ numpy's OpenBLAS chooses its kernels by the CPU when it loads (SkylakeX on an In
 AVX-512, Haswell on others), unless ``OPENBLAS_CORETYPE`` names them. The kernels round the last
 bits differently. Inverse kinematics and time-parameterised trajectories go through them, and a
 few seconds of contact physics later an outcome near its threshold can go the other way: an egg
-that only just turns, a ladle that lands exactly the spheres needed. The suites were first
+that only just turns, a ladle that lands exactly the spheres once needed. The suites were first
 verified with SkylakeX kernels (OpenBLAS's own choice on the machine of 2026-12-15). The
 machine of 2026-12-20 sets ``OPENBLAS_CORETYPE=Haswell`` in its environment; there the same
 verification kept 24 of adapt-sim's 30 scenes, and with SkylakeX forced it reproduced the
 numbers stored then to every digit. paper-sim and adapt-sim have since been verified (and
-adapt-sim partly redrawn) under Haswell.
+adapt-sim partly redrawn) under Haswell, and faults-sim derived again from paper-sim.
 
 :func:`pin_blas_kernels` sets ``OPENBLAS_CORETYPE=Haswell`` (AVX2 and FMA, which nearly every
 x86-64 CPU in use has) and ``OPENBLAS_L2_SIZE`` before numpy is imported, unless the user set
