@@ -279,6 +279,9 @@ def test_pot_counts_spheres_set_in_the_bowl(client: int, moved: int, passes: boo
     assert result.measured["spheres_in_bowl"] == moved
     assert result.success is passes
     assert result.threshold == "spheres_in_bowl >= 2"
+    assert pot.judge(result.measured) == result
+    other = 1.0 if passes else 2.0  # the count on the threshold's other side
+    assert pot.judge({"spheres_in_bowl": other}).success is not passes
 
 
 @pytest.mark.parametrize(("shape", "passes"), [("cup", True), ("flat", False)])

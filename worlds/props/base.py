@@ -171,8 +171,14 @@ class Prop(ABC):
 
     def check(self) -> PropCheck:
         """Measure the physics state and judge it against the threshold."""
-        measured = self.measure()
-        return PropCheck(bool(self._passes(measured)), measured, self.threshold)
+        return self.judge(self.measure())
+
+    def judge(self, measured: Mapping[str, float]) -> PropCheck:
+        """Judge quantities measured before (``measure``'s keys) against the threshold now.
+
+        A stored verification's verdicts can so be checked against the props as they are.
+        """
+        return PropCheck(bool(self._passes(measured)), dict(measured), self.threshold)
 
     def remove(self) -> None:
         """Remove every body of the prop from the client."""
