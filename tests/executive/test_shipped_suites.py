@@ -15,6 +15,7 @@ from typing import Any
 import pytest
 
 from manipulation.skills.use import TASK_PROPS
+from worlds.props import PotParams
 from worlds.scenario import DATA, load_scenario
 from worlds.world import World
 
@@ -42,23 +43,36 @@ def _used_pairs(document: dict[str, Any]) -> Iterator[dict[str, Any]]:
             yield pair
 
 
+def _use_measured(pair: dict[str, Any]) -> dict[str, float]:
+    """Return a stored pair's use measurements under the prop's own names."""
+    return {k.removeprefix("use."): v for k, v in pair["measured"].items() if k.startswith("use.")}
+
+
 @pytest.mark.parametrize("suite", SUITE_NAMES)
 def test_every_stored_use_verdict_is_the_props_verdict_now(suite: str) -> None:
+    scenes = _scenes(suite)
     checked = 0
-    for scenario_file, document in _scenes(suite):
-        scenario = load_scenario(scenario_file)
-        with World.create(scenario) as world:
+    for scenario_file, document in scenes:
+        with World.create(load_scenario(scenario_file)) as world:
             props = {prop.kind: prop for prop in world.props}
             for pair in _used_pairs(document):
-                prop = props[TASK_PROPS[pair["tool"]]]
-                measured = {
-                    key.removeprefix("use."): value
-                    for key, value in pair["measured"].items()
-                    if key.startswith("use.") and key != "use.join_peak_load_n"
-                }
-                verdict = prop.judge(measured)
+                verdict = props[TASK_PROPS[pair["tool"]]].judge(_use_measured(pair))
                 where = f"{scenario_file.name}: {pair['action_part']} on {pair['handle']}"
                 assert f"(needs {verdict.threshold})" in pair["use_reason"], where
                 assert verdict.success is (pair["outcome"] == "success"), where
                 checked += 1
-    assert checked > len(_scenes(suite))
+    assert checked > len(scenes)
+
+
+def test_the_pots_threshold_lies_between_working_and_failing_ladles() -> None:
+    """Every designated ladle lands more spheres than needed, every other scoop use fewer."""
+    needed = PotParams().min_spheres
+    designated, others = [], []
+    for suite in ("paper-sim", "adapt-sim"):
+        for _, document in _scenes(suite):
+            for pair in _used_pairs(document):
+                if pair["tool"] == "scoop":
+                    count = _use_measured(pair)["spheres_in_bowl"]
+                    (designated if pair.get("designated") else others).append(count)
+    assert len(designated) >= 20 and others
+    assert min(designated) > needed > max(others)

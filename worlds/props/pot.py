@@ -122,7 +122,8 @@ class PotProp(Prop):
     none (75 uses). N was 3 at first, the working ladles' lower edge: a disturbance as small
     as a run's scans before the join changed a count by one (adapt-sim cook-01: 3 spheres in
     its verification, 2 in the run), which flipped a scene's ground truth. With N = 2 a
-    working ladle and a failing piece are each at least one sphere away from the threshold.
+    working ladle and a failing piece are each at least one sphere away from the threshold
+    (``tests/executive/test_shipped_suites.py`` checks that the shipped suites keep this gap).
 
     The prop frame is ``pose``: origin at the centre of the pot's bottom face, z up; the bowl
     sits at (``bowl_offset_x_m``, ``bowl_offset_y_m``) in that frame.
