@@ -22,7 +22,7 @@ $(STAMP): pyproject.toml constraints.txt
 	@$(MAKE) --no-print-directory .debian
 	@[ -x $(BIN)/python ] || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev,ray]'
 	@touch $(STAMP)
 
 run: $(STAMP)
@@ -35,8 +35,8 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 bench: $(STAMP)
-	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev,bench]'
-	$(BIN)/python benchmarks/planner.py
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev,ray,bench]'
+	$(BIN)/python -m benchmarks.planner_speed
 
 clean:
 	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

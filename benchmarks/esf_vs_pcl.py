@@ -2,11 +2,11 @@
 
 Run from the repository root with the project's virtual environment::
 
-    .venv/bin/python benchmarks/esf_vs_pcl.py [--seeds 5] [--repeats 5]
+    .venv/bin/python -m benchmarks.esf_vs_pcl [--seeds 5] [--repeats 5]
         [--data ../shared/data/real_scans] [--out benchmarks/results/esf_pcl.json]
 
 For each cloud listed in ``pcl_esf_sample.csv`` (PCL's ``ESFEstimation`` output, sampled with a
-clock seed) the cloud is read with ``perception.ply`` and its descriptor computed with
+clock seed) the cloud is read with ``perception.io.ply`` and its descriptor computed with
 ``perception.esf`` for seeds ``0 .. seeds-1``. Reported per cloud: the cosine similarity to PCL's
 row for seed 0 and its mean and minimum over the seeds; the cosine of each of the ten 64-bin
 blocks (seed 0); the block sums, ours and PCL's; our own sampling noise (the cosine between
@@ -37,12 +37,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+from toolsmith.perception.esf import BINS, ESF_BLOCKS, esf_descriptor
+from toolsmith.perception.io.esf_csv import read_features_csv
+from toolsmith.perception.io.ply import read_ply
 
-from perception.esf import BINS, ESF_BLOCKS, esf_descriptor  # noqa: E402
-from perception.esf_csv import read_features_csv  # noqa: E402
-from perception.ply import read_ply  # noqa: E402
+REPO = Path(__file__).resolve().parent.parent
 
 MEAN_COSINE_TARGET = 0.95
 SECONDS_TARGET = 0.2

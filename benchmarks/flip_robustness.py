@@ -2,7 +2,7 @@
 
 Run from the repository root with the project's virtual environment::
 
-    .venv/bin/python benchmarks/flip_robustness.py [--suite worlds/data/suites/paper-sim]
+    .venv/bin/python -m benchmarks.flip_robustness [--suite worlds/data/suites/paper-sim]
         [--tries 6] [--radius-m 0.03] [--seed 0] [--jobs 2]
         [--out benchmarks/results/flip_robustness.json]
 
@@ -31,16 +31,15 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from executive.bench_sim import read_manifest  # noqa: E402
-from executive.errors import ExecutiveError  # noqa: E402
-from worlds.scenario import load_scenario  # noqa: E402
+from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.bench_sim import read_manifest
+from toolsmith.worlds.scenario import load_scenario
 
 # isort: split
 # After the project's packages, which pin the BLAS kernels first (worlds.numerics).
-import numpy as np  # noqa: E402
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
 
 DEFAULT_SUITE = REPO / "worlds" / "data" / "suites" / "paper-sim"
 DEFAULT_OUT = REPO / "benchmarks" / "results" / "flip_robustness.json"
@@ -62,13 +61,13 @@ def flip_try(scene_file: str, dx: float, dy: float, yaw: float) -> dict[str, Any
     """
     import pybullet as p
 
-    from manipulation.skills import base as skill_base
-    from manipulation.skills.context import SkillContext
-    from manipulation.skills.join import JoinSkill
-    from manipulation.skills.results import run_skill
-    from manipulation.skills.use import UseSkill
-    from worlds.props.pan import PanProp
-    from worlds.world import World
+    from toolsmith.manipulation.skills import base as skill_base
+    from toolsmith.manipulation.skills.context import SkillContext
+    from toolsmith.manipulation.skills.join import JoinSkill
+    from toolsmith.manipulation.skills.results import run_skill
+    from toolsmith.manipulation.skills.use import UseSkill
+    from toolsmith.worlds.props.pan import PanProp
+    from toolsmith.worlds.world import World
 
     scenario = load_scenario(Path(scene_file))
     assert scenario.truth is not None

@@ -3,7 +3,7 @@
 Run from the repository root with the project's virtual environment (default output
 benchmarks/results/material_loo.json)::
 
-    .venv/bin/python benchmarks/material_loo.py [--seed 0] [--out FILE.json]
+    .venv/bin/python -m benchmarks.material_loo [--seed 0] [--out FILE.json]
 
 Every real object of ``../shared/data/scio/everyday_objects.csv`` whose material is one of the
 six classes (foam, plastic, ceramic; the two skin objects are not) is held out in turn: a model
@@ -20,25 +20,23 @@ import argparse
 import json
 import platform
 import subprocess
-import sys
 import time
 from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from perception.material_evaluation import (  # noqa: E402
+from toolsmith.perception.material.evaluation import (
     ObjectResult,
     catalogue_accuracy,
     leave_one_object_out,
     report_to_json,
 )
-from perception.material_network import MaterialModelConfig  # noqa: E402
-from perception.material_training import train_material_model  # noqa: E402
-from perception.spectra import read_scio_csv  # noqa: E402
-from worlds.spectrometer import DEFAULT_SCANS_PATH, Spectrometer  # noqa: E402
+from toolsmith.perception.material.network import MaterialModelConfig
+from toolsmith.perception.material.spectra import read_scio_csv
+from toolsmith.perception.material.training import train_material_model
+from toolsmith.worlds.spectrometer import DEFAULT_SCANS_PATH, Spectrometer
+
+REPO = Path(__file__).resolve().parent.parent
 
 SOURCES = (
     "benchmarks/material_loo.py",

@@ -1,4 +1,4 @@
-"""Targets and the Markdown summary of ``benchmarks/planner.py``'s results.
+"""Targets and the Markdown summary of ``benchmarks/planner_speed.py``'s results.
 
 Kept apart from the measuring script so each stays a readable size; nothing here runs a
 planner. Every function takes the results record (or part of it) that the script builds.

@@ -2,7 +2,7 @@
 
 Run from the repository root with the project's virtual environment::
 
-    .venv/bin/python benchmarks/segmentation.py [--seeds 3] [--jitter-m 0.02] [--repeats 3]
+    .venv/bin/python -m benchmarks.segmentation [--seeds 3] [--jitter-m 0.02] [--repeats 3]
         [--out benchmarks/results/segmentation.json]
 
 For each built-in scenario the world is built in DIRECT mode and the fixed camera takes one
@@ -39,22 +39,19 @@ import numpy as np
 import pybullet as p
 from scipy.spatial import cKDTree
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "tests" / "perception"))
-
-from perception_scenes import TrueLabels, true_labels  # noqa: E402
-
-from perception.point_cloud import extract_object_points  # noqa: E402
-from perception.segmentation import (  # noqa: E402
+from toolsmith.perception.point_cloud import extract_object_points
+from toolsmith.perception.segmentation import (
     SceneSegmentation,
     bind_clusters,
     cluster_points,
     declared_objects,
 )
-from worlds.camera import CameraFrame  # noqa: E402
-from worlds.scenario import builtin_scenarios, load_scenario  # noqa: E402
-from worlds.world import World, WorldConfig  # noqa: E402
+from toolsmith.perception.synthetic_scenes import TrueLabels, true_labels
+from toolsmith.worlds.camera import CameraFrame
+from toolsmith.worlds.scenario import builtin_scenarios, load_scenario
+from toolsmith.worlds.world import World, WorldConfig
+
+REPO = Path(__file__).resolve().parent.parent
 
 DEFAULT_OUT = REPO / "benchmarks" / "results" / "segmentation.json"
 COVERAGE_RADIUS_M = 0.006

@@ -2,7 +2,7 @@
 
 Run from the repository root with the project's virtual environment::
 
-    .venv/bin/python benchmarks/shape_models.py [--config default] [--seed 0]
+    .venv/bin/python -m benchmarks.shape_models [--config default] [--seed 0]
         [--models perception/models] [--out benchmarks/results/shape_models.json]
 
 It runs ``perception.training.train_perception`` (data generation, ESF features, both shape
@@ -30,13 +30,12 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+from toolsmith.perception.io.ply import read_ply
+from toolsmith.perception.shape.labels import OUTPUTS
+from toolsmith.perception.shape.models import load_shape_model
+from toolsmith.perception.training import train_perception
 
-from perception.ply import read_ply  # noqa: E402
-from perception.shape_labels import OUTPUTS  # noqa: E402
-from perception.shape_models import load_shape_model  # noqa: E402
-from perception.training import train_perception  # noqa: E402
+REPO = Path(__file__).resolve().parent.parent
 
 DATA = REPO.parent / "shared" / "data"
 DEFAULT_OUT = REPO / "benchmarks" / "results" / "shape_models.json"

@@ -1,5 +1,5 @@
-"""The executive: CLI and (later) the py_trees behaviour trees."""
+"""The executive: py_trees behaviours and trees, the runner, plan mapping, monitors and traces.
 
-from worlds.numerics import pin_blas_kernels
-
-pin_blas_kernels()
+Its subpackages sit above it: :mod:`toolsmith.executive.lab` (suites, sweeps, reports) and
+:mod:`toolsmith.executive.cli` (every command).
+"""

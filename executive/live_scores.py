@@ -6,7 +6,7 @@ material probabilities and p(pierceable) (from the spectrum) and the number of p
 grasps (from the points and the jaws on the table); magnets are declared by hand from the
 catalogue spec, not sensed. :func:`object_features` turns that evidence into an
 :class:`~planner.feature_score.ObjectFeatures` exactly as the score tables would: material
-fitness by :func:`perception.score_tables.material_fitness`, whose ``inf`` reject becomes the
+fitness by :func:`perception.io.score_tables.material_fitness`, whose ``inf`` reject becomes the
 planner's ``-inf`` as :mod:`planner.score_table` reads it, and pierceable means
 ``p_pierceable >= 0.5``. An object perception did not find, or could not scan, has no evidence
 for what is missing: shape 0, or material ``-inf`` (unsuitable while the sensors are trusted).
@@ -25,14 +25,14 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from perception.errors import PerceptionError
-from perception.material_model import MaterialPrediction
-from perception.point_cloud import TablePlane
-from perception.scene_object import SceneObject
-from perception.score_tables import SHAPE_OUTPUTS, ObjectScores, material_fitness
-from planner.errors import ScoreError
-from planner.feature_score import TOOLS, ObjectFeatures
-from worlds.object_spec import GraspTool
+from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.io.score_tables import SHAPE_OUTPUTS, ObjectScores, material_fitness
+from toolsmith.perception.material.model import MaterialPrediction
+from toolsmith.perception.point_cloud import TablePlane
+from toolsmith.perception.scene_object import SceneObject
+from toolsmith.planner.errors import ScoreError
+from toolsmith.planner.feature_score import TOOLS, ObjectFeatures
+from toolsmith.worlds.object_spec import GraspTool
 
 
 class MaterialClassifier(Protocol):
@@ -185,9 +185,9 @@ def load_components(folder: Path) -> ScoringComponents:
         PerceptionError: The folder, its manifest or a model is missing or unreadable (the
             message says how to train them).
     """
-    from perception.grasp_sampler import sample_antipodal_grasps
-    from perception.material_model import MaterialModel
-    from perception.shape_models import load_shape_model
+    from toolsmith.perception.grasp_sampler import sample_antipodal_grasps
+    from toolsmith.perception.material.model import MaterialModel
+    from toolsmith.perception.shape.models import load_shape_model
 
     try:
         shape_file, material_file = _model_files(folder)

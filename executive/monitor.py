@@ -21,8 +21,8 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
-from planner.search.space import JOIN_PREFIX
-from planner.task import Operator, Task, facts_of
+from toolsmith.planner.search.space import JOIN_PREFIX
+from toolsmith.planner.task import Operator, Task, facts_of
 
 HeldPair = Callable[[], tuple[str, str] | None]
 """Returns the (action part, handle) the hand holds joined and intact, or None."""

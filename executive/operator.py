@@ -27,7 +27,7 @@ from typing import Literal, Protocol, get_args
 from rich.console import Console
 from rich.markup import escape
 
-from executive.errors import OperatorScriptError
+from toolsmith.executive.errors import OperatorScriptError
 
 logger = logging.getLogger(__name__)
 

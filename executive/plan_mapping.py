@@ -17,9 +17,9 @@ from __future__ import annotations
 from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 
-from planner.planning import Plan
-from planner.search.space import JOIN_PREFIX
-from planner.task import Operator, Task
+from toolsmith.planner.planning import Plan
+from toolsmith.planner.search.space import JOIN_PREFIX
+from toolsmith.planner.task import Operator, Task
 
 JOIN = "join"
 USE = "use"

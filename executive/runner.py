@@ -23,17 +23,22 @@ from typing import TYPE_CHECKING
 
 import py_trees
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import ExecutiveSettings, RunClock, Segmenter, Services
-from executive.behaviours.records import AttemptRecord, CurrentPlan, RunOutcome, failed_count
-from executive.operator import AutoApprove, Operator
-from executive.trace import NullTrace, Trace
-from executive.trees.plan_tree import create_plan_tree
-from executive.trees.run_tree import PLAN_SLOT, create_run_tree, find_selector
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import ExecutiveSettings, RunClock, Segmenter, Services
+from toolsmith.executive.behaviours.records import (
+    AttemptRecord,
+    CurrentPlan,
+    RunOutcome,
+    failed_count,
+)
+from toolsmith.executive.operator import AutoApprove, Operator
+from toolsmith.executive.trace import NullTrace, Trace
+from toolsmith.executive.trees.plan_tree import create_plan_tree
+from toolsmith.executive.trees.run_tree import PLAN_SLOT, create_run_tree, find_selector
 
 if TYPE_CHECKING:
-    from executive.live_scores import ScoringComponents
-    from worlds.scenario import Scenario
+    from toolsmith.executive.live_scores import ScoringComponents
+    from toolsmith.worlds.scenario import Scenario
 
 Status = py_trees.common.Status
 
@@ -286,9 +291,9 @@ def run_scenario(
         ScenarioError: A bad scenario.
         PlannerError: Its PDDL does not parse or ground.
     """
-    from executive.behaviours.robot import build_services
-    from worlds.scenario import load_scenario
-    from worlds.world import World
+    from toolsmith.executive.behaviours.robot import build_services
+    from toolsmith.worlds.scenario import load_scenario
+    from toolsmith.worlds.world import World
 
     if isinstance(scenario, str):
         scenario = load_scenario(scenario)

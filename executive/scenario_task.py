@@ -19,11 +19,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
 
-from planner.grounding import ground
-from planner.parsing import parse_domain, parse_problem
-from planner.task import Task
-from worlds.errors import ScenarioError
-from worlds.scenario import PDDL_DIR, Scenario, builtin_scenarios, load_scenario, part_binding
+from toolsmith.planner.grounding import ground
+from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
+from toolsmith.planner.task import Task
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.scenario import (
+    PDDL_DIR,
+    Scenario,
+    builtin_scenarios,
+    load_scenario,
+    part_binding,
+)
 
 _PARTS = re.compile(r"(?:obj\d+\s+)*obj\d+\s*-\s*cons-part")
 _NAME = re.compile(r"\(\s*problem\s+[^\s)]+\s*\)")

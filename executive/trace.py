@@ -33,7 +33,7 @@ from typing import Protocol
 
 import numpy as np
 
-from executive.errors import TraceError
+from toolsmith.executive.errors import TraceError
 
 logger = logging.getLogger(__name__)
 

@@ -11,8 +11,8 @@ from __future__ import annotations
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 
-from executive.errors import TraceError
-from executive.trace import TraceContents
+from toolsmith.executive.errors import TraceError
+from toolsmith.executive.trace import TraceContents
 
 STATUSES = ("RUNNING", "SUCCESS", "FAILURE", "INVALID")
 STATUS_MARKS = {"SUCCESS": "✓", "FAILURE": "✕", "RUNNING": "*", "INVALID": "-"}

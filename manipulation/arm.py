@@ -6,7 +6,7 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.errors import ManipulationError
+from toolsmith.manipulation.errors import ManipulationError
 
 ARM_JOINT_NAMES: tuple[str, ...] = tuple(f"panda_joint{i}" for i in range(1, 8))
 """The seven arm joints, base to wrist."""

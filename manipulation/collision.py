@@ -10,8 +10,8 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.arm import PandaArm
-from manipulation.kinematics import JointStateSaver
+from toolsmith.manipulation.arm import PandaArm
+from toolsmith.manipulation.kinematics import JointStateSaver
 
 DEFAULT_STEP_RAD = 0.05
 """Default resolution of segment checks: no joint moves more than this (rad) between checks."""

@@ -11,9 +11,9 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.arm import PandaArm
-from manipulation.errors import ManipulationError
-from manipulation.trajectory import Trajectory, stop_motion
+from toolsmith.manipulation.arm import PandaArm
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.trajectory import Trajectory, stop_motion
 
 logger = logging.getLogger(__name__)
 

@@ -8,12 +8,12 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from manipulation.arm import PandaArm
-from manipulation.collision import Attachment
-from manipulation.execution import ExecutionResult, TrajectoryExecutor
-from manipulation.kinematics import current_end_effector_pose
-from manipulation.motion_generator import MotionGenerator, MotionPlan
-from worlds.pose import Pose
+from toolsmith.manipulation.arm import PandaArm
+from toolsmith.manipulation.collision import Attachment
+from toolsmith.manipulation.execution import ExecutionResult, TrajectoryExecutor
+from toolsmith.manipulation.kinematics import current_end_effector_pose
+from toolsmith.manipulation.motion_generator import MotionGenerator, MotionPlan
+from toolsmith.worlds.pose import Pose
 
 
 @dataclass(frozen=True)

@@ -11,8 +11,8 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.arm import PandaArm
-from worlds.pose import Pose
+from toolsmith.manipulation.arm import PandaArm
+from toolsmith.worlds.pose import Pose
 
 logger = logging.getLogger(__name__)
 

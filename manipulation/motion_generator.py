@@ -11,12 +11,12 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.arm import PandaArm
-from manipulation.collision import DEFAULT_STEP_RAD, Attachment, CollisionChecker
-from manipulation.kinematics import current_end_effector_pose, solve_ik
-from manipulation.motion_planning import PlannerConfig, plan_joint_path
-from manipulation.trajectory import Trajectory, time_parameterize
-from worlds.pose import Pose
+from toolsmith.manipulation.arm import PandaArm
+from toolsmith.manipulation.collision import DEFAULT_STEP_RAD, Attachment, CollisionChecker
+from toolsmith.manipulation.kinematics import current_end_effector_pose, solve_ik
+from toolsmith.manipulation.motion_planning import PlannerConfig, plan_joint_path
+from toolsmith.manipulation.trajectory import Trajectory, time_parameterize
+from toolsmith.worlds.pose import Pose
 
 logger = logging.getLogger(__name__)
 

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from manipulation.collision import DEFAULT_STEP_RAD, CollisionChecker
+from toolsmith.manipulation.collision import DEFAULT_STEP_RAD, CollisionChecker
 
 logger = logging.getLogger(__name__)
 

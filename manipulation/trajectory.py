@@ -15,7 +15,7 @@ import toppra.algorithm
 import toppra.constraint
 from numpy.typing import NDArray
 
-from manipulation.errors import ManipulationError
+from toolsmith.manipulation.errors import ManipulationError
 
 logger = logging.getLogger(__name__)
 

@@ -1,5 +1,5 @@
-"""Perception: point clouds, shape descriptors, spectra, grasps (later issues)."""
+"""Perception: point clouds, segmentation, shape descriptors and fitness, spectra, grasps.
 
-from worlds.numerics import pin_blas_kernels
-
-pin_blas_kernels()
+Families live in subpackages: :mod:`~toolsmith.perception.shape`,
+:mod:`~toolsmith.perception.material` and :mod:`~toolsmith.perception.io` (file formats).
+"""

@@ -36,7 +36,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from perception.errors import PointCloudError
+from toolsmith.perception.errors import PointCloudError
 
 BINS = 64
 """Bins in each of the ten histograms."""

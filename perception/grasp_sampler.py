@@ -40,9 +40,9 @@ import open3d as o3d
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from perception.errors import PerceptionError
-from perception.point_cloud import TablePlane, as_points, to_open3d
-from worlds.object_spec import GraspTool
+from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.point_cloud import TablePlane, as_points, to_open3d
+from toolsmith.worlds.object_spec import GraspTool
 
 
 @dataclass(frozen=True)

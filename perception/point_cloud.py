@@ -41,10 +41,10 @@ import open3d as o3d
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from perception.errors import PerceptionError, PointCloudError
-from worlds.camera import CameraFrame, depth_to_points
-from worlds.layout import TABLE_TOP_Z_M, table_top_bounds_m
-from worlds.object_spec import MAX_SIZE_M
+from toolsmith.perception.errors import PerceptionError, PointCloudError
+from toolsmith.worlds.camera import CameraFrame, depth_to_points
+from toolsmith.worlds.layout import TABLE_TOP_Z_M, table_top_bounds_m
+from toolsmith.worlds.object_spec import MAX_SIZE_M
 
 
 def as_points(values: object, what: str = "points", min_count: int = 0) -> NDArray[np.float64]:

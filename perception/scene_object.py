@@ -17,11 +17,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from perception.errors import PerceptionError
-from perception.point_cloud import as_points
-from worlds.parts import rotation_matrix
-from worlds.pose import Pose
-from worlds.spectrometer import SpectrumReading
+from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.point_cloud import as_points
+from toolsmith.worlds.parts import rotation_matrix
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.spectrometer import SpectrumReading
 
 
 def principal_axes(points: NDArray[np.float64]) -> NDArray[np.float64]:

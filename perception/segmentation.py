@@ -39,17 +39,17 @@ from numpy.typing import NDArray
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial import cKDTree
 
-from perception.errors import PerceptionError
-from perception.point_cloud import (
+from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.point_cloud import (
     CloudConfig,
     ObjectCloud,
     as_points,
     extract_object_points,
     to_open3d,
 )
-from perception.scene_object import SceneObject
-from worlds.camera import CameraFrame
-from worlds.scenario import Scenario
+from toolsmith.perception.scene_object import SceneObject
+from toolsmith.worlds.camera import CameraFrame
+from toolsmith.worlds.scenario import Scenario
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Train every perception model from data the project generates, and write them with a manifest.
 
-:func:`train_perception` renders the synthetic shape data (``perception.shape_dataset``),
+:func:`train_perception` renders the synthetic shape data (``perception.shape.dataset``),
 trains both shape-model kinds on the seen variants, scores them on the held-out (unseen)
 variants, keeps the better one as ``shape_model.pt``, and runs the extra trainers of
 :data:`EXTRA_TRAINERS` (the material and pierceability classifier) into the same folder. The
@@ -29,21 +29,21 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from perception.errors import PerceptionError
-from perception.shape_dataset import (
+from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.shape.dataset import (
     DATA_VERSION,
     DatasetConfig,
     ProgressCallback,
     ShapeDataset,
     build_dataset,
 )
-from perception.shape_features import esf_features
-from perception.shape_labels import OUTPUTS
-from perception.shape_metrics import shape_metrics
-from perception.shape_models import KINDS, ShapeModel
-from perception.shape_networks import EsfMlpConfig, PointNetConfig, TrainSchedule
-from perception.shape_training import DEFAULT_TORCH_THREADS, train_esf_mlp, train_pointnet
-from perception.shape_variants import HELD_OUT_VARIANTS
+from toolsmith.perception.shape.features import esf_features
+from toolsmith.perception.shape.labels import OUTPUTS
+from toolsmith.perception.shape.metrics import shape_metrics
+from toolsmith.perception.shape.models import KINDS, ShapeModel
+from toolsmith.perception.shape.networks import EsfMlpConfig, PointNetConfig, TrainSchedule
+from toolsmith.perception.shape.training import DEFAULT_TORCH_THREADS, train_esf_mlp, train_pointnet
+from toolsmith.perception.shape.variants import HELD_OUT_VARIANTS
 
 logger = logging.getLogger(__name__)
 
@@ -170,15 +170,15 @@ class ExtraTrainer(Protocol):
 
 
 def train_material(out_dir: Path, config_name: str, seed: int) -> Mapping[str, object]:
-    """Train the material and pierceability classifier (``perception.material_training``).
+    """Train the material and pierceability classifier (``perception.material.training``).
 
     ``fast`` uses the material model's ``FAST_CONFIG``; any other name its default config.
 
     Returns:
         ``{"file": "material_model.pt", "metrics": ..., "config": ...}``.
     """
-    from perception.material_network import FAST_CONFIG, MaterialModelConfig
-    from perception.material_training import train_material_model
+    from toolsmith.perception.material.network import FAST_CONFIG, MaterialModelConfig
+    from toolsmith.perception.material.training import train_material_model
 
     config = FAST_CONFIG if config_name == "fast" else MaterialModelConfig()
     model, metrics = train_material_model(config, seed)

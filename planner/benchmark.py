@@ -15,16 +15,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from planner.errors import PlannerError, ScoreError
-from planner.grounding import ground
-from planner.heuristics.base import Heuristic
-from planner.parsing import parse_domain, parse_problem
-from planner.planning import SearchConfig
-from planner.replanning import FeatureGuidedPlanner, phi_or_none
-from planner.scene_sets import SceneSet
-from planner.score_table import TableScoreSource
-from planner.search.space import OperatorGroups
-from planner.task import Task
+from toolsmith.planner.errors import PlannerError, ScoreError
+from toolsmith.planner.grounding import ground
+from toolsmith.planner.heuristics.base import Heuristic
+from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
+from toolsmith.planner.planning import SearchConfig
+from toolsmith.planner.replanning import FeatureGuidedPlanner, phi_or_none
+from toolsmith.planner.scene_sets import SceneSet
+from toolsmith.planner.score_table import TableScoreSource
+from toolsmith.planner.search.space import OperatorGroups
+from toolsmith.planner.task import Task
 
 logger = logging.getLogger(__name__)
 

@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from planner.errors import ScoreError
+from toolsmith.planner.errors import ScoreError
 
 TOOLS = ("hit", "screw", "flip", "scoop", "rake", "squeegee")
 """Tool-use actions, as the score tables and the ``join-<tool>`` actions name them."""

@@ -13,9 +13,9 @@ import logging
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
-from planner.errors import GroundingError
-from planner.pddl_model import EQUALITY, ActionSchema, Atom, Domain, Literal, Problem
-from planner.task import Operator, Task
+from toolsmith.planner.errors import GroundingError
+from toolsmith.planner.pddl.model import EQUALITY, ActionSchema, Atom, Domain, Literal, Problem
+from toolsmith.planner.task import Operator, Task
 
 logger = logging.getLogger(__name__)
 

@@ -6,10 +6,10 @@ import math
 from dataclasses import dataclass
 from enum import Enum
 
-from planner.errors import PlannerError
-from planner.heuristics.base import Heuristic
-from planner.node import SearchNode
-from planner.search.best_first import (
+from toolsmith.planner.errors import PlannerError
+from toolsmith.planner.heuristics.base import Heuristic
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.search.best_first import (
     Priority,
     astar_priority,
     best_first_search,
@@ -17,10 +17,10 @@ from planner.search.best_first import (
     uniform_cost_priority,
     weighted_astar_priority,
 )
-from planner.search.hill_climbing import enforced_hill_climbing
-from planner.search.space import SearchSpace
-from planner.search.statistics import Deadline, SearchStatistics
-from planner.task import Operator, Task
+from toolsmith.planner.search.hill_climbing import enforced_hill_climbing
+from toolsmith.planner.search.space import SearchSpace
+from toolsmith.planner.search.statistics import Deadline, SearchStatistics
+from toolsmith.planner.task import Operator, Task
 
 SEARCHES = ("astar", "wastar", "gbfs", "ehc", "ucs")
 """The search algorithms, by the name the CLI takes."""
@@ -47,7 +47,7 @@ class SearchConfig:
 
     def __post_init__(self) -> None:
         """Check the names and the weight."""
-        from planner.heuristics import HEURISTICS
+        from toolsmith.planner.heuristics import HEURISTICS
 
         if self.search not in SEARCHES:
             raise PlannerError(f"unknown search {self.search!r} (known: {', '.join(SEARCHES)})")

@@ -17,13 +17,18 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from planner.errors import ScoreError
-from planner.feature_score import FeatureWeights, ScoreSource, ToolCandidate, score_candidate
-from planner.heuristics import make_heuristic
-from planner.heuristics.base import Heuristic
-from planner.planning import PlanResult, PlanStatus, SearchConfig, run_search
-from planner.search.space import JOIN_PREFIX, OperatorGroups, SearchSpace
-from planner.task import Task, facts_of
+from toolsmith.planner.errors import ScoreError
+from toolsmith.planner.feature_score import (
+    FeatureWeights,
+    ScoreSource,
+    ToolCandidate,
+    score_candidate,
+)
+from toolsmith.planner.heuristics import make_heuristic
+from toolsmith.planner.heuristics.base import Heuristic
+from toolsmith.planner.planning import PlanResult, PlanStatus, SearchConfig, run_search
+from toolsmith.planner.search.space import JOIN_PREFIX, OperatorGroups, SearchSpace
+from toolsmith.planner.task import Task, facts_of
 
 logger = logging.getLogger(__name__)
 

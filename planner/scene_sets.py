@@ -13,9 +13,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from planner.errors import ScoreError
-from planner.feature_score import TOOLS, is_attachable
-from planner.score_table import TableScoreSource
+from toolsmith.planner.errors import ScoreError
+from toolsmith.planner.feature_score import TOOLS, is_attachable
+from toolsmith.planner.score_table import TableScoreSource
 
 TOOL_DOMAINS = {
     "hit": "assembly",

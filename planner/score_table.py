@@ -13,8 +13,8 @@ import math
 from collections.abc import Mapping
 from pathlib import Path
 
-from planner.errors import ScoreError
-from planner.feature_score import TOOLS, ObjectFeatures
+from toolsmith.planner.errors import ScoreError
+from toolsmith.planner.feature_score import TOOLS, ObjectFeatures
 
 TABLES = ("shape.csv", "material_class.csv", "pierce.csv", "grasp.csv", "magnets.csv")
 

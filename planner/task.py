@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 
-from planner.errors import GroundingError
+from toolsmith.planner.errors import GroundingError
 
 
 def mask_of(facts: Iterable[int]) -> int:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from worlds.numerics import pin_blas_kernels
+from toolsmith.worlds.numerics import pin_blas_kernels
 
 # Before any test module imports numpy: the same BLAS kernels as `toolsmith` (see worlds.numerics).
 pin_blas_kernels()
@@ -66,7 +66,7 @@ def real_scores(shared_data: Path) -> Path:
 @pytest.fixture(scope="session")
 def fast_models(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A folder of small perception models, trained once per session (``fast`` config)."""
-    from perception.training import train_perception
+    from toolsmith.perception.training import train_perception
 
     folder = tmp_path_factory.mktemp("fast_models")
     train_perception(folder, "fast", seed=0)

@@ -14,9 +14,9 @@ from typing import Any
 
 import pytest
 
-from executive.__main__ import main
-from executive.perception_commands import DEFAULT_MODELS
-from worlds.scenario import DATA
+from toolsmith.executive.cli.main import main
+from toolsmith.executive.cli.perception import DEFAULT_MODELS
+from toolsmith.worlds.scenario import DATA
 
 pytestmark = pytest.mark.scenario_sample
 

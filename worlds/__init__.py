@@ -1,5 +1,1 @@
-"""Simulated worlds: scenarios, PyBullet tabletop, sensors (later issues)."""
-
-from worlds.numerics import pin_blas_kernels
-
-pin_blas_kernels()
+"""Simulated worlds: scenarios, the PyBullet tabletop, props, camera and spectrometer."""

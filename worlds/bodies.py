@@ -15,11 +15,11 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from worlds.errors import ScenarioError
-from worlds.materials import get_material
-from worlds.object_spec import ObjectSpec
-from worlds.parts import Box, Cylinder, Part, Sphere, inertia_tensor
-from worlds.pose import Pose
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.materials import get_material
+from toolsmith.worlds.object_spec import ObjectSpec
+from toolsmith.worlds.parts import Box, Cylinder, Part, Sphere, inertia_tensor
+from toolsmith.worlds.pose import Pose
 
 _SHAPE_TYPES = {Box: p.GEOM_BOX, Cylinder: p.GEOM_CYLINDER, Sphere: p.GEOM_SPHERE}
 

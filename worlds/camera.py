@@ -26,7 +26,7 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from worlds.depth_noise import DepthNoise
+from toolsmith.worlds.depth_noise import DepthNoise
 
 DEFAULT_VERTICAL_FOV_DEG = 58.0
 """Vertical field of view of the default camera (RealSense D435 depth stream), degrees."""

@@ -16,12 +16,12 @@ from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from types import MappingProxyType
 
-from worlds.errors import ScenarioError
-from worlds.json_reader import JsonObject, read_json
-from worlds.materials import MATERIALS
-from worlds.object_spec import KINDS, GraspTool, ObjectSpec, make_object_spec
-from worlds.parts import IDENTITY, Box, Cylinder, Part, Quaternion, Sphere, Vector3
-from worlds.shapes import BUILDERS, transformed
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.json_reader import JsonObject, read_json
+from toolsmith.worlds.materials import MATERIALS
+from toolsmith.worlds.object_spec import KINDS, GraspTool, ObjectSpec, make_object_spec
+from toolsmith.worlds.parts import IDENTITY, Box, Cylinder, Part, Quaternion, Sphere, Vector3
+from toolsmith.worlds.shapes import BUILDERS, transformed
 
 DEFAULT_FOLDER = Path(__file__).resolve().parent / "data" / "objects"
 """The built-in catalogue files."""

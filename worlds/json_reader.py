@@ -9,7 +9,7 @@ from collections.abc import Collection
 from pathlib import Path
 from typing import TypeGuard
 
-from worlds.errors import ScenarioError
+from toolsmith.worlds.errors import ScenarioError
 
 _FIELD_PREFIX = re.compile(r"[A-Za-z_][\w\[\].]*: ")
 

@@ -13,7 +13,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
 
-from worlds.errors import ScenarioError
+from toolsmith.worlds.errors import ScenarioError
 
 
 @dataclass(frozen=True)

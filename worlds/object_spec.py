@@ -14,9 +14,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from worlds.errors import ScenarioError
-from worlds.materials import MATERIALS, get_material
-from worlds.parts import Part, Vector3, centre_of_mass, local_aabb, total_volume, translated
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.materials import MATERIALS, get_material
+from toolsmith.worlds.parts import (
+    Part,
+    Vector3,
+    centre_of_mass,
+    local_aabb,
+    total_volume,
+    translated,
+)
 
 KINDS: tuple[str, ...] = (
     "flat", "square", "disc", "coin", "bowl", "cup", "comb", "toothed", "foam_block", "roll",

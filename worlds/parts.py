@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from worlds.errors import ScenarioError
+from toolsmith.worlds.errors import ScenarioError
 
 Vector3 = tuple[float, float, float]
 Quaternion = tuple[float, float, float, float]

@@ -9,14 +9,14 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 import pybullet as p
 
-from worlds.errors import ScenarioError
-from worlds.layout import TABLE_TOP_Z_M
-from worlds.pose import Pose
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.layout import TABLE_TOP_Z_M
+from toolsmith.worlds.pose import Pose
 
 if TYPE_CHECKING:
-    from worlds.catalogue import Catalogue
-    from worlds.props.base import Prop
-    from worlds.scenario import Scenario
+    from toolsmith.worlds.catalogue import Catalogue
+    from toolsmith.worlds.props.base import Prop
+    from toolsmith.worlds.scenario import Scenario
 
 REST_GAP_M = 0.001
 """Height of an object's lowest point above the table top when it is spawned to rest there (m)."""
@@ -43,8 +43,8 @@ def catalogue_spawner(folder: Path | None = None) -> ObjectSpawner:
     loaded: list[Catalogue] = []
 
     def spawn(client_id: int, name: str, pose: Pose) -> int:
-        from worlds.bodies import spawn_object
-        from worlds.catalogue import load_catalogue
+        from toolsmith.worlds.bodies import spawn_object
+        from toolsmith.worlds.catalogue import load_catalogue
 
         if not loaded:
             loaded.append(load_catalogue(folder))

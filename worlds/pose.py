@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from worlds.errors import ScenarioError
+from toolsmith.worlds.errors import ScenarioError
 
 
 @dataclass(frozen=True)

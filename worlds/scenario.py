@@ -36,10 +36,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
-from worlds.errors import ScenarioError
-from worlds.json_reader import JsonObject, read_json
-from worlds.layout import TABLE_TOP_Z_M, is_on_table
-from worlds.pose import Pose
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.json_reader import JsonObject, read_json
+from toolsmith.worlds.layout import TABLE_TOP_Z_M, is_on_table
+from toolsmith.worlds.pose import Pose
 
 DATA = Path(__file__).resolve().parent / "data"
 SCENARIO_DIR = DATA / "scenarios"
@@ -260,7 +260,7 @@ class Scenario:
 
     def _check_faults(self, where: str, names: list[str]) -> None:
         """Check that the faults name objects of the scenario and known materials."""
-        from worlds.materials import MATERIALS
+        from toolsmith.worlds.materials import MATERIALS
 
         for name, material in self.faults.spectra.items():
             if name not in names:

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from worlds.errors import ScenarioError
+from toolsmith.worlds.errors import ScenarioError
 
 SCIO_WAVELENGTHS_NM: NDArray[np.float64] = np.arange(740.0, 1071.0, 1.0)
 """The (331,) SCiO wavelengths in nm: 740 to 1070 at 1 nm."""

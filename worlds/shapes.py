@@ -14,8 +14,8 @@ from types import MappingProxyType
 
 import numpy as np
 
-from worlds.errors import ScenarioError
-from worlds.parts import IDENTITY, Box, Cylinder, Part, Quaternion, rotation_matrix
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.parts import IDENTITY, Box, Cylinder, Part, Quaternion, rotation_matrix
 
 
 def quaternion_about_axis(axis: Sequence[float], angle_rad: float) -> Quaternion:

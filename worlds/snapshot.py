@@ -15,12 +15,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from worlds import layout
-from worlds.camera import CameraIntrinsics, RGBDCamera
-from worlds.depth_noise import DepthNoise
+from toolsmith.worlds import layout
+from toolsmith.worlds.camera import CameraIntrinsics, RGBDCamera
+from toolsmith.worlds.depth_noise import DepthNoise
 
 if TYPE_CHECKING:
-    from worlds.world import World
+    from toolsmith.worlds.world import World
 
 _RAMP = np.array(
     [[253, 231, 37], [94, 201, 98], [33, 145, 140], [59, 82, 139], [68, 1, 84]], dtype=np.float64

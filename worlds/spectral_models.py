@@ -24,7 +24,7 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import NDArray
 
-from worlds.errors import ScenarioError
+from toolsmith.worlds.errors import ScenarioError
 
 MID_BAND_NM = 905.0
 DEPTH_JITTER = 0.3

@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from worlds.errors import ScenarioError
+from toolsmith.worlds.errors import ScenarioError
 
 
 class SpectrumCorrupter(Protocol):

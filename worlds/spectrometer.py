@@ -19,12 +19,12 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from worlds.errors import ScenarioError
-from worlds.materials import MATERIALS
-from worlds.scenario import SensorFaults
-from worlds.scio import SCIO_WAVELENGTHS_NM, ScanLibrary, load_scio_scans
-from worlds.spectral_models import PARAMETRIC_MODELS
-from worlds.spectral_noise import SpectrumCorrupter, default_corrupter
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.materials import MATERIALS
+from toolsmith.worlds.scenario import SensorFaults
+from toolsmith.worlds.scio import SCIO_WAVELENGTHS_NM, ScanLibrary, load_scio_scans
+from toolsmith.worlds.spectral_models import PARAMETRIC_MODELS
+from toolsmith.worlds.spectral_noise import SpectrumCorrupter, default_corrupter
 
 __all__ = [
     "DEFAULT_SCANS_PATH",

@@ -24,13 +24,18 @@ from types import MappingProxyType
 import numpy as np
 import pybullet as p
 
-from worlds.catalogue import Catalogue, load_catalogue
-from worlds.errors import ScenarioError
-from worlds.layout import TABLE_TOP_Z_M, is_on_table, is_reachable
-from worlds.object_spec import ObjectSpec
-from worlds.placement import MIN_CLEARANCE_M, ObjectSpawner, catalogue_spawner, rest_on_table
-from worlds.pose import Pose
-from worlds.scenario import (
+from toolsmith.worlds.catalogue import Catalogue, load_catalogue
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.layout import TABLE_TOP_Z_M, is_on_table, is_reachable
+from toolsmith.worlds.object_spec import ObjectSpec
+from toolsmith.worlds.placement import (
+    MIN_CLEARANCE_M,
+    ObjectSpawner,
+    catalogue_spawner,
+    rest_on_table,
+)
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.scenario import (
     ADAPT_USES,
     Construction,
     PlacedObject,
@@ -317,7 +322,7 @@ def _place(
     Returns:
         The placed objects (pair first), or None when some distractor found no free spot.
     """
-    from worlds.world import World
+    from toolsmith.worlds.world import World
 
     assert base.truth is not None
     pair_names = (base.truth.action_part, base.truth.handle)

@@ -27,11 +27,11 @@ from types import MappingProxyType, TracebackType
 import numpy as np
 import pybullet as p
 
-from worlds import layout
-from worlds.camera import CameraIntrinsics, RGBDCamera
-from worlds.depth_noise import DepthNoise
-from worlds.errors import ScenarioError
-from worlds.placement import (
+from toolsmith.worlds import layout
+from toolsmith.worlds.camera import CameraIntrinsics, RGBDCamera
+from toolsmith.worlds.depth_noise import DepthNoise
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.placement import (
     ObjectSpawner,
     catalogue_spawner,
     check_above_table,
@@ -40,9 +40,9 @@ from worlds.placement import (
     prop_labels,
     rest_on_table,
 )
-from worlds.pose import Pose
-from worlds.props import Prop, spawn_props
-from worlds.scenario import Scenario, load_scenario
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.props import Prop, spawn_props
+from toolsmith.worlds.scenario import Scenario, load_scenario
 
 TIME_STEP_S = 1.0 / 240.0
 """Physics step (s), PyBullet's default and the rate the arm is controlled at."""

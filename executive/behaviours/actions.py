@@ -14,12 +14,12 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import ExecutiveBehaviour, Status
-from executive.behaviours.records import ActionFailure, CurrentPlan
-from executive.behaviours.stepping import SkillRunner
-from executive.monitor import ExpectedFactsMonitor
-from executive.plan_mapping import JOIN, SYMBOLIC, USE, PlanStep
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
+from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan
+from toolsmith.executive.behaviours.stepping import SkillRunner
+from toolsmith.executive.monitor import ExpectedFactsMonitor
+from toolsmith.executive.plan_mapping import JOIN, SYMBOLIC, USE, PlanStep
 
 
 class IsPlanCurrent(ExecutiveBehaviour):

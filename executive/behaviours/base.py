@@ -18,24 +18,24 @@ from typing import TYPE_CHECKING, ClassVar, Protocol
 
 import py_trees
 
-from executive.behaviours.records import AttemptRecord, CurrentPlan
-from executive.blackboard_keys import ATTEMPTS, register
-from planner.planning import SearchConfig
+from toolsmith.executive.behaviours.records import AttemptRecord, CurrentPlan
+from toolsmith.executive.blackboard_keys import ATTEMPTS, register
+from toolsmith.planner.planning import SearchConfig
 
 if TYPE_CHECKING:
     import numpy as np
     from numpy.typing import NDArray
 
-    from executive.live_scores import ScoringComponents
-    from executive.monitor import WorldFacts
-    from executive.operator import Operator
-    from executive.plan_mapping import PlanStep
-    from executive.scenario_task import ScenarioTask
-    from executive.trace import Trace
-    from manipulation.skills.results import Skill
-    from perception.segmentation import DeclaredObject, SceneSegmentation
-    from worlds.camera import CameraFrame
-    from worlds.object_spec import GraspTool
+    from toolsmith.executive.live_scores import ScoringComponents
+    from toolsmith.executive.monitor import WorldFacts
+    from toolsmith.executive.operator import Operator
+    from toolsmith.executive.plan_mapping import PlanStep
+    from toolsmith.executive.scenario_task import ScenarioTask
+    from toolsmith.executive.trace import Trace
+    from toolsmith.manipulation.skills.results import Skill
+    from toolsmith.perception.segmentation import DeclaredObject, SceneSegmentation
+    from toolsmith.worlds.camera import CameraFrame
+    from toolsmith.worlds.object_spec import GraspTool
 
 Status = py_trees.common.Status
 

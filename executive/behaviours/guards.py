@@ -9,9 +9,9 @@ there is nothing to do (the data is still being gathered).
 
 from __future__ import annotations
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import ExecutiveBehaviour, Status
-from executive.behaviours.records import RunOutcome, failed_count
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
+from toolsmith.executive.behaviours.records import RunOutcome, failed_count
 
 
 class _Guard(ExecutiveBehaviour):

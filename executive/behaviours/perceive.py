@@ -16,15 +16,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import ExecutiveBehaviour, Status
-from executive.behaviours.records import RunOutcome
-from executive.behaviours.stepping import SkillRunner
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
+from toolsmith.executive.behaviours.records import RunOutcome
+from toolsmith.executive.behaviours.stepping import SkillRunner
 
 if TYPE_CHECKING:
-    from perception.scene_object import SceneObject
-    from worlds.camera import CameraFrame
-    from worlds.spectrometer import SpectrumReading
+    from toolsmith.perception.scene_object import SceneObject
+    from toolsmith.worlds.camera import CameraFrame
+    from toolsmith.worlds.spectrometer import SpectrumReading
 
 
 class PerceiveScene(ExecutiveBehaviour):
@@ -47,7 +47,7 @@ class PerceiveScene(ExecutiveBehaviour):
         if self._frame is None:
             self._frame = services.robot.capture()
             return Status.RUNNING
-        from perception.errors import PerceptionError
+        from toolsmith.perception.errors import PerceptionError
 
         try:
             segmentation = services.segmenter(self._frame, services.declared)

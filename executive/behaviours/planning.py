@@ -16,12 +16,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import ExecutiveBehaviour, Status
-from executive.behaviours.records import CurrentPlan
-from executive.behaviours.stepping import SkillRunner
-from executive.operator import Decision, Proposal
-from executive.plan_mapping import (
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
+from toolsmith.executive.behaviours.records import CurrentPlan
+from toolsmith.executive.behaviours.stepping import SkillRunner
+from toolsmith.executive.operator import Decision, Proposal
+from toolsmith.executive.plan_mapping import (
     PlanStep,
     construction_index,
     map_plan,
@@ -29,10 +29,10 @@ from executive.plan_mapping import (
     replace_construction,
     replays,
 )
-from planner.replanning import Attempt, FeatureGuidedPlanner, phi_or_none
+from toolsmith.planner.replanning import Attempt, FeatureGuidedPlanner, phi_or_none
 
 if TYPE_CHECKING:
-    from executive.live_scores import LiveScoreSource
+    from toolsmith.executive.live_scores import LiveScoreSource
 
 TOP_CANDIDATES = 20
 """How many ranked constructions the trace's ``scores`` event lists."""

@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-from executive.plan_mapping import JOIN, PlanStep
+from toolsmith.executive.plan_mapping import JOIN, PlanStep
 
 OUTCOMES = ("success", "attach_failed", "use_failed", "vetoed")
 """How a construction attempt ended (the trace's ``attempt.outcome``)."""

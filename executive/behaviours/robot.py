@@ -1,6 +1,6 @@
 """The simulated robot the behaviours drive: a built world, its skill context and its camera.
 
-:class:`SimRobot` is the :class:`~executive.behaviours.base.Robot` of a PyBullet
+:class:`SimRobot` is the :class:`~toolsmith.executive.behaviours.base.Robot` of a PyBullet
 :class:`~worlds.world.World`: the camera's frames, the spectrometer scan, the join and use skills
 of the plan's physical steps, the release skill of plan repair, and what the world reports (the
 tool in the hand, the props' checks). It remembers every object's pose when it was made, where
@@ -15,11 +15,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from executive.behaviours.base import ExecutiveSettings, RunClock, Segmenter, Services
-from executive.monitor import WorldFacts
-from executive.plan_mapping import JOIN, USE, PlanStep
-from executive.scenario_task import ground_scenario
-from manipulation.skills import (
+from toolsmith.executive.behaviours.base import ExecutiveSettings, RunClock, Segmenter, Services
+from toolsmith.executive.monitor import WorldFacts
+from toolsmith.executive.plan_mapping import JOIN, USE, PlanStep
+from toolsmith.executive.scenario_task import ground_scenario
+from toolsmith.manipulation.skills import (
     Frame,
     JoinSkill,
     ReleaseSkill,
@@ -28,18 +28,18 @@ from manipulation.skills import (
     SkillContext,
     UseSkill,
 )
-from manipulation.skills.geometry import body_pose
-from manipulation.skills.results import Skill
-from manipulation.skills.use import TASK_PROPS
-from worlds.camera import CameraFrame
-from worlds.object_spec import GraspTool
-from worlds.spectrometer import LyingSpectrometer, Spectrometer, SpectrumSensor
-from worlds.world import World
+from toolsmith.manipulation.skills.geometry import body_pose
+from toolsmith.manipulation.skills.results import Skill
+from toolsmith.manipulation.skills.use import TASK_PROPS
+from toolsmith.worlds.camera import CameraFrame
+from toolsmith.worlds.object_spec import GraspTool
+from toolsmith.worlds.spectrometer import LyingSpectrometer, Spectrometer, SpectrumSensor
+from toolsmith.worlds.world import World
 
 if TYPE_CHECKING:
-    from executive.live_scores import ScoringComponents
-    from executive.operator import Operator
-    from executive.trace import Trace
+    from toolsmith.executive.live_scores import ScoringComponents
+    from toolsmith.executive.operator import Operator
+    from toolsmith.executive.trace import Trace
 
 
 class SimRobot:
@@ -138,14 +138,14 @@ def build_services(
     """Return the services of a run in ``world``: robot, task, perception, world facts.
 
     The skills and the spectrometer are seeded with the world's seed; the default segmenter is
-    perception's :func:`~perception.segmentation.segment_scene`. When the scenario has
+    perception's :func:`~toolsmith.perception.segmentation.segment_scene`. When the scenario has
     ``faults``, the spectrometer lies about the objects they name.
 
     Raises:
         ScenarioError: The scenario has no PDDL problem to start from.
         PlannerError: Its PDDL does not parse or ground.
     """
-    from perception.segmentation import declared_objects, segment_scene
+    from toolsmith.perception.segmentation import declared_objects, segment_scene
 
     faults = world.scenario.faults
     spectrometer: SpectrumSensor = Spectrometer(seed=world.seed)

@@ -11,12 +11,12 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import ExecutiveBehaviour, Status
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
 
 if TYPE_CHECKING:
-    from executive.live_scores import ObjectEvidence
-    from perception.scene_object import SceneObject
+    from toolsmith.executive.live_scores import ObjectEvidence
+    from toolsmith.perception.scene_object import SceneObject
 
 
 class ScoreObjects(ExecutiveBehaviour):
@@ -39,7 +39,7 @@ class ScoreObjects(ExecutiveBehaviour):
     def poll(self) -> Status:
         """Score the next object; publish the scores after the last."""
         # perception (torch, open3d) is imported when scoring starts, not when the tree is built
-        from executive.live_scores import LiveScoreSource
+        from toolsmith.executive.live_scores import LiveScoreSource
 
         if self._queue:
             name = self._queue.pop(0)
@@ -54,7 +54,7 @@ class ScoreObjects(ExecutiveBehaviour):
 
     def _score(self, name: str) -> ObjectEvidence:
         """Return the evidence of one object (shape and material empty when it was not seen)."""
-        from executive.live_scores import ObjectEvidence
+        from toolsmith.executive.live_scores import ObjectEvidence
 
         services = self.services
         magnets = services.magnets.get(name, 0)

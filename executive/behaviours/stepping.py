@@ -13,8 +13,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from executive.behaviours.base import Services
-    from manipulation.skills.results import Skill, SkillResult
+    from toolsmith.executive.behaviours.base import Services
+    from toolsmith.manipulation.skills.results import Skill, SkillResult
 
 STOP_LIMIT_STEPS = 2400
 """The most physics steps (10 s) a cancelled skill is given to come to rest."""

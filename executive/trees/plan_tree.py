@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import py_trees
 
-from executive.behaviours.actions import ApplySymbolicStep, IsPlanCurrent, RunSkillStep
-from executive.behaviours.records import CurrentPlan
-from executive.plan_mapping import SYMBOLIC
+from toolsmith.executive.behaviours.actions import ApplySymbolicStep, IsPlanCurrent, RunSkillStep
+from toolsmith.executive.behaviours.records import CurrentPlan
+from toolsmith.executive.plan_mapping import SYMBOLIC
 
 
 def plan_name(n: int) -> str:

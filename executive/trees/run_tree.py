@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import py_trees
 
-from executive.behaviours.guards import (
+from toolsmith.executive.behaviours.guards import (
     Idle,
     IsAbortRequested,
     IsBudgetSpent,
@@ -32,9 +32,9 @@ from executive.behaviours.guards import (
     IsRunTimedOut,
     IsTaskDone,
 )
-from executive.behaviours.perceive import PerceiveScene, ScanObjects
-from executive.behaviours.planning import PlanOrRepair
-from executive.behaviours.score import ScoreObjects
+from toolsmith.executive.behaviours.perceive import PerceiveScene, ScanObjects
+from toolsmith.executive.behaviours.planning import PlanOrRepair
+from toolsmith.executive.behaviours.score import ScoreObjects
 
 ROOT_NAME = "Toolsmith"
 SELECTOR_NAME = "Run until done"

@@ -33,13 +33,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from manipulation.skills.context import SkillConfig, SkillContext
-from manipulation.skills.join import JoinSkill
-from manipulation.skills.release import Frame, ReleaseSkill, object_poses
-from manipulation.skills.results import CancelToken, Skill, SkillResult, run_skill
-from manipulation.skills.scan import ScanSkill
-from manipulation.skills.tool import HeldTool, Join
-from manipulation.skills.use import TASK_PROPS, UseSkill
+from toolsmith.manipulation.skills.context import SkillConfig, SkillContext
+from toolsmith.manipulation.skills.join import JoinSkill
+from toolsmith.manipulation.skills.release import Frame, ReleaseSkill, object_poses
+from toolsmith.manipulation.skills.results import CancelToken, Skill, SkillResult, run_skill
+from toolsmith.manipulation.skills.scan import ScanSkill
+from toolsmith.manipulation.skills.tool import HeldTool, Join
+from toolsmith.manipulation.skills.use import TASK_PROPS, UseSkill
 
 SKILLS: dict[str, type[ScanSkill] | type[JoinSkill] | type[UseSkill] | type[ReleaseSkill]] = {
     "scan": ScanSkill,

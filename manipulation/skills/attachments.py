@@ -29,9 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from manipulation.skills.geometry import Vector
-from worlds.object_spec import ObjectSpec
-from worlds.parts import Box, Cylinder, Part, local_aabb
+from toolsmith.manipulation.skills.geometry import Vector
+from toolsmith.worlds.object_spec import ObjectSpec
+from toolsmith.worlds.parts import Box, Cylinder, Part, local_aabb
 
 MAGNET_RANGE_M = 0.01
 MAGNET_STRENGTH_N = 40.0

@@ -19,12 +19,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pybullet as p
 
-from manipulation.collision import CollisionChecker
-from manipulation.execution import ExecutionResult, ExecutionStatus
-from manipulation.kinematics import JointStateSaver, current_end_effector_pose
-from manipulation.skills.context import TIME_STEP_S, SkillContext
-from manipulation.skills.geometry import best_yaw, matrix
-from manipulation.skills.keyframes import (
+from toolsmith.manipulation.collision import CollisionChecker
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.execution import ExecutionResult, ExecutionStatus
+from toolsmith.manipulation.kinematics import JointStateSaver, current_end_effector_pose
+from toolsmith.manipulation.skills.context import TIME_STEP_S, SkillContext
+from toolsmith.manipulation.skills.geometry import best_yaw, matrix
+from toolsmith.manipulation.skills.keyframes import (
     Keyframe,
     Limits,
     PlannedMotion,
@@ -32,11 +33,11 @@ from manipulation.skills.keyframes import (
     plan_joint_move,
     plan_keyframes,
 )
-from manipulation.skills.results import CANCELLED, SkillResult
+from toolsmith.manipulation.skills.results import CANCELLED, SkillResult
 
 if TYPE_CHECKING:
-    from manipulation.skills.tool import HeldTool
-    from worlds.spectrometer import SpectrumReading
+    from toolsmith.manipulation.skills.tool import HeldTool
+    from toolsmith.worlds.spectrometer import SpectrumReading
 
 Steps = Generator[None, None, None]
 
@@ -347,3 +348,20 @@ class SkillBase:
         if self.ctx.held is None:
             raise SkillFailed("the hand holds no tool")
         return self.ctx.held
+
+
+class PairSkill(SkillBase):
+    """A skill on an (action part, handle) pair: the join, and the helpers that grasp or clamp."""
+
+    def __init__(self, ctx: SkillContext, action_part: str, handle: str) -> None:
+        """Check the names; nothing moves before ``step``.
+
+        Raises:
+            ManipulationError: on an unknown object or when both names are the same.
+        """
+        super().__init__(ctx)
+        if action_part == handle:
+            raise ManipulationError(f"join: the action part and the handle are both {handle!r}")
+        self.part_name, self.handle_name = action_part, handle
+        self.part_spec, self.handle_spec = ctx.spec(action_part), ctx.spec(handle)
+        self.part_id = ctx.body(action_part)

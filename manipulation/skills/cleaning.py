@@ -22,14 +22,20 @@ from collections.abc import Generator, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from manipulation.skills.base import SkillFailed
-from manipulation.skills.geometry import horizontal, matrix, up
-from manipulation.skills.tool import HeldTool
-from manipulation.skills.transport import carry, placed
-from manipulation.skills.use import LEANS_RAD, UseSkill, across, hanging, leaned
-from worlds.props.base import Prop
-from worlds.props.pane import PaneProp
-from worlds.props.rake_zone import RakeZoneProp
+from toolsmith.manipulation.skills.base import SkillFailed
+from toolsmith.manipulation.skills.geometry import horizontal, matrix, up
+from toolsmith.manipulation.skills.task_motion import (
+    LEANS_RAD,
+    MotionSkill,
+    across,
+    hanging,
+    leaned,
+)
+from toolsmith.manipulation.skills.tool import HeldTool
+from toolsmith.manipulation.skills.transport import carry, placed
+from toolsmith.worlds.props.base import Prop
+from toolsmith.worlds.props.pane import PaneProp
+from toolsmith.worlds.props.rake_zone import RakeZoneProp
 
 RAKE_PASSES: tuple[float, ...] = (0.0, -0.1, 0.1)
 """Lateral offsets (m) of the rake's pulls from the scatter region's middle line."""
@@ -47,7 +53,7 @@ HOVER_M = 0.05
 """Height of the blade above the surface between strokes, m."""
 
 
-def rake(skill: UseSkill, tool: HeldTool, zone: Prop) -> Generator[None, None, None]:
+def rake(skill: MotionSkill, tool: HeldTool, zone: Prop) -> Generator[None, None, None]:
     """Pull the items into the zone in a few passes."""
     assert isinstance(zone, RakeZoneProp)
     prm = zone.params
@@ -60,7 +66,7 @@ def rake(skill: UseSkill, tool: HeldTool, zone: Prop) -> Generator[None, None, N
     yield from _strokes(skill, tool, frame, pull, lanes, pull * reach, "raking")
 
 
-def squeegee(skill: UseSkill, tool: HeldTool, pane: Prop) -> Generator[None, None, None]:
+def squeegee(skill: MotionSkill, tool: HeldTool, pane: Prop) -> Generator[None, None, None]:
     """Wipe the pane in a few parallel strokes."""
     assert isinstance(pane, PaneProp)
     prm = pane.params
@@ -75,7 +81,7 @@ def squeegee(skill: UseSkill, tool: HeldTool, pane: Prop) -> Generator[None, Non
 
 
 def _strokes(
-    skill: UseSkill,
+    skill: MotionSkill,
     tool: HeldTool,
     frame: NDArray[np.float64],
     face: NDArray[np.float64],

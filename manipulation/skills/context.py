@@ -14,18 +14,18 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pybullet as p
 
-from manipulation.arm import PandaArm
-from manipulation.errors import ManipulationError
-from manipulation.execution import TrajectoryExecutor
-from manipulation.grasping import GraspConfig, Grasper
-from manipulation.motion_generator import MotionGenerator
-from worlds.object_spec import ObjectSpec
-from worlds.props.base import Prop
-from worlds.spectrometer import SpectrumSensor
+from toolsmith.manipulation.arm import PandaArm
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.execution import TrajectoryExecutor
+from toolsmith.manipulation.grasping import GraspConfig, Grasper
+from toolsmith.manipulation.motion_generator import MotionGenerator
+from toolsmith.worlds.object_spec import ObjectSpec
+from toolsmith.worlds.props.base import Prop
+from toolsmith.worlds.spectrometer import SpectrumSensor
 
 if TYPE_CHECKING:
-    from manipulation.skills.tool import HeldTool
-    from worlds.world import World
+    from toolsmith.manipulation.skills.tool import HeldTool
+    from toolsmith.worlds.world import World
 
 TIME_STEP_S = 1.0 / 240.0
 """The physics step the skills assume (the world's)."""
@@ -203,7 +203,7 @@ class SkillContext:
 def _specs_of(world: World, specs: Mapping[str, ObjectSpec] | None) -> Mapping[str, ObjectSpec]:
     """The specs of the world's objects (default from the built-in catalogue), read-only."""
     if specs is None:
-        from worlds.catalogue import load_catalogue
+        from toolsmith.worlds.catalogue import load_catalogue
 
         specs = load_catalogue()
     missing = [name for name in world.bodies if name not in specs]

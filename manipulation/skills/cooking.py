@@ -21,14 +21,21 @@ from collections.abc import Generator
 import numpy as np
 from numpy.typing import NDArray
 
-from manipulation.skills.geometry import DOWN, axis_angle, horizontal, matrix, rotation_between, up
-from manipulation.skills.shape import PartShape
-from manipulation.skills.tool import HeldTool
-from manipulation.skills.transport import COMFORT_RADIUS_M, carry, placed
-from manipulation.skills.use import UseSkill, comfortable_heading, yawed
-from worlds.props.base import Prop
-from worlds.props.pan import PanProp
-from worlds.props.pot import PotProp
+from toolsmith.manipulation.skills.geometry import (
+    DOWN,
+    axis_angle,
+    horizontal,
+    matrix,
+    rotation_between,
+    up,
+)
+from toolsmith.manipulation.skills.shape import PartShape
+from toolsmith.manipulation.skills.task_motion import MotionSkill, comfortable_heading, yawed
+from toolsmith.manipulation.skills.tool import HeldTool
+from toolsmith.manipulation.skills.transport import COMFORT_RADIUS_M, carry, placed
+from toolsmith.worlds.props.base import Prop
+from toolsmith.worlds.props.pan import PanProp
+from toolsmith.worlds.props.pot import PotProp
 
 BLADE_PITCH_RAD = math.radians(8.0)
 BLADE_CLEAR_M = 0.0004
@@ -81,7 +88,7 @@ def _pitched(
     return rotation_between(slide, slide * math.cos(angle) + DOWN * math.sin(angle)) @ level
 
 
-def flip(skill: UseSkill, tool: HeldTool, pan: Prop) -> Generator[None, None, None]:
+def flip(skill: MotionSkill, tool: HeldTool, pan: Prop) -> Generator[None, None, None]:
     """Slide under the egg against the wall, lift, turn it over, pull away."""
     assert isinstance(pan, PanProp)
     skill.phase("levelling the blade over the pan")
@@ -99,7 +106,7 @@ def flip(skill: UseSkill, tool: HeldTool, pan: Prop) -> Generator[None, None, No
 
 
 def _slide_under(
-    skill: UseSkill,
+    skill: MotionSkill,
     tool: HeldTool,
     pan: PanProp,
     level: NDArray[np.float64],
@@ -135,7 +142,7 @@ def _slide_under(
     yield from skill.move([placed(level, flat_lead, lifted, skill.keyframe().yaw)], speed=0.15)
 
 
-def _turn_over(skill: UseSkill, egg: NDArray[np.float64]) -> Generator[None, None, None]:
+def _turn_over(skill: MotionSkill, egg: NDArray[np.float64]) -> Generator[None, None, None]:
     """Roll the blade half a turn about the line from the hand through the egg (a flick)."""
     kf = skill.keyframe()
     axis = egg - np.asarray(kf.position)
@@ -146,7 +153,7 @@ def _turn_over(skill: UseSkill, egg: NDArray[np.float64]) -> Generator[None, Non
     yield from skill.move(turns, speed=1.0, wrist_scale=FLIP_WRIST_SCALE)
 
 
-def scoop(skill: UseSkill, tool: HeldTool, pot: Prop) -> Generator[None, None, None]:
+def scoop(skill: MotionSkill, tool: HeldTool, pot: Prop) -> Generator[None, None, None]:
     """Sweep the pot floor with the bowl's opening leading, turn it up, pour over the bowl."""
     assert isinstance(pot, PotProp)
     skill.phase("setting the ladle into the pot")
@@ -177,7 +184,7 @@ def scoop(skill: UseSkill, tool: HeldTool, pot: Prop) -> Generator[None, None, N
 
 
 def _sweep(
-    skill: UseSkill,
+    skill: MotionSkill,
     tool: HeldTool,
     pot: PotProp,
     facing: NDArray[np.float64],
@@ -201,7 +208,7 @@ def _sweep(
 
 
 def _pour(
-    skill: UseSkill, tool: HeldTool, pot: PotProp, upright: NDArray[np.float64]
+    skill: MotionSkill, tool: HeldTool, pot: PotProp, upright: NDArray[np.float64]
 ) -> Generator[None, None, None]:
     """Carry the upright bowl over the serving bowl and tip it toward the robot."""
     bowl = np.asarray(pot.bowl_position())

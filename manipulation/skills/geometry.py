@@ -13,7 +13,7 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from worlds.pose import Pose
+from toolsmith.worlds.pose import Pose
 
 Quat = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]

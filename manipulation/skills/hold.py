@@ -6,7 +6,7 @@ feature end stays free; when the fingers would touch a neighbour there, points 2
 along the axis are tried. The fingers close across the long axis at a height that keeps their
 tips 3 mm above the table; they must each feel at least ``GraspConfig.min_finger_force_n``
 (the grasper's contact-force check) before the hand constraint of
-:class:`~manipulation.skills.tool.HeldTool` takes the handle.
+:class:`~toolsmith.manipulation.skills.tool.HeldTool` takes the handle.
 """
 
 from __future__ import annotations
@@ -18,17 +18,17 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.grasping import TopDownGrasp
-from manipulation.motion_generator import MotionGenerator
-from manipulation.skills.base import SkillBase, SkillFailed
-from manipulation.skills.context import TIME_STEP_S
-from manipulation.skills.geometry import Vector, body_pose, to_world
-from manipulation.skills.keyframes import PlannedMotion
-from manipulation.skills.tool import HeldTool
-from manipulation.trajectory import Trajectory
-from worlds.layout import TABLE_TOP_Z_M
-from worlds.object_spec import ObjectSpec
-from worlds.parts import local_aabb
+from toolsmith.manipulation.grasping import TopDownGrasp
+from toolsmith.manipulation.motion_generator import MotionGenerator
+from toolsmith.manipulation.skills.base import SkillBase, SkillFailed
+from toolsmith.manipulation.skills.context import TIME_STEP_S
+from toolsmith.manipulation.skills.geometry import Vector, body_pose, to_world
+from toolsmith.manipulation.skills.keyframes import PlannedMotion
+from toolsmith.manipulation.skills.tool import HeldTool
+from toolsmith.manipulation.trajectory import Trajectory
+from toolsmith.worlds.layout import TABLE_TOP_Z_M
+from toolsmith.worlds.object_spec import ObjectSpec
+from toolsmith.worlds.parts import local_aabb
 
 FINGERTIP_BELOW_M = 0.0113
 """How far the Panda's fingertips reach below the grasp frame (panda_grasptarget), m."""

@@ -18,14 +18,13 @@ from __future__ import annotations
 import math
 from collections.abc import Generator, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from manipulation.skills import attachments as rules
-from manipulation.skills.base import SkillFailed
-from manipulation.skills.geometry import (
+from toolsmith.manipulation.skills import attachments as rules
+from toolsmith.manipulation.skills.base import PairSkill, SkillFailed
+from toolsmith.manipulation.skills.geometry import (
     DOWN,
     body_pose,
     horizontal,
@@ -34,9 +33,9 @@ from manipulation.skills.geometry import (
     to_world,
     up,
 )
-from manipulation.skills.hold import FINGERTIP_BELOW_M, TIP_CLEARANCE_M
-from manipulation.skills.tool import HeldTool
-from manipulation.skills.transport import (
+from toolsmith.manipulation.skills.hold import FINGERTIP_BELOW_M, TIP_CLEARANCE_M
+from toolsmith.manipulation.skills.tool import HeldTool
+from toolsmith.manipulation.skills.transport import (
     COMFORT_RADIUS_M,
     carry,
     frame_for_handle,
@@ -45,11 +44,8 @@ from manipulation.skills.transport import (
     placed,
     world_point,
 )
-from worlds.layout import TABLE_TOP_Z_M
-from worlds.object_spec import ObjectSpec
-
-if TYPE_CHECKING:
-    from manipulation.skills.join import JoinSkill
+from toolsmith.worlds.layout import TABLE_TOP_Z_M
+from toolsmith.worlds.object_spec import ObjectSpec
 
 JAW_TILT_RAD = math.radians(20.0)
 """The jaws slide over a part with the tool pitched at most this much, mouth down."""
@@ -102,7 +98,7 @@ class _Approach:
     edge: NDArray[np.float64]
 
 
-def clamp(skill: JoinSkill, held: HeldTool) -> Generator[None, None, str]:
+def clamp(skill: PairSkill, held: HeldTool) -> Generator[None, None, str]:
     """Slide the held tool's jaws over the part, clamp it, lift it and square it up."""
     skill.phase(f"sliding the jaws over {skill.part_name}")
     jaws = rules.jaws_of(skill.handle_spec)
@@ -127,7 +123,7 @@ def clamp(skill: JoinSkill, held: HeldTool) -> Generator[None, None, str]:
     )
 
 
-def _approach(skill: JoinSkill, held: HeldTool, jaws: rules.Jaws) -> _Approach:
+def _approach(skill: PairSkill, held: HeldTool, jaws: rules.Jaws) -> _Approach:
     """Choose the grip and slide direction and turn the tool for them."""
     frame = body_pose(skill.ctx.client_id, skill.part_id)
     centre = _part_centre(skill)
@@ -145,14 +141,14 @@ def _approach(skill: JoinSkill, held: HeldTool, jaws: rules.Jaws) -> _Approach:
     return _Approach(grip, slide, rotation, centre - slide * grip.length_m / 2.0)
 
 
-def _part_centre(skill: JoinSkill) -> NDArray[np.float64]:
+def _part_centre(skill: PairSkill) -> NDArray[np.float64]:
     """The centre of the part's bounding box in the world, m."""
     low, high = skill.part_spec.aabb_local
     return to_world(body_pose(skill.ctx.client_id, skill.part_id), (low + high) / 2.0)
 
 
 def _slide(
-    skill: JoinSkill, held: HeldTool, jaws: rules.Jaws, approach: _Approach
+    skill: PairSkill, held: HeldTool, jaws: rules.Jaws, approach: _Approach
 ) -> Generator[None, None, float]:
     """Bring the mouth before the edge, slide it over by the cover; return the cover reached."""
     rotation, slide, edge = approach.rotation, approach.slide, approach.edge
@@ -176,7 +172,7 @@ def _slide(
 
 
 def _square_up(
-    skill: JoinSkill, held: HeldTool, jaws: rules.Jaws, thin_axis: int
+    skill: PairSkill, held: HeldTool, jaws: rules.Jaws, thin_axis: int
 ) -> Generator[None, None, None]:
     """Turn the part's thin axis onto the jaws' closing axis, as closing jaws would."""
     relative = held.part_in_handle()

@@ -27,21 +27,20 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.errors import ManipulationError
-from manipulation.skills import attachments as rules
-from manipulation.skills.base import SkillBase, SkillFailed
-from manipulation.skills.context import SkillContext
-from manipulation.skills.geometry import (
+from toolsmith.manipulation.skills import attachments as rules
+from toolsmith.manipulation.skills.base import PairSkill, SkillFailed
+from toolsmith.manipulation.skills.context import SkillContext
+from toolsmith.manipulation.skills.geometry import (
     DOWN,
     body_pose,
     rotation_between,
     up,
 )
-from manipulation.skills.hold import grasp_handle
-from manipulation.skills.jaws import clamp, jaw_precheck
-from manipulation.skills.results import SkillResult
-from manipulation.skills.tool import HeldTool
-from manipulation.skills.transport import (
+from toolsmith.manipulation.skills.hold import grasp_handle
+from toolsmith.manipulation.skills.jaws import clamp, jaw_precheck
+from toolsmith.manipulation.skills.results import SkillResult
+from toolsmith.manipulation.skills.tool import HeldTool
+from toolsmith.manipulation.skills.transport import (
     carry,
     comfortable,
     frame_for_handle,
@@ -50,10 +49,10 @@ from manipulation.skills.transport import (
     placed,
     world_point,
 )
-from worlds.object_spec import ObjectSpec
+from toolsmith.worlds.object_spec import ObjectSpec
 
 if TYPE_CHECKING:
-    from worlds.spectrometer import SpectrumReading
+    from toolsmith.worlds.spectrometer import SpectrumReading
 
 APPROACH_M = 0.05
 """The feature stops this far above (or before) its target before the slow final move, m."""
@@ -62,7 +61,7 @@ CONTACT_SPEED = 0.15
 """Share of the joint limits for the final contact moves."""
 
 
-class JoinSkill(SkillBase):
+class JoinSkill(PairSkill):
     """Attach ``action_part`` to ``handle``; the result carries the held tool."""
 
     name = "join"
@@ -73,12 +72,7 @@ class JoinSkill(SkillBase):
         Raises:
             ManipulationError: on an unknown object or when both names are the same.
         """
-        super().__init__(ctx)
-        if action_part == handle:
-            raise ManipulationError(f"join: the action part and the handle are both {handle!r}")
-        self.part_name, self.handle_name = action_part, handle
-        self.part_spec, self.handle_spec = ctx.spec(action_part), ctx.spec(handle)
-        self.part_id = ctx.body(action_part)
+        super().__init__(ctx, action_part, handle)
         self.kind = rules.join_kind(self.handle_spec)
 
     def _body(self) -> Generator[None, None, SkillResult]:

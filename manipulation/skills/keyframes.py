@@ -20,11 +20,11 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.arm import PandaArm
-from manipulation.collision import CollisionChecker
-from manipulation.kinematics import solve_ik
-from manipulation.motion_generator import MAX_IK_JUMP_RAD
-from manipulation.skills.geometry import (
+from toolsmith.manipulation.arm import PandaArm
+from toolsmith.manipulation.collision import CollisionChecker
+from toolsmith.manipulation.kinematics import solve_ik
+from toolsmith.manipulation.motion_generator import MAX_IK_JUMP_RAD
+from toolsmith.manipulation.skills.geometry import (
     Quat,
     Vec3,
     Vector,
@@ -36,8 +36,8 @@ from manipulation.skills.geometry import (
     rotation_angle,
     top_down,
 )
-from manipulation.trajectory import Trajectory, stop_motion, time_parameterize
-from worlds.pose import Pose
+from toolsmith.manipulation.trajectory import Trajectory, stop_motion, time_parameterize
+from toolsmith.worlds.pose import Pose
 
 STEP_M = 0.03
 """Largest hand translation between IK waypoints of a free motion, m."""

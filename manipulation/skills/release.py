@@ -25,15 +25,15 @@ from collections.abc import Generator, Mapping
 
 import numpy as np
 
-from manipulation.skills.base import SkillBase, SkillFailed
-from manipulation.skills.context import TIME_STEP_S, SkillContext
-from manipulation.skills.geometry import body_pose
-from manipulation.skills.keyframes import Keyframe, PlannedMotion, plan_joint_move
-from manipulation.skills.results import SkillResult
-from manipulation.skills.shape import tool_points
-from manipulation.skills.tool import Frame, HeldTool
-from manipulation.skills.transport import carry
-from worlds.layout import TABLE_TOP_Z_M
+from toolsmith.manipulation.skills.base import SkillBase, SkillFailed
+from toolsmith.manipulation.skills.context import TIME_STEP_S, SkillContext
+from toolsmith.manipulation.skills.geometry import body_pose
+from toolsmith.manipulation.skills.keyframes import Keyframe, PlannedMotion, plan_joint_move
+from toolsmith.manipulation.skills.results import SkillResult
+from toolsmith.manipulation.skills.shape import tool_points
+from toolsmith.manipulation.skills.tool import Frame, HeldTool
+from toolsmith.manipulation.skills.transport import carry
+from toolsmith.worlds.layout import TABLE_TOP_Z_M
 
 SET_DOWN_CLEARANCE_M = 0.01
 """The tool's lowest point is this far above the table when a body is let go, m."""

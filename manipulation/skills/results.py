@@ -17,8 +17,8 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Protocol
 
 if TYPE_CHECKING:
-    from manipulation.skills.tool import HeldTool
-    from worlds.spectrometer import SpectrumReading
+    from toolsmith.manipulation.skills.tool import HeldTool
+    from toolsmith.worlds.spectrometer import SpectrumReading
 
 CANCELLED = "cancelled"
 """Every reason of a cancelled skill starts with this word."""

@@ -18,13 +18,13 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.errors import ManipulationError
-from manipulation.kinematics import current_end_effector_pose
-from manipulation.skills.base import SkillBase, SkillFailed
-from manipulation.skills.context import SkillContext
-from manipulation.skills.geometry import make_pose, top_down, up
-from manipulation.skills.keyframes import PlannedMotion
-from manipulation.skills.results import SkillResult
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.kinematics import current_end_effector_pose
+from toolsmith.manipulation.skills.base import SkillBase, SkillFailed
+from toolsmith.manipulation.skills.context import SkillContext
+from toolsmith.manipulation.skills.geometry import make_pose, top_down, up
+from toolsmith.manipulation.skills.keyframes import PlannedMotion
+from toolsmith.manipulation.skills.results import SkillResult
 
 SCAN_STANDOFF_M = 0.05
 """Height of the hand above the top of the object while scanning, m."""

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from manipulation.skills.geometry import body_pose, up
-from manipulation.skills.tool import HeldTool
-from worlds.object_spec import ObjectSpec
-from worlds.parts import Box, Cylinder, Part
+from toolsmith.manipulation.skills.geometry import body_pose, up
+from toolsmith.manipulation.skills.tool import HeldTool
+from toolsmith.worlds.object_spec import ObjectSpec
+from toolsmith.worlds.parts import Box, Cylinder, Part
 
 RIM_SAMPLES = 16
 """Points per cylinder rim."""

@@ -25,7 +25,7 @@ stiff); the handle and part stop colliding with each other once joined.
 
 Letting go. :meth:`HeldTool.detach` undoes the join (the part is free and collides again; the
 handle stays in the hand), :meth:`HeldTool.let_go` frees the handle too and opens the fingers.
-:class:`~manipulation.skills.release.ReleaseSkill` uses both to set a tool down.
+:class:`~toolsmith.manipulation.skills.release.ReleaseSkill` uses both to set a tool down.
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.arm import PandaArm
-from manipulation.skills.geometry import (
+from toolsmith.manipulation.arm import PandaArm
+from toolsmith.manipulation.skills.geometry import (
     IDENTITY_QUAT,
     Quat,
     Vec3,

@@ -16,13 +16,13 @@ from collections.abc import Generator
 import numpy as np
 from numpy.typing import NDArray
 
-from manipulation.collision import Attachment, CollisionChecker
-from manipulation.skills.base import SkillBase, SkillFailed
-from manipulation.skills.geometry import Vector, axis_angle, body_pose, matrix, to_world
-from manipulation.skills.keyframes import Keyframe, PlannedMotion
-from manipulation.skills.shape import tool_points
-from manipulation.skills.tool import HeldTool
-from worlds.layout import TABLE_TOP_Z_M
+from toolsmith.manipulation.collision import Attachment, CollisionChecker
+from toolsmith.manipulation.skills.base import SkillBase, SkillFailed
+from toolsmith.manipulation.skills.geometry import Vector, axis_angle, body_pose, matrix, to_world
+from toolsmith.manipulation.skills.keyframes import Keyframe, PlannedMotion
+from toolsmith.manipulation.skills.shape import tool_points
+from toolsmith.manipulation.skills.tool import HeldTool
+from toolsmith.worlds.layout import TABLE_TOP_Z_M
 
 
 def frame_for_handle(held: HeldTool, handle_rotation: NDArray[np.float64]) -> NDArray[np.float64]:

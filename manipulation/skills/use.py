@@ -16,24 +16,16 @@ on rims and walls that a real, closed tool would clear.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Generator, Mapping
+from collections.abc import Generator, Mapping
 from types import MappingProxyType
 
-import numpy as np
-from numpy.typing import NDArray
-
-from manipulation.errors import ManipulationError
-from manipulation.skills.base import SkillBase, SkillFailed
-from manipulation.skills.context import SkillContext
-from manipulation.skills.geometry import DOWN, Vector, axis_angle, rotation_between
-from manipulation.skills.results import SkillResult
-from manipulation.skills.shape import PartShape, part_shape
-from manipulation.skills.tool import HeldTool
-from manipulation.skills.transport import COMFORT_RADIUS_M
-from worlds.props.base import Prop
-
-TaskMotion = Callable[["UseSkill", HeldTool, Prop], Generator[None, None, None]]
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.skills.base import SkillFailed
+from toolsmith.manipulation.skills.context import SkillContext
+from toolsmith.manipulation.skills.motions import TASK_MOTIONS
+from toolsmith.manipulation.skills.results import SkillResult
+from toolsmith.manipulation.skills.task_motion import MotionSkill
+from toolsmith.manipulation.skills.tool import HeldTool
 
 TASK_PROPS: Mapping[str, str] = MappingProxyType(
     {
@@ -51,22 +43,7 @@ SETTLE_S = 0.5
 """Time the world is left to come to rest before the prop is checked, s."""
 
 
-def _tasks() -> dict[str, TaskMotion]:
-    from manipulation.skills.cleaning import rake, squeegee
-    from manipulation.skills.cooking import flip, scoop
-    from manipulation.skills.woodworking import hit, screw
-
-    return {
-        "hit": hit,
-        "screw": screw,
-        "flip": flip,
-        "scoop": scoop,
-        "rake": rake,
-        "squeegee": squeegee,
-    }
-
-
-class UseSkill(SkillBase):
+class UseSkill(MotionSkill):
     """Use the held, joined tool for ``task`` on the world's prop of that task."""
 
     name = "use"
@@ -102,7 +79,7 @@ class UseSkill(SkillBase):
             tool.ignore_pair(tool.handle_id, body)
         stopped = None
         try:
-            yield from _tasks()[self.task](self, tool, self.prop)
+            yield from TASK_MOTIONS[self.task](self, tool, self.prop)
         except SkillFailed as failure:
             stopped = failure.reason
         finally:
@@ -121,71 +98,3 @@ class UseSkill(SkillBase):
         values = ", ".join(f"{k} {v:.3g}" for k, v in check.measured.items())
         reason = f"{values} (needs {check.threshold}): {verdict}"
         return self._outcome(check.success, reason if stopped is None else f"{stopped}; {reason}")
-
-    def shape(self, tool: HeldTool) -> PartShape:
-        """The action part measured in the hand frame now."""
-        assert tool.join is not None
-        return part_shape(tool, self.ctx.spec(tool.join.part_name))
-
-
-def hanging(frame: NDArray[np.float64], shape: PartShape) -> NDArray[np.float64]:
-    """The ``M`` rotation (3, 3) that turns the tool so the action part hangs below the grip.
-
-    The smallest turn that points the grip-to-part direction straight down.
-    """
-    return rotation_between(frame @ shape.centre, DOWN) @ frame
-
-
-def yawed(rotation: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
-    """``rotation`` turned by ``angle`` (rad) about world z."""
-    return axis_angle((0.0, 0.0, 1.0), angle) @ rotation
-
-
-def across(
-    shape: PartShape, rotation: NDArray[np.float64], direction: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """``rotation`` yawed so the part's widest horizontal axis lies across ``direction``."""
-    wide = shape.width_axis(rotation)
-    current = float(np.arctan2(wide[1], wide[0]))
-    wanted = float(np.arctan2(direction[1], direction[0])) + np.pi / 2.0
-    turn = float(np.remainder(wanted - current + np.pi / 2.0, np.pi) - np.pi / 2.0)
-    return yawed(rotation, turn)
-
-
-COMFORT_BAND_M = 0.15
-"""How far from the comfortable radius the hand may work before a tool is turned, m."""
-
-LEANS_RAD: tuple[float, ...] = (0.0, math.radians(25.0), math.radians(45.0))
-"""Tilts tried, in order, when a hanging tool puts the hand out of reach (a long tool)."""
-
-
-def leaned(
-    rotation: NDArray[np.float64], toward: NDArray[np.float64], angle: float
-) -> NDArray[np.float64]:
-    """Return ``rotation`` tilted by ``angle`` (rad) so the tool leans toward ``toward``.
-
-    The part of the tool above its head leans toward the horizontal direction ``toward``.
-    """
-    return axis_angle(np.cross([0.0, 0.0, 1.0], toward), angle) @ rotation
-
-
-def comfortable_heading(
-    target: Vector, reach_m: float, current: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Return a horizontal heading (unit) that keeps the hand in comfortable reach.
-
-    The tool's working point reaches ``reach_m`` ahead of the hand and sits on ``target``;
-    headings go in 30 degree steps, the hand should stay within :data:`COMFORT_BAND_M` of
-    :data:`COMFORT_RADIUS_M` from the robot base, and within that band the heading nearest
-    ``current`` wins.
-    """
-    now = math.atan2(float(current[1]), float(current[0]))
-    options = []
-    for k in range(12):
-        angle = now + k * math.pi / 6
-        heading = np.array([math.cos(angle), math.sin(angle), 0.0])
-        hand = np.asarray(target, dtype=np.float64) - heading * reach_m
-        turn = abs(math.remainder(angle - now, 2 * math.pi))
-        outside = max(0.0, abs(math.hypot(hand[0], hand[1]) - COMFORT_RADIUS_M) - COMFORT_BAND_M)
-        options.append((outside + 0.01 * turn, k, heading))
-    return np.asarray(min(options, key=lambda o: (o[0], o[1]))[2], dtype=np.float64)

@@ -28,18 +28,18 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from manipulation.arm import PandaArm
-from manipulation.kinematics import JointStateSaver, forward_kinematics, solve_ik
-from manipulation.skills.base import SkillFailed
-from manipulation.skills.context import TIME_STEP_S
-from manipulation.skills.geometry import matrix, up
-from manipulation.skills.keyframes import Keyframe, PlannedMotion
-from manipulation.skills.tool import HeldTool
-from manipulation.skills.transport import carry, placed
-from manipulation.skills.use import UseSkill, across, hanging
-from manipulation.trajectory import Trajectory, time_parameterize
-from worlds.props.base import Prop
-from worlds.props.screw import ScrewProp
+from toolsmith.manipulation.arm import PandaArm
+from toolsmith.manipulation.kinematics import JointStateSaver, forward_kinematics, solve_ik
+from toolsmith.manipulation.skills.base import SkillFailed
+from toolsmith.manipulation.skills.context import TIME_STEP_S
+from toolsmith.manipulation.skills.geometry import matrix, up
+from toolsmith.manipulation.skills.keyframes import Keyframe, PlannedMotion
+from toolsmith.manipulation.skills.task_motion import MotionSkill, across, hanging
+from toolsmith.manipulation.skills.tool import HeldTool
+from toolsmith.manipulation.skills.transport import carry, placed
+from toolsmith.manipulation.trajectory import Trajectory, time_parameterize
+from toolsmith.worlds.props.base import Prop
+from toolsmith.worlds.props.screw import ScrewProp
 
 STRIKE_HEIGHT_M = 0.25
 """Height of the head's lowest face above the nail head before the swing, m."""
@@ -55,7 +55,7 @@ TWIST_RAD = math.radians(150.0)
 """How far the last joint turns the screw blade (the slot's play takes part of it)."""
 
 
-def hit(skill: UseSkill, tool: HeldTool, nail: Prop) -> Generator[None, None, None]:
+def hit(skill: MotionSkill, tool: HeldTool, nail: Prop) -> Generator[None, None, None]:
     """Swing the head down onto the nail head."""
     skill.phase("raising the head over the nail")
     frame = tool.hand_frame()[1]
@@ -76,7 +76,7 @@ def hit(skill: UseSkill, tool: HeldTool, nail: Prop) -> Generator[None, None, No
 
 
 def _swing(
-    skill: UseSkill, impact: Keyframe, head_offset: NDArray[np.float64], nail_z: float
+    skill: MotionSkill, impact: Keyframe, head_offset: NDArray[np.float64], nail_z: float
 ) -> Trajectory:
     """Return the fastest blow as a joint trajectory.
 
@@ -119,7 +119,7 @@ class _ImpactWatch:
         self._last = -float(p.getBaseVelocity(part, physicsClientId=cid)[0][2])
 
 
-def screw(skill: UseSkill, tool: HeldTool, screw_prop: Prop) -> Generator[None, None, None]:
+def screw(skill: MotionSkill, tool: HeldTool, screw_prop: Prop) -> Generator[None, None, None]:
     """Put the part's edge in the slot and turn the last joint."""
     assert isinstance(screw_prop, ScrewProp)
     skill.phase("aligning the blade with the slot")
@@ -142,7 +142,7 @@ def screw(skill: UseSkill, tool: HeldTool, screw_prop: Prop) -> Generator[None, 
     yield from skill.move([skill.keyframe().moved((0, 0, 0.08))], speed=0.2)
 
 
-def _twist(skill: UseSkill, angle: float) -> Generator[None, None, None]:
+def _twist(skill: MotionSkill, angle: float) -> Generator[None, None, None]:
     """Turn the last arm joint by ``angle`` (whichever way its limits leave room)."""
     arm = skill.ctx.arm
     goal = arm.joint_positions()

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from planner.errors import PlannerError
-from planner.heuristics.base import Heuristic, HeuristicFactory
-from planner.heuristics.blind import BlindHeuristic
-from planner.heuristics.landmarks import LandmarkCountHeuristic
-from planner.heuristics.lm_cut import LMCutHeuristic
-from planner.heuristics.relaxation import FFHeuristic, HAddHeuristic, HMaxHeuristic
-from planner.task import Task
+from toolsmith.planner.errors import PlannerError
+from toolsmith.planner.heuristics.base import Heuristic, HeuristicFactory
+from toolsmith.planner.heuristics.blind import BlindHeuristic
+from toolsmith.planner.heuristics.landmarks import LandmarkCountHeuristic
+from toolsmith.planner.heuristics.lm_cut import LMCutHeuristic
+from toolsmith.planner.heuristics.relaxation import FFHeuristic, HAddHeuristic, HMaxHeuristic
+from toolsmith.planner.task import Task
 
 HEURISTICS: dict[str, HeuristicFactory] = {
     "blind": BlindHeuristic,

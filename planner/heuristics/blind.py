@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from planner.node import SearchNode
-from planner.task import Task
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Task
 
 
 class BlindHeuristic:

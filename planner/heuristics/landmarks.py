@@ -16,9 +16,9 @@ from __future__ import annotations
 import math
 from collections import Counter
 
-from planner.heuristics.relaxation import RelaxedExploration
-from planner.node import SearchNode
-from planner.task import Task, facts_of, mask_of
+from toolsmith.planner.heuristics.relaxation import RelaxedExploration
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Task, facts_of, mask_of
 
 # Distinct unreached sets seen in one search stay few; the cap only bounds memory on huge runs.
 _MEMO_LIMIT = 1 << 16

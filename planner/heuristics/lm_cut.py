@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 from heapq import heapify, heappop, heappush
 
-from planner.node import SearchNode
-from planner.task import Task, facts_of
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Task, facts_of
 
 
 class Justification:

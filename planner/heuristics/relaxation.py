@@ -13,8 +13,8 @@ import math
 from collections.abc import Container
 from heapq import heappop, heappush
 
-from planner.node import SearchNode
-from planner.task import Task, facts_of
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Task, facts_of
 
 
 class RelaxedExploration:

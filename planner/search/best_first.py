@@ -13,10 +13,10 @@ import math
 from collections.abc import Callable
 from itertools import count
 
-from planner.heuristics.base import Heuristic
-from planner.node import SearchNode
-from planner.search.space import SearchSpace
-from planner.search.statistics import Deadline, SearchStatistics
+from toolsmith.planner.heuristics.base import Heuristic
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.search.space import SearchSpace
+from toolsmith.planner.search.statistics import Deadline, SearchStatistics
 
 Priority = Callable[[float, float, float], float]
 """Maps (g, h, phi) to the value a node is ordered by (lowest first)."""

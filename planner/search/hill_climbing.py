@@ -6,10 +6,10 @@ import math
 from collections import deque
 from collections.abc import Callable
 
-from planner.heuristics.base import Heuristic
-from planner.node import SearchNode
-from planner.search.space import SearchSpace
-from planner.search.statistics import Deadline, SearchStatistics
+from toolsmith.planner.heuristics.base import Heuristic
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.search.space import SearchSpace
+from toolsmith.planner.search.statistics import Deadline, SearchStatistics
 
 HelpfulActions = Callable[[int], frozenset[int]]
 """Maps a state to the operator indices worth trying first there (FF's helpful actions)."""

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from planner.task import Task, facts_of
+from toolsmith.planner.task import Task, facts_of
 
 Successor = tuple[int, int, float, float]
 """One successor: (operator index of the group's chosen member, state, cost, phi contributed)."""

@@ -14,30 +14,30 @@ from dataclasses import dataclass, field
 import numpy as np
 import py_trees
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import ExecutiveSettings, RunClock, Services
-from executive.live_scores import ScoringComponents
-from executive.monitor import WorldFacts
-from executive.operator import AutoApprove, Operator
-from executive.plan_mapping import JOIN, PlanStep
-from executive.scenario_task import ScenarioTask, ground_scenario
-from executive.trace import NullTrace, Trace
-from manipulation.skills.results import SkillResult
-from perception.material_data import MATERIAL_CLASSES
-from perception.material_model import MaterialPrediction
-from perception.scene_object import SceneObject
-from perception.score_tables import SHAPE_OUTPUTS
-from perception.segmentation import (
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import ExecutiveSettings, RunClock, Services
+from toolsmith.executive.live_scores import ScoringComponents
+from toolsmith.executive.monitor import WorldFacts
+from toolsmith.executive.operator import AutoApprove, Operator
+from toolsmith.executive.plan_mapping import JOIN, PlanStep
+from toolsmith.executive.scenario_task import ScenarioTask, ground_scenario
+from toolsmith.executive.trace import NullTrace, Trace
+from toolsmith.manipulation.skills.results import SkillResult
+from toolsmith.perception.io.score_tables import SHAPE_OUTPUTS
+from toolsmith.perception.material.data import MATERIAL_CLASSES
+from toolsmith.perception.material.model import MaterialPrediction
+from toolsmith.perception.scene_object import SceneObject
+from toolsmith.perception.segmentation import (
     Binding,
     DeclaredObject,
     ObjectCluster,
     SceneSegmentation,
     declared_objects,
 )
-from worlds.camera import CameraFrame
-from worlds.object_spec import GraspTool
-from worlds.scenario import Scenario, load_scenario
-from worlds.spectrometer import WAVELENGTHS_NM, SpectrumReading
+from toolsmith.worlds.camera import CameraFrame
+from toolsmith.worlds.object_spec import GraspTool
+from toolsmith.worlds.scenario import Scenario, load_scenario
+from toolsmith.worlds.spectrometer import WAVELENGTHS_NM, SpectrumReading
 
 DT = 1.0 / 240.0
 

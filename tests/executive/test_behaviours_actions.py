@@ -15,11 +15,11 @@ from run_doubles import (
     small_scenario,
 )
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import ExecutiveSettings, Services
-from executive.behaviours.records import CurrentPlan
-from executive.plan_mapping import construction_index, map_step
-from executive.trees.plan_tree import create_plan_tree
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import ExecutiveSettings, Services
+from toolsmith.executive.behaviours.records import CurrentPlan
+from toolsmith.executive.plan_mapping import construction_index, map_step
+from toolsmith.executive.trees.plan_tree import create_plan_tree
 
 Status = py_trees.common.Status
 SCENARIO = small_scenario("woodworking-hit-nail", ["metal_square", "wood_long_endPoint"])

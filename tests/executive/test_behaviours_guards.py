@@ -12,9 +12,9 @@ from run_doubles import (
     small_scenario,
 )
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import ExecutiveSettings, Services
-from executive.behaviours.guards import (
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import ExecutiveSettings, Services
+from toolsmith.executive.behaviours.guards import (
     Idle,
     IsAbortRequested,
     IsBudgetSpent,
@@ -23,8 +23,8 @@ from executive.behaviours.guards import (
     IsRunTimedOut,
     IsTaskDone,
 )
-from executive.behaviours.records import ActionFailure, AttemptRecord
-from executive.operator import ScriptedOperator
+from toolsmith.executive.behaviours.records import ActionFailure, AttemptRecord
+from toolsmith.executive.operator import ScriptedOperator
 
 Status = py_trees.common.Status
 SCENARIO = small_scenario("woodworking-hit-nail", ["metal_square", "wood_long_endPoint"])

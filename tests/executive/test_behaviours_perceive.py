@@ -15,12 +15,12 @@ from run_doubles import (
     small_scenario,
 )
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import Services
-from executive.behaviours.perceive import PerceiveScene, ScanObjects, scan_offsets
-from executive.behaviours.score import ScoreObjects
-from perception.scene_object import SceneObject
-from worlds.catalogue import load_catalogue
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import Services
+from toolsmith.executive.behaviours.perceive import PerceiveScene, ScanObjects, scan_offsets
+from toolsmith.executive.behaviours.score import ScoreObjects
+from toolsmith.perception.scene_object import SceneObject
+from toolsmith.worlds.catalogue import load_catalogue
 
 Status = py_trees.common.Status
 OBJECTS = ["metal_square", "tongs", "wood_comb"]

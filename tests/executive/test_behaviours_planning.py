@@ -13,13 +13,13 @@ from run_doubles import (
     small_scenario,
 )
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import Services
-from executive.behaviours.planning import PlanOrRepair
-from executive.behaviours.records import ActionFailure, CurrentPlan
-from executive.live_scores import LiveScoreSource, ObjectEvidence
-from executive.operator import Operator, ScriptedOperator
-from perception.score_tables import SHAPE_OUTPUTS
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import Services
+from toolsmith.executive.behaviours.planning import PlanOrRepair
+from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan
+from toolsmith.executive.live_scores import LiveScoreSource, ObjectEvidence
+from toolsmith.executive.operator import Operator, ScriptedOperator
+from toolsmith.perception.io.score_tables import SHAPE_OUTPUTS
 
 Status = py_trees.common.Status
 OBJECTS = ["metal_square", "wood_long_endPoint", "screwdriver_small"]

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from executive.monitor import WorldFacts
-from executive.scenario_task import ground_scenario
-from worlds.scenario import DATA, load_scenario
+from toolsmith.executive.monitor import WorldFacts
+from toolsmith.executive.scenario_task import ground_scenario
+from toolsmith.worlds.scenario import DATA, load_scenario
 
 
 @pytest.mark.parametrize(

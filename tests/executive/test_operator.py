@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from executive.errors import ExecutiveError, OperatorScriptError
-from executive.operator import (
+from toolsmith.executive.errors import ExecutiveError, OperatorScriptError
+from toolsmith.executive.operator import (
     ABORT,
     APPROVE,
     VETO,

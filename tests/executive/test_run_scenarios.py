@@ -19,9 +19,9 @@ from run_doubles import (
     small_scenario,
 )
 
-from executive.behaviours.base import ExecutiveSettings
-from executive.operator import Operator, ScriptedOperator
-from executive.runner import RunResult, run_scenario
+from toolsmith.executive.behaviours.base import ExecutiveSettings
+from toolsmith.executive.operator import Operator, ScriptedOperator
+from toolsmith.executive.runner import RunResult, run_scenario
 
 FOUR = ["metal_square", "wood_long_endPoint", "screwdriver_small", "yellow_foam"]
 WALL_FIELDS = ("t_wall", "seconds", "wall_s", "phases_wall_s")

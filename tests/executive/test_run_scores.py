@@ -6,12 +6,12 @@ import math
 
 import pytest
 
-from executive.live_scores import LiveScoreSource, ObjectEvidence, object_features
-from perception.material_data import MATERIAL_CLASSES
-from perception.material_model import MaterialPrediction
-from perception.score_tables import SHAPE_OUTPUTS, ObjectScores, material_fitness
-from planner.errors import ScoreError
-from planner.feature_score import TOOLS, FeatureWeights, score_candidate
+from toolsmith.executive.live_scores import LiveScoreSource, ObjectEvidence, object_features
+from toolsmith.perception.io.score_tables import SHAPE_OUTPUTS, ObjectScores, material_fitness
+from toolsmith.perception.material.data import MATERIAL_CLASSES
+from toolsmith.perception.material.model import MaterialPrediction
+from toolsmith.planner.errors import ScoreError
+from toolsmith.planner.feature_score import TOOLS, FeatureWeights, score_candidate
 
 
 def _prediction(material: str, p: float, p_pierceable: float = 0.1) -> MaterialPrediction:

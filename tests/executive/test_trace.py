@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from executive import trace as trace_module
-from executive.errors import ExecutiveError, TraceError
-from executive.trace import (
+from toolsmith.executive import trace as trace_module
+from toolsmith.executive.errors import ExecutiveError, TraceError
+from toolsmith.executive.trace import (
     NullTrace,
     TraceWriter,
     load_trace,
@@ -136,7 +136,7 @@ def test_a_failing_summary_does_not_hide_the_runs_own_error(
 
     monkeypatch.setattr(trace_module, "_write_atomic", refuse)
     with (
-        caplog.at_level(logging.ERROR, logger="executive.trace"),
+        caplog.at_level(logging.ERROR, logger="toolsmith.executive.trace"),
         pytest.raises(ValueError, match="the real problem"),
         TraceWriter(tmp_path / "run.jsonl"),
     ):
@@ -213,7 +213,7 @@ def test_a_truncated_last_line_is_skipped_and_logged(
 ) -> None:
     path = tmp_path / "run.jsonl"
     path.write_text('{"event": "tick", "tick": 0}\n\n{"event": "tick", "tick": 1}\n{"event": "ti')
-    with caplog.at_level(logging.WARNING, logger="executive.trace"):
+    with caplog.at_level(logging.WARNING, logger="toolsmith.executive.trace"):
         contents = load_trace(path)
     assert [e["tick"] for e in contents.events] == [0, 1]
     assert contents.lines == (1, 3)

@@ -17,13 +17,13 @@ from run_doubles import (
     small_scenario,
 )
 
-from executive import blackboard_keys as keys
-from executive.behaviours.base import ExecutiveSettings
-from executive.behaviours.records import CurrentPlan
-from executive.plan_mapping import PlanStep
-from executive.runner import Runner
-from executive.trees.plan_tree import create_plan_tree
-from executive.trees.run_tree import (
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.base import ExecutiveSettings
+from toolsmith.executive.behaviours.records import CurrentPlan
+from toolsmith.executive.plan_mapping import PlanStep
+from toolsmith.executive.runner import Runner
+from toolsmith.executive.trees.plan_tree import create_plan_tree
+from toolsmith.executive.trees.run_tree import (
     NO_PLAN_NAME,
     PLAN_SLOT,
     create_run_tree,
@@ -42,7 +42,7 @@ def test_the_tree_builds_and_renders_without_a_simulator() -> None:
     code = (
         "import sys\n"
         "import py_trees\n"
-        "from executive.trees.run_tree import create_run_tree\n"
+        "from toolsmith.executive.trees.run_tree import create_run_tree\n"
         "root = create_run_tree()\n"
         "print(py_trees.display.ascii_tree(root))\n"
         "heavy = [m for m in ('pybullet', 'torch', 'open3d') if m in sys.modules]\n"
@@ -187,7 +187,7 @@ class _FailOnce:
 
 
 def test_a_perception_failure_fails_the_run_with_the_reason() -> None:
-    from perception.errors import PerceptionError
+    from toolsmith.perception.errors import PerceptionError
 
     def broken(frame: object, declared: object) -> object:
         raise PerceptionError("no table in view")

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import pybullet as p
 import pybullet_data
 
-from manipulation.arm import PandaArm
+from toolsmith.manipulation.arm import PandaArm
 
 SIM_DT = 1.0 / 240.0
 

@@ -6,11 +6,11 @@ import math
 from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 
-from manipulation.skills import SkillContext
-from worlds.pose import Pose
-from worlds.scenario import PlacedObject, Scenario, load_scenario
-from worlds.spectrometer import Spectrometer
-from worlds.world import World
+from toolsmith.manipulation.skills import SkillContext
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.scenario import PlacedObject, Scenario, load_scenario
+from toolsmith.worlds.spectrometer import Spectrometer
+from toolsmith.worlds.world import World
 
 
 def custom_scenario(base: str, objects: Mapping[str, tuple[float, float, float]]) -> Scenario:

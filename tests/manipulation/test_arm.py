@@ -5,8 +5,8 @@ import pybullet as p
 import pytest
 from panda_scene import SIM_DT, Scene
 
-from manipulation.arm import ACCELERATION_LIMITS, JERK_LIMITS, PandaArm
-from manipulation.errors import ManipulationError
+from toolsmith.manipulation.arm import ACCELERATION_LIMITS, JERK_LIMITS, PandaArm
+from toolsmith.manipulation.errors import ManipulationError
 
 
 def test_reads_joints_links_and_limits(scene: Scene) -> None:

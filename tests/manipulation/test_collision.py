@@ -7,9 +7,9 @@ import pybullet as p
 import pytest
 from panda_scene import Scene
 
-from manipulation.collision import Attachment, CollisionChecker, interpolate
-from manipulation.kinematics import current_end_effector_pose, solve_ik
-from worlds.pose import Pose
+from toolsmith.manipulation.collision import Attachment, CollisionChecker, interpolate
+from toolsmith.manipulation.kinematics import current_end_effector_pose, solve_ik
+from toolsmith.worlds.pose import Pose
 
 DOWN = p.getQuaternionFromEuler((math.pi, 0.0, 0.0))
 SELF_COLLIDING = np.array([0.81, -0.84, -2.72, -3.09, 1.86, 3.48, 0.63])

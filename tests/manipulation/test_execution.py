@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from panda_scene import SIM_DT, Scene
 
-from manipulation.errors import ManipulationError
-from manipulation.execution import ExecutionResult, ExecutionStatus, TrajectoryExecutor
-from manipulation.trajectory import Trajectory, time_parameterize
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.execution import ExecutionResult, ExecutionStatus, TrajectoryExecutor
+from toolsmith.manipulation.trajectory import Trajectory, time_parameterize
 
 # 0.01 rad at the shoulder moves the hand about 1 cm at the Panda's reach of 0.85 m; above that
 # a collision-checked path with a 5 mm margin could no longer be trusted in execution.

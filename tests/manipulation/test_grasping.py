@@ -6,9 +6,9 @@ import pybullet as p
 import pytest
 from panda_scene import SIM_DT, Scene
 
-from manipulation.execution import TrajectoryExecutor
-from manipulation.grasping import Grasper, GraspResult, TopDownGrasp
-from manipulation.motion_generator import MotionGenerator
+from toolsmith.manipulation.execution import TrajectoryExecutor
+from toolsmith.manipulation.grasping import Grasper, GraspResult, TopDownGrasp
+from toolsmith.manipulation.motion_generator import MotionGenerator
 
 BOX_HALF = (0.02, 0.02, 0.025)
 BOX_XY = (0.5, 0.1)

@@ -7,7 +7,7 @@ import pybullet as p
 import pytest
 from panda_scene import Scene
 
-from manipulation.kinematics import (
+from toolsmith.manipulation.kinematics import (
     ORIENTATION_TOLERANCE_RAD,
     POSITION_TOLERANCE_M,
     JointStateSaver,
@@ -16,7 +16,7 @@ from manipulation.kinematics import (
     pose_error,
     solve_ik,
 )
-from worlds.pose import Pose
+from toolsmith.worlds.pose import Pose
 
 DOWN = p.getQuaternionFromEuler((math.pi, 0.0, 0.0))
 

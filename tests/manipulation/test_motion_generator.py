@@ -7,10 +7,10 @@ import pybullet as p
 import pytest
 from panda_scene import SIM_DT, Scene
 
-from manipulation.kinematics import current_end_effector_pose, pose_error
-from manipulation.motion_generator import MotionGenerator, MotionPlan, concatenate
-from manipulation.trajectory import time_parameterize
-from worlds.pose import Pose
+from toolsmith.manipulation.kinematics import current_end_effector_pose, pose_error
+from toolsmith.manipulation.motion_generator import MotionGenerator, MotionPlan, concatenate
+from toolsmith.manipulation.trajectory import time_parameterize
+from toolsmith.worlds.pose import Pose
 
 DOWN = p.getQuaternionFromEuler((math.pi, 0.0, 0.0))
 

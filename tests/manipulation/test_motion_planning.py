@@ -8,10 +8,10 @@ import pybullet as p
 import pytest
 from panda_scene import Scene
 
-from manipulation.collision import CollisionChecker, interpolate
-from manipulation.kinematics import solve_ik
-from manipulation.motion_planning import PlannerConfig, plan_joint_path
-from worlds.pose import Pose
+from toolsmith.manipulation.collision import CollisionChecker, interpolate
+from toolsmith.manipulation.kinematics import solve_ik
+from toolsmith.manipulation.motion_planning import PlannerConfig, plan_joint_path
+from toolsmith.worlds.pose import Pose
 
 DOWN = p.getQuaternionFromEuler((math.pi, 0.0, 0.0))
 

@@ -10,8 +10,8 @@ import pybullet as p
 import pytest
 from skill_worlds import skill_world
 
-from manipulation.errors import ManipulationError
-from manipulation.skills import (
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.skills import (
     CancelToken,
     JoinSkill,
     ReleaseSkill,
@@ -19,14 +19,14 @@ from manipulation.skills import (
     UseSkill,
     run_skill,
 )
-from manipulation.skills.base import SkillBase
-from manipulation.skills.context import TIME_STEP_S
-from manipulation.skills.hold import grip_point, grip_points
-from manipulation.skills.release import object_poses
-from manipulation.skills.results import SkillResult
-from worlds.catalogue import load_catalogue
-from worlds.parts import local_aabb
-from worlds.scenario import load_scenario
+from toolsmith.manipulation.skills.base import SkillBase
+from toolsmith.manipulation.skills.context import TIME_STEP_S
+from toolsmith.manipulation.skills.hold import grip_point, grip_points
+from toolsmith.manipulation.skills.release import object_poses
+from toolsmith.manipulation.skills.results import SkillResult
+from toolsmith.worlds.catalogue import load_catalogue
+from toolsmith.worlds.parts import local_aabb
+from toolsmith.worlds.scenario import load_scenario
 
 FLIP_01 = Path(__file__).parent / "data" / "paper-sim-flip-01-v1.json"
 """paper-sim-flip-01 as first built (the suite has since drawn it again)."""

@@ -10,8 +10,8 @@ import pybullet as p
 import pytest
 from skill_worlds import skill_world
 
-from manipulation.errors import ManipulationError
-from manipulation.skills import (
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.skills import (
     SKILLS,
     CancelToken,
     JoinSkill,
@@ -20,11 +20,11 @@ from manipulation.skills import (
     object_poses,
     run_skill,
 )
-from manipulation.skills.base import SkillBase
-from manipulation.skills.context import TIME_STEP_S
-from manipulation.skills.results import SkillResult
-from worlds.layout import TABLE_TOP_Z_M
-from worlds.scenario import load_scenario
+from toolsmith.manipulation.skills.base import SkillBase
+from toolsmith.manipulation.skills.context import TIME_STEP_S
+from toolsmith.manipulation.skills.results import SkillResult
+from toolsmith.worlds.layout import TABLE_TOP_Z_M
+from toolsmith.worlds.scenario import load_scenario
 
 PART, HANDLE = "metal_square", "wood_long_endPoint"
 

@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
-from manipulation.skills import SKILLS, CancelToken, SkillResult
-from manipulation.skills import attachments as rules
-from manipulation.skills.geometry import (
+from toolsmith.manipulation.skills import SKILLS, CancelToken, SkillResult
+from toolsmith.manipulation.skills import attachments as rules
+from toolsmith.manipulation.skills.geometry import (
     axis_angle,
     best_yaw,
     matrix,
@@ -18,9 +18,9 @@ from manipulation.skills.geometry import (
     rotation_between,
     top_down,
 )
-from manipulation.skills.keyframes import Keyframe
-from manipulation.skills.shape import part_samples
-from worlds.catalogue import load_catalogue
+from toolsmith.manipulation.skills.keyframes import Keyframe
+from toolsmith.manipulation.skills.shape import part_samples
+from toolsmith.worlds.catalogue import load_catalogue
 
 CATALOGUE = load_catalogue()
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from skill_worlds import skill_world
 
-from manipulation.errors import ManipulationError
-from manipulation.skills import ScanSkill, run_skill
-from manipulation.skills.scan import SCAN_STANDOFF_M
-from worlds.spectrometer import WAVELENGTHS_NM
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.skills import ScanSkill, run_skill
+from toolsmith.manipulation.skills.scan import SCAN_STANDOFF_M
+from toolsmith.worlds.spectrometer import WAVELENGTHS_NM
 
 
 def test_scan_over_the_object_reads_its_spectrum() -> None:

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 import pytest
 from skill_worlds import custom_scenario, skill_world
 
-from manipulation.errors import ManipulationError
-from manipulation.skills import CancelToken, JoinSkill, UseSkill, run_skill
-from worlds.scenario import Scenario
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.skills import CancelToken, JoinSkill, UseSkill, run_skill
+from toolsmith.worlds.scenario import Scenario
 
 
 @dataclass(frozen=True)

@@ -5,14 +5,19 @@ import math
 import numpy as np
 import pytest
 
-from manipulation.arm import (
+from toolsmith.manipulation.arm import (
     ACCELERATION_LIMITS,
     ARM_JOINT_NAMES,
     JERK_LIMITS,
     VELOCITY_LIMITS,
 )
-from manipulation.errors import ManipulationError
-from manipulation.trajectory import Trajectory, online_motion, stop_motion, time_parameterize
+from toolsmith.manipulation.errors import ManipulationError
+from toolsmith.manipulation.trajectory import (
+    Trajectory,
+    online_motion,
+    stop_motion,
+    time_parameterize,
+)
 
 V = np.array(VELOCITY_LIMITS)
 A = np.array(ACCELERATION_LIMITS)

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from perception.errors import PointCloudError
-from perception.esf import (
+from toolsmith.perception.errors import PointCloudError
+from toolsmith.perception.esf import (
     BINS,
     ESF_BLOCKS,
     ESF_LENGTH,
@@ -16,8 +16,8 @@ from perception.esf import (
     trace_lines,
     voxel_indices,
 )
-from perception.esf_csv import read_features_csv
-from perception.ply import read_ply
+from toolsmith.perception.io.esf_csv import read_features_csv
+from toolsmith.perception.io.ply import read_ply
 
 PCL_TARGET = 0.95
 """Mean cosine similarity to PCL's descriptors that the real scans must reach."""

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from perception.errors import PerceptionError, PointCloudError
-from perception.grasp_sampler import GraspSamplerConfig, GraspSet, sample_antipodal_grasps
-from perception.point_cloud import TablePlane
-from worlds.object_spec import GraspTool
+from toolsmith.perception.errors import PerceptionError, PointCloudError
+from toolsmith.perception.grasp_sampler import GraspSamplerConfig, GraspSet, sample_antipodal_grasps
+from toolsmith.perception.point_cloud import TablePlane
+from toolsmith.worlds.object_spec import GraspTool
 
 TONGS = GraspTool(jaw_width_m=0.03, jaw_depth_m=0.05)
 """The catalogue's tongs."""

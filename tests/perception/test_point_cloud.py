@@ -4,18 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from perception_scenes import TABLE_Z_M, Block, overhead_frame
 
-from perception.errors import PerceptionError, PointCloudError
-from perception.point_cloud import (
+from toolsmith.perception.errors import PerceptionError, PointCloudError
+from toolsmith.perception.point_cloud import (
     CloudConfig,
     as_points,
     extract_object_points,
     fit_table_plane,
     ransac_plane,
 )
-from worlds.camera import CameraFrame
-from worlds.depth_noise import DepthNoise
+from toolsmith.perception.synthetic_scenes import TABLE_Z_M, Block, overhead_frame
+from toolsmith.worlds.camera import CameraFrame
+from toolsmith.worlds.depth_noise import DepthNoise
 
 BOX = Block(x=0.5, y=0.05, half_x=0.04, half_y=0.03, height=0.03)
 COIN = Block(x=0.62, y=-0.1, half_x=0.0125, half_y=0.0125, height=0.002)

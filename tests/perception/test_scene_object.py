@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from perception.errors import PerceptionError, PointCloudError
-from perception.scene_object import SceneObject, estimate_pose, principal_axes
-from worlds.pose import Pose
-from worlds.spectrometer import SpectrumReading
+from toolsmith.perception.errors import PerceptionError, PointCloudError
+from toolsmith.perception.scene_object import SceneObject, estimate_pose, principal_axes
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.spectrometer import SpectrumReading
 
 
 def slab(yaw: float, centre: tuple[float, float, float] = (0.5, 0.1, 0.62)) -> NDArray:

@@ -8,10 +8,9 @@ import numpy as np
 import pybullet as p
 import pytest
 from numpy.typing import NDArray
-from perception_scenes import Block, TrueLabels, overhead_frame, true_labels
 
-from perception.errors import PerceptionError
-from perception.segmentation import (
+from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.segmentation import (
     DeclaredObject,
     ObjectCluster,
     SceneSegmentation,
@@ -21,10 +20,11 @@ from perception.segmentation import (
     declared_objects,
     segment_scene,
 )
-from worlds.camera import RGBDCamera
-from worlds.depth_noise import DepthNoise
-from worlds.scenario import DEFAULT_SCENARIO
-from worlds.world import World
+from toolsmith.perception.synthetic_scenes import Block, TrueLabels, overhead_frame, true_labels
+from toolsmith.worlds.camera import RGBDCamera
+from toolsmith.worlds.depth_noise import DepthNoise
+from toolsmith.worlds.scenario import DEFAULT_SCENARIO
+from toolsmith.worlds.world import World
 
 
 def blob(centre: tuple[float, float, float], n: int = 200, size: float = 0.02) -> NDArray:

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from perception.errors import PerceptionError
-from perception.shape_dataset import DATA_VERSION
-from perception.shape_models import KINDS, load_shape_model
-from perception.training import (
+from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.shape.dataset import DATA_VERSION
+from toolsmith.perception.shape.models import KINDS, load_shape_model
+from toolsmith.perception.training import (
     CONFIGS,
     EXTRA_TRAINERS,
     MANIFEST_FORMAT,

@@ -7,14 +7,20 @@ from pathlib import Path
 
 import pytest
 
-from planner.benchmark import BenchmarkOptions, TaskCache, run_benchmark, run_case, summarize
-from planner.errors import PlannerError
-from planner.grounding import ground
-from planner.parsing import parse_domain, parse_problem
-from planner.planning import SearchConfig
-from planner.replanning import FeatureGuidedPlanner
-from planner.scene_sets import load_scene_set
-from planner.score_table import TableScoreSource
+from toolsmith.planner.benchmark import (
+    BenchmarkOptions,
+    TaskCache,
+    run_benchmark,
+    run_case,
+    summarize,
+)
+from toolsmith.planner.errors import PlannerError
+from toolsmith.planner.grounding import ground
+from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
+from toolsmith.planner.planning import SearchConfig
+from toolsmith.planner.replanning import FeatureGuidedPlanner
+from toolsmith.planner.scene_sets import load_scene_set
+from toolsmith.planner.score_table import TableScoreSource
 
 DATA = Path(__file__).resolve().parents[2].parent / "shared" / "data"
 needs_data = pytest.mark.skipif(not DATA.is_dir(), reason="../shared/data is absent")

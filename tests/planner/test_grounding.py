@@ -7,11 +7,11 @@ from pathlib import Path
 
 import pytest
 
-from planner.errors import GroundingError
-from planner.grounding import ground
-from planner.parsing import parse_domain, parse_problem
-from planner.pddl_model import Atom, Literal, Problem
-from planner.task import Operator, Task
+from toolsmith.planner.errors import GroundingError
+from toolsmith.planner.grounding import ground
+from toolsmith.planner.pddl.model import Atom, Literal, Problem
+from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
+from toolsmith.planner.task import Operator, Task
 
 REQUIREMENTS = "(:requirements :strips :typing :negative-preconditions :equality)"
 

@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from planner.errors import PlannerError
-from planner.grounding import ground
-from planner.heuristics import HEURISTICS, make_heuristic
-from planner.parsing import parse_domain, parse_problem
-from planner.planning import (
+from toolsmith.planner.errors import PlannerError
+from toolsmith.planner.grounding import ground
+from toolsmith.planner.heuristics import HEURISTICS, make_heuristic
+from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
+from toolsmith.planner.planning import (
     SEARCHES,
     Plan,
     PlanResult,
@@ -21,8 +21,8 @@ from planner.planning import (
     run_search,
     validate_plan,
 )
-from planner.search.space import SearchSpace
-from planner.task import Task
+from toolsmith.planner.search.space import SearchSpace
+from toolsmith.planner.task import Task
 
 REQUIREMENTS = "(:requirements :strips :typing :negative-preconditions :equality)"
 

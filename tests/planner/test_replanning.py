@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from planner.errors import ScoreError
-from planner.feature_score import TOOLS, ObjectFeatures
-from planner.grounding import ground
-from planner.parsing import parse_domain, parse_problem
-from planner.planning import PlanStatus, SearchConfig
-from planner.replanning import FeatureGuidedPlanner
-from planner.search.space import OperatorGroups, SearchSpace
+from toolsmith.planner.errors import ScoreError
+from toolsmith.planner.feature_score import TOOLS, ObjectFeatures
+from toolsmith.planner.grounding import ground
+from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
+from toolsmith.planner.planning import PlanStatus, SearchConfig
+from toolsmith.planner.replanning import FeatureGuidedPlanner
+from toolsmith.planner.search.space import OperatorGroups, SearchSpace
 
 DOMAIN = """
 (define (domain shop)

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from planner.errors import ScoreError
-from planner.feature_score import TOOLS, is_attachable
-from planner.scene_sets import (
+from toolsmith.planner.errors import ScoreError
+from toolsmith.planner.feature_score import TOOLS, is_attachable
+from toolsmith.planner.scene_sets import (
     TOOL_DOMAINS,
     SceneSet,
     find_scene_sets,
@@ -18,7 +18,7 @@ from planner.scene_sets import (
     load_scene_set,
     write_scene_set,
 )
-from planner.score_table import TableScoreSource
+from toolsmith.planner.score_table import TableScoreSource
 
 EMBEDDED = Path(__file__).resolve().parents[2] / "planner" / "data"
 

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from planner.errors import ScoreError
-from planner.feature_score import TOOLS
-from planner.score_table import TABLES, TableScoreSource, object_name, read_table
+from toolsmith.planner.errors import ScoreError
+from toolsmith.planner.feature_score import TOOLS
+from toolsmith.planner.score_table import TABLES, TableScoreSource, object_name, read_table
 
 EMBEDDED = Path(__file__).resolve().parents[2] / "planner" / "data" / "scores"
 

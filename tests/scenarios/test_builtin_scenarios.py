@@ -11,11 +11,11 @@ from pathlib import Path
 
 import pytest
 
-from executive.behaviours.base import ExecutiveSettings
-from executive.live_scores import load_components
-from executive.runner import RunResult, run_scenario
-from executive.trace import TraceWriter, read_trace
-from worlds.scenario import DEFAULT_SCENARIO, builtin_scenarios
+from toolsmith.executive.behaviours.base import ExecutiveSettings
+from toolsmith.executive.live_scores import load_components
+from toolsmith.executive.runner import RunResult, run_scenario
+from toolsmith.executive.trace import TraceWriter, read_trace
+from toolsmith.worlds.scenario import DEFAULT_SCENARIO, builtin_scenarios
 
 BUDGET = 4
 

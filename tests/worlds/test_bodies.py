@@ -6,15 +6,15 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from worlds.bodies import (
+from toolsmith.worlds.bodies import (
     inertia_diagonal,
     object_aabb,
     object_dimensions,
     resting_pose,
     spawn_object,
 )
-from worlds.catalogue import Catalogue, load_catalogue
-from worlds.pose import Pose
+from toolsmith.worlds.catalogue import Catalogue, load_catalogue
+from toolsmith.worlds.pose import Pose
 
 STEPS_2_S = 480  # PyBullet's default 240 Hz
 

@@ -9,14 +9,14 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from worlds.camera import (
+from toolsmith.worlds.camera import (
     CameraFrame,
     CameraIntrinsics,
     RGBDCamera,
     depth_to_points,
     look_at,
 )
-from worlds.depth_noise import DepthNoise, incidence_angles_rad
+from toolsmith.worlds.depth_noise import DepthNoise, incidence_angles_rad
 
 SMALL = CameraIntrinsics.from_vertical_fov(58.0, width=160, height=120)
 

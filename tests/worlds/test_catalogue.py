@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from worlds.catalogue import Catalogue, load_catalogue
-from worlds.errors import ScenarioError
-from worlds.object_spec import KINDS, make_object_spec
-from worlds.parts import Box, Cylinder, Part, Sphere, centre_of_mass
+from toolsmith.worlds.catalogue import Catalogue, load_catalogue
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.object_spec import KINDS, make_object_spec
+from toolsmith.worlds.parts import Box, Cylinder, Part, Sphere, centre_of_mass
 
 PAPER_COUNTS = {"metal": 11, "wood": 12, "plastic": 19, "paper": 2, "foam": 14}
 GOOD_OBJECT = {

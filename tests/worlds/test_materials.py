@@ -2,8 +2,8 @@ from __future__ import annotations
 
 import pytest
 
-from worlds.errors import ScenarioError
-from worlds.materials import DATASET_MATERIALS, MATERIALS, Material, get_material
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.materials import DATASET_MATERIALS, MATERIALS, Material, get_material
 
 
 def test_every_material_is_documented_and_physical() -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from worlds.numerics import (
+from toolsmith.worlds.numerics import (
     CORE_VAR,
     L2_VAR,
     PINNED_CORE,
@@ -43,16 +43,33 @@ def test_cpu_flags_reads_the_first_processor(tmp_path: Path) -> None:
     assert cpu_flags(tmp_path / "absent") == frozenset()
 
 
+def test_importing_the_packages_changes_no_environment() -> None:
+    out = _python(
+        "import os, toolsmith.worlds, toolsmith.planner, toolsmith.perception, "
+        "toolsmith.manipulation, toolsmith.executive; "
+        "print('set', os.environ.get('OPENBLAS_CORETYPE'))"
+    )
+    assert "set None" in out
+
+
+ENTRY = (
+    "import os, sys\n"
+    "from toolsmith.executive.cli.main import main\n"
+    "main(['plan'])\n"
+    "import numpy\n"
+    "print('set', os.environ['OPENBLAS_CORETYPE'])\n"
+)
+
+
 @pytest.mark.skipif(not cpu_flags() >= PINNED_CORE_FLAGS, reason="this CPU lacks AVX2 or FMA")
-def test_importing_a_project_package_pins_numpys_kernels() -> None:
-    out = _python("import worlds, os, numpy; print('set', os.environ['OPENBLAS_CORETYPE'])")
+def test_the_cli_entry_pins_numpys_kernels() -> None:
+    out = _python(ENTRY)
     assert f"Core: {PINNED_CORE}" in out
     assert f"set {PINNED_CORE}" in out
 
 
 def test_a_users_own_setting_is_kept() -> None:
-    out = _python("import worlds, os, numpy; print('set', os.environ['OPENBLAS_CORETYPE'])",
-                  OPENBLAS_CORETYPE="Prescott")  # fmt: skip
+    out = _python(ENTRY, OPENBLAS_CORETYPE="Prescott")
     assert "set Prescott" in out
 
 

@@ -6,9 +6,15 @@ import json
 
 import pytest
 
-from executive.__main__ import main
-from planner.parsing import parse_domain, parse_problem
-from worlds.scenario import DOMAIN_TOOLS, builtin_scenarios, load_scenario, part_binding, pddl_files
+from toolsmith.executive.cli.main import main
+from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
+from toolsmith.worlds.scenario import (
+    DOMAIN_TOOLS,
+    builtin_scenarios,
+    load_scenario,
+    part_binding,
+    pddl_files,
+)
 
 
 @pytest.mark.parametrize("domain_name", sorted(DOMAIN_TOOLS))

@@ -10,9 +10,9 @@ import pybullet as p
 import pybullet_data
 import pytest
 
-from worlds.errors import ScenarioError
-from worlds.pose import Pose
-from worlds.props import (
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.props import (
     PROP_KINDS,
     TOOL_PROPS,
     NailParams,
@@ -25,8 +25,8 @@ from worlds.props import (
     ScrewProp,
     spawn_props,
 )
-from worlds.props.pot import open_box_parts
-from worlds.props.shapes import Part, body_positions, box, create_body
+from toolsmith.worlds.props.pot import open_box_parts
+from toolsmith.worlds.props.shapes import Part, body_positions, box, create_body
 
 HZ = 240
 Waypoint = tuple[Sequence[float], Sequence[float]]

@@ -9,11 +9,11 @@ from typing import Any
 
 import pytest
 
-from worlds.catalogue import load_catalogue
-from worlds.errors import ScenarioError
-from worlds.layout import TABLE_TOP_Z_M, is_reachable
-from worlds.props import PROP_KINDS
-from worlds.scenario import (
+from toolsmith.worlds.catalogue import load_catalogue
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.layout import TABLE_TOP_Z_M, is_reachable
+from toolsmith.worlds.props import PROP_KINDS
+from toolsmith.worlds.scenario import (
     DEFAULT_SCENARIO,
     DOMAIN_TOOLS,
     builtin_scenarios,

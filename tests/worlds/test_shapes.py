@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from worlds.errors import ScenarioError
-from worlds.parts import Box, Cylinder, inertia_tensor, local_aabb, total_volume
-from worlds.shapes import (
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.parts import Box, Cylinder, inertia_tensor, local_aabb, total_volume
+from toolsmith.worlds.shapes import (
     comb,
     quaternion_about_axis,
     quaternion_multiply,

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from worlds.camera import CameraIntrinsics
-from worlds.scenario import DEFAULT_SCENARIO
-from worlds.snapshot import colorize_depth, save_snapshot, write_png
-from worlds.world import World, WorldConfig
+from toolsmith.worlds.camera import CameraIntrinsics
+from toolsmith.worlds.scenario import DEFAULT_SCENARIO
+from toolsmith.worlds.snapshot import colorize_depth, save_snapshot, write_png
+from toolsmith.worlds.world import World, WorldConfig
 
 
 def read_png(path: Path) -> np.ndarray:

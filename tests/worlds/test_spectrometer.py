@@ -6,11 +6,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from worlds.errors import ScenarioError
-from worlds.scio import load_scio_scans
-from worlds.spectral_models import PARAMETRIC_MODELS
-from worlds.spectral_noise import Clip, Gain, GaussianNoise, Offset, compose, default_corrupter
-from worlds.spectrometer import (
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.scio import load_scio_scans
+from toolsmith.worlds.spectral_models import PARAMETRIC_MODELS
+from toolsmith.worlds.spectral_noise import (
+    Clip,
+    Gain,
+    GaussianNoise,
+    Offset,
+    compose,
+    default_corrupter,
+)
+from toolsmith.worlds.spectrometer import (
     WAVELENGTHS_NM,
     Spectrometer,
     SpectrumReading,
@@ -113,7 +120,7 @@ def test_unknown_material_lists_valid_ones() -> None:
 def test_missing_file_falls_back_with_a_warning(
     tmp_path: Path, caplog: pytest.LogCaptureFixture
 ) -> None:
-    with caplog.at_level(logging.WARNING, logger="worlds.spectrometer"):
+    with caplog.at_level(logging.WARNING, logger="toolsmith.worlds.spectrometer"):
         sensor = Spectrometer(tmp_path / "missing.csv", seed=0)
     assert "missing.csv is absent" in caplog.text
     for material in PARAMETRIC_MODELS:

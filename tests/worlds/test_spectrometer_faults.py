@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from worlds.scenario import SensorFaults, load_scenario
-from worlds.spectrometer import LyingSpectrometer, Spectrometer
-from worlds.suites import scenario_json
+from toolsmith.worlds.scenario import SensorFaults, load_scenario
+from toolsmith.worlds.spectrometer import LyingSpectrometer, Spectrometer
+from toolsmith.worlds.suites import scenario_json
 
 _FAULTS = SensorFaults(spectra={"coin": "foam"}, undeclared_magnets=("wood_long_endPoint",))
 

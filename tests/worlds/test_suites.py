@@ -8,11 +8,11 @@ from pathlib import Path
 import pybullet as p
 import pytest
 
-from worlds.catalogue import Catalogue, load_catalogue
-from worlds.errors import ScenarioError
-from worlds.placement import MIN_CLEARANCE_M
-from worlds.scenario import Construction, Scenario, load_scenario
-from worlds.suites import (
+from toolsmith.worlds.catalogue import Catalogue, load_catalogue
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.placement import MIN_CLEARANCE_M
+from toolsmith.worlds.scenario import Construction, Scenario, load_scenario
+from toolsmith.worlds.suites import (
     ADAPT_DESIGNATED,
     SUITES,
     TOOL_SCENARIOS,
@@ -24,7 +24,7 @@ from worlds.suites import (
     get_suite,
     scenario_json,
 )
-from worlds.world import World
+from toolsmith.worlds.world import World
 
 PAPER = SUITES["paper-sim"]
 

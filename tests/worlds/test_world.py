@@ -13,13 +13,13 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from worlds import layout
-from worlds.camera import CameraIntrinsics, depth_to_points
-from worlds.errors import ScenarioError
-from worlds.placement import body_aabb
-from worlds.pose import Pose
-from worlds.scenario import DEFAULT_SCENARIO, builtin_scenarios, load_scenario
-from worlds.world import TIME_STEP_S, World, WorldConfig
+from toolsmith.worlds import layout
+from toolsmith.worlds.camera import CameraIntrinsics, depth_to_points
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.placement import body_aabb
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.scenario import DEFAULT_SCENARIO, builtin_scenarios, load_scenario
+from toolsmith.worlds.world import TIME_STEP_S, World, WorldConfig
 
 FAST = WorldConfig(
     settle_s=0.0, intrinsics=CameraIntrinsics.from_vertical_fov(width=160, height=120)
@@ -227,8 +227,8 @@ def test_gui_without_a_display_is_a_clear_error(monkeypatch: pytest.MonkeyPatch)
 
 
 GUI_SCRIPT = """
-from worlds.scenario import DEFAULT_SCENARIO
-from worlds.world import World
+from toolsmith.worlds.scenario import DEFAULT_SCENARIO
+from toolsmith.worlds.world import World
 import pybullet as p
 with World.create(DEFAULT_SCENARIO, gui=True) as world:
     assert p.getConnectionInfo(world.client_id)["connectionMethod"] == p.GUI

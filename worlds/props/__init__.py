@@ -19,14 +19,14 @@ parameter with units and defaults. Scenario files create props through ``spawn_p
 
 from __future__ import annotations
 
-from worlds.props.base import Prop, PropCheck, PropParams
-from worlds.props.nail import NailParams, NailProp
-from worlds.props.pan import PanParams, PanProp
-from worlds.props.pane import PaneParams, PaneProp
-from worlds.props.pot import PotParams, PotProp
-from worlds.props.rake_zone import RakeZoneParams, RakeZoneProp
-from worlds.props.registry import PROP_KINDS, TOOL_PROPS, spawn_props
-from worlds.props.screw import ScrewParams, ScrewProp
+from toolsmith.worlds.props.base import Prop, PropCheck, PropParams
+from toolsmith.worlds.props.nail import NailParams, NailProp
+from toolsmith.worlds.props.pan import PanParams, PanProp
+from toolsmith.worlds.props.pane import PaneParams, PaneProp
+from toolsmith.worlds.props.pot import PotParams, PotProp
+from toolsmith.worlds.props.rake_zone import RakeZoneParams, RakeZoneProp
+from toolsmith.worlds.props.registry import PROP_KINDS, TOOL_PROPS, spawn_props
+from toolsmith.worlds.props.screw import ScrewParams, ScrewProp
 
 __all__ = [
     "PROP_KINDS",

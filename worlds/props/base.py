@@ -12,8 +12,8 @@ from typing import ClassVar, TypeVar
 import numpy as np
 import pybullet as p
 
-from worlds.errors import ScenarioError
-from worlds.pose import Pose
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.pose import Pose
 
 
 @dataclass(frozen=True)

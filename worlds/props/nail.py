@@ -8,9 +8,15 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from worlds.errors import ScenarioError
-from worlds.props.base import Prop, PropParams
-from worlds.props.shapes import JointedLink, box, create_jointed_body, cylinder, resist_joint
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.props.base import Prop, PropParams
+from toolsmith.worlds.props.shapes import (
+    JointedLink,
+    box,
+    create_jointed_body,
+    cylinder,
+    resist_joint,
+)
 
 _WOOD = (0.72, 0.53, 0.32, 1.0)
 _STEEL = (0.65, 0.67, 0.70, 1.0)

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from worlds.errors import ScenarioError
-from worlds.pose import Pose
-from worlds.props.base import Prop, PropParams
-from worlds.props.shapes import (
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.props.base import Prop, PropParams
+from toolsmith.worlds.props.shapes import (
     Part,
     body_pose,
     box,

@@ -9,10 +9,10 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from worlds.errors import ScenarioError
-from worlds.pose import Pose
-from worlds.props.base import Prop, PropParams, seeded_rng
-from worlds.props.shapes import (
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.props.base import Prop, PropParams, seeded_rng
+from toolsmith.worlds.props.shapes import (
     Part,
     body_pose,
     body_positions,

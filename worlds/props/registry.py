@@ -7,15 +7,15 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from worlds.errors import ScenarioError
-from worlds.pose import Pose
-from worlds.props.base import Prop
-from worlds.props.nail import NailProp
-from worlds.props.pan import PanProp
-from worlds.props.pane import PaneProp
-from worlds.props.pot import PotProp
-from worlds.props.rake_zone import RakeZoneProp
-from worlds.props.screw import ScrewProp
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.props.base import Prop
+from toolsmith.worlds.props.nail import NailProp
+from toolsmith.worlds.props.pan import PanProp
+from toolsmith.worlds.props.pane import PaneProp
+from toolsmith.worlds.props.pot import PotProp
+from toolsmith.worlds.props.rake_zone import RakeZoneProp
+from toolsmith.worlds.props.screw import ScrewProp
 
 PROP_KINDS: dict[str, type[Prop]] = {
     "nail": NailProp,

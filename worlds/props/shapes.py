@@ -9,8 +9,8 @@ import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
 
-from worlds.errors import ScenarioError
-from worlds.pose import Pose
+from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.pose import Pose
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]

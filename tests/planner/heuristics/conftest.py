@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import pytest
 
-from planner.node import SearchNode
-from planner.task import Operator, Task
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Operator, Task
 
 
 @dataclass(frozen=True)

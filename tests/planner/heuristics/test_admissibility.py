@@ -8,11 +8,11 @@ from typing import Any
 
 import pytest
 
-from planner.heuristics import HEURISTICS
-from planner.heuristics.lm_cut import Justification, LMCutHeuristic
-from planner.heuristics.relaxation import FFHeuristic, HAddHeuristic, HMaxHeuristic
-from planner.node import SearchNode
-from planner.task import Task, facts_of
+from toolsmith.planner.heuristics import HEURISTICS
+from toolsmith.planner.heuristics.lm_cut import Justification, LMCutHeuristic
+from toolsmith.planner.heuristics.relaxation import FFHeuristic, HAddHeuristic, HMaxHeuristic
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Task, facts_of
 
 EPS = 1e-9
 ADMISSIBLE = ("blind", "hmax", "lmcount", "lmcut")

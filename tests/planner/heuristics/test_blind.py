@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import math
 
-from planner.heuristics.blind import BlindHeuristic
-from planner.node import SearchNode
-from planner.task import Operator, Task, mask_of
+from toolsmith.planner.heuristics.blind import BlindHeuristic
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Operator, Task, mask_of
 
 
 def two_operator_task() -> Task:

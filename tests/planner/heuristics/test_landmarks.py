@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import math
 
-from planner.heuristics.landmarks import LandmarkCountHeuristic
-from planner.node import SearchNode
-from planner.task import Operator, Task, mask_of
+from toolsmith.planner.heuristics.landmarks import LandmarkCountHeuristic
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Operator, Task, mask_of
 
 P, A, B, C, G, D = range(6)
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 
-from planner.heuristics.lm_cut import LMCutHeuristic
-from planner.heuristics.relaxation import HMaxHeuristic
-from planner.node import SearchNode
-from planner.task import Operator, Task, mask_of
+from toolsmith.planner.heuristics.lm_cut import LMCutHeuristic
+from toolsmith.planner.heuristics.relaxation import HMaxHeuristic
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Operator, Task, mask_of
 
 
 def op(name: str, pre: tuple[int, ...], add: tuple[int, ...], cost: float = 1.0) -> Operator:

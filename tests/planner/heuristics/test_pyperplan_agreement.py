@@ -8,10 +8,10 @@ from typing import Any
 
 import pytest
 
-from planner.heuristics.landmarks import LandmarkCountHeuristic
-from planner.heuristics.relaxation import HAddHeuristic, HMaxHeuristic
-from planner.node import SearchNode
-from planner.task import Operator, Task
+from toolsmith.planner.heuristics.landmarks import LandmarkCountHeuristic
+from toolsmith.planner.heuristics.relaxation import HAddHeuristic, HMaxHeuristic
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Operator, Task
 
 pyperplan_task = pytest.importorskip("pyperplan.task")
 pyperplan_landmarks = pytest.importorskip("pyperplan.heuristics.landmarks")
@@ -124,8 +124,8 @@ def test_values_match_on_random_tasks(
 
 
 def test_landmark_count_matches_on_grounded_pddl(tmp_path: Path) -> None:
-    parsing = pytest.importorskip("planner.parsing")
-    grounding = pytest.importorskip("planner.grounding")
+    parsing = pytest.importorskip("toolsmith.planner.pddl.parsing")
+    grounding = pytest.importorskip("toolsmith.planner.grounding")
     planner = pytest.importorskip("pyperplan.planner")
     (tmp_path / "domain.pddl").write_text(DOMAIN)
     (tmp_path / "problem.pddl").write_text(PROBLEM)

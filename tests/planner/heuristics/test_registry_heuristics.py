@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from planner.errors import PlannerError
-from planner.heuristics import HEURISTICS, make_heuristic
-from planner.node import SearchNode
-from planner.task import Operator, Task
+from toolsmith.planner.errors import PlannerError
+from toolsmith.planner.heuristics import HEURISTICS, make_heuristic
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Operator, Task
 
 
 def chain_task() -> Task:

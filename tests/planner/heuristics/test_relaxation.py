@@ -6,14 +6,14 @@ import math
 
 import pytest
 
-from planner.heuristics.relaxation import (
+from toolsmith.planner.heuristics.relaxation import (
     FFHeuristic,
     HAddHeuristic,
     HMaxHeuristic,
     RelaxedExploration,
 )
-from planner.node import SearchNode
-from planner.task import Operator, Task, mask_of
+from toolsmith.planner.node import SearchNode
+from toolsmith.planner.task import Operator, Task, mask_of
 
 # Facts of the diamond task: p holds initially, s feeds both q and r, and q, r give g.
 P, S, Q, R, G = range(5)

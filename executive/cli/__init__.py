@@ -1,0 +1,1 @@
+"""The ``toolsmith`` command line: argument parsing, output formatting and exit codes."""

@@ -1,0 +1,263 @@
+"""``toolsmith replay TRACE [--tick N] [--dot]``: a run's story and its tree at a tick.
+
+The story names the scenario, what perception found, each plan with its statistics, each
+construction attempt with its score, outcome and measurements, the replans and the escalation to
+untrusted sensors, and the final summary; a run that crashed, was aborted or whose trace was cut
+short is marked so. The ``perception`` and ``scores`` events are free-form, so they are told in
+brief (counts, names, the best few). Reads the trace alone: no py_trees, no simulator.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+from toolsmith.executive.trace import TraceContents, load_trace
+from toolsmith.executive.trace_tree import (
+    TreeSnapshot,
+    render_ascii,
+    render_dot,
+    tick_range,
+    tree_at_tick,
+)
+
+OUTCOME_WORDS = {
+    "success": "SUCCESS",
+    "attach_failed": "ATTACH FAILED (the parts would not hold together)",
+    "use_failed": "USE FAILED (the tool did not do the task)",
+    "vetoed": "VETOED by the operator",
+}
+
+
+def replay_command(args: argparse.Namespace) -> int:
+    """Print the story of a trace, or the tree at ``--tick`` (as dot with ``--dot``).
+
+    Returns:
+        0 when the trace was read.
+
+    Raises:
+        TraceError: when the trace cannot be read, is corrupt before its last line, records no
+            tree for ``--tick``/``--dot``, or ``--tick`` lies outside its ticks.
+    """
+    contents = load_trace(Path(args.trace))
+    span = tick_range(contents)
+    tick = args.tick if args.tick is not None else (span[1] if span else None)
+    if args.dot or args.tick is not None:
+        snapshot = tree_at_tick(contents, tick if tick is not None else 0)
+        print(render_dot(snapshot) if args.dot else tree_section(snapshot), end="")
+        return 0
+    print("\n".join(tell_story(contents)))
+    if tick is not None and any(e["event"] == "tree" for e in contents.events):
+        print()
+        print(tree_section(tree_at_tick(contents, tick)), end="")
+    return 0
+
+
+def tree_section(snapshot: TreeSnapshot) -> str:
+    """Return the heading and the ASCII drawing of a tree snapshot."""
+    heading = f"tree at tick {snapshot.tick}, structure from tick {snapshot.tree_tick}:"
+    return f"{heading}\n{render_ascii(snapshot)}"
+
+
+def tell_story(contents: TraceContents) -> list[str]:
+    """Return the run's story, a line a step, from its events in order."""
+    story = _Story()
+    for event in contents.events:
+        story.tell(event)
+    return [*_header(contents), *story.lines, *story.ending(contents)]
+
+
+def _header(contents: TraceContents) -> list[str]:
+    """Return the trace's file, size and ticks, and the scenario line."""
+    span = tick_range(contents)
+    ticks = f", ticks {span[0]} to {span[1]}" if span else ", no ticks"
+    lines = [f"trace {contents.path}: {len(contents.events)} events{ticks}"]
+    start = next((e for e in contents.events if e["event"] == "start"), None)
+    if start is None:
+        lines.append("scenario: not recorded (the trace has no start event)")
+    else:
+        extras = ", ".join(
+            f"{key} {_value(start[key])}"
+            for key in ("seed", "budget", "operator")
+            if start.get(key) is not None
+        )
+        lines.append(f"scenario: {start.get('scenario', '?')}" + (f" ({extras})" if extras else ""))
+    return lines
+
+
+def _value(value: object) -> str:
+    """Return a value for the story: floats with four significant digits."""
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def _phi(value: object) -> str:
+    """Return a feature score: three decimals, or 'no feature score'."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return f"phi {value:.3f}"
+    return "no feature score" if value is None else f"phi {value}"
+
+
+def _trust(value: object) -> str:
+    """Return the trust flag in words."""
+    return "trusted sensors" if value is not False else "sensors not trusted (shape only)"
+
+
+def _at(event: Mapping[str, object]) -> str:
+    """Return an event's wall time as ``t 1.23 s``."""
+    t_wall = event.get("t_wall")
+    return f"t {t_wall:.2f} s" if isinstance(t_wall, int | float) else "t ?"
+
+
+def _brief(value: object, limit: int = 6) -> str:
+    """Return a free-form value in brief: names of listed objects, counts, scalars."""
+    if isinstance(value, list):
+        names = [str(v.get("name", v)) if isinstance(v, dict) else _value(v) for v in value]
+        shown = ", ".join(names[:limit]) + (
+            f", … (+{len(names) - limit})" if len(names) > limit else ""
+        )
+        return f"{len(value)}: {shown}" if value else "none"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} {_brief(v, 3)}" for k, v in list(value.items())[:limit]) + "}"
+    return _value(value)
+
+
+class _Story:
+    """Accumulates the story's lines, remembering what a later event needs (trust, failures)."""
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+        self.trust: bool | None = None
+        self.failures: list[str] = []
+        self.trees = 0
+        self.trajectories: dict[str, list[float]] = {}
+        self.summary: Mapping[str, object] | None = None
+        self.others: dict[str, int] = {}
+
+    def tell(self, event: Mapping[str, object]) -> None:
+        """Add the lines of one event."""
+        name = str(event["event"])
+        teller: Callable[[Mapping[str, object]], None] | None = {
+            "perception": self._free_form,
+            "scores": self._free_form,
+            "plan": self._plan,
+            "attempt": self._attempt,
+            "tree": self._tree,
+            "trajectory": self._trajectory,
+            "summary": self._summary,
+        }.get(name)
+        if teller is not None:
+            teller(event)
+        elif name not in ("start", "tick"):
+            self.others[name] = self.others.get(name, 0) + 1
+
+    def _free_form(self, event: Mapping[str, object]) -> None:
+        fields = {k: v for k, v in event.items() if k not in ("event", "t_wall")}
+        parts = "; ".join(f"{key} {_brief(value)}" for key, value in fields.items())
+        self.lines.append(f"{event['event']} ({_at(event)}): {parts or 'nothing recorded'}")
+
+    def _plan(self, event: Mapping[str, object]) -> None:
+        trust = event.get("trust") is not False
+        if self.failures:
+            count = len(self.failures)
+            self.lines.append(
+                f"replan excluding {count} rejected pair{'s' if count > 1 else ''}: "
+                + ", ".join(self.failures)
+            )
+        if self.trust is True and not trust:
+            self.lines.append(
+                "ESCALATION: no trusted construction left; trust in the sensors "
+                "dropped (shape score over the rejected pairs)"
+            )
+        self.trust = trust
+        actions = event.get("actions")
+        steps = actions if isinstance(actions, list) else []
+        found = f"{len(steps)} actions" if steps else "NO PLAN found"
+        self.lines.append(
+            f"plan {event.get('n', '?')} ({_at(event)}): {found}, "
+            f"{_trust(event.get('trust'))}, {_phi(event.get('phi'))}, "
+            f"{event.get('expanded', '?')} nodes expanded, {_value(event.get('seconds', '?'))} s"
+        )
+        self.lines.extend(f"  {i:2d}. {step}" for i, step in enumerate(steps, start=1))
+
+    def _attempt(self, event: Mapping[str, object]) -> None:
+        pair = f"{event.get('action_part', '?')} + {event.get('handle', '?')}"
+        outcome = str(event.get("outcome", "?"))
+        t_sim = event.get("t_sim")
+        sim = f", sim {t_sim:.2f} s" if isinstance(t_sim, int | float) else ""
+        self.lines.append(
+            f"attempt {event.get('n', '?')} ({_at(event)}{sim}): action part "
+            f"{event.get('action_part', '?')}, handle {event.get('handle', '?')}, "
+            f"{_phi(event.get('phi'))}, {_trust(event.get('trust'))}: "
+            f"{OUTCOME_WORDS.get(outcome, outcome)}"
+        )
+        measured = event.get("measured")
+        if isinstance(measured, dict) and measured:
+            self.lines.append(
+                "    measured: " + ", ".join(f"{k} {_brief(v, 3)}" for k, v in measured.items())
+            )
+        if outcome != "success":
+            self.failures.append(pair)
+
+    def _tree(self, event: Mapping[str, object]) -> None:
+        self.trees += 1
+        if self.trees > 1:
+            self.lines.append(f"tree: new plan subtree swapped in at tick {event.get('tick')}")
+
+    def _trajectory(self, event: Mapping[str, object]) -> None:
+        duration = event.get("duration_s")
+        seconds = float(duration) if isinstance(duration, int | float) else 0.0
+        self.trajectories.setdefault(str(event.get("skill", "?")), []).append(seconds)
+
+    def _summary(self, event: Mapping[str, object]) -> None:
+        self.summary = event
+
+    def ending(self, contents: TraceContents) -> list[str]:
+        """Return the closing lines: trajectories, other events, summary and any incompleteness."""
+        lines: list[str] = []
+        if self.trajectories:
+            parts = [f"{skill} {len(d)} ({sum(d):.2f} s)" for skill, d in self.trajectories.items()]
+            lines.append("trajectories: " + ", ".join(parts))
+        if self.others:
+            lines.append("other events: " + ", ".join(f"{k} {n}" for k, n in self.others.items()))
+        lines.extend(_summary_lines(self.summary))
+        if contents.truncated_line is not None:
+            lines.append(
+                f"INCOMPLETE: line {contents.truncated_line} was cut short (skipped); "
+                "the run was interrupted while writing"
+            )
+        return lines
+
+
+def _summary_lines(summary: Mapping[str, object] | None) -> list[str]:
+    """Return the summary's lines, marking an incomplete or aborted run."""
+    if summary is None:
+        return [
+            "INCOMPLETE: the trace ends without a summary (the run crashed, was killed "
+            "or is still running)"
+        ]
+    success = summary.get("success")
+    verdict = "SUCCESS" if success is True else ("FAILED" if success is False else "no result")
+    stats = ", ".join(
+        label.format(_value(summary[key]))
+        for key, label in (
+            ("failed_attempts", "{} failed attempts"),
+            ("nodes_expanded", "{} nodes expanded"),
+            ("wall_s", "wall {} s"),
+            ("sim_s", "sim {} s"),
+        )
+        if key in summary
+    )
+    reason = summary.get("reason")
+    lines = [
+        f"summary: {verdict}" + (f" ({reason})" if reason else "") + (f"; {stats}" if stats else "")
+    ]
+    if summary.get("aborted") is True or "abort" in str(reason or "").lower():
+        lines.append("ABORTED: the run was stopped before it finished")
+    if summary.get("complete") is False:
+        lines.append(
+            f"INCOMPLETE: the run stopped early: {summary.get('error', 'no reason given')}"
+        )
+    return lines

@@ -1,0 +1,1 @@
+"""Experiments around the executive: suites, simulated sweeps, the Ray backend and reports."""

@@ -1,0 +1,271 @@
+"""The simulated benchmark: every scene of a suite under every search config, run by the executive.
+
+A case is one (scene, config) pair: :func:`run_case` runs the scene's scenario end to end with
+:func:`executive.runner.run_scenario` (perceive, score, plan, join, use, replan), the search
+configured exactly as the same name in :data:`planner.benchmark.CONFIGS`, so FS+H, H, FS, UCS,
+wA*+FF and eHC+FF mean what they mean in ``bench real``. The record has ``bench real``'s fields
+plus wall and simulated seconds and the tool built. Physics decides every attempt; runs are
+seeded, so a case gives the same record (minus :data:`WALL_CLOCK_FIELDS`) in any process.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from toolsmith.executive.behaviours.base import ExecutiveSettings
+from toolsmith.executive.errors import ExecutiveError
+from toolsmith.planner.benchmark import config_named
+
+if TYPE_CHECKING:
+    from toolsmith.executive.live_scores import ScoringComponents
+    from toolsmith.executive.runner import RunResult
+
+SEARCH_TIME_LIMIT_S = 120.0
+"""Per-search wall-clock limit, as ``bench real``'s default."""
+
+WALL_CLOCK_FIELDS = ("wall_s", "search_seconds", "phases_wall_s")
+"""Record fields (and the attempts' ``seconds``) that differ between runs of the same case."""
+
+
+@dataclass(frozen=True)
+class SuiteScene:
+    """One accepted scene of a suite folder.
+
+    Attributes:
+        name: The scenario's name (the case name).
+        tool: The tool its task needs.
+        file: Its scenario JSON.
+        truth: The physics-verified construction ``(action_part, handle)``, or None.
+    """
+
+    name: str
+    tool: str
+    file: Path
+    truth: tuple[str, str] | None
+
+
+@dataclass(frozen=True)
+class SuiteListing:
+    """A suite folder's scenes.
+
+    Attributes:
+        suite: The suite's name from its manifest.
+        folder: The folder.
+        scenes: The accepted scenes, in manifest order.
+    """
+
+    suite: str
+    folder: Path
+    scenes: tuple[SuiteScene, ...]
+
+
+def first_per_tool(listing: SuiteListing, per_tool: int) -> SuiteListing:
+    """Return ``listing`` with only the first ``per_tool`` scenes of each tool."""
+    kept: list[SuiteScene] = []
+    for scene in listing.scenes:
+        if sum(s.tool == scene.tool for s in kept) < per_tool:
+            kept.append(scene)
+    return SuiteListing(listing.suite, listing.folder, tuple(kept))
+
+
+def read_manifest(
+    folder: Path, option: str, keys: tuple[str, ...] = ("scenario", "tool", "file")
+) -> tuple[dict[str, Any], list[tuple[str, dict[str, Any]]]]:
+    """Read a ``toolsmith suite build`` folder's manifest; return it and its accepted entries.
+
+    Each entry comes with where it is, for messages (``--suite: FILE: scenes[i]``).
+
+    Args:
+        folder: The suite folder.
+        option: The option that named it, at the start of every message (``--suite``).
+        keys: The entry fields that must be strings.
+
+    Raises:
+        ExecutiveError: No folder or manifest, a malformed manifest or entry.
+    """
+    manifest_file = folder / "manifest.json"
+    if not manifest_file.is_file():
+        raise ExecutiveError(
+            f"{option}: {folder}: no manifest.json (build one with `toolsmith suite build`)"
+        )
+    try:
+        manifest = json.loads(manifest_file.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ExecutiveError(f"{option}: {manifest_file}: not JSON: {exc}") from None
+    if not isinstance(manifest, dict) or not isinstance(manifest.get("scenes"), list):
+        raise ExecutiveError(f"{option}: {manifest_file}: expected an object with a 'scenes' list")
+    accepted = []
+    for i, entry in enumerate(manifest["scenes"]):
+        if not isinstance(entry, dict) or not entry.get("accepted"):
+            continue
+        where = f"{option}: {manifest_file}: scenes[{i}]"
+        for key in keys:
+            if not isinstance(entry.get(key), str):
+                raise ExecutiveError(f"{where}: {key}: expected a string, got {entry.get(key)!r}")
+        accepted.append((where, entry))
+    return manifest, accepted
+
+
+def list_scenes(folder: Path) -> SuiteListing:
+    """Read a ``toolsmith suite build`` folder's manifest and return its accepted scenes.
+
+    Raises:
+        ExecutiveError: No folder, no or malformed manifest, a missing scene file, no scenes.
+    """
+    manifest, accepted = read_manifest(folder, "--suite")
+    scenes = []
+    for where, entry in accepted:
+        file = folder / entry["file"]
+        if not file.is_file():
+            raise ExecutiveError(f"{where}: scenario file {file} is missing")
+        truth = entry.get("truth")
+        pair = (truth["action_part"], truth["handle"]) if isinstance(truth, dict) else None
+        scenes.append(SuiteScene(entry["scenario"], entry["tool"], file, pair))
+    if not scenes:
+        raise ExecutiveError(f"--suite: {folder / 'manifest.json'}: no accepted scenes")
+    return SuiteListing(str(manifest.get("suite", folder.name)), folder, tuple(scenes))
+
+
+def executive_settings(
+    config_name: str, budget: int | None, escalate: bool = True
+) -> ExecutiveSettings:
+    """Return the executive's settings for a benchmark config (its search from ``CONFIGS``).
+
+    ``escalate=False`` keeps trusting the sensors (the paper's trusted columns).
+
+    Raises:
+        PlannerError: Unknown config name (the known ones listed).
+    """
+    search = dataclasses.replace(config_named(config_name), time_limit_s=SEARCH_TIME_LIMIT_S)
+    return ExecutiveSettings(budget=budget, search=search, escalate=escalate)
+
+
+class PlanCollector:
+    """A trace that keeps only the planner's ``plan`` events (the per-search nodes and time)."""
+
+    def __init__(self) -> None:
+        self.plans: list[dict[str, Any]] = []
+
+    def emit(self, event: str, **fields: object) -> None:
+        """Keep a ``plan`` event."""
+        if event == "plan":
+            self.plans.append(dict(fields))
+
+    def close(self, summary: Mapping[str, object]) -> None:
+        """Nothing to close."""
+
+
+@functools.lru_cache(maxsize=2)
+def _components(models: Path) -> ScoringComponents:
+    """Load the perception models once per worker process."""
+    from toolsmith.executive.live_scores import load_components
+
+    return load_components(models)
+
+
+def run_case(
+    scene: SuiteScene,
+    config_name: str,
+    models: Path,
+    budget: int | None = None,
+    escalate: bool = True,
+) -> dict[str, Any]:
+    """Run one scene under one config with the executive and return its case record.
+
+    Args:
+        scene: The scene.
+        config_name: A name in :data:`planner.benchmark.CONFIGS`.
+        models: The ``toolsmith train`` folder of the perception models.
+        budget: Failed attempts after which the case stops; None: no cap.
+        escalate: Search the sensor-rejected pairs by shape once the trusted ones run out.
+
+    Returns:
+        ``bench real``'s case fields (tool, domain, case, config, success, trusted_success,
+        failed_attempts, status, nodes_expanded, plan_length, search_seconds, attempts) plus
+        seed, truth, wall_s, sim_s, phases_wall_s, tool_built, first_tool (the tool the first
+        attempt built) and task (the scenario's task: its tool, or an adaptability task).
+    """
+    from toolsmith.executive.runner import run_scenario
+    from toolsmith.worlds.scenario import load_scenario
+
+    scenario = load_scenario(str(scene.file))
+    collector = PlanCollector()
+    result = run_scenario(
+        scenario,
+        _components(models),
+        executive_settings(config_name, budget, escalate),
+        trace=collector,
+        handle_interrupts=False,
+    )
+    return case_record(scene, config_name, scenario.domain, result, collector.plans,
+                       scenario.task.tool)  # fmt: skip
+
+
+def case_record(
+    scene: SuiteScene,
+    config_name: str,
+    domain: str,
+    result: RunResult,
+    plans: list[dict[str, Any]],
+    task: str | None = None,
+) -> dict[str, Any]:
+    """Turn a run's result and its ``plan`` events into the case record.
+
+    ``task`` is the scenario's task (default the scene's tool).
+    """
+    task = task or scene.tool
+    searched = {int(p["n"]): p for p in plans if p.get("status") != "edited"}
+    attempts = [
+        {
+            "action_part": a.action_part,
+            "handle": a.handle,
+            "trust": a.trust,
+            "phi": a.phi,
+            "outcome": a.outcome,
+            "reason": a.reason,
+            "nodes_expanded": int(searched.get(a.n, {}).get("expanded", 0)),
+            "seconds": float(searched.get(a.n, {}).get("seconds", 0.0)),
+            "t_sim": round(a.t_sim, 4),
+        }
+        for a in result.attempts
+    ]
+    built = [a for a in result.attempts if a.outcome == "success"]
+    adopted = [p for p in plans if p.get("actions")]
+    return {
+        "tool": scene.tool,
+        "domain": domain,
+        "case": scene.name,
+        "config": config_name,
+        "seed": result.seed,
+        "truth": list(scene.truth) if scene.truth else None,
+        "success": result.success,
+        "trusted_success": result.success and bool(built) and built[-1].trust,
+        "failed_attempts": result.failed_attempts,
+        "status": result.outcome,
+        "reason": result.reason,
+        "nodes_expanded": result.nodes_expanded,
+        "plan_length": len(adopted[-1]["actions"]) if adopted else 0,
+        "search_seconds": round(sum(float(p.get("seconds", 0.0)) for p in plans), 6),
+        "wall_s": round(result.wall_s, 3),
+        "sim_s": round(result.sim_s, 4),
+        "phases_wall_s": {k: round(v, 3) for k, v in sorted(result.phases.items())},
+        "tool_built": built[-1].tool if built else None,
+        "first_tool": result.attempts[0].tool if result.attempts else None,
+        "task": task,
+        "attempts": attempts,
+    }
+
+
+def without_wall_clock(record: Mapping[str, Any]) -> dict[str, Any]:
+    """Return a record without the fields that depend on wall-clock time (for comparisons)."""
+    out = {k: v for k, v in record.items() if k not in WALL_CLOCK_FIELDS}
+    out["attempts"] = [
+        {k: v for k, v in a.items() if k != "seconds"} for a in record.get("attempts", [])
+    ]
+    return out

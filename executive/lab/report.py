@@ -1,0 +1,456 @@
+"""Benchmark results JSON -> the paper's tables as Markdown and PNG plots (``toolsmith report``).
+
+Reads the ``cases`` of a results file written by ``toolsmith bench real`` (or ``bench sim``, whose
+cases may add ``wall_s``, ``sim_s``, ``tool_built`` and ``first_tool``). Several files make one
+report (:func:`render_report`): a headline, then one section per file. The functions here are pure
+except :func:`load_results` (reads the file); the PNGs are drawn by
+:func:`executive.lab.report_plots.write_plots`, which alone imports matplotlib.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from toolsmith.executive.errors import ExecutiveError
+
+TABLE2_CONFIGS = ("wastar+ff", "ehc+ff")
+"""The paper's Table 2 configs (weighted A* and enforced hill climbing with FF)."""
+
+ADAPT_SUITE = "adapt-sim"
+"""The suite whose headline adds the right tool built and the right first tool."""
+
+PAPER_NOTES = {
+    "paper-sim": {
+        "budget": "Paper (real objects): FS+H: about 2.3 failed attempts on average with trusted "
+        "sensors; 86.67% success within a budget of 8 failed attempts; 100% only within 39",
+    },
+    ADAPT_SUITE: {"adaptability": "Paper (real objects): adaptability: 27/30 right tool"},
+}
+"""Suite -> report section -> the paper's figures quoted there (multi-file reports only)."""
+
+_REQUIRED = {
+    "tool": str,
+    "case": str,
+    "config": str,
+    "success": bool,
+    "failed_attempts": int,
+    "nodes_expanded": int,
+}
+_OPTIONAL = {
+    "domain": str,
+    "trusted_success": bool,
+    "search_seconds": float,
+    "wall_s": float,
+    "sim_s": float,
+    "tool_built": str,
+    "first_tool": str,
+    "task": str,
+}
+
+
+class ReportError(ExecutiveError):
+    """A results file cannot be reported: missing, not JSON, no cases or a malformed case."""
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """One benchmark case as the report needs it (optional fields are None when absent)."""
+
+    tool: str
+    case: str
+    config: str
+    success: bool
+    failed_attempts: int
+    nodes_expanded: int
+    domain: str | None = None
+    trusted_success: bool | None = None
+    search_seconds: float | None = None
+    wall_s: float | None = None
+    sim_s: float | None = None
+    tool_built: str | None = None
+    first_tool: str | None = None
+    task: str | None = None
+
+
+@dataclass(frozen=True)
+class Results:
+    """A results file: its header fields (created, command, ...) and its cases."""
+
+    source: str
+    header: dict[str, Any]
+    cases: tuple[CaseResult, ...]
+
+
+def _field(name: str, value: object, kind: type, where: str) -> object:
+    """Check one case field's type (bool is not a number; an int is a float)."""
+    ok = isinstance(value, kind) and not (kind is not bool and isinstance(value, bool))
+    if kind is float:
+        ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if kind is int and ok and value < 0:  # type: ignore[operator]
+        raise ReportError(f"{where}: field {name!r}: expected a whole number >= 0, got {value!r}")
+    if not ok:
+        raise ReportError(f"{where}: field {name!r}: expected {kind.__name__}, got {value!r}")
+    return float(value) if kind is float else value  # type: ignore[arg-type]
+
+
+def parse_case(raw: object, where: str) -> CaseResult:
+    """Validate one entry of ``cases``.
+
+    Raises:
+        ReportError: Not an object, a required field missing, or a field of the wrong type
+            (the message starts with ``where``, e.g. ``results.json: cases[3]``).
+
+    """
+    if not isinstance(raw, dict):
+        raise ReportError(f"{where}: expected an object, got {raw!r}")
+    values: dict[str, object] = {}
+    for name, kind in _REQUIRED.items():
+        if name not in raw:
+            raise ReportError(f"{where}: missing field {name!r}")
+        values[name] = _field(name, raw[name], kind, where)
+    for name, kind in _OPTIONAL.items():
+        if raw.get(name) is not None:
+            values[name] = _field(name, raw[name], kind, where)
+    return CaseResult(**values)  # type: ignore[arg-type]
+
+
+def load_results(path: Path) -> Results:
+    """Read and validate a results JSON file.
+
+    Raises:
+        ReportError: The file is missing or unreadable, not JSON, has no cases, or a case is
+            malformed (the message names the file, the case index and the field).
+
+    """
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ReportError(f"{path}: cannot read results file ({exc.strerror or exc})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ReportError(f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("cases"), list):
+        raise ReportError(f"{path}: expected an object with a list 'cases'")
+    if not data["cases"]:
+        raise ReportError(f"{path}: no cases to report")
+    cases = tuple(parse_case(c, f"{path}: cases[{i}]") for i, c in enumerate(data["cases"]))
+    header = {k: v for k, v in data.items() if k not in ("cases", "summary")}
+    return Results(str(path), header, cases)
+
+
+def suite_of(results: Results) -> str:
+    """Return the results' suite: header ``options.suite``, else the file stem."""
+    options = results.header.get("options")
+    suite = options.get("suite") if isinstance(options, dict) else None
+    return suite if isinstance(suite, str) and suite else Path(results.source).stem
+
+
+def configs_of(cases: Sequence[CaseResult]) -> tuple[str, ...]:
+    """Return the configs in first-seen order."""
+    return tuple(dict.fromkeys(c.config for c in cases))
+
+
+def _mean(values: Sequence[float]) -> float:
+    """Return the arithmetic mean of a non-empty sequence."""
+    return sum(values) / len(values)
+
+
+def mean_of(cases: Sequence[CaseResult], config: str, attr: str) -> float | None:
+    """Return the mean of ``attr`` over one config's cases, None when it has none."""
+    values = [getattr(c, attr) for c in cases if c.config == config]
+    values = [v for v in values if v is not None]
+    return _mean(values) if values else None
+
+
+def success_by_budget(cases: Sequence[CaseResult], config: str) -> list[float]:
+    """Return the fraction of a config's cases solved within k failed attempts, k = 0..max.
+
+    ``max`` is the largest failed-attempt count of any case (of any config), so every config's
+    curve has the same length.
+    """
+    top = max(c.failed_attempts for c in cases)
+    rows = [c for c in cases if c.config == config]
+    return [
+        sum(c.success and c.failed_attempts <= k for c in rows) / len(rows) for k in range(top + 1)
+    ]
+
+
+def _row(cells: Sequence[str]) -> str:
+    """Return a Markdown table row."""
+    return "| " + " | ".join(cells) + " |"
+
+
+def _table(head: Sequence[str], rows: Sequence[Sequence[str]], right_from: int = 1) -> str:
+    """Return a Markdown table, columns from ``right_from`` on right-aligned."""
+    align = ["---" if i < right_from else "---:" for i in range(len(head))]
+    return "\n".join([_row(head), _row(align), *(_row(r) for r in rows)])
+
+
+def _groups(cases: Sequence[CaseResult]) -> list[tuple[str, list[CaseResult]]]:
+    """Return the rows of the means tables: each domain/tool, each domain, then all."""
+    domains = sorted({c.domain or "-" for c in cases})
+    out: list[tuple[str, list[CaseResult]]] = []
+    for domain in domains:
+        in_domain = [c for c in cases if (c.domain or "-") == domain]
+        for tool in sorted({c.tool for c in in_domain}):
+            out.append((f"{domain} / {tool}", [c for c in in_domain if c.tool == tool]))
+        if len(domains) > 1:
+            out.append((f"**{domain}**", in_domain))
+    out.append(("**all**", list(cases)))
+    return out
+
+
+def means_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
+    """Return the Table 1 shape: mean failed attempts and nodes expanded per config and tool."""
+    head = ["domain / tool"]
+    for name in configs:
+        head += [f"{name} failed", f"{name} nodes"]
+    rows = []
+    for label, group in _groups(cases):
+        cells = [label]
+        for name in configs:
+            failed = mean_of(group, name, "failed_attempts")
+            nodes = mean_of(group, name, "nodes_expanded")
+            cells += ["-", "-"] if failed is None else [f"{failed:.2f}", f"{nodes:.0f}"]
+        rows.append(cells)
+    return _table(head, rows)
+
+
+def trust_table(
+    cases: Sequence[CaseResult], configs: Sequence[str], uses_trust: Callable[[str], bool]
+) -> str | None:
+    """Return Table 3: successes per tool with trusted sensors vs after escalation.
+
+    Returns None when some case lacks ``trusted_success``. Configs for which ``uses_trust`` is
+    false (no feature score, so no trust to drop) show ``-`` as trusted.
+    """
+    if any(c.trusted_success is None for c in cases):
+        return None
+    head = ["tool"]
+    for name in configs:
+        head += [f"{name} trusted", f"{name} escalated"]
+    rows = []
+    for tool in [*sorted({c.tool for c in cases}), "**all**"]:
+        cells = [tool]
+        for name in configs:
+            group = [c for c in cases if c.config == name and tool in (c.tool, "**all**")]
+            if not group:
+                cells += ["-", "-"]
+                continue
+            trusted = sum(bool(c.trusted_success) for c in group)
+            solved = sum(c.success for c in group)
+            n = len(group)
+            cells += [f"{trusted}/{n}" if uses_trust(name) else "-", f"{solved}/{n}"]
+        rows.append(cells)
+    return _table(head, rows)
+
+
+def budget_points(top: int) -> list[int]:
+    """Return the budgets the Markdown table lists: 0..10, then every 10, then ``top``."""
+    points = [k for k in range(min(top, 10) + 1)]
+    points += list(range(20, top, 10))
+    if top not in points:
+        points.append(top)
+    return points
+
+
+def budget_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
+    """Return the success rate within a budget of k failed attempts, one column per config."""
+    curves = {name: success_by_budget(cases, name) for name in configs}
+    top = len(next(iter(curves.values()))) - 1
+    rows = [[str(k)] + [f"{100 * curves[n][k]:.1f}%" for n in configs] for k in budget_points(top)]
+    return _table(["budget k", *configs], rows)
+
+
+def overall_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
+    """Return per config: successes, means, and the seconds fields that are present."""
+    extra = [
+        (attr, label)
+        for attr, label in (
+            ("search_seconds", "search s"),
+            ("wall_s", "wall s"),
+            ("sim_s", "sim s"),
+        )
+        if any(getattr(c, attr) is not None for c in cases)
+    ]
+    head = ["config", "success", "failed attempts", "nodes", *(label for _, label in extra)]
+    rows = []
+    for name in configs:
+        group = [c for c in cases if c.config == name]
+        cells = [name, f"{sum(c.success for c in group)}/{len(group)}"]
+        cells += [
+            f"{mean_of(group, name, 'failed_attempts'):.2f}",
+            f"{mean_of(group, name, 'nodes_expanded'):.0f}",
+        ]
+        for attr, _ in extra:
+            value = mean_of(group, name, attr)
+            cells.append("-" if value is None else f"{value:.3f}")
+        rows.append(cells)
+    return _table(head, rows)
+
+
+def adapt_counts(cases: Sequence[CaseResult]) -> tuple[int, int | None, int] | None:
+    """Return (right tool built, right first tool, cases); a case that built nothing is wrong.
+
+    The right first tool is None when no such case has ``first_tool`` (older files); the whole
+    result is None when no case has ``tool_built``.
+    """
+    if not any(c.tool_built is not None for c in cases):
+        return None
+    right = sum(c.tool_built == c.tool for c in cases)
+    first = None
+    if any(c.first_tool is not None for c in cases):
+        first = sum(c.first_tool == c.tool for c in cases)
+    return right, first, len(cases)
+
+
+def adaptability_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str | None:
+    """Return per config how often the tool built (and the first tool) was the right one.
+
+    Returns None without ``tool_built``, or when no case's task allows another tool than its
+    own (``task`` differs from ``tool`` only for adaptability tasks); the "right first tool"
+    column needs ``first_tool``.
+    """
+    if not any(c.task is not None and c.task != c.tool for c in cases):
+        return None
+    counts = {name: adapt_counts([c for c in cases if c.config == name]) for name in configs}
+    if not any(counts.values()):
+        return None
+    has_first = any(c.first_tool is not None for c in cases if c.tool_built is not None)
+    rows = []
+    for name, count in counts.items():
+        if count is not None:
+            right, first, n = count
+            firsts = [f"{first}/{n}" if first is not None else "-"] if has_first else []
+            rows.append([name, f"{right}/{n}", *firsts, f"{100 * right / n:.1f}%"])
+    head = ["config", "right tool", *(["right first tool"] if has_first else []), "accuracy"]
+    return _table(head, rows)
+
+
+PLOTS = {
+    "failed_attempts": "Mean failed attempts per config and tool",
+    "success_budget": "Success rate against the budget of failed attempts",
+    "nodes_expanded": "Nodes expanded per case (log scale)",
+}
+"""Plot name (file suffix) -> its caption in the report."""
+
+
+def plot_paths(out: Path, suite: str | None = None) -> dict[str, Path]:
+    """Return the PNG beside the report ``out`` for each plot.
+
+    The name is ``<stem>_<plot>.png``, or ``<stem>_<suite>_<plot>.png`` when ``suite`` is given
+    (characters other than letters, digits, ``.``, ``_`` and ``-`` become ``-``).
+    """
+    stem = out.stem if suite is None else f"{out.stem}_{re.sub(r'[^A-Za-z0-9._-]+', '-', suite)}"
+    return {name: out.with_name(f"{stem}_{name}.png") for name in PLOTS}
+
+
+def render_body(
+    results: Results,
+    plots: dict[str, Path],
+    uses_trust: Callable[[str], bool],
+    level: int = 2,
+    notes: Mapping[str, str] | None = None,
+) -> list[str]:
+    """Return one file's report lines below its title: source, tables, budget and plot links.
+
+    Args:
+        results: The results file.
+        plots: Its PNGs, from :func:`plot_paths`.
+        uses_trust: Whether a config has sensor trust to drop (else Table 3 shows ``-``).
+        level: The Markdown heading level of the sections.
+        notes: A line to add at the end of a section, by key: ``table1``, ``table2``, ``table3``,
+            ``adaptability``, ``budget``.
+
+    """
+    cases, configs = results.cases, configs_of(results.cases)
+    table1 = [c for c in configs if c not in TABLE2_CONFIGS]
+    table2 = [c for c in configs if c in TABLE2_CONFIGS]
+    if table2 and "fs+h" in configs:
+        table2.insert(0, "fs+h")
+    parts = [f"Source: `{results.source}`, {len(cases)} cases."]
+    for key in ("created", "command", "complete"):
+        if key in results.header:
+            parts.append(f"- {key}: `{results.header[key]}`")
+
+    def section(key: str, title: str, *body: str) -> None:
+        parts.extend(["", f"{'#' * level} {title}", "", *body])
+        if notes and key in notes:
+            parts.extend(["", notes[key]])
+
+    section("overall", "Overall", overall_table(cases, configs))
+    if table1:
+        table = means_table([c for c in cases if c.config in table1], table1)
+        section("table1", "Table 1: mean failed attempts and nodes expanded", table)
+    if table2:
+        table = means_table([c for c in cases if c.config in table2], table2)
+        section("table2", "Table 2: weighted A* and enforced hill climbing with FF", table)
+    trust = trust_table(cases, configs, uses_trust)
+    if trust is not None:
+        title = "Table 3: successes with trusted sensors vs escalated to shape only"
+        section("table3", title, trust)
+    adapt = adaptability_table(cases, configs)
+    if adapt is not None:
+        section("adaptability", "Adaptability: the right tool built", adapt)
+    fraction = "Fraction of cases solved within k failed attempts."
+    table = budget_table(cases, configs)
+    section("budget", "Success against the budget of failed attempts", fraction, "", table)
+    section("plots", "Plots")
+    for name, path in plots.items():
+        parts += [f"![{PLOTS[name]}]({path.name})", ""]
+    return parts
+
+
+def render_markdown(
+    results: Results, plots: dict[str, Path], uses_trust: Callable[[str], bool]
+) -> str:
+    """Return the whole report of one file: source, tables, success against budget and plots."""
+    return "\n".join(["# Benchmark results", "", *render_body(results, plots, uses_trust)])
+
+
+HEADLINE_KEY = "Per config: successes/cases, mean failed attempts."
+"""The line above the headlines that says what their numbers are."""
+
+
+def headline(title: str, results: Results) -> str:
+    """Return one file's headline line, led by ``title``: per config successes/cases, mean failed.
+
+    For the adapt-sim suite each config adds the right tool built and the right first tool.
+    """
+    cells = []
+    for name in configs_of(results.cases):
+        group = [c for c in results.cases if c.config == name]
+        failed = mean_of(group, name, "failed_attempts")
+        cell = f"{name} {sum(c.success for c in group)}/{len(group)}, {failed:.2f} failed"
+        counts = adapt_counts(group) if suite_of(results) == ADAPT_SUITE else None
+        if counts is not None:
+            right, first, n = counts
+            cell += f", right tool built {right}/{n}"
+            cell += "" if first is None else f", right first tool {first}/{n}"
+        cells.append(cell)
+    return f"- **{title}** ({len(results.cases)} cases): " + "; ".join(cells)
+
+
+def render_report(
+    sections: Sequence[tuple[str, Results, dict[str, Path]]], uses_trust: Callable[[str], bool]
+) -> str:
+    """Return the report of several files: a headline, then a section per file.
+
+    Args:
+        sections: Per file its section title, results and PNGs (from :func:`plot_paths`).
+        uses_trust: As for :func:`render_body`.
+
+    """
+    parts = ["# Benchmark results", "", "## Headline", "", HEADLINE_KEY, ""]
+    parts += [headline(title, results) for title, results, _ in sections]
+    for title, results, plots in sections:
+        notes = PAPER_NOTES.get(suite_of(results))
+        body = render_body(results, plots, uses_trust, level=3, notes=notes)
+        parts += ["", f"## {title}", "", *body[:-1]]
+    return "\n".join(parts) + "\n"

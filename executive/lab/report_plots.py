@@ -1,0 +1,73 @@
+"""The report's PNG plots (``toolsmith report``): drawn with matplotlib, Agg backend.
+
+matplotlib is imported only inside :func:`write_plots`, so ``toolsmith report --help`` and the
+Markdown rendering of :mod:`executive.lab.report` never load it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from toolsmith.executive.lab.report import PLOTS, CaseResult, configs_of, mean_of, success_by_budget
+
+
+def write_plots(cases: Sequence[CaseResult], plots: dict[str, Path]) -> None:
+    """Write the three PNG plots (matplotlib, Agg backend).
+
+    Args:
+        cases: The cases to plot.
+        plots: The PNG path of each plot, from :func:`executive.lab.report.plot_paths`.
+
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    configs = configs_of(cases)
+    tools = sorted({c.tool for c in cases})
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    width = 0.8 / len(configs)
+    for i, name in enumerate(configs):
+        means = [mean_of([c for c in cases if c.tool == t], name, "failed_attempts") for t in tools]
+        xs = [j + (i - (len(configs) - 1) / 2) * width for j in range(len(tools))]
+        ax.bar(xs, [m or 0.0 for m in means], width, label=name)
+    ax.set_xticks(range(len(tools)), tools)
+    ax.set(ylabel="mean failed attempts", title=PLOTS["failed_attempts"])
+    ax.legend()
+    _save(fig, plots["failed_attempts"])
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    # Configs with equal curves (the same ranking) would hide each other: vary the dashes.
+    for i, name in enumerate(configs):
+        curve = success_by_budget(cases, name)
+        ax.step(
+            range(len(curve)),
+            [100 * v for v in curve],
+            where="post",
+            label=name,
+            linestyle=("-", "--", ":", "-.")[i % 4],
+            linewidth=2.5 - 0.4 * (i % 4),
+        )
+    ax.set(xlabel="budget k (failed attempts)", ylabel="solved (%)", title=PLOTS["success_budget"])
+    ax.set_ylim(0, 105)
+    ax.legend()
+    _save(fig, plots["success_budget"])
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    # A log axis cannot show 0: a case with no expansions is drawn at 1.
+    data = [[max(c.nodes_expanded, 1) for c in cases if c.config == n] for n in configs]
+    ax.boxplot(data)
+    ax.set_xticks(range(1, len(configs) + 1), configs)
+    ax.set_yscale("log")
+    ax.set(ylabel="nodes expanded", title=PLOTS["nodes_expanded"])
+    _save(fig, plots["nodes_expanded"])
+
+
+def _save(fig: Any, path: Path) -> None:
+    """Save a figure and free it."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

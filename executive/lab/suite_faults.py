@@ -1,0 +1,394 @@
+"""Failure-injection suites: copies of a built suite whose sensors lie about the designated pair.
+
+For every accepted scene of a ``toolsmith suite build`` folder, :func:`build_fault_suite`
+writes a copy whose scenario ``faults`` make the designated pair rejected while the sensors are
+trusted, so that only a planner that escalates to trust = false (shape-only scores) finds it,
+as in the paper's Table 3. A pair that attaches magnetically gets its handle's magnets
+undeclared; any other gets a lying spectrum on its action part, of a material the tool cannot
+use (for a screwdriver handle preferably one it cannot pierce either).
+
+Each candidate fault is checked without the physics of the join and the use: the executive's
+data branch (perceive, scan, score; :func:`executive.trees.run_tree.create_gather_tree`) runs
+on the faulted scene, and :func:`planner.feature_score.score_candidate` scores the designated
+pair from the live scores, as the planner does. The fault is kept when the trusted score is
+``-inf`` and the trust = false score is finite; otherwise the next candidate is tried. The
+physics ground truth is the source scene's: the verification file is the source's, plus a
+``faults`` record.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.bench_sim import read_manifest
+from toolsmith.executive.lab.json_files import write_json_atomic
+from toolsmith.executive.lab.progress import SceneEvent
+from toolsmith.planner.feature_score import TOOLS
+from toolsmith.worlds.scenario import Construction, Scenario, SensorFaults, load_scenario
+
+if TYPE_CHECKING:
+    from toolsmith.executive.live_scores import LiveScoreSource, ScoringComponents
+    from toolsmith.worlds.catalogue import Catalogue
+
+FAULTS_SUITE = "faults-sim"
+"""The name of every failure-injection suite (its scenes are named ``faults-sim-<tool>-NN``)."""
+
+
+@dataclass(frozen=True)
+class FaultCheck:
+    """What the sensors say about the designated pair of a faulted scene.
+
+    Attributes:
+        faults: The injected faults.
+        trusted: The pair's trusted score (``-inf``: rejected), or None when perception failed.
+        untrusted: The pair's trust = false score (lambda1 * shape), or None likewise.
+        note: Why the check failed, for people ("" when it ran).
+    """
+
+    faults: SensorFaults
+    trusted: float | None
+    untrusted: float | None
+    note: str = ""
+
+    @property
+    def rejected(self) -> bool:
+        """Whether the trusted score rejects the pair and the trust = false score keeps it."""
+        return (
+            self.trusted is not None
+            and self.untrusted is not None
+            and self.trusted == -math.inf
+            and math.isfinite(self.untrusted)
+        )
+
+    def to_json(self) -> dict[str, Any]:
+        """Return the record of one tried candidate (``-inf`` written as null, rejected true)."""
+        return {
+            "faults": self.faults.to_json(),
+            "trusted_phi": _finite_or_none(self.trusted),
+            "trusted_rejected": self.trusted == -math.inf,
+            "untrusted_phi": _finite_or_none(self.untrusted),
+            "rejected_when_trusted_only": self.rejected,
+            "note": self.note,
+        }
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    """Return ``value`` rounded when finite, else None."""
+    return round(value, 6) if value is not None and math.isfinite(value) else None
+
+
+def lie_materials(tools: Sequence[str], piercing_handle: bool) -> list[str]:
+    """Return the materials to lie with about an action part for ``tools``, best first.
+
+    Only materials none of the tools can use (not in ``SUITABLE_MATERIALS[tool]``), those the
+    material classifier knows first; for a screwdriver handle the ones it cannot pierce first.
+    """
+    from toolsmith.perception.io.score_tables import SUITABLE_MATERIALS
+    from toolsmith.perception.material.data import MATERIAL_CLASSES
+    from toolsmith.worlds.materials import MATERIALS
+
+    known = [m for m in MATERIAL_CLASSES if m in MATERIALS]
+    ordered = known + [m for m in MATERIALS if m not in known]
+    unusable = [m for m in ordered if not any(m in SUITABLE_MATERIALS[t] for t in tools)]
+    if piercing_handle:
+        unusable.sort(key=lambda m: MATERIALS[m].pierceable)
+    return unusable
+
+
+def fault_candidates(
+    truth: Construction, tools: Sequence[str], catalogue: Catalogue
+) -> list[SensorFaults]:
+    """Return the faults to try on a scene, best first, to make ``truth`` trusted-rejected.
+
+    A magnetic pair first gets its handle's magnets undeclared; then (and for any other pair)
+    the action part's spectrum lies, one material of :func:`lie_materials` at a time.
+    """
+    from toolsmith.manipulation.skills.attachments import join_kind
+
+    handle = catalogue.spec(truth.handle)
+    candidates = []
+    if join_kind(handle) == "magnetic":
+        candidates.append(SensorFaults(undeclared_magnets=(truth.handle,)))
+    for material in lie_materials(tools, handle.piercing_tool):
+        candidates.append(SensorFaults(spectra={truth.action_part: material}))
+    return candidates
+
+
+def perceived_scores(scenario: Scenario, components: ScoringComponents) -> LiveScoreSource | str:
+    """Run the executive's data branch (perceive, scan, score) on ``scenario``.
+
+    Returns:
+        The live score source, or why the branch failed.
+    """
+    import py_trees
+
+    from toolsmith.executive import blackboard_keys as keys
+    from toolsmith.executive.behaviours.base import ExecutiveSettings, RunClock
+    from toolsmith.executive.behaviours.robot import build_services
+    from toolsmith.executive.operator import AutoApprove
+    from toolsmith.executive.trace import NullTrace
+    from toolsmith.executive.trees.run_tree import create_gather_tree
+    from toolsmith.worlds.world import World
+
+    status = py_trees.common.Status
+    with World.create(scenario) as world:
+        services = build_services(world, components, ExecutiveSettings(), AutoApprove(),
+                                  NullTrace(), None, RunClock())  # fmt: skip
+        keys.reset_blackboard(services.grounded.task.initial_state)
+        tree = create_gather_tree()
+        for node in tree.iterate():
+            node.setup(services=services)
+        while tree.status not in (status.SUCCESS, status.FAILURE):
+            tree.tick_once()
+        if tree.status == status.FAILURE:
+            failed = [n for n in tree.iterate() if n.status == status.FAILURE and not n.children]
+            return f"{failed[0].name}: {failed[0].feedback_message}" if failed else "gather failed"
+        reader = py_trees.blackboard.Client(name="suite faults")
+        reader.register_key(key=keys.SCORES, access=keys.READ)
+        source: LiveScoreSource = reader.get(keys.SCORES)
+        return source
+
+
+def check_faults(
+    scenario: Scenario, truth: Construction, tools: Sequence[str], components: ScoringComponents
+) -> FaultCheck:
+    """Perceive and score a faulted scene and score its designated pair as the planner does.
+
+    Args:
+        scenario: The scene with its faults.
+        truth: The designated pair.
+        tools: The tool-use actions the pair may be built for (the best score counts).
+        components: The perception components.
+
+    Returns:
+        The pair's trusted and trust = false scores.
+    """
+    from toolsmith.planner.feature_score import FeatureWeights, score_candidate
+
+    source = perceived_scores(scenario, components)
+    if isinstance(source, str):
+        return FaultCheck(scenario.faults, None, None, f"perception failed: {source}")
+    part, handle = source.features(truth.action_part), source.features(truth.handle)
+    scored = [score_candidate(t, part, handle, FeatureWeights()) for t in tools]
+    return FaultCheck(
+        scenario.faults, max(c.score for c in scored), max(c.shape_score for c in scored)
+    )
+
+
+FaultEvent = SceneEvent
+"""Progress of a fault-suite build; kinds: ``tried`` (a candidate was checked), ``scene`` (a
+scene written and accepted), ``failed`` (no candidate rejects its pair)."""
+
+
+FaultCallback = Callable[[FaultEvent], None]
+
+
+@dataclass(frozen=True)
+class SourceScene:
+    """An accepted scene of the source suite, as its manifest entry and files give it.
+
+    Attributes:
+        entry: Its manifest entry.
+        scenario_file: Its scenario JSON.
+        verification_file: Its verification JSON.
+    """
+
+    entry: dict[str, Any]
+    scenario_file: Path
+    verification_file: Path
+
+
+def read_source(folder: Path) -> tuple[dict[str, Any], list[SourceScene]]:
+    """Read a built suite's manifest and return it with its accepted scenes.
+
+    Raises:
+        ExecutiveError: No folder or manifest, a malformed manifest or entry, a missing file
+            (messages start with ``--from``).
+    """
+    keys = ("scenario", "tool", "file", "verification")
+    manifest, accepted = read_manifest(folder, "--from", keys)
+    scenes = []
+    for where, entry in accepted:
+        truth = entry.get("truth")
+        if not isinstance(truth, dict) or not all(
+            isinstance(truth.get(k), str) for k in ("action_part", "handle")
+        ):
+            raise ExecutiveError(f"{where}: truth: expected action_part and handle, got {truth!r}")
+        files = (folder / entry["file"], folder / entry["verification"])
+        for file in files:
+            if not file.is_file():
+                raise ExecutiveError(f"{where}: {file} is missing")
+        scenes.append(SourceScene(entry, *files))
+    return manifest, scenes
+
+
+def fault_scene_name(source_suite: str, name: str) -> str:
+    """Return the fault scene's name: ``paper-sim-hit-03`` -> ``faults-sim-hit-03``."""
+    prefix = f"{source_suite}-"
+    return FAULTS_SUITE + "-" + (name[len(prefix) :] if name.startswith(prefix) else name)
+
+
+def build_fault_suite(
+    source: Path,
+    out: Path,
+    components: ScoringComponents,
+    on_event: FaultCallback | None = None,
+) -> dict[str, Any]:
+    """Write the failure-injection copy of the suite in ``source`` into ``out``.
+
+    Args:
+        source: A ``toolsmith suite build`` folder.
+        out: The folder the scene, verification and manifest files go to.
+        components: The perception components the checks score with.
+        on_event: Progress callback.
+
+    Returns:
+        The manifest (also written to ``out/manifest.json``), shaped as ``suite build``'s.
+
+    Raises:
+        ExecutiveError: A bad source folder (see :func:`read_source`) or ``out`` is a file.
+    """
+    from toolsmith.worlds.catalogue import load_catalogue
+
+    if out.exists() and not out.is_dir():
+        raise ExecutiveError(f"--out: {out} is a file, expected a folder")
+    if out.resolve() == source.resolve():
+        raise ExecutiveError(f"--out: {out} is the --from folder; write the copy elsewhere")
+    manifest, scenes = read_source(source)
+    emit = on_event or (lambda event: None)
+    source_suite = str(manifest.get("suite", source.name))
+    out.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    catalogue = load_catalogue()
+    entries = [_fault_scene(s, source_suite, out, components, catalogue, emit) for s in scenes]
+    kept: dict[str, Any] = {
+        k: manifest[k] for k in ("seed", "tools", "per_tool", "objects") if k in manifest
+    }
+    document: dict[str, Any] = {
+        "suite": FAULTS_SUITE,
+        "source": str(source),
+        "source_suite": source_suite,
+        **kept,
+        "scenes": entries,
+        "accepted": sum(1 for e in entries if e["accepted"]),
+        "seconds": round(time.perf_counter() - started, 3),
+    }
+    write_json_atomic(out / "manifest.json", document)
+    return document
+
+
+def _fault_scene(
+    scene: SourceScene,
+    source_suite: str,
+    out: Path,
+    components: ScoringComponents,
+    catalogue: Catalogue,
+    emit: FaultCallback,
+) -> dict[str, Any]:
+    """Find the faults of one scene, write its scenario and verification; return its entry."""
+    started = time.perf_counter()
+    name = fault_scene_name(source_suite, scene.entry["scenario"])
+    truth = Construction(scene.entry["truth"]["action_part"], scene.entry["truth"]["handle"])
+    tool = scene.entry["truth"].get("tool") or scene.entry["tool"]
+    tools = (tool,) if tool in TOOLS else load_scenario(scene.scenario_file).task.uses
+    scene_file, check_file = out / f"{name}.json", out / f"{name}.verification.json"
+    candidates = fault_candidates(truth, tools, catalogue)
+    tried = _try_faults(scene, name, scene_file, candidates, truth, tools, components, emit)
+    accepted = bool(tried) and tried[-1].rejected
+    if accepted:
+        reason = f"{_injected(tried[-1].faults)} rejects the pair while trusted"
+    else:
+        reason = f"no fault rejects {truth.action_part} on {truth.handle} ({len(tried)} tried)"
+    verification = json.loads(scene.verification_file.read_text(encoding="utf-8"))
+    record = _faults_record(scene, tried, accepted, reason)
+    verification["faults"] = {**record, "seconds": round(time.perf_counter() - started, 3)}
+    write_json_atomic(check_file, verification)
+    emit(FaultEvent("scene" if accepted else "failed", name, reason))
+    return {
+        "scenario": name,
+        "tool": scene.entry["tool"],
+        "file": scene_file.name,
+        "verification": check_file.name,
+        "accepted": accepted,
+        "reason": reason,
+        "source_scenario": scene.entry["scenario"],
+        "faults": record["injected"],
+        "truth": scene.entry["truth"],
+        "pairs_tried": len(verification.get("pairs", [])),
+        "candidates_tried": len(tried),
+        "seconds": verification["faults"]["seconds"],
+    }
+
+
+def _try_faults(
+    scene: SourceScene,
+    name: str,
+    scene_file: Path,
+    candidates: Sequence[SensorFaults],
+    truth: Construction,
+    tools: Sequence[str],
+    components: ScoringComponents,
+    emit: FaultCallback,
+) -> list[FaultCheck]:
+    """Write the scene with each candidate in turn and check it; stop at the first that rejects.
+
+    Returns:
+        The checks of the candidates tried, in order; the file holds the last one's faults.
+    """
+    # The scene is the source's JSON, renamed, with the faults: physics sees the same world.
+    document = {**json.loads(scene.scenario_file.read_text(encoding="utf-8")), "name": name}
+    write_json_atomic(scene_file, document)
+    tried: list[FaultCheck] = []
+    for faults in candidates:
+        write_json_atomic(scene_file, {**document, "faults": faults.to_json()})
+        tried.append(check_faults(load_scenario(scene_file), truth, tools, components))
+        emit(FaultEvent("tried", name, _describe(tried[-1])))
+        if tried[-1].rejected:
+            break
+    return tried
+
+
+def _faults_record(
+    scene: SourceScene, tried: Sequence[FaultCheck], accepted: bool, reason: str
+) -> dict[str, Any]:
+    """Return the ``faults`` record of a verification file (without its seconds)."""
+    last = tried[-1] if tried else None
+    return {
+        "source_scene": scene.entry["scenario"],
+        "source_file": str(scene.scenario_file),
+        "accepted": accepted,
+        "reason": reason,
+        "injected": last.faults.to_json() if last else SensorFaults().to_json(),
+        "trusted_phi": _finite_or_none(last.trusted) if last else None,
+        "untrusted_phi": _finite_or_none(last.untrusted) if last else None,
+        "tried": [c.to_json() for c in tried],
+    }
+
+
+def _injected(faults: SensorFaults) -> str:
+    """Return the faults for people, e.g. ``coin reads as foam``."""
+    lies = [f"{name} reads as {material}" for name, material in faults.spectra.items()]
+    lies += [f"{name}'s magnets undeclared" for name in faults.undeclared_magnets]
+    return ", ".join(lies) or "no fault"
+
+
+def _describe(check: FaultCheck) -> str:
+    """Return one tried candidate for people."""
+    if check.note:
+        return f"{_injected(check.faults)}: {check.note}"
+
+    def phi(value: float | None) -> str:
+        return "-inf" if value == -math.inf else f"{value:.3f}" if value is not None else "?"
+
+    verdict = "rejected while trusted" if check.rejected else "not rejected"
+    return (
+        f"{_injected(check.faults)}: trusted {phi(check.trusted)}, "
+        f"trust=false {phi(check.untrusted)}: {verdict}"
+    )

@@ -1,0 +1,213 @@
+"""Re-verify a built suite by physics: does each scene's stored ground truth still hold?
+
+A suite's ground truth (which pairs attach and work) was decided by the skills and physics of
+the code that built it. After a change to either, :func:`reverify_suite` runs every accepted
+scene's verification again (:func:`~toolsmith.executive.lab.suite_build.verify_scene`, the
+same pairs in the same order) and compares each pair's outcome with the stored one. A scene is
+*kept* when it is still accepted and *rejected* when its designated pair fails now or a rival
+works. With ``update``, a kept scene's verification file is rewritten with the new outcomes, and a
+rejected scene's scenario and verification files are moved aside to ``<name>.stale.json`` and
+``<name>.verification.stale.json``, its manifest entry is marked not accepted (``stale``) and
+a ``<name>.rejected.json`` records its draws up to the stored one as rejected, so that
+``toolsmith bench sim`` leaves it out and ``toolsmith suite build`` draws it again from the next
+attempt.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.bench_sim import read_manifest
+from toolsmith.executive.lab.json_files import write_json_atomic
+from toolsmith.executive.lab.progress import SceneEvent
+from toolsmith.executive.lab.suite_build import (
+    PairOutcome,
+    pair_pool,
+    rival_distractors,
+    stale_files,
+    verify_scene,
+)
+from toolsmith.worlds.scenario import load_scenario
+from toolsmith.worlds.suites import EXCLUDE_RIVALS
+
+VerifyEvent = SceneEvent
+"""Progress of a re-verification; kinds: ``pair`` (a pair verified), ``scene`` (a scene kept),
+``failed`` (a scene no longer accepted)."""
+
+VerifyCallback = Callable[[VerifyEvent], None]
+
+
+def stored_outcomes(
+    document: dict[str, Any], where: str, default_tool: str
+) -> dict[tuple[str, str, str], str]:
+    """Return (action part, handle, tool) -> outcome of a verification file's pairs.
+
+    Files written before adaptability scenes name no tool: their pairs are ``default_tool``'s.
+
+    Raises:
+        ExecutiveError: A pair lacks a field (``where`` starts the message).
+    """
+    pairs = document.get("pairs")
+    if not isinstance(pairs, list):
+        raise ExecutiveError(f"{where}: pairs: expected a list")
+    designated = document.get("designated") or {}
+    out = {}
+    for i, pair in enumerate(pairs):
+        try:
+            tool = pair.get("tool") or designated.get("tool") or default_tool
+            out[(pair["action_part"], pair["handle"], tool)] = pair["outcome"]
+        except (KeyError, TypeError, AttributeError):
+            raise ExecutiveError(
+                f"{where}: pairs[{i}]: expected action_part, handle and outcome"
+            ) from None
+    return out
+
+
+def reverify_suite(
+    folder: Path,
+    jobs: int = 1,
+    update: bool = False,
+    on_event: VerifyCallback | None = None,
+    only: frozenset[str] | None = None,
+) -> dict[str, Any]:
+    """Verify every accepted scene of the suite in ``folder`` again and compare.
+
+    Args:
+        folder: A ``toolsmith suite build`` (or ``suite faults``) folder.
+        jobs: Worker processes for the pairs.
+        update: Rewrite kept scenes' verifications; move rejected scenes aside.
+        on_event: Progress callback.
+        only: Only these scenes (names); default every accepted scene.
+
+    Returns:
+        The report: per scene whether it is kept and which pairs changed outcome (before and
+        now), with the totals and the wall-clock seconds.
+
+    Raises:
+        ExecutiveError: No manifest, a malformed entry or verification file, or a scene of
+            ``only`` that is not an accepted scene of the suite.
+    """
+    emit = on_event or (lambda event: None)
+    manifest, entries = read_manifest(folder, "SUITE", keys=("scenario", "file", "verification"))
+    if only is not None:
+        unknown = sorted(only - {entry["scenario"] for _, entry in entries})
+        if unknown:
+            raise ExecutiveError(f"--scenes: not accepted scenes of {folder}: {', '.join(unknown)}")
+        entries = [(where, entry) for where, entry in entries if entry["scenario"] in only]
+    started = time.perf_counter()
+    scenes = []
+    with pair_pool(jobs) as pool:
+        for where, entry in entries:
+            scenes.append(_reverify_scene(folder, where, entry, pool, update, emit))
+            if update and not scenes[-1]["kept"]:
+                _mark_stale(folder, manifest, entry["scenario"])
+    return {
+        "suite": str(folder),
+        "scenes": scenes,
+        "kept": sum(1 for s in scenes if s["kept"]),
+        "rejected": [s["scenario"] for s in scenes if not s["kept"]],
+        "changed_pairs": sum(len(s["changed"]) for s in scenes),
+        "updated": update,
+        "seconds": round(time.perf_counter() - started, 3),
+    }
+
+
+def _reverify_scene(
+    folder: Path,
+    where: str,
+    entry: dict[str, Any],
+    pool: Any,
+    update: bool,
+    emit: VerifyCallback,
+) -> dict[str, Any]:
+    """Verify one scene again; return its report entry (and update its files when asked)."""
+    name = entry["scenario"]
+    scene_file, check_file = folder / entry["file"], folder / entry["verification"]
+    for path in (scene_file, check_file):
+        if not path.is_file():
+            raise ExecutiveError(f"{where}: {path}: no such file")
+    try:
+        stored = json.loads(check_file.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ExecutiveError(f"{check_file}: not JSON: {exc}") from None
+    scenario = load_scenario(scene_file)
+    before = stored_outcomes(stored, str(check_file), scenario.task.tool)
+
+    def on_pair(outcome: PairOutcome) -> None:
+        emit(VerifyEvent("pair", name, f"{outcome.action_part} on {outcome.handle}: "
+                                       f"{outcome.outcome}"))  # fmt: skip
+
+    verification = verify_scene(scenario, scene_file, pool, on_pair)
+    changed = []
+    for outcome in verification.pairs:
+        key = (outcome.action_part, outcome.handle, outcome.tool)
+        was = before.get(key)
+        if was != outcome.outcome:
+            changed.append({"action_part": key[0], "handle": key[1], "tool": key[2],
+                            "before": was, "now": outcome.outcome,
+                            "reason": outcome.use_reason or outcome.join_reason})  # fmt: skip
+    if update:
+        _update_files(scene_file, check_file, stored, verification.to_json(), verification.accepted,
+                      stale_files(folder, name))  # fmt: skip
+        if not verification.accepted:
+            tool = str(entry.get("task") or entry.get("tool") or scenario.task.tool)
+            record = rejected_record(name, stored, verification.reason,
+                                     rival_distractors(verification) if tool in EXCLUDE_RIVALS
+                                     else set())  # fmt: skip
+            write_json_atomic(folder / f"{name}.rejected.json", record)
+    kind = "scene" if verification.accepted else "failed"
+    detail = verification.reason + (f"; {len(changed)} pairs changed" if changed else "")
+    emit(VerifyEvent(kind, name, detail))
+    return {"scenario": name, "kept": verification.accepted, "reason": verification.reason,
+            "pairs_tried": len(verification.pairs), "changed": changed,
+            "seconds": round(verification.seconds, 3)}  # fmt: skip
+
+
+def rejected_record(
+    name: str, stored: dict[str, Any], reason: str, rivals: set[str]
+) -> dict[str, Any]:
+    """Return the ``.rejected.json`` of a scene no longer accepted, for the build to go on.
+
+    The draws before the stored one were rejected by the build that accepted it, and the stored
+    one is rejected now: a later ``suite build`` draws from the next attempt on, leaving out the
+    distractors the stored draw left out and those of the rivals found now (as it does after
+    any rejected draw of a rake, squeegee or clean scene).
+    """
+    attempt = int(stored.get("attempt", 0))
+    rejections = [f"attempt {i}: rejected by the build that accepted attempt {attempt}"
+                  for i in range(attempt)]  # fmt: skip
+    rejections.append(f"attempt {attempt}: no longer accepted by suite verify: {reason}")
+    excluded = set(stored.get("excluded_distractors", [])) | rivals
+    return {"scenario": name, "rejections": rejections, "excluded": sorted(excluded)}
+
+
+def _update_files(
+    scene_file: Path,
+    check_file: Path,
+    stored: dict[str, Any],
+    document: dict[str, Any],
+    accepted: bool,
+    stale: tuple[Path, Path],
+) -> None:
+    """Rewrite a kept scene's verification (keeping its build fields), or move both aside."""
+    if accepted:
+        build = ("attempt", "scene_seconds", "excluded_distractors")
+        kept: dict[str, Any] = {k: stored[k] for k in build if k in stored}
+        write_json_atomic(check_file, {**document, **kept})
+        return
+    scene_file.replace(stale[0])
+    check_file.replace(stale[1])
+
+
+def _mark_stale(folder: Path, manifest: dict[str, Any], name: str) -> None:
+    """Mark scene ``name`` not accepted (stale) in the manifest and write it."""
+    for entry in manifest["scenes"]:
+        if isinstance(entry, dict) and entry.get("scenario") == name:
+            entry["accepted"], entry["stale"] = False, True
+    manifest["accepted"] = sum(1 for e in manifest["scenes"] if e.get("accepted"))
+    write_json_atomic(folder / "manifest.json", manifest)

@@ -1,0 +1,1 @@
+"""File formats of perception: PLY clouds, PCL's ESF CSV and the authors' score tables."""

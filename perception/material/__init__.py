@@ -1,0 +1,1 @@
+"""Material: spectra, the material and pierceability classifier, its training and evaluation."""

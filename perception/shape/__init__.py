@@ -1,0 +1,1 @@
+"""Shape: synthetic training data, descriptors and the learned shape-fitness models."""

@@ -1,0 +1,1 @@
+"""PDDL: the immutable model, parsing with the ``pddl`` library, and semantic validation."""

@@ -1,0 +1,162 @@
+"""``toolsmith run`` and ``toolsmith tree`` from the command line: exit codes, trace, summary."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from toolsmith.executive.cli.main import main
+from toolsmith.executive.trace import read_trace, without_wall_clock
+from toolsmith.worlds.scenario import builtin_scenarios
+
+
+def _small_scenario_file(folder: Path, keep: list[str], name: str) -> Path:
+    data = json.loads(builtin_scenarios()["woodworking-hit-nail"].read_text())
+    data["name"] = name
+    data["objects"] = [o for o in data["objects"] if o["name"] in keep]
+    data.pop("truth", None)
+    path = folder / f"{name}.json"
+    path.write_text(json.dumps(data))
+    return path
+
+
+def test_a_run_that_succeeds_exits_0_with_a_summary_and_a_complete_trace(
+    fast_models: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    trace = tmp_path / "hit.jsonl"
+    code = main(
+        ["run", "woodworking-hit-nail", "--models", str(fast_models), "--trace", str(trace)]
+    )
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "success: the hit task is done" in out and "nodes expanded" in out
+    assert f"trace: {trace}" in out
+    events = read_trace(trace)
+    assert events[0]["event"] == "start" and events[-1]["event"] == "summary"
+    assert events[-1]["complete"] is True and events[-1]["success"] is True
+    summary = json.loads(trace.with_suffix(".summary.json").read_text())
+    assert summary["outcome"] == "success"
+
+
+def test_a_run_that_cannot_be_done_exits_1_and_the_trace_goes_to_the_default_place(
+    fast_models: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    scenario = _small_scenario_file(
+        tmp_path, ["yellow_foam", "screwdriver_small", "purple_block"], "hit-nothing-works"
+    )
+    monkeypatch.chdir(tmp_path)
+    code = main(["run", str(scenario), "--models", str(fast_models), "--budget", "2"])
+    out = capsys.readouterr().out
+    assert code == 1
+    assert "task not done" in out and "(budget)" in out and "2 failed" in out
+    default = tmp_path / "traces" / "hit-nothing-works-3.jsonl"
+    assert read_trace(default)[-1]["failed_attempts"] == 2
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["run", "no-such-scenario"], "unknown scenario 'no-such-scenario'"),
+        (["run", "--seed", "-1"], "--seed: expected an integer >= 0"),
+        (["run", "--models", "/nonexistent/models"], "toolsmith train --out /nonexistent/models"),
+        (["run", "--operator", "/nonexistent/script.txt"], "cannot read the operator script"),
+        (["tree", "--out", "/nonexistent/dir/tree.txt"], "--out: /nonexistent/dir: no such folder"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(
+    argv: list[str], message: str, fast_models: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    if argv[0] == "run" and "--models" not in argv:
+        argv = [*argv, "--models", str(fast_models)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("budget", ["0", "x"])
+def test_a_bad_budget_is_a_usage_error(budget: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["run", "--budget", budget])
+    assert exit_info.value.code == 2
+    assert "expected a whole number >= 1" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("flag", ["--timeout", "--action-timeout"])
+@pytest.mark.parametrize("value", ["0", "-1", "soon"])
+def test_a_bad_timeout_is_a_usage_error(
+    flag: str, value: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["run", flag, value])
+    assert exit_info.value.code == 2
+    assert "expected seconds > 0" in capsys.readouterr().err
+
+
+def test_the_run_timeout_stops_the_run_with_exit_1(
+    fast_models: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    trace = tmp_path / "t.jsonl"
+    argv = ["run", "--models", str(fast_models), "--timeout", "1", "--trace", str(trace)]
+    assert main(argv) == 1
+    assert "longer than 1 s (timeout)" in capsys.readouterr().out
+    summary = json.loads(trace.with_suffix(".summary.json").read_text())
+    assert summary["success"] is False and summary["complete"] is True
+
+
+def test_tree_draws_ascii_and_dot_with_an_example_plan(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["tree"]) == 0
+    ascii_art = capsys.readouterr().out
+    assert "Run until done" in ascii_art and "No plan yet" in ascii_art
+    assert main(["tree", "cooking-flip-eggs", "--dot", "--out", str(tmp_path / "t.dot")]) == 0
+    dot = (tmp_path / "t.dot").read_text()
+    assert dot.startswith("digraph") and "join-flip metal_square tongs" in dot
+    assert '"Plan 1"' in dot or "Plan 1" in dot
+
+
+def test_two_processes_with_different_hash_seeds_write_the_same_trace(
+    fast_models: Path, tmp_path: Path
+) -> None:
+    # Sets of strings iterate in a per-process order: nothing the run decides may depend on it.
+    traces = []
+    for hash_seed in ("1", "2"):
+        trace = tmp_path / f"run-{hash_seed}.jsonl"
+        argv = ["run", "woodworking-hit-nail", "--models", str(fast_models), "--trace", str(trace)]
+        done = subprocess.run(
+            [sys.executable, "-m", "toolsmith", *argv],
+            env={**os.environ, "PYTHONHASHSEED": hash_seed},
+            cwd=Path(__file__).resolve().parents[3],
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=False,
+        )
+        assert done.returncode == 0, done.stderr[-2000:]
+        traces.append(without_wall_clock(read_trace(trace)))
+    assert traces[0] == traces[1]
+
+
+def test_the_attempts_table_names_each_attempts_tool() -> None:
+    from rich.console import Console
+
+    from toolsmith.executive.behaviours.records import AttemptRecord
+    from toolsmith.executive.cli.run import attempts_table
+
+    attempts = (
+        AttemptRecord(1, "hit", "coin", "pliers", True, 1.0, "use_failed", "nail 1 mm"),
+        AttemptRecord(2, "screw", "coin", "pliers", True, 0.9, "success", "turned 110 deg"),
+    )
+    console = Console(width=200, record=True)
+    console.print(attempts_table(attempts))
+    rows = [line for line in console.export_text().splitlines() if "coin" in line]
+    cells = [[c.strip() for c in row.split("│")[1:3]] for row in rows]
+    assert cells == [["1", "hit"], ["2", "screw"]]

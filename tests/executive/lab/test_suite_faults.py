@@ -1,0 +1,245 @@
+"""Tests of sensor faults in the executive and of ``toolsmith suite faults``."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from toolsmith.executive.cli.main import main
+from toolsmith.executive.lab.bench_sim import list_scenes
+from toolsmith.executive.lab.suite_faults import (
+    FAULTS_SUITE,
+    check_faults,
+    fault_candidates,
+    fault_scene_name,
+    lie_materials,
+)
+from toolsmith.executive.live_scores import load_components
+from toolsmith.worlds.catalogue import load_catalogue
+from toolsmith.worlds.materials import MATERIALS
+from toolsmith.worlds.scenario import Construction, SensorFaults, builtin_scenarios, load_scenario
+from toolsmith.worlds.spectrometer import LyingSpectrometer
+
+_SCENES = {
+    # name: (built-in scenario, objects kept); hit: a magnetic pair, squeegee: a screwdriver
+    "tiny-hit-00": ("woodworking-hit-nail", ["metal_square", "wood_long_endPoint", "yellow_foam"]),
+    "tiny-squeegee-00": ("cleaning-squeegee-pane", ["yellow_foam", "screwdriver_large"]),
+}
+
+
+def _tiny_suite(folder: Path) -> Path:
+    """A built-suite folder of two small scenes from built-in scenarios, plus a rejected one."""
+    folder.mkdir()
+    entries = []
+    for name, (builtin, keep) in _SCENES.items():
+        base = json.loads(builtin_scenarios()[builtin].read_text())
+        data = {**base, "name": name, "objects": [o for o in base["objects"] if o["name"] in keep]}
+        (folder / f"{name}.json").write_text(json.dumps(data))
+        check = {
+            "scenario": name,
+            "designated": base["truth"],
+            "accepted": True,
+            "reason": "only the designated pair works",
+            "seconds": 1.0,
+            "pairs": [{**base["truth"], "designated": True, "outcome": "success"}],
+        }
+        (folder / f"{name}.verification.json").write_text(json.dumps(check))
+        entries.append(
+            {
+                "scenario": name,
+                "tool": base["task"]["tool"],
+                "file": f"{name}.json",
+                "verification": f"{name}.verification.json",
+                "accepted": True,
+                "truth": base["truth"],
+            }
+        )
+    entries.append({"scenario": "tiny-hit-01", "tool": "hit", "file": "x.json", "accepted": False})
+    (folder / "manifest.json").write_text(json.dumps({"suite": "tiny", "scenes": entries}))
+    return folder
+
+
+@pytest.fixture(scope="module")
+def tiny_suite(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _tiny_suite(tmp_path_factory.mktemp("suite") / "tiny")
+
+
+@pytest.fixture(scope="module")
+def faulted_suite(
+    tiny_suite: Path, fast_models: Path, tmp_path_factory: pytest.TempPathFactory
+) -> Path:
+    out = tmp_path_factory.mktemp("faults") / "out"
+    argv = ["suite", "faults", "--from", str(tiny_suite), "--out", str(out)]
+    assert main([*argv, "--models", str(fast_models)]) == 0
+    return out
+
+
+def test_undeclared_magnets_are_declared_as_none_and_the_spectrometer_lies(
+    fast_models: Path,
+) -> None:
+    from toolsmith.executive.behaviours.base import ExecutiveSettings, RunClock
+    from toolsmith.executive.behaviours.robot import SimRobot, build_services
+    from toolsmith.executive.operator import AutoApprove
+    from toolsmith.executive.trace import NullTrace
+    from toolsmith.worlds.world import World
+
+    base = load_scenario("woodworking-hit-nail")
+    faults = SensorFaults(
+        spectra={"metal_square": "foam"}, undeclared_magnets=("wood_long_endPoint",)
+    )
+    components = load_components(fast_models)
+    for scenario in (base, dataclasses.replace(base, faults=faults)):
+        with World.create(scenario) as world:
+            services = build_services(
+                world, components, ExecutiveSettings(), AutoApprove(), NullTrace(), None, RunClock()
+            )
+            declared = services.magnets
+            robot = services.robot
+            assert isinstance(robot, SimRobot)
+            spectrometer = robot.ctx.spectrometer
+        stick = load_catalogue().spec("wood_long_endPoint")
+        assert len(stick.magnets) > 0  # the world still has them; only the robot is not told
+        assert declared["metal_square"] == len(load_catalogue().spec("metal_square").magnets) > 0
+        if scenario.faults:
+            assert declared["wood_long_endPoint"] == 0
+            assert isinstance(spectrometer, LyingSpectrometer)
+        else:
+            assert declared["wood_long_endPoint"] == len(stick.magnets)
+            assert not isinstance(spectrometer, LyingSpectrometer)
+
+
+def test_lie_materials_are_unusable_by_the_tool_and_unpierceable_first() -> None:
+    assert lie_materials(("hit",), False)[:4] == ["plastic", "foam", "paper", "ceramic"]
+    squeegee = lie_materials(("squeegee",), True)
+    assert "foam" not in squeegee
+    pierceable = [MATERIALS[m].pierceable for m in squeegee]
+    assert pierceable == sorted(pierceable) and pierceable[0] is False and pierceable[-1] is True
+    assert lie_materials(("hit", "screw"), False)[0] == "foam"  # plastic suits a screwdriver
+
+
+def test_a_magnetic_pair_first_loses_its_handles_magnets_then_gets_spectrum_lies() -> None:
+    catalogue = load_catalogue()
+    magnetic = fault_candidates(
+        Construction("metal_square", "wood_long_endPoint"), ("hit",), catalogue
+    )
+    assert magnetic[0] == SensorFaults(undeclared_magnets=("wood_long_endPoint",))
+    assert magnetic[1] == SensorFaults(spectra={"metal_square": "plastic"})
+    pierce = fault_candidates(
+        Construction("yellow_foam", "screwdriver_large"), ("squeegee",), catalogue
+    )
+    assert all(not c.undeclared_magnets for c in pierce)
+    assert pierce[0] == SensorFaults(spectra={"yellow_foam": "plastic"})
+
+
+def test_scene_names_replace_the_source_suite_prefix() -> None:
+    assert fault_scene_name("paper-sim", "paper-sim-hit-03") == "faults-sim-hit-03"
+    assert fault_scene_name("tiny", "other-01") == "faults-sim-other-01"
+
+
+def test_suite_faults_writes_trusted_rejected_scenes_bench_sim_can_list(
+    tiny_suite: Path, faulted_suite: Path, fast_models: Path
+) -> None:
+    manifest = json.loads((faulted_suite / "manifest.json").read_text())
+    assert manifest["suite"] == FAULTS_SUITE and manifest["source"] == str(tiny_suite)
+    assert [e["scenario"] for e in manifest["scenes"]] == [
+        "faults-sim-hit-00",
+        "faults-sim-squeegee-00",
+    ]
+    assert manifest["accepted"] == 2 and all(e["accepted"] for e in manifest["scenes"])
+    listing = list_scenes(faulted_suite)
+    assert listing.suite == FAULTS_SUITE
+    assert [s.truth for s in listing.scenes] == [
+        ("metal_square", "wood_long_endPoint"),
+        ("yellow_foam", "screwdriver_large"),
+    ]
+    components = load_components(fast_models)
+    kinds = [("tiny-hit-00", "magnets"), ("tiny-squeegee-00", "spectra")]
+    for scene, (source_name, kind) in zip(listing.scenes, kinds, strict=True):
+        scenario = load_scenario(scene.file)
+        assert scenario.name == scene.name and scenario.faults
+        if kind == "magnets":
+            assert scenario.faults.undeclared_magnets == ("wood_long_endPoint",)
+        else:
+            assert set(scenario.faults.spectra) == {"yellow_foam"}
+            assert scenario.faults.spectra["yellow_foam"] != "foam"
+        # The world is the source's: same objects, poses and props.
+        source = json.loads((tiny_suite / f"{source_name}.json").read_text())
+        written = json.loads(scene.file.read_text())
+        assert {k: v for k, v in written.items() if k not in ("name", "faults")} == {
+            k: v for k, v in source.items() if k != "name"
+        }
+        # The verification is the source's plus the faults record.
+        check = json.loads((faulted_suite / f"{scene.name}.verification.json").read_text())
+        source_check = json.loads((tiny_suite / f"{source_name}.verification.json").read_text())
+        assert {k: v for k, v in check.items() if k != "faults"} == source_check
+        record = check["faults"]
+        assert record["source_scene"] == source_name and record["accepted"] is True
+        assert record["trusted_phi"] is None and record["untrusted_phi"] > 0
+        assert record["tried"][-1]["trusted_rejected"] is True
+        # Re-checking the written scene agrees: trusted -inf, trust=false finite.
+        assert scene.truth is not None
+        again = check_faults(scenario, Construction(*scene.truth), (scene.tool,), components)
+        assert again.trusted == -math.inf and again.untrusted is not None
+        assert math.isfinite(again.untrusted) and again.rejected
+
+
+def test_suite_faults_exits_2_on_bad_input(
+    tiny_suite: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["suite", "faults", "--from", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    assert "--from" in capsys.readouterr().err
+    a_file = tmp_path / "file.txt"
+    a_file.write_text("x")
+    assert main(["suite", "faults", "--from", str(tiny_suite), "--out", str(a_file)]) == 2
+    assert "--out" in capsys.readouterr().err
+    argv = ["suite", "faults", "--from", str(tiny_suite), "--out", str(tmp_path / "o")]
+    assert main([*argv, "--models", str(tmp_path / "none")]) == 2
+    assert "toolsmith train --out" in capsys.readouterr().err
+
+
+def test_a_candidate_that_does_not_reject_is_recorded_and_the_next_one_tried(
+    tiny_suite: Path, fast_models: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from toolsmith.executive.lab import suite_faults
+
+    def candidates(truth: Construction, tools: object, catalogue: object) -> list[SensorFaults]:
+        # No fault first (the pair is not rejected); the squeegee scene gets nothing else.
+        if truth.handle != "wood_long_endPoint":
+            return [SensorFaults()]
+        return [SensorFaults(), SensorFaults(undeclared_magnets=(truth.handle,))]
+
+    monkeypatch.setattr(suite_faults, "fault_candidates", candidates)
+    out = tmp_path / "out"
+    manifest = suite_faults.build_fault_suite(tiny_suite, out, load_components(fast_models))
+    hit, squeegee = manifest["scenes"]
+    assert manifest["accepted"] == 1 and hit["accepted"] and not squeegee["accepted"]
+    assert hit["candidates_tried"] == 2
+    assert "no fault rejects yellow_foam on screwdriver_large (1 tried)" in squeegee["reason"]
+    tried = json.loads((out / hit["verification"]).read_text())["faults"]["tried"]
+    assert [t["trusted_rejected"] for t in tried] == [False, True]
+    assert tried[0]["trusted_phi"] > 0 and tried[0]["rejected_when_trusted_only"] is False
+    failed = json.loads((out / squeegee["verification"]).read_text())["faults"]
+    assert failed["accepted"] is False and (out / squeegee["file"]).is_file()
+    assert [s.name for s in list_scenes(out).scenes] == ["faults-sim-hit-00"]
+
+
+def test_the_executive_finds_a_faulted_pair_only_when_it_escalates(
+    faulted_suite: Path, fast_models: Path, tmp_path: Path
+) -> None:
+    argv = ["bench", "sim", "--suite", str(faulted_suite), "--models", str(fast_models)]
+    assert main([*argv, "--config", "fs+h", "--out", str(tmp_path / "e.json")]) == 0
+    escalated = json.loads((tmp_path / "e.json").read_text())["cases"]
+    assert len(escalated) == 2
+    for case in escalated:
+        assert case["success"] is True and case["trusted_success"] is False
+        assert case["attempts"][-1]["trust"] is False
+        assert case["attempts"][-1]["outcome"] == "success"
+    trusted_argv = [*argv, "--config", "fs+h", "--no-escalate", "--out", str(tmp_path / "t.json")]
+    assert main(trusted_argv) == 0
+    trusted = json.loads((tmp_path / "t.json").read_text())["cases"]
+    assert [c["success"] for c in trusted] == [False, False]
+    assert all(a["trust"] for c in trusted for a in c["attempts"])
