@@ -1,0 +1,194 @@
+"""Rerun the stored benchmark commands and compare their case records with the stored ones.
+
+Each results file under ``benchmarks/results/`` records the command that made it. This
+benchmark runs that command again on the current code (with the output, the worker count and,
+for ``bench real``, the generated scene sets replaced by temporary ones), then compares every
+case record with the stored one, leaving out the wall-clock fields (:data:`WALL_CLOCK_KEYS`).
+A layout move or a refactor that changes no behaviour gives identical records.
+
+Run from the repository root with the project's virtual environment::
+
+    .venv/bin/python -m benchmarks.records_unchanged [--results FILE ...] [--per-tool N]
+
+and it writes ``benchmarks/results/records_unchanged.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import subprocess
+import sys
+import tempfile
+import time
+from collections import Counter
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parent.parent
+RESULTS = REPO / "benchmarks" / "results"
+DEFAULT_OUT = RESULTS / "records_unchanged.json"
+DEFAULT_RESULTS = (
+    "real_60_sets.json",
+    "real_12_sets_all_configs.json",
+    "sim_paper_fsh.json",
+    "sim_adapt.json",
+)
+"""The files compared by default: both real-data runs and the two FS+H sweeps."""
+
+WALL_CLOCK_KEYS = frozenset({"search_seconds", "seconds", "wall_s", "phases_wall_s"})
+"""Case and attempt fields that measure wall-clock time, not behaviour."""
+
+
+def without_wall_clock(value: Any) -> Any:
+    """Return ``value`` (a JSON value) with every wall-clock field removed, at any depth."""
+    if isinstance(value, dict):
+        return {k: without_wall_clock(v) for k, v in value.items() if k not in WALL_CLOCK_KEYS}
+    if isinstance(value, list):
+        return [without_wall_clock(v) for v in value]
+    return value
+
+
+def first_difference(stored: Any, now: Any, path: str = "") -> str | None:
+    """Return the JSON path of the first place where two values differ, else None."""
+    if isinstance(stored, dict) and isinstance(now, dict):
+        for key in sorted(set(stored) | set(now)):
+            if key not in stored or key not in now:
+                return f"{path}.{key} (only in {'stored' if key in stored else 'now'})"
+            found = first_difference(stored[key], now[key], f"{path}.{key}")
+            if found:
+                return found
+        return None
+    if isinstance(stored, list) and isinstance(now, list):
+        if len(stored) != len(now):
+            return f"{path} (length {len(stored)} stored, {len(now)} now)"
+        for i, (a, b) in enumerate(zip(stored, now, strict=True)):
+            found = first_difference(a, b, f"{path}[{i}]")
+            if found:
+                return found
+        return None
+    return None if stored == now else f"{path} ({stored!r} stored, {now!r} now)"
+
+
+def _option(argv: list[str], name: str) -> str | None:
+    """Return the value after ``name`` in ``argv``, if present."""
+    return argv[argv.index(name) + 1] if name in argv else None
+
+
+def _replace(argv: list[str], name: str, value: str) -> list[str]:
+    """Return ``argv`` with the value of ``name`` set to ``value`` (appended when absent)."""
+    if name in argv:
+        i = argv.index(name)
+        return [*argv[: i + 1], value, *argv[i + 2 :]]
+    return [*argv, name, value]
+
+
+def _toolsmith(argv: list[str]) -> None:
+    """Run ``toolsmith ARGV`` in a fresh interpreter from the repository root."""
+    done = subprocess.run(
+        [sys.executable, "-m", "toolsmith", *argv], cwd=REPO, capture_output=True, text=True
+    )
+    if done.returncode != 0:
+        raise SystemExit(f"toolsmith {shlex.join(argv)} failed:\n{done.stderr[-2000:]}")
+
+
+def _sets_for(stored: dict[str, Any], argv: list[str], folder: Path) -> list[str]:
+    """Generate the ``bench real`` scene sets again (``bench sets`` with seed 0).
+
+    The stored command names a temporary folder; its sets were drawn with ``--seed 0`` and as
+    many cases per tool as the stored records hold for one config.
+    """
+    first = stored["cases"][0]["config"]
+    per_tool = Counter(c["tool"] for c in stored["cases"] if c["config"] == first)
+    count = max(per_tool.values())
+    scores = _option(argv, "--scores") or "../shared/data/robogyver/scores"
+    sets = folder / "sets"
+    _toolsmith(["bench", "sets", "--scores", scores, "--out", str(sets)]
+               + ["--per-tool", str(count), "--seed", "0"])  # fmt: skip
+    return _replace(argv, "--sets", str(sets))
+
+
+def rerun(name: str, jobs: int, per_tool: int | None) -> dict[str, Any]:
+    """Rerun one stored results file's command and compare its case records.
+
+    Returns:
+        The comparison: command, cases compared, identical, differing (with the first
+        difference of each), missing, extra, and the wall time.
+    """
+    stored = json.loads((RESULTS / name).read_text(encoding="utf-8"))
+    argv = shlex.split(stored["command"])[1:]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "now.json"
+        argv = _replace(_replace(argv, "--out", str(out)), "--jobs", str(jobs))
+        if argv[:2] == ["bench", "real"]:
+            argv = _sets_for(stored, argv, Path(tmp))
+        elif per_tool is not None:
+            argv = _replace(argv, "--per-tool", str(per_tool))
+        started = time.perf_counter()
+        _toolsmith(argv)
+        seconds = time.perf_counter() - started
+        now = json.loads(out.read_text(encoding="utf-8"))
+    return compare(stored["cases"], now["cases"]) | {
+        "file": name,
+        "command": "toolsmith " + shlex.join(argv),
+        "seconds": round(seconds, 1),
+    }
+
+
+def compare(stored: list[dict[str, Any]], now: list[dict[str, Any]]) -> dict[str, Any]:
+    """Compare case records by (case, config): identical, differing, missing and extra."""
+    old = {(c["case"], c["config"]): without_wall_clock(c) for c in stored}
+    new = {(c["case"], c["config"]): without_wall_clock(c) for c in now}
+    differing = {}
+    for key in sorted(set(old) & set(new)):
+        found = first_difference(old[key], new[key])
+        if found:
+            differing[f"{key[0]} {key[1]}"] = found
+    return {
+        "compared": len(set(old) & set(new)),
+        "identical": len(set(old) & set(new)) - len(differing),
+        "differing": differing,
+        "missing_now": sorted(f"{c} {k}" for c, k in set(old) - set(new)),
+        "extra_now": sorted(f"{c} {k}" for c, k in set(new) - set(old)),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Rerun the stored commands, print a line per file and write the results file."""
+    parser = argparse.ArgumentParser(
+        description=__doc__.splitlines()[0],
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--results", nargs="+", default=list(DEFAULT_RESULTS),
+                        help="results files (names under benchmarks/results)")  # fmt: skip
+    parser.add_argument("--jobs", type=int, default=2, help="worker processes of each rerun")
+    parser.add_argument("--per-tool", type=int, default=None,
+                        help="bench sim: rerun only the first N scenes of each tool")  # fmt: skip
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results file")
+    args = parser.parse_args(argv)
+    if not args.out.parent.is_dir():
+        parser.error(f"--out: {args.out.parent}: no such folder")
+    files = []
+    for name in args.results:
+        result = rerun(name, args.jobs, args.per_tool)
+        files.append(result)
+        print(f"{name}: {result['identical']}/{result['compared']} identical, "
+              f"{len(result['missing_now'])} missing, {result['seconds']} s")  # fmt: skip
+    record = {
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command": "python -m benchmarks.records_unchanged " + shlex.join(argv or sys.argv[1:]),
+        "wall_clock_keys_left_out": sorted(WALL_CLOCK_KEYS),
+        "all_identical": all(
+            f["identical"] == f["compared"] and not f["missing_now"] for f in files
+        ),
+        "files": files,
+    }
+    args.out.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    print(f"wrote {args.out}: all identical: {record['all_identical']}")
+    return 0 if record["all_identical"] else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
