@@ -105,8 +105,8 @@ def _sets_for(stored: dict[str, Any], argv: list[str], folder: Path) -> list[str
     count = max(per_tool.values())
     scores = _option(argv, "--scores") or "../shared/data/robogyver/scores"
     sets = folder / "sets"
-    _toolsmith(["bench", "sets", "--scores", scores, "--out", str(sets)]
-               + ["--per-tool", str(count), "--seed", "0"])  # fmt: skip
+    seeded = ["--per-tool", str(count), "--seed", "0"]
+    _toolsmith(["bench", "sets", "--scores", scores, "--out", str(sets), *seeded])
     return _replace(argv, "--sets", str(sets))
 
 
