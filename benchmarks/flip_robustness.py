@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.lab.bench_sim import read_manifest
+from toolsmith.executive.lab.suite_manifest import read_suite_folder
 from toolsmith.worlds.scenario import load_scenario
 
 # isort: split
@@ -127,8 +127,8 @@ def draws(
 
 def flip_scenes(suite: Path) -> list[Path]:
     """The accepted flip scenes of ``suite``, in manifest order."""
-    _, entries = read_manifest(suite, "--suite")
-    return [suite / entry["file"] for _, entry in entries if entry["tool"] == "flip"]
+    _, entries = read_suite_folder(suite, "--suite")
+    return [suite / str(entry.file) for _, entry in entries if entry.tool == "flip"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:

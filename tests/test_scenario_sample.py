@@ -8,6 +8,7 @@ shipped perception models, as the full sweeps do. Marked ``scenario_sample``; pa
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -16,6 +17,7 @@ import pytest
 
 from toolsmith.executive.cli.main import main
 from toolsmith.executive.cli.perception import DEFAULT_MODELS
+from toolsmith.executive.lab.suite_manifest import SuiteManifest
 from toolsmith.worlds.scenario import DATA
 
 pytestmark = pytest.mark.scenario_sample
@@ -28,11 +30,12 @@ def _sample(folder: Path, scenes: dict[str, str]) -> Path:
     folder.mkdir()
     entries = []
     for suite, name in scenes.items():
-        manifest = json.loads((SUITES / suite / "manifest.json").read_text(encoding="utf-8"))
-        entry = next(e for e in manifest["scenes"] if e["scenario"] == name)
-        assert entry["accepted"], f"{suite}: {name} is not an accepted scene"
-        entries.append({**entry, "file": str((SUITES / suite / entry["file"]).resolve())})
-    (folder / "manifest.json").write_text(json.dumps({"suite": "sample", "scenes": entries}))
+        manifest = SuiteManifest.read(SUITES / suite / "manifest.json")
+        entry = next(e for e in manifest.scenes if e.scenario == name)
+        assert entry.accepted, f"{suite}: {name} is not an accepted scene"
+        file = str((SUITES / suite / str(entry.file)).resolve())
+        entries.append(dataclasses.replace(entry, file=file))
+    SuiteManifest(tuple(entries), suite="sample").write(folder / "manifest.json")
     return folder
 
 

@@ -43,12 +43,12 @@ def suite_build_command(args: argparse.Namespace) -> int:
                 progress.console.print(f"{event.scene}: {event.detail}")
 
         manifest = build_suite(config, on_event)
-    total = len(manifest["scenes"])
+    total = len(manifest.scenes)
     print(
-        f"{manifest['accepted']}/{total} scenes accepted in {manifest['seconds']:.1f} s; "
+        f"{manifest.accepted_count}/{total} scenes accepted in {manifest.seconds or 0.0:.1f} s; "
         f"wrote {config.out / 'manifest.json'}"
     )
-    return 0 if manifest["accepted"] == total else 1
+    return 0 if manifest.accepted_count == total else 1
 
 
 def _config(args: argparse.Namespace, suite: SuiteSpec) -> BuildConfig:

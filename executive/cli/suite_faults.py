@@ -43,9 +43,9 @@ def suite_faults_command(args: argparse.Namespace) -> int:
                 progress.console.print(f"{event.scene}: {event.kind}: {event.detail}")
 
         manifest = build_fault_suite(source, out, components, on_event)
-    total = len(manifest["scenes"])
+    total = len(manifest.scenes)
     print(
-        f"{manifest['accepted']}/{total} scenes accepted in {manifest['seconds']:.1f} s; "
+        f"{manifest.accepted_count}/{total} scenes accepted in {manifest.seconds or 0.0:.1f} s; "
         f"wrote {out / 'manifest.json'}"
     )
-    return 0 if manifest["accepted"] == total else 1
+    return 0 if manifest.accepted_count == total else 1

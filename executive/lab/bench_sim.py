@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 from toolsmith.executive.behaviours.base import ExecutiveSettings
 from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.suite_manifest import MANIFEST_FILE, read_suite_folder
 from toolsmith.planner.benchmark import config_named
 
 if TYPE_CHECKING:
@@ -74,62 +74,24 @@ def first_per_tool(listing: SuiteListing, per_tool: int) -> SuiteListing:
     return SuiteListing(listing.suite, listing.folder, tuple(kept))
 
 
-def read_manifest(
-    folder: Path, option: str, keys: tuple[str, ...] = ("scenario", "tool", "file")
-) -> tuple[dict[str, Any], list[tuple[str, dict[str, Any]]]]:
-    """Read a ``toolsmith suite build`` folder's manifest; return it and its accepted entries.
-
-    Each entry comes with where it is, for messages (``--suite: FILE: scenes[i]``).
-
-    Args:
-        folder: The suite folder.
-        option: The option that named it, at the start of every message (``--suite``).
-        keys: The entry fields that must be strings.
-
-    Raises:
-        ExecutiveError: No folder or manifest, a malformed manifest or entry.
-    """
-    manifest_file = folder / "manifest.json"
-    if not manifest_file.is_file():
-        raise ExecutiveError(
-            f"{option}: {folder}: no manifest.json (build one with `toolsmith suite build`)"
-        )
-    try:
-        manifest = json.loads(manifest_file.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ExecutiveError(f"{option}: {manifest_file}: not JSON: {exc}") from None
-    if not isinstance(manifest, dict) or not isinstance(manifest.get("scenes"), list):
-        raise ExecutiveError(f"{option}: {manifest_file}: expected an object with a 'scenes' list")
-    accepted = []
-    for i, entry in enumerate(manifest["scenes"]):
-        if not isinstance(entry, dict) or not entry.get("accepted"):
-            continue
-        where = f"{option}: {manifest_file}: scenes[{i}]"
-        for key in keys:
-            if not isinstance(entry.get(key), str):
-                raise ExecutiveError(f"{where}: {key}: expected a string, got {entry.get(key)!r}")
-        accepted.append((where, entry))
-    return manifest, accepted
-
-
 def list_scenes(folder: Path) -> SuiteListing:
     """Read a ``toolsmith suite build`` folder's manifest and return its accepted scenes.
 
     Raises:
         ExecutiveError: No folder, no or malformed manifest, a missing scene file, no scenes.
     """
-    manifest, accepted = read_manifest(folder, "--suite")
+    manifest, accepted = read_suite_folder(folder, "--suite")
     scenes = []
     for where, entry in accepted:
-        file = folder / entry["file"]
+        file = folder / str(entry.file)
         if not file.is_file():
             raise ExecutiveError(f"{where}: scenario file {file} is missing")
-        truth = entry.get("truth")
-        pair = (truth["action_part"], truth["handle"]) if isinstance(truth, dict) else None
-        scenes.append(SuiteScene(entry["scenario"], entry["tool"], file, pair))
+        truth = entry.truth
+        pair = (truth.action_part, truth.handle) if truth is not None else None
+        scenes.append(SuiteScene(entry.scenario, str(entry.tool), file, pair))
     if not scenes:
-        raise ExecutiveError(f"--suite: {folder / 'manifest.json'}: no accepted scenes")
-    return SuiteListing(str(manifest.get("suite", folder.name)), folder, tuple(scenes))
+        raise ExecutiveError(f"--suite: {folder / MANIFEST_FILE}: no accepted scenes")
+    return SuiteListing(manifest.name_or(folder), folder, tuple(scenes))
 
 
 def executive_settings(

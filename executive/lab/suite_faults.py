@@ -27,9 +27,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.lab.bench_sim import read_manifest
 from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.executive.lab.progress import SceneEvent
+from toolsmith.executive.lab.suite_manifest import (
+    MANIFEST_FILE,
+    SceneEntry,
+    SuiteManifest,
+    read_suite_folder,
+)
 from toolsmith.planner.feature_score import TOOLS
 from toolsmith.worlds.scenario import Construction, Scenario, SensorFaults, load_scenario
 
@@ -198,14 +203,16 @@ class SourceScene:
         entry: Its manifest entry.
         scenario_file: Its scenario JSON.
         verification_file: Its verification JSON.
+        truth: Its designated pair.
     """
 
-    entry: dict[str, Any]
+    entry: SceneEntry
     scenario_file: Path
     verification_file: Path
+    truth: Construction
 
 
-def read_source(folder: Path) -> tuple[dict[str, Any], list[SourceScene]]:
+def read_source(folder: Path) -> tuple[SuiteManifest, list[SourceScene]]:
     """Read a built suite's manifest and return it with its accepted scenes.
 
     Raises:
@@ -213,19 +220,16 @@ def read_source(folder: Path) -> tuple[dict[str, Any], list[SourceScene]]:
             (messages start with ``--from``).
     """
     keys = ("scenario", "tool", "file", "verification")
-    manifest, accepted = read_manifest(folder, "--from", keys)
+    manifest, accepted = read_suite_folder(folder, "--from", keys)
     scenes = []
     for where, entry in accepted:
-        truth = entry.get("truth")
-        if not isinstance(truth, dict) or not all(
-            isinstance(truth.get(k), str) for k in ("action_part", "handle")
-        ):
-            raise ExecutiveError(f"{where}: truth: expected action_part and handle, got {truth!r}")
-        files = (folder / entry["file"], folder / entry["verification"])
+        files = (folder / str(entry.file), folder / str(entry.verification))
+        if entry.truth is None:
+            raise ExecutiveError(f"{where}: truth: missing required field")
         for file in files:
             if not file.is_file():
                 raise ExecutiveError(f"{where}: {file} is missing")
-        scenes.append(SourceScene(entry, *files))
+        scenes.append(SourceScene(entry, *files, entry.truth))
     return manifest, scenes
 
 
@@ -240,7 +244,7 @@ def build_fault_suite(
     out: Path,
     components: ScoringComponents,
     on_event: FaultCallback | None = None,
-) -> dict[str, Any]:
+) -> SuiteManifest:
     """Write the failure-injection copy of the suite in ``source`` into ``out``.
 
     Args:
@@ -263,24 +267,23 @@ def build_fault_suite(
         raise ExecutiveError(f"--out: {out} is the --from folder; write the copy elsewhere")
     manifest, scenes = read_source(source)
     emit = on_event or (lambda event: None)
-    source_suite = str(manifest.get("suite", source.name))
+    source_suite = manifest.name_or(source)
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     catalogue = load_catalogue()
     entries = [_fault_scene(s, source_suite, out, components, catalogue, emit) for s in scenes]
-    kept: dict[str, Any] = {
-        k: manifest[k] for k in ("seed", "tools", "per_tool", "objects") if k in manifest
-    }
-    document: dict[str, Any] = {
-        "suite": FAULTS_SUITE,
-        "source": str(source),
-        "source_suite": source_suite,
-        **kept,
-        "scenes": entries,
-        "accepted": sum(1 for e in entries if e["accepted"]),
-        "seconds": round(time.perf_counter() - started, 3),
-    }
-    write_json_atomic(out / "manifest.json", document)
+    document = SuiteManifest(
+        tuple(entries),
+        suite=FAULTS_SUITE,
+        source=str(source),
+        source_suite=source_suite,
+        seed=manifest.seed,
+        tools=manifest.tools,
+        per_tool=manifest.per_tool,
+        objects=manifest.objects,
+        seconds=round(time.perf_counter() - started, 3),
+    ).counted()
+    document.write(out / MANIFEST_FILE)
     return document
 
 
@@ -291,12 +294,12 @@ def _fault_scene(
     components: ScoringComponents,
     catalogue: Catalogue,
     emit: FaultCallback,
-) -> dict[str, Any]:
+) -> SceneEntry:
     """Find the faults of one scene, write its scenario and verification; return its entry."""
     started = time.perf_counter()
-    name = fault_scene_name(source_suite, scene.entry["scenario"])
-    truth = Construction(scene.entry["truth"]["action_part"], scene.entry["truth"]["handle"])
-    tool = scene.entry["truth"].get("tool") or scene.entry["tool"]
+    name = fault_scene_name(source_suite, scene.entry.scenario)
+    truth = Construction(scene.truth.action_part, scene.truth.handle)
+    tool = scene.truth.tool or str(scene.entry.tool)
     tools = (tool,) if tool in TOOLS else load_scenario(scene.scenario_file).task.uses
     scene_file, check_file = out / f"{name}.json", out / f"{name}.verification.json"
     candidates = fault_candidates(truth, tools, catalogue)
@@ -311,20 +314,20 @@ def _fault_scene(
     verification["faults"] = {**record, "seconds": round(time.perf_counter() - started, 3)}
     write_json_atomic(check_file, verification)
     emit(FaultEvent("scene" if accepted else "failed", name, reason))
-    return {
-        "scenario": name,
-        "tool": scene.entry["tool"],
-        "file": scene_file.name,
-        "verification": check_file.name,
-        "accepted": accepted,
-        "reason": reason,
-        "source_scenario": scene.entry["scenario"],
-        "faults": record["injected"],
-        "truth": scene.entry["truth"],
-        "pairs_tried": len(verification.get("pairs", [])),
-        "candidates_tried": len(tried),
-        "seconds": verification["faults"]["seconds"],
-    }
+    return SceneEntry(
+        scenario=name,
+        tool=scene.entry.tool,
+        file=scene_file.name,
+        verification=check_file.name,
+        accepted=accepted,
+        reason=reason,
+        source_scenario=scene.entry.scenario,
+        faults=tried[-1].faults if tried else SensorFaults(),
+        pairs_tried=len(verification.get("pairs", [])),
+        truth=scene.truth,
+        candidates_tried=len(tried),
+        seconds=verification["faults"]["seconds"],
+    )
 
 
 def _try_faults(
@@ -361,7 +364,7 @@ def _faults_record(
     """Return the ``faults`` record of a verification file (without its seconds)."""
     last = tried[-1] if tried else None
     return {
-        "source_scene": scene.entry["scenario"],
+        "source_scene": scene.entry.scenario,
         "source_file": str(scene.scenario_file),
         "accepted": accepted,
         "reason": reason,

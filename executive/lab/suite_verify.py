@@ -22,16 +22,16 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.lab.bench_sim import read_manifest
 from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.executive.lab.progress import SceneEvent
-from toolsmith.executive.lab.suite_build import (
+from toolsmith.executive.lab.scene_verification import (
     PairOutcome,
     pair_pool,
     rival_distractors,
-    stale_files,
     verify_scene,
 )
+from toolsmith.executive.lab.suite_build import stale_files
+from toolsmith.executive.lab.suite_manifest import MANIFEST_FILE, SceneEntry, read_suite_folder
 from toolsmith.worlds.scenario import load_scenario
 from toolsmith.worlds.suites import EXCLUDE_RIVALS
 
@@ -93,19 +93,21 @@ def reverify_suite(
             ``only`` that is not an accepted scene of the suite.
     """
     emit = on_event or (lambda event: None)
-    manifest, entries = read_manifest(folder, "SUITE", keys=("scenario", "file", "verification"))
+    manifest, entries = read_suite_folder(folder, "SUITE", ("scenario", "file", "verification"))
     if only is not None:
-        unknown = sorted(only - {entry["scenario"] for _, entry in entries})
+        unknown = sorted(only - {entry.scenario for _, entry in entries})
         if unknown:
             raise ExecutiveError(f"--scenes: not accepted scenes of {folder}: {', '.join(unknown)}")
-        entries = [(where, entry) for where, entry in entries if entry["scenario"] in only]
+        entries = [(where, entry) for where, entry in entries if entry.scenario in only]
     started = time.perf_counter()
     scenes = []
     with pair_pool(jobs) as pool:
         for where, entry in entries:
             scenes.append(_reverify_scene(folder, where, entry, pool, update, emit))
             if update and not scenes[-1]["kept"]:
-                _mark_stale(folder, manifest, entry["scenario"])
+                # Written after each scene so that an interrupted update leaves a true manifest.
+                manifest = manifest.marked_stale(entry.scenario)
+                manifest.write(folder / MANIFEST_FILE)
     return {
         "suite": str(folder),
         "scenes": scenes,
@@ -120,14 +122,14 @@ def reverify_suite(
 def _reverify_scene(
     folder: Path,
     where: str,
-    entry: dict[str, Any],
+    entry: SceneEntry,
     pool: Any,
     update: bool,
     emit: VerifyCallback,
 ) -> dict[str, Any]:
     """Verify one scene again; return its report entry (and update its files when asked)."""
-    name = entry["scenario"]
-    scene_file, check_file = folder / entry["file"], folder / entry["verification"]
+    name = entry.scenario
+    scene_file, check_file = folder / str(entry.file), folder / str(entry.verification)
     for path in (scene_file, check_file):
         if not path.is_file():
             raise ExecutiveError(f"{where}: {path}: no such file")
@@ -155,7 +157,7 @@ def _reverify_scene(
         _update_files(scene_file, check_file, stored, verification.to_json(), verification.accepted,
                       stale_files(folder, name))  # fmt: skip
         if not verification.accepted:
-            tool = str(entry.get("task") or entry.get("tool") or scenario.task.tool)
+            tool = entry.task or entry.tool or scenario.task.tool
             record = rejected_record(name, stored, verification.reason,
                                      rival_distractors(verification) if tool in EXCLUDE_RIVALS
                                      else set())  # fmt: skip
@@ -202,12 +204,3 @@ def _update_files(
         return
     scene_file.replace(stale[0])
     check_file.replace(stale[1])
-
-
-def _mark_stale(folder: Path, manifest: dict[str, Any], name: str) -> None:
-    """Mark scene ``name`` not accepted (stale) in the manifest and write it."""
-    for entry in manifest["scenes"]:
-        if isinstance(entry, dict) and entry.get("scenario") == name:
-            entry["accepted"], entry["stale"] = False, True
-    manifest["accepted"] = sum(1 for e in manifest["scenes"] if e.get("accepted"))
-    write_json_atomic(folder / "manifest.json", manifest)

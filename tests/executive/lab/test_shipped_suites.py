@@ -14,6 +14,7 @@ from typing import Any
 
 import pytest
 
+from toolsmith.executive.lab.suite_manifest import SuiteManifest
 from toolsmith.manipulation.skills.use import TASK_PROPS
 from toolsmith.worlds.props import PotParams
 from toolsmith.worlds.scenario import DATA, load_scenario
@@ -26,12 +27,11 @@ SUITE_NAMES = ("paper-sim", "adapt-sim", "faults-sim")
 def _scenes(suite: str) -> list[tuple[Path, dict[str, Any]]]:
     """Return (scenario file, verification document) of every accepted scene of ``suite``."""
     folder = SUITES / suite
-    manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
+    manifest = SuiteManifest.read(folder / "manifest.json")
     scenes = []
-    for entry in manifest["scenes"]:
-        if entry["accepted"]:
-            document = json.loads((folder / entry["verification"]).read_text(encoding="utf-8"))
-            scenes.append((folder / entry["file"], document))
+    for _, entry in manifest.accepted_scenes():
+        document = json.loads((folder / str(entry.verification)).read_text(encoding="utf-8"))
+        scenes.append((folder / str(entry.file), document))
     return scenes
 
 

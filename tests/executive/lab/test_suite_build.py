@@ -13,18 +13,17 @@ from typing import Any
 import pytest
 
 from toolsmith.executive.cli.main import main
-from toolsmith.executive.lab.suite_build import (
+from toolsmith.executive.lab.scene_verification import (
     SETTLE_CHECK_S,
-    BuildConfig,
-    BuildEvent,
     PairOutcome,
     SceneVerification,
-    build_suite,
     rival_distractors,
     unseen_designated,
     verify_pair,
     verify_scene,
 )
+from toolsmith.executive.lab.suite_build import BuildConfig, BuildEvent, build_suite
+from toolsmith.executive.lab.suite_manifest import SuiteManifest
 from toolsmith.worlds.pose import Pose
 from toolsmith.worlds.scenario import (
     Construction,
@@ -128,7 +127,9 @@ def test_scene_with_two_working_pairs_is_rejected(
     truth = Construction("metal_square", "wood_long_endPoint")
     scene = _hit_scene({"metal_square": (0.5, 0.24), "wood_long_endPoint": (0.5, 0.42)}, truth)
     working = {("metal_square", "wood_long_endPoint"), ("wood_long_endPoint", "metal_square")}
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build.verify_pair", _fake_verify(working))
+    monkeypatch.setattr(
+        "toolsmith.executive.lab.scene_verification.verify_pair", _fake_verify(working)
+    )
     result = verify_scene(scene, _write(scene, tmp_path))
     assert not result.accepted
     assert result.reason == "wood_long_endPoint on metal_square works too"
@@ -144,9 +145,11 @@ def _designated_only(monkeypatch: pytest.MonkeyPatch) -> None:
         truth = load_scenario(name).truth
         assert truth is not None
         truths.add((truth.action_part, truth.handle))
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build.verify_pair", _fake_verify(truths))
     monkeypatch.setattr(
-        "toolsmith.executive.lab.suite_build.unseen_designated", lambda scenario: []
+        "toolsmith.executive.lab.scene_verification.verify_pair", _fake_verify(truths)
+    )
+    monkeypatch.setattr(
+        "toolsmith.executive.lab.scene_verification.unseen_designated", lambda scenario: []
     )
 
 
@@ -158,15 +161,15 @@ def test_build_writes_scenes_verifications_manifest_and_resumes(
     config = BuildConfig(suite, ("hit", "flip"), 1, seed=3, out=tmp_path / "out")
     events: list[BuildEvent] = []
     manifest = build_suite(config, events.append)
-    assert manifest["accepted"] == 2
-    names = [e["scenario"] for e in manifest["scenes"]]
+    assert manifest.accepted == 2
+    names = [e.scenario for e in manifest.scenes]
     assert names == ["paper-sim-hit-00", "paper-sim-flip-00"]
     for name in names:
         scene = load_scenario(tmp_path / "out" / f"{name}.json")
         assert len(scene.objects) == 10
         check = json.loads((tmp_path / "out" / f"{name}.verification.json").read_text())
         assert check["accepted"] and check["pairs"][0]["designated"]
-    assert json.loads((tmp_path / "out" / "manifest.json").read_text()) == manifest
+    assert SuiteManifest.read(tmp_path / "out" / "manifest.json") == manifest
     again: list[BuildEvent] = []
     build_suite(config, again.append)
     assert [e.kind for e in again] == ["skipped", "skipped"]
@@ -217,7 +220,7 @@ def test_adapt_scene_tries_every_pair_as_both_tools(
     truth = Construction("metal_square", "pliers", "screw")
     scene = _fasten_scene(truth)
     fake = _fake_verify({("metal_square", "pliers", "screw")})
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build.verify_pair", fake)
+    monkeypatch.setattr("toolsmith.executive.lab.scene_verification.verify_pair", fake)
     result = verify_scene(scene, _write(scene, tmp_path))
     assert result.accepted, result.reason
     assert fake.calls[0] == ("metal_square", "pliers", "screw")  # type: ignore[attr-defined]
@@ -233,7 +236,7 @@ def test_adapt_scene_whose_pair_also_works_as_the_other_tool_is_rejected(
 ) -> None:
     scene = _fasten_scene(Construction("metal_square", "wood_long_endPoint", "screw"))
     monkeypatch.setattr(
-        "toolsmith.executive.lab.suite_build.verify_pair",
+        "toolsmith.executive.lab.scene_verification.verify_pair",
         _fake_verify({("metal_square", "wood_long_endPoint")}),
     )
     result = verify_scene(scene, _write(scene, tmp_path))
@@ -255,7 +258,9 @@ def test_redraws_leave_out_the_rivals_distractors(
     )
     working = {("metal_square", "wood_long_endPoint"), ("coin", "pliers"),
                ("metal_square", "pliers")}  # fmt: skip
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build.verify_pair", _fake_verify(working))
+    monkeypatch.setattr(
+        "toolsmith.executive.lab.scene_verification.verify_pair", _fake_verify(working)
+    )
     result = verify_scene(scene, _write(scene, tmp_path))
     assert not result.accepted
     # Whichever rivals ran: coin (a rival's part) and pliers (the handle of the designated
@@ -295,11 +300,11 @@ def test_pairs_the_static_rules_rule_out_fail_in_the_join_skill_too(
 def test_a_draw_that_does_not_build_is_redrawn(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    import toolsmith.executive.lab.suite_build
+    import toolsmith.executive.lab.scene_verification
     from toolsmith.worlds.errors import ScenarioError
 
     _designated_only(monkeypatch)
-    fake = toolsmith.executive.lab.suite_build.verify_pair
+    fake = toolsmith.executive.lab.scene_verification.verify_pair
     calls = {"n": 0}
 
     def overlaps_once(*args: Any) -> PairOutcome:
@@ -309,12 +314,12 @@ def test_a_draw_that_does_not_build_is_redrawn(
         outcome: PairOutcome = fake(*args)
         return outcome
 
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build.verify_pair", overlaps_once)
+    monkeypatch.setattr("toolsmith.executive.lab.scene_verification.verify_pair", overlaps_once)
     config = BuildConfig(SUITES["paper-sim"], ("hit",), 1, seed=3, out=tmp_path / "out")
     events: list[BuildEvent] = []
     manifest = build_suite(config, events.append)
-    assert manifest["accepted"] == 1
-    assert manifest["scenes"][0]["attempts"] == 2
+    assert manifest.accepted == 1
+    assert manifest.scenes[0].attempts == 2
     rejected = [e.detail for e in events if e.kind == "rejected"]
     assert rejected == ["attempt 0: does not build: x.json: objects[3] (coin): overlaps "
                         "props[0] (rake_zone)"]  # fmt: skip
@@ -323,14 +328,16 @@ def test_a_draw_that_does_not_build_is_redrawn(
 def test_a_scene_without_an_accepted_draw_is_recorded_and_skipped_on_resume(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build.verify_pair", _fake_verify(set()))
     monkeypatch.setattr(
-        "toolsmith.executive.lab.suite_build.unseen_designated", lambda scenario: []
+        "toolsmith.executive.lab.scene_verification.verify_pair", _fake_verify(set())
+    )
+    monkeypatch.setattr(
+        "toolsmith.executive.lab.scene_verification.unseen_designated", lambda scenario: []
     )
     out = tmp_path / "out"
     config = BuildConfig(SUITES["paper-sim"], ("hit",), 1, seed=3, out=out, max_attempts=2)
     manifest = build_suite(config)
-    assert manifest["accepted"] == 0
+    assert manifest.accepted == 0
     record = json.loads((out / "paper-sim-hit-00.rejected.json").read_text())
     assert not (out / ".work").exists()  # no draft left behind
     assert len(record["rejections"]) == 2
@@ -368,7 +375,7 @@ def test_a_designated_pair_that_fails_once_the_world_settled_rejects_the_scene(
         outcome = "success" if settle_s == 0.0 else "use_failed"
         return PairOutcome(action_part, handle, "magnetic", outcome, tool or "hit", "ok", "bent")
 
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build.verify_pair", fragile)
+    monkeypatch.setattr("toolsmith.executive.lab.scene_verification.verify_pair", fragile)
     result = verify_scene(scene, _write(scene, tmp_path))
     assert not result.accepted
     assert settles == [0.0, SETTLE_CHECK_S]
@@ -409,7 +416,7 @@ def test_a_scene_moved_aside_by_suite_verify_is_drawn_again(
     scene.replace(out / "paper-sim-hit-00.stale.json")
     check.replace(out / "paper-sim-hit-00.verification.stale.json")
     manifest = build_suite(config)
-    assert manifest["accepted"] == 1 and not manifest["scenes"][0]["resumed"]
+    assert manifest.accepted == 1 and not manifest.scenes[0].resumed
     assert scene.is_file() and check.is_file()
     assert not list(out.glob("*.stale.json"))
 
@@ -422,7 +429,7 @@ def test_a_designated_part_the_camera_does_not_see_rejects_the_scene_before_phys
     hidden = load_scenario(Path(__file__).parents[1] / "data" / "paper-sim-flip-01-v2.json")
     assert unseen_designated(hidden) == ["metal_square"]
     calls = _fake_verify(set())
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build.verify_pair", calls)
+    monkeypatch.setattr("toolsmith.executive.lab.scene_verification.verify_pair", calls)
     result = verify_scene(hidden, tmp_path / "unused.json")
     assert not result.accepted and result.pairs == ()
     assert result.reason == "designated metal_square not seen by the camera"

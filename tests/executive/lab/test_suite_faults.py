@@ -18,6 +18,7 @@ from toolsmith.executive.lab.suite_faults import (
     fault_scene_name,
     lie_materials,
 )
+from toolsmith.executive.lab.suite_manifest import SuiteManifest
 from toolsmith.executive.live_scores import load_components
 from toolsmith.worlds.catalogue import load_catalogue
 from toolsmith.worlds.materials import MATERIALS
@@ -143,13 +144,14 @@ def test_scene_names_replace_the_source_suite_prefix() -> None:
 def test_suite_faults_writes_trusted_rejected_scenes_bench_sim_can_list(
     tiny_suite: Path, faulted_suite: Path, fast_models: Path
 ) -> None:
-    manifest = json.loads((faulted_suite / "manifest.json").read_text())
-    assert manifest["suite"] == FAULTS_SUITE and manifest["source"] == str(tiny_suite)
-    assert [e["scenario"] for e in manifest["scenes"]] == [
+    manifest = SuiteManifest.read(faulted_suite / "manifest.json")
+    assert manifest.suite == FAULTS_SUITE and manifest.source == str(tiny_suite)
+    assert [e.scenario for e in manifest.scenes] == [
         "faults-sim-hit-00",
         "faults-sim-squeegee-00",
     ]
-    assert manifest["accepted"] == 2 and all(e["accepted"] for e in manifest["scenes"])
+    assert manifest.accepted == 2 and all(e.accepted for e in manifest.scenes)
+    assert [e.source_scenario for e in manifest.scenes] == ["tiny-hit-00", "tiny-squeegee-00"]
     listing = list_scenes(faulted_suite)
     assert listing.suite == FAULTS_SUITE
     assert [s.truth for s in listing.scenes] == [
@@ -215,11 +217,11 @@ def test_a_candidate_that_does_not_reject_is_recorded_and_the_next_one_tried(
     monkeypatch.setattr(suite_faults, "fault_candidates", candidates)
     out = tmp_path / "out"
     manifest = suite_faults.build_fault_suite(tiny_suite, out, load_components(fast_models))
-    hit, squeegee = manifest["scenes"]
-    assert manifest["accepted"] == 1 and hit["accepted"] and not squeegee["accepted"]
-    assert hit["candidates_tried"] == 2
-    assert "no fault rejects yellow_foam on screwdriver_large (1 tried)" in squeegee["reason"]
-    tried = json.loads((out / hit["verification"]).read_text())["faults"]["tried"]
+    hit, squeegee = manifest.scenes
+    assert manifest.accepted == 1 and hit.accepted and not squeegee.accepted
+    assert hit.candidates_tried == 2
+    assert "no fault rejects yellow_foam on screwdriver_large (1 tried)" in str(squeegee.reason)
+    tried = json.loads((out / str(hit.verification)).read_text())["faults"]["tried"]
     assert [t["trusted_rejected"] for t in tried] == [False, True]
     assert tried[0]["trusted_phi"] > 0 and tried[0]["rejected_when_trusted_only"] is False
     failed = json.loads((out / squeegee["verification"]).read_text())["faults"]

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from toolsmith.executive.cli.main import main
-from toolsmith.executive.lab.suite_build import PairOutcome, verify_scene
+from toolsmith.executive.lab.scene_verification import PairOutcome, verify_scene
+from toolsmith.executive.lab.suite_manifest import SuiteManifest
 from toolsmith.executive.lab.suite_verify import reverify_suite
 from toolsmith.worlds.pose import Pose
 from toolsmith.worlds.scenario import Construction, PlacedObject, Scenario, load_scenario
@@ -73,7 +74,7 @@ def test_a_scene_whose_rival_works_now_is_rejected_and_moved_aside(
     ) -> PairOutcome:
         return PairOutcome(action_part, handle, "magnetic", "success", tool or "hit", "ok", "ok")
 
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build.verify_pair", both_work)
+    monkeypatch.setattr("toolsmith.executive.lab.scene_verification.verify_pair", both_work)
     out = tmp_path / "report.json"
     code = main(["suite", "verify", str(folder), "--update", "--out", str(out)])
     assert code == 1
@@ -85,8 +86,9 @@ def test_a_scene_whose_rival_works_now_is_rejected_and_moved_aside(
     assert not (folder / "tiny-00.json").exists()
     assert (folder / "tiny-00.stale.json").is_file()
     assert (folder / "tiny-00.verification.stale.json").is_file()
-    entry = json.loads((folder / "manifest.json").read_text())["scenes"][0]
-    assert entry["accepted"] is False and entry["stale"] is True
+    manifest = SuiteManifest.read(folder / "manifest.json")
+    assert not manifest.scenes[0].accepted and manifest.scenes[0].stale
+    assert manifest.accepted == 0
     record = json.loads((folder / "tiny-00.rejected.json").read_text())
     assert len(record["rejections"]) == 4  # the stored draw was attempt 3
     assert record["rejections"][3].startswith("attempt 3: no longer accepted by suite verify")

@@ -1,0 +1,425 @@
+"""The suite manifest: ``manifest.json`` of a suite folder, read and written as one typed value.
+
+A suite folder (``toolsmith suite build``, ``suite faults``) holds its scenes' scenario and
+verification files and a manifest listing every scene with its outcome. :class:`SuiteManifest`
+is the one reader and writer of that file: the builder, the fault injector and the re-verifier
+write it, ``bench sim`` and the benchmarks read it. Fields absent from a file stay absent when it
+is written back, and keys are written in the order the builders always wrote them, so a shipped
+manifest read and written again is byte-identical.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.json_files import write_json_atomic
+from toolsmith.worlds.scenario import Construction, SensorFaults
+
+MANIFEST_FILE = "manifest.json"
+"""The manifest's name inside a suite folder."""
+
+
+@dataclass(frozen=True)
+class SceneEntry:
+    """One scene of a suite manifest.
+
+    Three kinds are written: a *verified* scene (``suite build``, with ``truth``), a scene no
+    draw was accepted for (no ``truth``), and a *faulted* scene (``suite faults``, with
+    ``source_scenario`` and ``faults``). Optional fields are None (or False) when absent.
+
+    Attributes:
+        scenario: The scenario's name.
+        tool: The tool its designated pair is (built for).
+        file: Its scenario JSON, relative to the folder (or absolute).
+        verification: Its verification JSON, relative to the folder.
+        task: The task's tool-use action where two tools achieve it (adaptability suites).
+        accepted: Whether the scene is in the suite.
+        reason: Why a faulted scene was accepted or not, for people.
+        source_scenario: The scene a faulted scene copies.
+        faults: The faults injected into a faulted scene.
+        truth: The physics-verified designated pair, with its tool.
+        pairs_tried: Pairs the verification ran.
+        candidates_tried: Fault candidates checked (faulted scenes).
+        attempts: Draws made until the scene was accepted or given up.
+        seconds: Wall-clock time of the verification (s).
+        scene_seconds: Wall-clock time of every draw of the scene (s).
+        resumed: Whether the build found the scene already written.
+        stale: Whether ``suite verify --update`` no longer accepts it.
+    """
+
+    scenario: str
+    tool: str | None = None
+    file: str | None = None
+    verification: str | None = None
+    task: str | None = None
+    accepted: bool = False
+    reason: str | None = None
+    source_scenario: str | None = None
+    faults: SensorFaults | None = None
+    truth: Construction | None = None
+    pairs_tried: int | None = None
+    candidates_tried: int | None = None
+    attempts: int | None = None
+    seconds: float | None = None
+    scene_seconds: float | None = None
+    resumed: bool | None = None
+    stale: bool = False
+
+    def __post_init__(self) -> None:
+        """Check names and counts.
+
+        Raises:
+            ValueError: Naming the field.
+        """
+        if not self.scenario:
+            raise ValueError("scenario: expected a non-empty string")
+        for name in ("pairs_tried", "candidates_tried", "attempts"):
+            value = getattr(self, name)
+            if value is not None and value < 0:
+                raise ValueError(f"{name}: expected >= 0, got {value}")
+        for name in ("seconds", "scene_seconds"):
+            value = getattr(self, name)
+            if value is not None and not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name}: expected a finite number >= 0, got {value}")
+
+    def _order(self) -> tuple[str, ...]:
+        """The keys in the order the entry's builder writes them."""
+        head = ("scenario", "tool", "file", "verification", "task", "accepted")
+        if self.source_scenario is not None:
+            tail: tuple[str, ...] = ("reason", "source_scenario", "faults", "truth",
+                                     "pairs_tried", "candidates_tried", "seconds")  # fmt: skip
+        elif self.truth is not None:
+            tail = ("truth", "pairs_tried", "attempts", "seconds", "scene_seconds", "resumed")
+        else:
+            tail = ("attempts", "seconds", "resumed", "scene_seconds")
+        rest = [f.name for f in dataclasses.fields(self) if f.name not in head + tail]
+        return (*head, *tail, *(n for n in rest if n != "stale"), "stale")
+
+    def to_json(self) -> dict[str, Any]:
+        """Return the entry as written to the manifest (absent fields left out)."""
+        out: dict[str, Any] = {}
+        for name in self._order():
+            value = getattr(self, name)
+            if value is None or (name == "stale" and not value):
+                continue
+            if isinstance(value, SensorFaults):
+                value = value.to_json()
+            elif isinstance(value, Construction):
+                value = _truth_json(value)
+            out[name] = value
+        return out
+
+    @classmethod
+    def from_json(cls, data: object, where: str) -> SceneEntry:
+        """Read one entry; ``where`` (``FILE: scenes[3]``) starts every message.
+
+        Raises:
+            ExecutiveError: A missing or mistyped field, naming it.
+        """
+        fields = _Fields(data, where, {f.name for f in dataclasses.fields(cls)})
+        try:
+            return cls(
+                scenario=fields.string("scenario", required=True) or "",
+                tool=fields.string("tool"),
+                file=fields.string("file"),
+                verification=fields.string("verification"),
+                task=fields.string("task"),
+                accepted=bool(fields.boolean("accepted")),
+                reason=fields.string("reason"),
+                source_scenario=fields.string("source_scenario"),
+                faults=fields.faults("faults"),
+                truth=fields.truth("truth"),
+                pairs_tried=fields.integer("pairs_tried"),
+                candidates_tried=fields.integer("candidates_tried"),
+                attempts=fields.integer("attempts"),
+                seconds=fields.number("seconds"),
+                scene_seconds=fields.number("scene_seconds"),
+                resumed=fields.boolean("resumed"),
+                stale=bool(fields.boolean("stale")),
+            )
+        except ValueError as exc:
+            raise ExecutiveError(f"{where}.{exc}") from None
+
+
+@dataclass(frozen=True)
+class SuiteManifest:
+    """A suite folder's manifest.
+
+    Attributes:
+        scenes: Every scene built, accepted or not, in build order.
+        suite: The suite's name (None in hand-written manifests: the folder's name stands).
+        source: The folder a fault suite was copied from.
+        source_suite: That folder's suite name.
+        seed: The suite seed.
+        tools: The tools (or adaptability tasks) built.
+        per_tool: Scenes per tool.
+        objects: Objects per scene.
+        accepted: The number of accepted scenes, when recorded.
+        seconds: Wall-clock time of the build (s).
+    """
+
+    scenes: tuple[SceneEntry, ...]
+    suite: str | None = None
+    source: str | None = None
+    source_suite: str | None = None
+    seed: int | None = None
+    tools: tuple[str, ...] | None = None
+    per_tool: int | None = None
+    objects: int | None = None
+    accepted: int | None = None
+    seconds: float | None = None
+
+    def __post_init__(self) -> None:
+        """Check distinct scene names and the accepted count.
+
+        Raises:
+            ValueError: Naming the field.
+        """
+        names = [s.scenario for s in self.scenes]
+        for i, name in enumerate(names):
+            if name in names[:i]:
+                raise ValueError(f"scenes[{i}].scenario: {name!r} appears twice")
+        if self.accepted is not None and self.accepted != self.accepted_count:
+            raise ValueError(
+                f"accepted: expected {self.accepted_count} (the accepted scenes), "
+                f"got {self.accepted}"
+            )
+
+    @property
+    def accepted_count(self) -> int:
+        """How many scenes are accepted."""
+        return sum(1 for s in self.scenes if s.accepted)
+
+    def accepted_scenes(self) -> Iterator[tuple[int, SceneEntry]]:
+        """Yield (index in ``scenes``, entry) of every accepted scene, in order."""
+        for i, scene in enumerate(self.scenes):
+            if scene.accepted:
+                yield i, scene
+
+    def name_or(self, folder: Path) -> str:
+        """Return the suite's name, or the folder's name when the manifest names none."""
+        return self.suite if self.suite is not None else folder.name
+
+    def marked_stale(self, scenario: str) -> SuiteManifest:
+        """Return the manifest with scene ``scenario`` not accepted (stale), recounted."""
+        scenes = tuple(
+            dataclasses.replace(s, accepted=False, stale=True) if s.scenario == scenario else s
+            for s in self.scenes
+        )
+        return dataclasses.replace(self, scenes=scenes, accepted=None).counted()
+
+    def counted(self) -> SuiteManifest:
+        """Return the manifest with ``accepted`` set to the accepted scenes' count."""
+        return dataclasses.replace(self, accepted=self.accepted_count)
+
+    def to_json(self) -> dict[str, Any]:
+        """Return the manifest document (absent fields left out)."""
+        out: dict[str, Any] = {}
+        for name in ("suite", "source", "source_suite", "seed", "tools", "per_tool", "objects"):
+            value = getattr(self, name)
+            if value is not None:
+                out[name] = list(value) if isinstance(value, tuple) else value
+        out["scenes"] = [s.to_json() for s in self.scenes]
+        for name in ("accepted", "seconds"):
+            if getattr(self, name) is not None:
+                out[name] = getattr(self, name)
+        return out
+
+    @classmethod
+    def from_json(cls, data: object, where: str) -> SuiteManifest:
+        """Read a manifest document; ``where`` (the file) starts every message.
+
+        Raises:
+            ExecutiveError: A missing or mistyped field, naming it.
+        """
+        fields = _Fields(data, where, {f.name for f in dataclasses.fields(cls)}, top=True)
+        scenes = fields.get("scenes")
+        if not isinstance(scenes, list):
+            raise ExecutiveError(f"{where}: scenes: expected a list, got {scenes!r}")
+        tools = fields.get("tools")
+        if tools is not None and not (
+            isinstance(tools, list) and all(isinstance(t, str) for t in tools)
+        ):
+            raise ExecutiveError(f"{where}: tools: expected a list of strings, got {tools!r}")
+        entries = tuple(
+            SceneEntry.from_json(e, f"{where}: scenes[{i}]") for i, e in enumerate(scenes)
+        )
+        try:
+            return cls(
+                scenes=entries,
+                suite=fields.string("suite"),
+                source=fields.string("source"),
+                source_suite=fields.string("source_suite"),
+                seed=fields.integer("seed"),
+                tools=tuple(tools) if tools is not None else None,
+                per_tool=fields.integer("per_tool"),
+                objects=fields.integer("objects"),
+                accepted=fields.integer("accepted"),
+                seconds=fields.number("seconds"),
+            )
+        except ValueError as exc:
+            raise ExecutiveError(f"{where}: {exc}") from None
+
+    @classmethod
+    def read(cls, path: Path) -> SuiteManifest:
+        """Read the manifest file at ``path``.
+
+        Raises:
+            ExecutiveError: No such file, not JSON, or a bad field (``FILE: FIELD: why``).
+        """
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ExecutiveError(f"{path}: cannot read: {exc.strerror}") from None
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ExecutiveError(f"{path}: not JSON: {exc}") from None
+        return cls.from_json(data, str(path))
+
+    def write(self, path: Path) -> None:
+        """Write the manifest to ``path`` (atomically, as every suite file is written)."""
+        write_json_atomic(path, self.to_json())
+
+
+def read_suite_folder(
+    folder: Path, option: str, required: tuple[str, ...] = ("scenario", "tool", "file")
+) -> tuple[SuiteManifest, list[tuple[str, SceneEntry]]]:
+    """Read a suite folder's manifest; return it and its accepted entries.
+
+    Each entry comes with where it is, for messages (``--suite: FILE: scenes[i]``).
+
+    Args:
+        folder: The suite folder.
+        option: The option that named it, at the start of every message (``--suite``).
+        required: The entry fields every accepted entry must have.
+
+    Raises:
+        ExecutiveError: No folder or manifest, a malformed manifest or entry.
+    """
+    manifest_file = folder / MANIFEST_FILE
+    if not manifest_file.is_file():
+        raise ExecutiveError(
+            f"{option}: {folder}: no {MANIFEST_FILE} (build one with `toolsmith suite build`)"
+        )
+    try:
+        manifest = SuiteManifest.read(manifest_file)
+    except ExecutiveError as exc:
+        raise ExecutiveError(f"{option}: {exc}") from None
+    accepted = []
+    for i, entry in manifest.accepted_scenes():
+        where = f"{option}: {manifest_file}: scenes[{i}]"
+        for key in required:
+            if getattr(entry, key) is None:
+                raise ExecutiveError(f"{where}: {key}: missing required field")
+        accepted.append((where, entry))
+    return manifest, accepted
+
+
+def _truth_json(truth: Construction) -> dict[str, str]:
+    """Return a designated pair as written (``tool`` left out when None)."""
+    out = {"action_part": truth.action_part, "handle": truth.handle}
+    if truth.tool is not None:
+        out["tool"] = truth.tool
+    return out
+
+
+class _Fields:
+    """Typed access to one JSON object's optional fields, errors naming the file and field."""
+
+    def __init__(self, data: object, where: str, allowed: set[str], top: bool = False) -> None:
+        """Check that ``data`` is an object with only ``allowed`` keys.
+
+        Raises:
+            ExecutiveError: Not an object, or an unknown key.
+        """
+        self._where, self._top = where, top
+        if not isinstance(data, dict):
+            raise ExecutiveError(f"{where}: expected an object, got {_short(data)}")
+        self._data: Mapping[str, object] = data
+        for key in data:
+            if key not in allowed:
+                known = ", ".join(sorted(allowed))
+                raise self._error(key, f"unknown field (allowed: {known})")
+
+    def _error(self, key: str, message: str) -> ExecutiveError:
+        """Return ``WHERE: key: message`` (``WHERE.key`` inside a scene)."""
+        joiner = ": " if self._top else "."
+        return ExecutiveError(f"{self._where}{joiner}{key}: {message}")
+
+    def get(self, key: str) -> object:
+        """Return the raw value of ``key`` (None when absent)."""
+        return self._data.get(key)
+
+    def string(self, key: str, required: bool = False) -> str | None:
+        """Return a non-empty string field, or None when absent and not required."""
+        value = self._data.get(key)
+        if value is None and not required:
+            return None
+        if value is None:
+            raise self._error(key, "missing required field")
+        if not isinstance(value, str) or not value:
+            raise self._error(key, f"expected a non-empty string, got {_short(value)}")
+        return value
+
+    def integer(self, key: str) -> int | None:
+        """Return an integer field, or None when absent."""
+        value = self._data.get(key)
+        if value is not None and (not isinstance(value, int) or isinstance(value, bool)):
+            raise self._error(key, f"expected an integer, got {_short(value)}")
+        return value
+
+    def number(self, key: str) -> float | None:
+        """Return a number field as stored (an int stays an int), or None when absent."""
+        value = self._data.get(key)
+        if value is not None and (not isinstance(value, int | float) or isinstance(value, bool)):
+            raise self._error(key, f"expected a number, got {_short(value)}")
+        return value
+
+    def boolean(self, key: str) -> bool | None:
+        """Return a boolean field, or None when absent."""
+        value = self._data.get(key)
+        if value is not None and not isinstance(value, bool):
+            raise self._error(key, f"expected true or false, got {_short(value)}")
+        return value
+
+    def truth(self, key: str) -> Construction | None:
+        """Return a designated pair ``{action_part, handle[, tool]}``, or None when absent."""
+        value = self._data.get(key)
+        if value is None:
+            return None
+        pair = _Fields(value, f"{self._where}.{key}", {"action_part", "handle", "tool"})
+        action_part, handle = pair.string("action_part", True), pair.string("handle", True)
+        return Construction(action_part or "", handle or "", pair.string("tool"))
+
+    def faults(self, key: str) -> SensorFaults | None:
+        """Return injected faults ``{spectra, undeclared_magnets}``, or None when absent."""
+        value = self._data.get(key)
+        if value is None:
+            return None
+        where = f"{self._where}.{key}"
+        fields = _Fields(value, where, {"spectra", "undeclared_magnets"})
+        spectra = fields.get("spectra") or {}
+        magnets = fields.get("undeclared_magnets") or []
+        if not isinstance(spectra, dict) or not all(
+            isinstance(k, str) and isinstance(v, str) for k, v in spectra.items()
+        ):
+            raise ExecutiveError(f"{where}.spectra: expected names to materials, got {spectra!r}")
+        if not isinstance(magnets, list) or not all(isinstance(m, str) for m in magnets):
+            raise ExecutiveError(
+                f"{where}.undeclared_magnets: expected a list of names, got {magnets!r}"
+            )
+        return SensorFaults(spectra=spectra, undeclared_magnets=tuple(magnets))
+
+
+def _short(value: object) -> str:
+    """Return ``repr(value)`` cut to one short line for messages."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
