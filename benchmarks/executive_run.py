@@ -42,6 +42,7 @@ from toolsmith.executive.live_scores import load_components  # noqa: E402
 from toolsmith.executive.operator import AutoApprove, Operator, ScriptedOperator  # noqa: E402
 from toolsmith.executive.runner import RunResult, run_scenario  # noqa: E402
 from toolsmith.executive.trace import NullTrace  # noqa: E402
+from toolsmith.perception.model_folder import has_models  # noqa: E402
 from toolsmith.worlds.scenario import DEFAULT_SCENARIO  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
@@ -56,7 +57,7 @@ FAILING_EDIT = "edit yellow_foam tongs"
 
 def _models(folder: Path) -> tuple[Path, str]:
     """The models folder to use and where it came from (trained fast ones if it is empty)."""
-    if (folder / "manifest.json").is_file():
+    if has_models(folder):
         return folder, str(folder)
     from toolsmith.perception.training import train_perception
 

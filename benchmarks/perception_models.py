@@ -41,6 +41,7 @@ import numpy as np
 
 from benchmarks import esf_vs_pcl, material_loo, segmentation
 from toolsmith.perception.esf import esf_descriptor
+from toolsmith.perception.model_folder import read_model_folder
 from toolsmith.perception.shape.dataset import DatasetConfig, build_dataset
 from toolsmith.perception.shape.labels import OUTPUTS
 from toolsmith.perception.shape.metrics import shape_metrics
@@ -98,8 +99,9 @@ def _authors_spread() -> dict[str, float] | None:
 
 def shape_section(models: Path, quick: bool) -> dict[str, Any]:
     """The trained shape model on fresh clouds of the unseen variants."""
-    manifest = json.loads((models / "manifest.json").read_text())
-    model = load_shape_model(models / str(manifest["shape"]["file"]))
+    folder = read_model_folder(models)
+    manifest = folder.manifest
+    model = load_shape_model(folder.shape_file)
     config = DatasetConfig(
         per_variant=4 if quick else 12, views_per_shape=4, variants=tuple(sorted(HELD_OUT_VARIANTS))
     )
@@ -117,7 +119,7 @@ def shape_section(models: Path, quick: bool) -> dict[str, Any]:
             spread[name] = round(float(gap), 4)
     aucs = {k: v["auc"] for k, v in metrics["outputs"].items()}  # type: ignore[attr-defined]
     return {
-        "model": manifest["shape"]["chosen"],
+        "model": folder.chosen,
         "trained": {"seed": manifest.get("seed"), "data_version": manifest.get("data_version")},
         "eval_seed": EVAL_SEED,
         "variants": sorted(HELD_OUT_VARIANTS),

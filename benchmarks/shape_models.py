@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.perception.io.ply import read_ply
+from toolsmith.perception.model_folder import shape_kind_file
 from toolsmith.perception.shape.labels import OUTPUTS
 from toolsmith.perception.shape.models import load_shape_model
 from toolsmith.perception.training import train_perception
@@ -84,7 +85,7 @@ def _authors_scores() -> dict[str, dict[str, float]]:
 def _real_scores(models_dir: Path, kinds: Sequence[str]) -> dict[str, Any]:
     """Score every real scan with every trained kind."""
     scans = sorted((DATA / "real_scans").glob("*.ply"))
-    models = {kind: load_shape_model(models_dir / f"shape_model_{kind}.pt") for kind in kinds}
+    models = {kind: load_shape_model(models_dir / shape_kind_file(kind)) for kind in kinds}
     authors = _authors_scores()
     table: dict[str, Any] = {}
     for path in scans:

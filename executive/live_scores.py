@@ -14,7 +14,6 @@ for what is missing: shape 0, or material ``-inf`` (unsuitable while the sensors
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -28,6 +27,7 @@ from numpy.typing import NDArray
 from toolsmith.perception.errors import PerceptionError
 from toolsmith.perception.io.score_tables import SHAPE_OUTPUTS, ObjectScores, material_fitness
 from toolsmith.perception.material.model import MaterialPrediction
+from toolsmith.perception.model_folder import read_model_folder
 from toolsmith.perception.point_cloud import TablePlane
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.planner.errors import ScoreError
@@ -190,9 +190,9 @@ def load_components(folder: Path) -> ScoringComponents:
     from toolsmith.perception.shape.models import load_shape_model
 
     try:
-        shape_file, material_file = _model_files(folder)
-        shape_model = load_shape_model(shape_file)
-        material_model = MaterialModel.load(material_file)
+        files = read_model_folder(folder)
+        shape_model = load_shape_model(files.shape_file)
+        material_model = MaterialModel.load(files.material_file)
     except PerceptionError as exc:
         raise PerceptionError(
             f"--models: {exc}; train them with `toolsmith train --out {folder}`"
@@ -218,22 +218,3 @@ def load_components(folder: Path) -> ScoringComponents:
         return found.count
 
     return ScoringComponents(material, shape, grasps)
-
-
-def _model_files(folder: Path) -> tuple[Path, Path]:
-    """Return the shape and material model files named by a folder's manifest."""
-    manifest_file = folder / "manifest.json"
-    if not manifest_file.is_file():
-        raise PerceptionError(f"{folder}: no manifest.json of trained perception models")
-    try:
-        manifest = json.loads(manifest_file.read_text(encoding="utf-8"))
-        shape_file = folder / str(manifest["shape"]["file"])
-        material_file = folder / str(manifest["extra"]["material"]["file"])
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise PerceptionError(
-            f"{manifest_file}: expected shape.file and extra.material.file: {exc}"
-        ) from None
-    for path in (shape_file, material_file):
-        if not path.is_file():
-            raise PerceptionError(f"{manifest_file}: names {path.name}, which is missing")
-    return shape_file, material_file

@@ -14,7 +14,6 @@ Configurations: ``default`` (the shipped models; about four minutes of work on t
 
 from __future__ import annotations
 
-import json
 import logging
 import time
 from collections.abc import Mapping, Sequence
@@ -30,6 +29,13 @@ import torch
 from numpy.typing import NDArray
 
 from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.model_folder import (
+    MANIFEST_FORMAT,
+    MATERIAL_MODEL_FILE,
+    SHAPE_MODEL_FILE,
+    shape_kind_file,
+    write_manifest,
+)
 from toolsmith.perception.shape.dataset import (
     DATA_VERSION,
     DatasetConfig,
@@ -46,11 +52,6 @@ from toolsmith.perception.shape.training import DEFAULT_TORCH_THREADS, train_esf
 from toolsmith.perception.shape.variants import HELD_OUT_VARIANTS
 
 logger = logging.getLogger(__name__)
-
-MANIFEST_FORMAT = "toolsmith-perception-manifest/1"
-SHAPE_MODEL_FILE = "shape_model.pt"
-"""The chosen shape model, in the output folder; each kind is also kept as
-``shape_model_<kind>.pt``."""
 
 
 @dataclass(frozen=True)
@@ -182,8 +183,8 @@ def train_material(out_dir: Path, config_name: str, seed: int) -> Mapping[str, o
 
     config = FAST_CONFIG if config_name == "fast" else MaterialModelConfig()
     model, metrics = train_material_model(config, seed)
-    model.save(out_dir / "material_model.pt")
-    return {"file": "material_model.pt", "metrics": metrics.to_json(), "config": config.to_json()}
+    model.save(out_dir / MATERIAL_MODEL_FILE)
+    return {"file": MATERIAL_MODEL_FILE, "metrics": metrics.to_json(), "config": config.to_json()}
 
 
 EXTRA_TRAINERS: Mapping[str, ExtraTrainer] = MappingProxyType({"material": train_material})
@@ -250,14 +251,14 @@ def train_perception(
     }
     chosen = _choose(results)
     for kind, (model, _) in results.items():
-        model.save(out / f"shape_model_{kind}.pt")
+        model.save(out / shape_kind_file(kind))
     results[chosen][0].save(out / SHAPE_MODEL_FILE)
     extras = _train_extras(out, cfg.name, seed, extra_trainers, seconds, progress)
     seconds["total"] = time.perf_counter() - started
     manifest = _manifest(
         cfg, seed, data, train, held_out, version, results, chosen, extras, seconds
     )
-    (out / "manifest.json").write_text(json.dumps(manifest, indent=2, sort_keys=False) + "\n")
+    write_manifest(out, manifest)
     logger.info(
         "trained perception models into %s in %.0f s (shape: %s)", out, seconds["total"], chosen
     )
@@ -429,7 +430,7 @@ def _manifest(
             "selection": "highest mean AUC over the outputs on the held-out variants",
             "file": SHAPE_MODEL_FILE,
             "kinds": {
-                kind: {"file": f"shape_model_{kind}.pt", "metrics": metrics}
+                kind: {"file": shape_kind_file(kind), "metrics": metrics}
                 for kind, (_, metrics) in results.items()
             },
         },
