@@ -11,6 +11,8 @@ from toolsmith.worlds.numerics import pin_blas_kernels
 # Before any test module imports numpy: the same BLAS kernels as `toolsmith` (see worlds.numerics).
 pin_blas_kernels()
 
+from toolsmith.planner.benchmark import task_files  # noqa: E402  (after the BLAS pinning)
+
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 SHARED_DATA = (REPO_ROOT / ".." / "shared" / "data").resolve()
@@ -51,10 +53,7 @@ def shared_data() -> Path:
 def real_task_files(shared_data: Path) -> dict[str, tuple[Path, Path]]:
     """Tool -> (domain file, problem file) of the paper's six tasks."""
     root = shared_data / "robogyver" / "pddl"
-    return {
-        tool: (root / domain / "domain.pddl", root / domain / tool / "task01.pddl")
-        for tool, domain in REAL_TASKS.items()
-    }
+    return {tool: task_files(root, domain, tool) for tool, domain in REAL_TASKS.items()}
 
 
 @pytest.fixture(scope="session")

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from toolsmith.planner.data import DEFAULT_SCORES, DEFAULT_SET
 from toolsmith.planner.errors import ScoreError
 from toolsmith.planner.feature_score import TOOLS, is_attachable
 from toolsmith.planner.scene_sets import (
@@ -19,8 +20,6 @@ from toolsmith.planner.scene_sets import (
     write_scene_set,
 )
 from toolsmith.planner.score_table import TableScoreSource
-
-EMBEDDED = Path(__file__).resolve().parents[2] / "planner" / "data"
 
 VALID = {
     "tool": "flip",
@@ -69,7 +68,7 @@ def test_real_examples_objects_are_in_the_real_tables(shared_data: Path, real_sc
 
 
 def test_embedded_manifest() -> None:
-    scene = load_scene_set(EMBEDDED / "eggs_set.json")
+    scene = load_scene_set(DEFAULT_SET)
     assert scene.truth == ("plastic_lid", "kitchen_tongs")
     assert scene.binding["obj3"] == "plastic_lid"
 
@@ -205,7 +204,7 @@ def test_generated_truth_position_varies(real_source: TableScoreSource) -> None:
 
 
 def test_generate_on_the_embedded_table() -> None:
-    source = TableScoreSource(EMBEDDED / "scores")
+    source = TableScoreSource(DEFAULT_SCORES)
     sets = generate_scene_sets(source, per_tool=2, seed=1)
     assert len(sets) == 12
     for scene in sets:

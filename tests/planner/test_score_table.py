@@ -9,11 +9,12 @@ from pathlib import Path
 
 import pytest
 
+from toolsmith.planner.data import DEFAULT_SCORES
 from toolsmith.planner.errors import ScoreError
 from toolsmith.planner.feature_score import TOOLS
 from toolsmith.planner.score_table import TABLES, TableScoreSource, object_name, read_table
 
-EMBEDDED = Path(__file__).resolve().parents[2] / "planner" / "data" / "scores"
+EMBEDDED = DEFAULT_SCORES
 
 
 def test_real_tables_have_58_objects(real_scores: Path) -> None:
