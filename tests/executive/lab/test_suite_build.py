@@ -345,7 +345,7 @@ def test_a_scene_without_an_accepted_draw_is_recorded_and_skipped_on_resume(
     events: list[BuildEvent] = []
     again = build_suite(config, events.append)
     assert [e.kind for e in events] == ["skipped"]
-    assert again["scenes"][0]["attempts"] == 2 and not again["scenes"][0]["accepted"]
+    assert again.scenes[0].attempts == 2 and not again.scenes[0].accepted
     more: list[BuildEvent] = []
     build_suite(dataclasses.replace(config, max_attempts=3), more.append)
     assert [e.detail for e in more if e.kind == "rejected"] == [
@@ -353,7 +353,7 @@ def test_a_scene_without_an_accepted_draw_is_recorded_and_skipped_on_resume(
     ]
     _designated_only(monkeypatch)
     accepted = build_suite(dataclasses.replace(config, max_attempts=4))
-    assert accepted["accepted"] == 1 and accepted["scenes"][0]["attempts"] == 4
+    assert accepted.accepted == 1 and accepted.scenes[0].attempts == 4
     assert not (out / "paper-sim-hit-00.rejected.json").exists()
 
 
