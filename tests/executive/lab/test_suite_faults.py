@@ -224,8 +224,8 @@ def test_a_candidate_that_does_not_reject_is_recorded_and_the_next_one_tried(
     tried = json.loads((out / str(hit.verification)).read_text())["faults"]["tried"]
     assert [t["trusted_rejected"] for t in tried] == [False, True]
     assert tried[0]["trusted_phi"] > 0 and tried[0]["rejected_when_trusted_only"] is False
-    failed = json.loads((out / squeegee["verification"]).read_text())["faults"]
-    assert failed["accepted"] is False and (out / squeegee["file"]).is_file()
+    failed = json.loads((out / str(squeegee.verification)).read_text())["faults"]
+    assert failed["accepted"] is False and (out / squeegee.file).is_file()
     assert [s.name for s in list_scenes(out).scenes] == ["faults-sim-hit-00"]
 
 
