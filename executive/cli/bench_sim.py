@@ -38,7 +38,29 @@ BACKENDS = ("local", "ray")
 """Accepted ``--backend`` values: ``local`` (a process pool, the default) or ``ray`` (Ray tasks)."""
 
 
-def bench_sim_command(args: argparse.Namespace) -> int:
+RAY_MISSING = (
+    "--backend ray needs ray, an optional extra: pip install 'toolsmith[ray]' "
+    "(or use --backend local)"
+)
+"""The one line for ``--backend ray`` without ray installed."""
+
+
+def check_backend(backend: str) -> None:
+    """Fail early on an unknown backend, or on ``ray`` when ray is not installed.
+
+    Raises:
+        ExecutiveError: The backend is unknown, or ray cannot be imported (how to install it said).
+    """
+    if backend not in BACKENDS:
+        raise ExecutiveError(f"unknown --backend {backend!r} (known: {', '.join(BACKENDS)})")
+    if backend == "ray":
+        try:
+            import ray  # noqa: F401  (only whether it imports)
+        except ImportError:
+            raise ExecutiveError(RAY_MISSING) from None
+
+
+def run_bench_sim(args: argparse.Namespace) -> int:
     """Run the simulated benchmark and write the results JSON.
 
     Returns:
@@ -52,8 +74,7 @@ def bench_sim_command(args: argparse.Namespace) -> int:
     from toolsmith.executive.cli.perception import DEFAULT_MODELS
     from toolsmith.executive.live_scores import load_components
 
-    if args.backend not in BACKENDS:
-        raise ExecutiveError(f"unknown --backend {args.backend!r} (known: {', '.join(BACKENDS)})")
+    check_backend(args.backend)
     if args.jobs < 1:
         raise ExecutiveError(f"--jobs must be >= 1, got {args.jobs}")
     if args.budget is not None and args.budget < 1:
@@ -221,13 +242,13 @@ def summary_rows(records: list[dict[str, Any]], configs: tuple[str, ...]) -> lis
 
 
 def _print_summary(records: list[dict[str, Any]], configs: tuple[str, ...]) -> None:
-    """Print the summary table to stdout."""
-    from rich.console import Console
-    from rich.table import Table
+    """Print the summary table to stdout, within the terminal's width."""
+    from toolsmith.executive.cli.tables import TableData, print_table, stdout_console
 
-    table = Table(title="bench sim: per config (means per case)")
-    for column in ("config", "success", "failed attempts", "nodes", "wall s", "sim s"):
-        table.add_column(column, justify="right")
+    table = TableData(
+        "bench sim: per config (means per case)",
+        ("config", "success", "failed attempts", "nodes", "wall s", "sim s"),
+    )
     for row in summary_rows(records, configs):
         table.add_row(*row)
-    Console(width=None if sys.stdout.isatty() else 160).print(table)
+    print_table(stdout_console(), table)

@@ -12,15 +12,108 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-import numpy as np
-from numpy.typing import NDArray
-
+from toolsmith.executive.cli.options import (
+    Subcommands,
+    add_command,
+    models_option,
+    out_option,
+    seed_option,
+)
 from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
 
 if TYPE_CHECKING:
+    import numpy as np
+    from numpy.typing import NDArray
+
     from toolsmith.perception.io.score_tables import ObjectScores
     from toolsmith.worlds.object_spec import GraspTool
     from toolsmith.worlds.spectrometer import SpectrumReading
+
+
+def register(commands: Subcommands) -> None:
+    """Add ``toolsmith features``, ``score`` and ``train``.
+
+    Args:
+        commands: The top-level subparsers.
+    """
+    features = add_command(
+        commands,
+        "features",
+        help="write the ESF shape descriptor of every .ply cloud in a folder",
+        description="Read every .ply point cloud (ASCII or binary) in DIR and write one row per "
+        "cloud with its 640-value Ensemble of Shape Functions descriptor, in the layout of PCL's "
+        "ESFEstimation tables (Name = file name, then Feature1..Feature640).",
+        epilog="example: toolsmith features --clouds ../shared/data/real_scans --out esf.csv",
+        parents=[out_option("FILE.csv", "table to write"), seed_option(0, "sampling seed")],
+    )
+    features.add_argument("--clouds", required=True, metavar="DIR", help="folder of .ply files")
+    features.set_defaults(handler=features_command)
+    _score_parser(commands)
+    train = add_command(
+        commands,
+        "train",
+        help="train the perception models (shape and material) from generated data",
+        description="Generate synthetic partial point clouds of procedural parts and "
+        "distractors, train the ESF + MLP and PointNet shape models, keep the better one on "
+        "held-out unseen shapes, train the material and pierceability classifier on the real "
+        "SCiO spectra and the world's spectrum model, and write the models with manifest.json "
+        "(data version, seed, config, metrics, seconds). 'default' takes about ten minutes on "
+        "two CPU cores; 'fast' seconds (small models for tests).",
+        epilog="example: toolsmith train --config fast --out /tmp/models",
+        parents=[
+            out_option(
+                "DIR",
+                "folder to write (default: perception/models, which score and run read)",
+                required=False,
+            ),
+            seed_option(0, "seed of data and weights"),
+        ],
+    )
+    train.add_argument(
+        "--config", default="default", choices=("default", "fast"), help="model sizes"
+    )
+    train.set_defaults(handler=train_command)
+
+
+def _score_parser(commands: Subcommands) -> None:
+    """Add ``toolsmith score``."""
+    score = add_command(
+        commands,
+        "score",
+        help="score real point clouds and spectra into the authors' five score tables",
+        description="Read every .ply cloud in --clouds (ASCII or binary) and the SCiO export "
+        "--spectra (metadata rows, a header with 'spectrum_0 + 740' ..., the object name in "
+        "column 'Object' or 'Object Name'; an object's scans are averaged), score each object "
+        "with the trained perception models (shape fitness per action and as a handle, "
+        "material and pierceability from the spectrum, pliers/tongs grasps on the cloud), and "
+        "write shape.csv, material_class.csv, pierce.csv, grasp.csv and magnets.csv in the "
+        "authors' formats, ready for `toolsmith bench real --scores DIR`. Every object needs "
+        "a cloud and a spectrum. Magnets are declared, not sensed: --magnets gives a "
+        "Name,magnets table, else every object has none.",
+        epilog="example: toolsmith score --clouds ../shared/data/real_scans --spectra "
+        "../shared/data/real_scans/scio_sample.csv --out scores/ --from "
+        "../shared/data/robogyver/scores --keep material_class,pierce",
+        parents=[out_option("DIR", "score folder to write"), models_option()],
+    )
+    score.add_argument("--clouds", required=True, metavar="DIR", help="folder of .ply clouds")
+    score.add_argument("--spectra", required=True, metavar="CSV", help="SCiO export")
+    score.add_argument(
+        "--magnets", default=None, metavar="CSV", help="Name,magnets table (default: no magnets)"
+    )
+    score.add_argument(
+        "--from",
+        dest="keep_from",
+        default=None,
+        metavar="DIR",
+        help="another score folder to keep some tables from (see --keep; default: none)",
+    )
+    score.add_argument(
+        "--keep",
+        default=None,
+        metavar="TABLES",
+        help="tables to copy from --from, comma-separated (default: material_class,pierce)",
+    )
+    score.set_defaults(handler=score_command)
 
 
 def features_command(args: argparse.Namespace) -> int:
@@ -118,11 +211,15 @@ def _read_clouds(folder: Path) -> dict[str, NDArray[np.float64]]:
     files = sorted(p for p in folder.glob("*.ply") if p.is_file())
     if not files:
         raise PerceptionError(f"--clouds: {folder}: no .ply files")
+    import numpy as np
+
     return {path.stem: np.asarray(read_ply(path).points) for path in files}
 
 
 def _mean_spectra(path: Path) -> dict[str, SpectrumReading]:
     """Object name -> the mean of its scans in a SCiO export."""
+    import numpy as np
+
     from toolsmith.perception.material.spectra import read_scio_csv
     from toolsmith.worlds.spectrometer import SpectrumReading
 
@@ -185,6 +282,8 @@ def _score_objects(
     models: Path,
 ) -> list[ObjectScores]:
     """Shape, material, pierceability and grasps of each object, from the trained models."""
+    import numpy as np
+
     from toolsmith.executive.live_scores import load_components
     from toolsmith.perception.io.score_tables import ObjectScores
     from toolsmith.perception.scene_object import SceneObject

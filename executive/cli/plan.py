@@ -1,99 +1,80 @@
-"""What each ``toolsmith`` command does, given its parsed arguments."""
+"""``toolsmith plan``: plan one PDDL task with Feature Guided Search and print the plan."""
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
-from toolsmith.executive.errors import ExecutiveError
-from toolsmith.manipulation.errors import ManipulationError
-from toolsmith.perception.errors import PerceptionError
-from toolsmith.planner.data import DEFAULT_DOMAIN, DEFAULT_PROBLEM, DEFAULT_SCORES, DEFAULT_SET
-from toolsmith.planner.errors import PlannerError
-from toolsmith.worlds.errors import ScenarioError
-
-WORLD_COMMANDS = {
-    "scenarios": "scenarios_command",
-    "snapshot": "snapshot_command",
-    "try": "try_command",
-}
-"""Commands of the simulated world -> their function in :mod:`executive.cli.world`."""
-
-PERCEPTION_COMMANDS = {
-    "features": "features_command",
-    "train": "train_command",
-    "score": "score_command",
-}
-"""Perception commands -> their function in :mod:`executive.cli.perception`."""
+from toolsmith.executive.cli.options import HEURISTIC_NAMES, SEARCH_NAMES, Subcommands, add_command
 
 
-def run_command(args: argparse.Namespace) -> int:
-    """Dispatch to the command and turn bad input into one line on stderr and exit code 2."""
-    try:
-        if args.command == "plan":
-            return plan_command(args)
-        if args.command == "bench" and args.bench_command == "real":
-            from toolsmith.executive.cli.bench import bench_real_command
+def register(commands: Subcommands) -> None:
+    """Add ``toolsmith plan``.
 
-            return bench_real_command(args)
-        if args.command == "bench" and args.bench_command == "sets":
-            from toolsmith.executive.cli.bench import bench_sets_command
-
-            return bench_sets_command(args)
-        if args.command == "bench" and args.bench_command == "sim":
-            from toolsmith.executive.cli.bench_sim import bench_sim_command
-
-            return bench_sim_command(args)
-        if args.command in WORLD_COMMANDS:
-            from toolsmith.executive.cli import world as try_command
-
-            return int(getattr(try_command, WORLD_COMMANDS[args.command])(args))
-        if args.command == "run":
-            from toolsmith.executive.cli.run import run_command as run
-
-            return run(args)
-        if args.command == "tree":
-            from toolsmith.executive.cli.tree import tree_command
-
-            return tree_command(args)
-        if args.command == "report":
-            from toolsmith.executive.cli.report import report_command
-
-            return report_command(args)
-        if args.command == "replay":
-            from toolsmith.executive.cli.replay import replay_command
-
-            return replay_command(args)
-        if args.command == "suite" and args.suite_command == "build":
-            from toolsmith.executive.cli.suite import suite_build_command
-
-            return suite_build_command(args)
-        if args.command == "suite" and args.suite_command == "faults":
-            from toolsmith.executive.cli.suite_faults import suite_faults_command
-
-            return suite_faults_command(args)
-        if args.command == "suite" and args.suite_command == "verify":
-            from toolsmith.executive.cli.suite_verify import suite_verify_command
-
-            return suite_verify_command(args)
-        if args.command in PERCEPTION_COMMANDS:
-            from toolsmith.executive.cli import perception as perception_commands
-
-            return int(getattr(perception_commands, PERCEPTION_COMMANDS[args.command])(args))
-        raise PlannerError(f"unknown command {args.command!r}")
-    except (PlannerError, ScenarioError, ManipulationError, PerceptionError, ExecutiveError) as exc:
-        print(f"toolsmith: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("toolsmith: interrupted", file=sys.stderr)
-        return 130
+    Args:
+        commands: The top-level subparsers.
+    """
+    p = add_command(
+        commands,
+        "plan",
+        help="plan a PDDL task with FGS and print the validated plan",
+        description="Parse, ground and search a PDDL task; print the plan (validated by replay) "
+        "and search statistics. With no DOMAIN/PROBLEM it plans the embedded default: a "
+        "fried-eggs task whose spatula must be built from ten objects, scored by a shipped "
+        "example table.",
+        epilog="example: toolsmith plan ../shared/data/robogyver/pddl/cooking/domain.pddl "
+        "../shared/data/robogyver/pddl/cooking/flip/task01.pddl "
+        "--scores ../shared/data/robogyver/scores --set ../shared/data/examples/flip_example.json",
+    )
+    p.add_argument("domain", nargs="?", help="domain file (default: the embedded cooking domain)")
+    p.add_argument("problem", nargs="?", help="problem file (default: the embedded eggs task)")
+    p.add_argument("--search", choices=SEARCH_NAMES, default="astar", help="search")
+    p.add_argument(
+        "--heuristic", choices=HEURISTIC_NAMES, default="lmcount", help="heuristic (ucs ignores it)"
+    )
+    p.add_argument("--weight", type=float, default=5.0, help="weight w of wastar")
+    p.add_argument(
+        "--scores",
+        metavar="DIR",
+        help="score tables (shape.csv, material_class.csv, pierce.csv, grasp.csv, "
+        "magnets.csv) for the feature score (default: the shipped example table when no "
+        "DOMAIN/PROBLEM is given, else none: plain planning)",
+    )
+    p.add_argument(
+        "--set",
+        metavar="MANIFEST",
+        dest="scene_set",
+        help="scene-set manifest binding obj0..obj9 to real objects (default: the shipped "
+        "example with the embedded task, else none)",
+    )
+    p.add_argument("--no-phi", action="store_true", help="plain planning, no feature score")
+    p.add_argument(
+        "--no-escalate",
+        action="store_true",
+        help="never drop trust in the sensors (no search of rejected constructions)",
+    )
+    p.add_argument(
+        "--time-limit",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wall-clock limit of the search in seconds (default: none)",
+    )
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(handler=plan_command)
 
 
 def _plan_inputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None, Path | None]:
-    """Return domain, problem, scores and manifest paths, filling in the embedded default."""
+    """Return domain, problem, scores and manifest paths, filling in the embedded default.
+
+    Raises:
+        PlannerError: Only one of DOMAIN and PROBLEM, or ``--set`` without ``--scores``.
+    """
+    from toolsmith.planner.data import DEFAULT_DOMAIN, DEFAULT_PROBLEM, DEFAULT_SCORES, DEFAULT_SET
+    from toolsmith.planner.errors import PlannerError
+
     if (args.domain is None) != (args.problem is None):
         raise PlannerError("give both DOMAIN and PROBLEM, or neither for the embedded default")
     if args.domain is None:

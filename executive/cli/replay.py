@@ -10,17 +10,22 @@ brief (counts, names, the best few). Reads the trace alone: no py_trees, no simu
 from __future__ import annotations
 
 import argparse
+import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from toolsmith.executive.trace import TraceContents, load_trace
-from toolsmith.executive.trace_tree import (
-    TreeSnapshot,
-    render_ascii,
-    render_dot,
-    tick_range,
-    tree_at_tick,
-)
+from toolsmith.executive.cli.options import Subcommands, add_command
+
+if TYPE_CHECKING:
+    from toolsmith.executive.trace import TraceContents
+    from toolsmith.executive.trace_tree import TreeSnapshot
+
+TABLE_ROWS = 12
+"""A free-form table shows at most this many rows, then how many more there are."""
+
+CELL_CHARS = 28
+"""A free-form table's cell is cut to this many characters (with an ellipsis)."""
 
 OUTCOME_WORDS = {
     "success": "SUCCESS",
@@ -28,6 +33,38 @@ OUTCOME_WORDS = {
     "use_failed": "USE FAILED (the tool did not do the task)",
     "vetoed": "VETOED by the operator",
 }
+
+
+def register(commands: Subcommands) -> None:
+    """Add ``toolsmith replay``.
+
+    Args:
+        commands: The top-level subparsers.
+    """
+    replay = add_command(
+        commands,
+        "replay",
+        help="tell a run's story from its trace and draw the tree at a tick",
+        description="Read a trace written by `toolsmith run --trace FILE` and tell the run: "
+        "scenario, perception, each plan and construction attempt with its score, outcome and "
+        "measurements, replans, escalation and the final summary, followed by the tree at the "
+        "last tick. Incomplete and aborted runs are marked. With --tick N only the tree at "
+        "tick N is drawn; --dot prints it as Graphviz dot instead. Exit code 0 when the trace "
+        "was read (whatever the run's outcome), 2 on an unreadable trace or a tick outside it.",
+        epilog="example: toolsmith replay run.jsonl --tick 40 --dot | dot -Tpng -o tick40.png",
+    )
+    replay.add_argument("trace", metavar="TRACE", help="a JSONL trace file")
+    replay.add_argument(
+        "--tick",
+        type=int,
+        default=None,
+        metavar="N",
+        help="draw the tree as it was at tick N (default: the story, then the last tick)",
+    )
+    replay.add_argument(
+        "--dot", action="store_true", help="print the tree as Graphviz dot text, no story"
+    )
+    replay.set_defaults(handler=replay_command)
 
 
 def replay_command(args: argparse.Namespace) -> int:
@@ -40,6 +77,9 @@ def replay_command(args: argparse.Namespace) -> int:
         TraceError: when the trace cannot be read, is corrupt before its last line, records no
             tree for ``--tick``/``--dot``, or ``--tick`` lies outside its ticks.
     """
+    from toolsmith.executive.trace import load_trace
+    from toolsmith.executive.trace_tree import render_dot, tick_range, tree_at_tick
+
     contents = load_trace(Path(args.trace))
     span = tick_range(contents)
     tick = args.tick if args.tick is not None else (span[1] if span else None)
@@ -56,6 +96,8 @@ def replay_command(args: argparse.Namespace) -> int:
 
 def tree_section(snapshot: TreeSnapshot) -> str:
     """Return the heading and the ASCII drawing of a tree snapshot."""
+    from toolsmith.executive.trace_tree import render_ascii
+
     heading = f"tree at tick {snapshot.tick}, structure from tick {snapshot.tree_tick}:"
     return f"{heading}\n{render_ascii(snapshot)}"
 
@@ -70,6 +112,8 @@ def tell_story(contents: TraceContents) -> list[str]:
 
 def _header(contents: TraceContents) -> list[str]:
     """Return the trace's file, size and ticks, and the scenario line."""
+    from toolsmith.executive.trace_tree import tick_range
+
     span = tick_range(contents)
     ticks = f", ticks {span[0]} to {span[1]}" if span else ", no ticks"
     lines = [f"trace {contents.path}: {len(contents.events)} events{ticks}"]
@@ -124,6 +168,73 @@ def _brief(value: object, limit: int = 6) -> str:
     return _value(value)
 
 
+def _records(value: object) -> dict[str, Mapping[str, object]] | None:
+    """Return a free-form field as named records, when it is a table: else None.
+
+    A mapping of mappings (objects by name) or a list of mappings with more than a name (the
+    top candidates) is a table; anything else is told in brief.
+    """
+    if isinstance(value, Mapping) and value and all(isinstance(v, Mapping) for v in value.values()):
+        return {str(k): v for k, v in value.items()}
+    if isinstance(value, list) and value and all(isinstance(v, Mapping) for v in value):
+        if all(set(v) <= {"name"} for v in value):
+            return None
+        return {str(v.get("name", i + 1)): v for i, v in enumerate(value)}
+    return None
+
+
+def _number(value: object) -> float | None:
+    """Return a recorded score as a number (``"-inf"`` included), else None."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int | float):
+        return float(value)
+    if value in ("-inf", "inf", "nan"):
+        return float(str(value))
+    return None
+
+
+def _score_key(value: object) -> float:
+    """Return a score for ranking: a number, or -inf for what is none."""
+    number = _number(value)
+    return -math.inf if number is None else number
+
+
+def _cell(value: object) -> str:
+    """Return one table cell: numbers to 3 digits, a vector as a list, a score map by its best."""
+    if isinstance(value, bool):
+        text = "yes" if value else "no"
+    elif isinstance(value, float):
+        text = f"{value:.3g}"
+    elif isinstance(value, list) and all(_number(v) is not None for v in value):
+        text = ", ".join(f"{_number(v):.3g}" for v in value)
+    elif (
+        isinstance(value, Mapping) and value and all(_number(v) is not None for v in value.values())
+    ):
+        best = max(value, key=lambda k: _score_key(value[k]))
+        text = f"{best} {_value(value[best])}" if len(value) > 1 else _value(value[best])
+    else:
+        text = _brief(value, 3)
+    return text if len(text) <= CELL_CHARS else text[: CELL_CHARS - 1] + "…"
+
+
+def short_table(title: str, rows: Mapping[str, Mapping[str, object]]) -> list[str]:
+    """Return named records as an aligned text table, at most :data:`TABLE_ROWS` rows.
+
+    A score map (action -> score) shows its best entry, so a row stays one short line.
+    """
+    columns = list(dict.fromkeys(k for r in rows.values() for k in r if k != "name"))
+    body = [[name, *(_cell(r.get(c, "")) for c in columns)] for name, r in rows.items()]
+    shown = body[:TABLE_ROWS]
+    grid = [[title, *columns], *shown]
+    widths = [max(len(row[i]) for row in grid) for i in range(len(grid[0]))]
+    lines = ["  " + "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip()
+             for row in grid]  # fmt: skip
+    if len(body) > TABLE_ROWS:
+        lines.append(f"  … (+{len(body) - TABLE_ROWS} more)")
+    return lines
+
+
 class _Story:
     """Accumulates the story's lines, remembering what a later event needs (trust, failures)."""
 
@@ -155,8 +266,13 @@ class _Story:
 
     def _free_form(self, event: Mapping[str, object]) -> None:
         fields = {k: v for k, v in event.items() if k not in ("event", "t_wall")}
-        parts = "; ".join(f"{key} {_brief(value)}" for key, value in fields.items())
+        tables = {k: rows for k, v in fields.items() if (rows := _records(v)) is not None}
+        parts = "; ".join(f"{key} {_brief(v)}" for key, v in fields.items() if key not in tables)
+        if not parts and tables:
+            parts = ", ".join(f"{key} {len(rows)}" for key, rows in tables.items())
         self.lines.append(f"{event['event']} ({_at(event)}): {parts or 'nothing recorded'}")
+        for key, rows in tables.items():
+            self.lines.extend(short_table(key, rows))
 
     def _plan(self, event: Mapping[str, object]) -> None:
         trust = event.get("trust") is not False

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
+from toolsmith.executive.cli.options import Subcommands, add_command, out_option
 from toolsmith.executive.lab.report import (
+    NotResultsError,
     ReportError,
     Results,
     load_results,
@@ -15,6 +18,75 @@ from toolsmith.executive.lab.report import (
     suite_of,
 )
 from toolsmith.executive.lab.report_plots import write_plots
+
+DEFAULT_OUT = "report.md"
+"""The report's default path: in the current folder, never over the committed docs."""
+
+
+def register(commands: Subcommands) -> None:
+    """Add ``toolsmith report``.
+
+    Args:
+        commands: The top-level subparsers.
+    """
+    report = add_command(
+        commands,
+        "report",
+        help="write benchmark results JSON files as a Markdown report with tables and PNG plots",
+        description="Read one or more results files written by `toolsmith bench real` or `bench "
+        "sim` and write a Markdown report: overall successes and means, the paper's Table 1 "
+        "(mean failed attempts and nodes expanded per config and domain/tool), Table 2 "
+        "(wastar+ff, ehc+ff), Table 3 (trusted vs escalated successes) and adaptability (right "
+        "tool built, right first tool) when the data has them, the success rate within a budget "
+        "of k failed attempts, and three PNG plots written beside the report (<out "
+        "stem>_failed_attempts.png, _success_budget.png, _nodes_expanded.png). With several "
+        "files: a headline (per file and config: successes, mean failed attempts), then one "
+        "section per file titled by its suite (options.suite, else the file stem), with the "
+        "paper's figures quoted beside paper-sim's and adapt-sim's, and PNGs named <out "
+        "stem>_<suite>_<plot>.png. A JSON file that is no results file (another benchmark's, "
+        "without a list 'cases') is named on stderr and skipped, so a glob over "
+        "benchmarks/results/ works. Every results file is checked before anything is written. "
+        "Exit code 0 when written, 2 on a missing or malformed results file or when no file "
+        "is a results file.",
+        epilog="examples: toolsmith report benchmarks/results/real_12_sets_all_configs.json "
+        "--out real_benchmark.md; toolsmith report benchmarks/results/*.json --out results.md",
+        parents=[
+            out_option(
+                "FILE.md",
+                "report to write, the plots beside it (the current folder by default)",
+                required=False,
+                default=DEFAULT_OUT,
+            )
+        ],
+    )
+    report.add_argument(
+        "results", metavar="FILE.json", nargs="+", help="results files of benchmark runs"
+    )
+    report.set_defaults(handler=report_command)
+
+
+def _load_all(paths: list[str]) -> list[Results]:
+    """Read every results file, naming on stderr and skipping a JSON file that is none.
+
+    Raises:
+        ReportError: A file is missing, unreadable or malformed, or none is a results file (one
+            line naming each).
+    """
+    loaded: list[Results] = []
+    skipped: list[NotResultsError] = []
+    for path in paths:
+        try:
+            loaded.append(load_results(Path(path)))
+        except NotResultsError as not_results:
+            skipped.append(not_results)
+    if not loaded:
+        if len(skipped) == 1:
+            raise skipped[0]
+        reasons = "; ".join(map(str, skipped))
+        raise ReportError(f"none of the {len(paths)} files is a results file ({reasons})")
+    for skip in skipped:
+        print(f"toolsmith: skipping a file that is not a results file: {skip}", file=sys.stderr)
+    return loaded
 
 
 def _uses_trust(config: str) -> bool:
@@ -57,7 +129,7 @@ def report_command(args: argparse.Namespace) -> int:
         ReportError: A results file is missing or malformed, or the report cannot be written.
 
     """
-    loaded = [load_results(Path(path)) for path in args.results]
+    loaded = _load_all(list(args.results))
     out = Path(args.out)
     if len(loaded) == 1:
         plots = [plot_paths(out)]

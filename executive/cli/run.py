@@ -1,42 +1,138 @@
-"""``toolsmith run``: a scenario from the table to a finished task, with a live view and a summary.
+"""``toolsmith run`` and ``toolsmith tree``: a scenario from the table to a finished task.
 
-The live view (rich) shows the behaviour running now, the current plan and the attempts so far
-with their scores and outcomes; the run ends with a summary (success, failed attempts, nodes
-expanded, wall and simulated time, time per phase) and the trace's path. Exit code 0 when the
-task was done, 1 when it could not be, 2 on bad input.
+``run`` shows a live view (:mod:`executive.cli.run_view`) and ends with a summary. Exit code 0
+when the task was done, 1 when it could not be, 2 on bad input. SIGTERM and SIGHUP stop a run
+as Ctrl-C does (the motion braked, the trace and its summary written, the summary printed) with
+``complete: false`` in the summary and exit code 128 + the signal (143 for SIGTERM).
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import time
+import signal
+import sys
+import threading
 from pathlib import Path
-from typing import TYPE_CHECKING
+from types import FrameType, TracebackType
+from typing import TYPE_CHECKING, NamedTuple
 
-from rich.console import Console, Group, RenderableType
-from rich.live import Live
-from rich.markup import escape
-from rich.table import Table
-
-from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.operator import (
-    AutoApprove,
-    Decision,
-    InteractiveOperator,
-    Operator,
-    Proposal,
+from toolsmith.executive.cli.options import (
+    Subcommands,
+    add_command,
+    budget_option,
+    count,
+    models_option,
+    out_option,
+    seconds,
+    seed_option,
 )
 
 if TYPE_CHECKING:
-    from toolsmith.executive.behaviours.records import AttemptRecord
-    from toolsmith.executive.runner import RunResult, RunView
+    from rich.console import Console
+
+    from toolsmith.executive.behaviours.base import ExecutiveSettings
+    from toolsmith.executive.live_scores import ScoringComponents
+    from toolsmith.executive.operator import Operator
+    from toolsmith.executive.runner import RunResult
+    from toolsmith.worlds.scenario import Scenario
 
 DEFAULT_TRACE_DIR = Path("traces")
 """Where a run's trace goes without ``--trace``: ``traces/<scenario>-<seed>.jsonl``."""
 
-REFRESH_S = 0.25
-"""The live view is redrawn at most this often, s."""
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+"""Signals that stop a run smoothly, as Ctrl-C does."""
+
+
+def register(commands: Subcommands) -> None:
+    """Add ``toolsmith run`` and ``toolsmith tree``.
+
+    Args:
+        commands: The top-level subparsers.
+    """
+    _run_parser(commands)
+    tree = add_command(
+        commands,
+        "tree",
+        help="draw the executive's behaviour tree (no simulator)",
+        description="Print the run tree as ASCII art (default) or Graphviz dot. With a "
+        "scenario, the plan slot holds the plan that builds its intended construction.",
+        epilog="example: toolsmith tree cooking-flip-eggs --dot | dot -Tpng -o tree.png",
+        parents=[out_option("FILE", "write to FILE (default: standard output)", required=False)],
+    )
+    tree.add_argument(
+        "scenario", nargs="?", metavar="SCENARIO", help="built-in name or file (default: none)"
+    )
+    style = tree.add_mutually_exclusive_group()
+    style.add_argument("--dot", action="store_true", help="Graphviz dot text")
+    style.add_argument("--ascii", action="store_true", help="ASCII art (the default)")
+    tree.set_defaults(handler=tree_command)
+
+
+def _run_parser(commands: Subcommands) -> None:
+    """Add ``toolsmith run``."""
+    run = add_command(
+        commands,
+        "run",
+        help="perceive, plan with FGS, build the tool, use it, repair the plan after failures",
+        description="Run a simulated scenario from the table to a finished task: perceive the "
+        "objects (camera, then a spectrometer scan of each), score them with the trained "
+        "perception models, plan with Feature Guided Search, build the top construction with "
+        "the arm, use it on the task and, after each failure, release the parts, go home and "
+        "replan without the failed pair (escalating to shape scores alone when the trusted "
+        "candidates run out). A live view shows the running behaviour, the plan and the "
+        "attempts; a summary ends the run. Every run writes a JSONL trace (default "
+        "traces/<scenario>-<seed>.jsonl) and a .summary.json beside it. SIGTERM and SIGHUP "
+        "stop the run as Ctrl-C does. Exit code 0 when the task was done, 1 when it could not "
+        "be (no candidate left, budget spent, aborted), 2 on bad input, 130 on a second "
+        "Ctrl-C, 143 on SIGTERM, 129 on SIGHUP.",
+        epilog="example: toolsmith run woodworking-hit-nail --budget 3 --trace hit.jsonl",
+        parents=[
+            seed_option(None, "world seed (default: the scenario's)"),
+            budget_option(
+                "stop after N failed attempts, vetoes included (default: no limit)", count
+            ),
+            models_option(),
+        ],
+    )
+    run.add_argument(
+        "scenario",
+        nargs="?",
+        metavar="SCENARIO",
+        help="built-in name or scenario file (default: cooking-flip-eggs)",
+    )
+    run.add_argument("--gui", action="store_true", help="watch in PyBullet's GUI (real time)")
+    run.add_argument(
+        "--timeout",
+        type=seconds,
+        default=900.0,
+        metavar="S",
+        help="stop the run after S seconds of wall time, stopping motion smoothly",
+    )
+    run.add_argument(
+        "--action-timeout",
+        type=seconds,
+        default=120.0,
+        metavar="S",
+        help="cancel a join or use after S simulated seconds",
+    )
+    run.add_argument(
+        "--trace",
+        default=None,
+        metavar="FILE",
+        help="trace file (default: traces/<scenario>-<seed>.jsonl)",
+    )
+    run.add_argument(
+        "--operator",
+        nargs="?",
+        const="",
+        default=None,
+        metavar="FILE",
+        help="review each construction: interactively, or from a decision script FILE "
+        "(approve, veto, edit PART HANDLE, abort, abort-after N, otherwise ...; default: "
+        "approve every construction)",
+    )
+    run.set_defaults(handler=run_command)
 
 
 def default_trace_path(scenario: str, seed: int) -> Path:
@@ -44,112 +140,64 @@ def default_trace_path(scenario: str, seed: int) -> Path:
     return DEFAULT_TRACE_DIR / f"{scenario}-{seed}.jsonl"
 
 
-class LiveView:
-    """The live view of a run: redrawn after a tick, at most every :data:`REFRESH_S`."""
+class StopSignals:
+    """While entered, SIGTERM and SIGHUP do what Ctrl-C does now, and the signal is kept.
 
-    def __init__(self, console: Console, scenario: str, seed: int) -> None:
-        self.console = console
-        self.title = f"toolsmith run {scenario} (seed {seed})"
-        self.live = Live(console=console, auto_refresh=False, transient=False)
-        self._last = -REFRESH_S
-        self._view: RunView | None = None
+    The handler passes the signal on to the SIGINT handler in force when it arrives: during a
+    run that is the runner's smooth stop (or the interactive operator's abort request), before
+    and after it Python's, which raises :class:`KeyboardInterrupt`. Only the main thread can
+    set handlers; elsewhere this does nothing.
 
-    def __enter__(self) -> LiveView:
-        self.live.start()
+    Attributes:
+        received: The last stop signal received, or None.
+    """
+
+    def __init__(self) -> None:
+        self.received: signal.Signals | None = None
+        self._previous: dict[signal.Signals, object] = {}
+
+    def __enter__(self) -> StopSignals:
+        if threading.current_thread() is threading.main_thread():
+            for signum in STOP_SIGNALS:
+                self._previous[signum] = signal.signal(signum, self._handle)
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        if self._view is not None:
-            self.live.update(self.render(self._view), refresh=True)
-        self.live.stop()
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)  # type: ignore[arg-type]
 
-    def update(self, view: RunView) -> None:
-        """Redraw (throttled) with the state after a tick."""
-        self._view = view
-        now = time.perf_counter()
-        if now - self._last < REFRESH_S:
-            return
-        self._last = now
-        self.live.update(self.render(view), refresh=True)
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
+        """Keep the signal and interrupt as Ctrl-C would."""
+        self.received = signal.Signals(signum)
+        interrupt = signal.getsignal(signal.SIGINT)
+        if not callable(interrupt):  # SIGINT ignored or default: stop as Python's Ctrl-C does
+            raise KeyboardInterrupt
+        interrupt(signal.SIGINT, frame)
 
-    def render(self, view: RunView) -> RenderableType:
-        """Return the view: header, running behaviour, plan, attempts."""
-        header = (
-            f"[bold]{escape(self.title)}[/]  tick {view.tick}  "
-            f"sim {view.sim_s:.1f} s  wall {view.wall_s:.1f} s"
-        )
-        running = f"running: [cyan]{escape(view.running or '-')}[/]"
-        plan = "plan: -"
-        if view.plan is not None:
-            steps = " -> ".join(s.label for s in view.plan.steps)
-            plan = f"plan {view.plan.n}: {escape(steps)} ({_score(view.plan.trust, view.plan.phi)})"
-        return Group(header, running, plan, attempts_table(view.attempts))
+    def exit_code(self) -> int:
+        """Return 128 + the received signal, the shell's code for a command it stopped."""
+        return 128 + int(self.received) if self.received is not None else 130
 
 
-class PausingOperator:
-    """An operator whose reviews stop the live view while a person answers."""
+def tree_command(args: argparse.Namespace) -> int:
+    """Draw the run tree (:mod:`executive.cli.tree`, imported only now: it needs py_trees).
 
-    def __init__(self, inner: Operator, live: Live) -> None:
-        self.inner = inner
-        self.live = live
+    Returns:
+        0 once drawn.
+    """
+    from toolsmith.executive.cli.tree import tree_command as draw
 
-    def review(self, proposal: Proposal) -> Decision:
-        """Stop the live view, ask, start it again."""
-        self.live.stop()
-        try:
-            return self.inner.review(proposal)
-        finally:
-            self.live.start()
-
-    def abort_requested(self) -> bool:
-        """Relay to the operator."""
-        return self.inner.abort_requested()
-
-
-def _score(trust: bool, phi: float | None) -> str:
-    value = "no score" if phi is None else f"phi {phi:.3f}"
-    return f"{value}, {'trusted' if trust else 'shape only'}"
-
-
-def attempts_table(attempts: tuple[AttemptRecord, ...]) -> Table:
-    """Return the attempts as a table: number, tool, pair, score, outcome, reason."""
-    table = Table(title="attempts", title_justify="left", expand=False)
-    for column in ("n", "tool", "action part", "handle", "score", "outcome", "why"):
-        table.add_column(column)
-    for a in attempts:
-        style = "green" if a.outcome == "success" else "red"
-        table.add_row(
-            str(a.n),
-            escape(a.tool),
-            escape(a.action_part),
-            escape(a.handle),
-            _score(a.trust, a.phi),
-            f"[{style}]{a.outcome}[/]",
-            escape(a.reason[:80]),
-        )
-    return table
-
-
-def print_summary(console: Console, result: RunResult) -> None:
-    """Print the run's summary."""
-    verdict = "[bold green]success[/]" if result.success else "[bold red]task not done[/]"
-    console.print(f"{verdict}: {escape(result.reason)} ({result.outcome})")
-    console.print(
-        f"attempts: {len(result.attempts)} ({result.failed_attempts} failed); "
-        f"nodes expanded: {result.nodes_expanded}"
-    )
-    phases = ", ".join(f"{k} {v:.1f} s" for k, v in sorted(result.phases.items()))
-    console.print(
-        f"time: {result.wall_s:.1f} s wall, {result.sim_s:.1f} s simulated "
-        f"({result.ticks} ticks; {phases})"
-    )
-    if result.trace_path is not None:
-        console.print(f"trace: {escape(str(result.trace_path))}")
+    return draw(args)
 
 
 def _operator(args: argparse.Namespace) -> Operator:
     """The operator ``--operator [FILE]`` asks for (none: approve everything)."""
-    from toolsmith.executive.operator import ScriptedOperator
+    from toolsmith.executive.operator import AutoApprove, InteractiveOperator, ScriptedOperator
 
     if args.operator is None:
         return AutoApprove()
@@ -158,17 +206,16 @@ def _operator(args: argparse.Namespace) -> Operator:
     return ScriptedOperator.from_file(Path(args.operator))
 
 
-def run_command(args: argparse.Namespace) -> int:
-    """Run a scenario; 0 when the task was done, 1 when not.
+def _prepare(args: argparse.Namespace) -> RunSetUp:
+    """Read the scenario, the models and the operator script; check the seed.
 
     Raises:
         ScenarioError, PerceptionError, ExecutiveError: Bad input (the CLI exits 2).
     """
     from toolsmith.executive.behaviours.base import ExecutiveSettings
     from toolsmith.executive.cli.perception import DEFAULT_MODELS
+    from toolsmith.executive.errors import ExecutiveError
     from toolsmith.executive.live_scores import load_components
-    from toolsmith.executive.runner import run_scenario
-    from toolsmith.executive.trace import TraceWriter
     from toolsmith.worlds.scenario import DEFAULT_SCENARIO, load_scenario
 
     scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
@@ -176,32 +223,85 @@ def run_command(args: argparse.Namespace) -> int:
     if seed < 0:
         raise ExecutiveError(f"--seed: expected an integer >= 0, got {seed}")
     components = load_components(Path(args.models) if args.models else DEFAULT_MODELS)
-    operator = _operator(args)
-    trace_path = Path(args.trace) if args.trace else default_trace_path(scenario.name, seed)
     settings = ExecutiveSettings(
         budget=args.budget, run_timeout_s=args.timeout, action_timeout_s=args.action_timeout
     )
-    console = Console()
-    interactive = isinstance(operator, InteractiveOperator)
+    trace_path = Path(args.trace) if args.trace else default_trace_path(scenario.name, seed)
+    return RunSetUp(scenario, seed, components, settings, _operator(args), trace_path)
+
+
+class RunSetUp(NamedTuple):
+    """What a run needs, read and checked before the world is built."""
+
+    scenario: Scenario
+    seed: int
+    components: ScoringComponents
+    settings: ExecutiveSettings
+    operator: Operator
+    trace_path: Path
+
+
+def _run(setup: RunSetUp, gui: bool, console: Console, stop: StopSignals) -> RunResult:
+    """Run the scenario with the live view; write the trace's summary, even when stopped."""
+    from toolsmith.executive.cli.run_view import LiveView, PausingOperator
+    from toolsmith.executive.operator import InteractiveOperator
+    from toolsmith.executive.runner import run_scenario
+    from toolsmith.executive.trace import TraceWriter
+
+    interactive = isinstance(setup.operator, InteractiveOperator)
     with contextlib.ExitStack() as stack:
-        trace = stack.enter_context(TraceWriter(trace_path))
-        view = stack.enter_context(LiveView(console, scenario.name, seed))
-        if isinstance(operator, InteractiveOperator):
+        trace = stack.enter_context(TraceWriter(setup.trace_path))
+        view = stack.enter_context(LiveView(console, setup.scenario.name, setup.seed))
+        if isinstance(setup.operator, InteractiveOperator):
             # the operator turns Ctrl-C into an abort request itself
-            stack.enter_context(operator)
+            stack.enter_context(setup.operator)
         result = run_scenario(
-            scenario,
-            components,
-            settings,
-            PausingOperator(operator, view.live) if interactive else operator,
+            setup.scenario,
+            setup.components,
+            setup.settings,
+            PausingOperator(setup.operator, view.live) if interactive else setup.operator,
             trace,
-            gui=args.gui,
-            seed=seed,
+            gui=gui,
+            seed=setup.seed,
             on_tick=view.update,
             handle_interrupts=not interactive,
-            trace_path=trace_path,
+            trace_path=setup.trace_path,
         )
-        trace.close(result.summary())
+        summary = result.summary()
+        if stop.received is not None:
+            stopped = f"stopped by {stop.received.name}; motion stopped smoothly"
+            summary = {**summary, "complete": False, "error": stopped}
+        trace.close(summary)
+    return result
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run a scenario; 0 when the task was done, 1 when not, 128 + N when stopped by signal N.
+
+    Returns:
+        The exit code.
+
+    Raises:
+        ScenarioError, PerceptionError, ExecutiveError: Bad input (the CLI exits 2).
+    """
+    from rich.console import Console
+
+    from toolsmith.executive.cli.run_view import print_summary
+
+    setup = _prepare(args)
+    console = Console()
+    with StopSignals() as stop:
+        try:
+            result = _run(setup, args.gui, console, stop)
+        except KeyboardInterrupt:
+            if stop.received is None:
+                raise
+            # A second stop signal: the run was cut short; the trace says so.
+            print(f"toolsmith: stopped by {stop.received.name}", file=sys.stderr)
+            return stop.exit_code()
     console.print()
     print_summary(console, result)
+    if stop.received is not None:
+        print(f"toolsmith: stopped by {stop.received.name}", file=sys.stderr)
+        return stop.exit_code()
     return 0 if result.success else 1

@@ -1,4 +1,8 @@
-"""``toolsmith suite build``: draw, physics-verify and write a scenario suite, with progress."""
+"""``toolsmith suite build``, ``faults`` and ``verify``: physics-verified scenario suites.
+
+``build`` is here; ``faults`` and ``verify`` are in :mod:`executive.cli.suite_faults` and
+:mod:`executive.cli.suite_verify`, imported when they run (they need the simulator).
+"""
 
 from __future__ import annotations
 
@@ -6,12 +10,144 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from toolsmith.executive.cli.options import (
+    Subcommands,
+    add_command,
+    jobs_option,
+    models_option,
+    out_option,
+    seed_option,
+)
 from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.lab.progress import progress_bar
-from toolsmith.executive.lab.suite_build import BuildConfig, BuildEvent, build_suite
 
 if TYPE_CHECKING:
+    from toolsmith.executive.lab.suite_build import BuildConfig, BuildEvent
     from toolsmith.worlds.suites import SuiteSpec
+
+
+def register(commands: Subcommands) -> None:
+    """Add ``toolsmith suite`` with ``build``, ``faults`` and ``verify``.
+
+    Args:
+        commands: The top-level subparsers.
+    """
+    suite = add_command(
+        commands,
+        "suite",
+        help="generate physics-verified scenario suites",
+        description="Scenario suites.",
+    )
+    sub = suite.add_subparsers(dest="suite_command", metavar="SUITE_COMMAND", required=True)
+    _build_parser(sub)
+    _faults_parser(sub)
+    _verify_parser(sub)
+
+
+def _build_parser(sub: Subcommands) -> None:
+    """Add ``toolsmith suite build``."""
+    build = add_command(
+        sub,
+        "build",
+        help="draw scenes and verify them by physics",
+        description="Draw seeded scenes of candidate objects for each tool (paper-sim) or "
+        "adaptability task (adapt-sim: fasten, cook, clean, each allowing two tools) and keep a "
+        "scene only when physics says exactly its designated pair joins and works (every other "
+        "attachable ordered pair is joined and used too, as every tool the task allows). Writes "
+        "one scenario JSON and one verification JSON per scene, a .rejected.json for a scene no "
+        "draw was accepted for, and a manifest; scenes already written (or given up with as "
+        "many attempts) are skipped. Exit code 0 when every scene was accepted, 1 when some was "
+        "not, 2 on bad input.",
+        epilog="example: toolsmith suite build --suite paper-sim --per-tool 1 --tools hit,flip "
+        "--jobs 2 --out suites/paper-sim; toolsmith suite build --suite adapt-sim --tools fasten "
+        "--jobs 2 --out suites/adapt-sim",
+        parents=[
+            seed_option(0, "suite seed", metavar="S"),
+            jobs_option(),
+            out_option("DIR", "folder to write"),
+        ],
+    )
+    build.add_argument("--suite", default="paper-sim", metavar="NAME",
+                       help="suite to build: paper-sim or adapt-sim")  # fmt: skip
+    build.add_argument("--per-tool", type=int, default=None, metavar="N",
+                       help="scenes per tool (default: the suite's)")  # fmt: skip
+    build.add_argument("--tools", default=None, metavar="T,T",
+                       help="tools, or adapt-sim's tasks (default: all)")  # fmt: skip
+    build.add_argument("--max-attempts", type=int, default=8, metavar="N",
+                       help="draws per scene before giving it up")  # fmt: skip
+    build.set_defaults(handler=suite_build_command)
+
+
+def _faults_parser(sub: Subcommands) -> None:
+    """Add ``toolsmith suite faults``."""
+    faults = add_command(
+        sub,
+        "faults",
+        help="derive a failure-injection suite whose sensors lie about the designated pair",
+        description="Copy every accepted scene of a `toolsmith suite build` folder with sensor "
+        "faults that make its designated pair rejected while the sensors are trusted: a "
+        "magnetic pair's handle gets its magnets undeclared, any other pair's action part a "
+        "lying spectrum of a material its tool cannot use. Each fault is checked by "
+        "perceiving and scoring the faulted scene (no join or use): the pair's trusted score "
+        "must be -inf and its trust = false score finite, else the next fault is tried. The "
+        "physics verification is the source scene's. Exit code 0 when every scene was "
+        "accepted, 1 when some was not, 2 on bad input.",
+        epilog="example: toolsmith suite faults --from suites/paper-sim --out suites/faults-sim",
+        parents=[out_option("DIR", "folder to write"), models_option()],
+    )
+    faults.add_argument("--from", dest="source", required=True, metavar="DIR",
+                        help="a built suite folder (manifest.json)")  # fmt: skip
+    faults.set_defaults(handler=suite_faults_command)
+
+
+def _verify_parser(sub: Subcommands) -> None:
+    """Add ``toolsmith suite verify``."""
+    verify = add_command(
+        sub,
+        "verify",
+        help="verify a built suite's scenes again by physics and report what changed",
+        description="Run every accepted scene's physics verification again (the designated "
+        "pair, then every other attachable pair, each in a fresh world, after checking that the "
+        "camera sees the designated parts) and compare each pair's "
+        "outcome with the stored one: after a change to the skills or the physics, this says "
+        "whether the suite's ground truth still holds. Writes a report (default "
+        "SUITE/reverification.json). With --update, kept scenes get the new verification and "
+        "scenes no longer accepted are moved aside (<name>.stale.json) so that `toolsmith suite "
+        "build` draws them again. Exit code 0 when every scene is still accepted, 1 when some "
+        "is not, 2 on bad input.",
+        epilog="example: toolsmith suite verify worlds/data/suites/paper-sim --jobs 2 --update",
+        parents=[
+            jobs_option(),
+            out_option("FILE", "report file (default: SUITE/reverification.json)", required=False),
+        ],
+    )
+    verify.add_argument("suite", metavar="SUITE", help="a built suite folder (manifest.json)")
+    verify.add_argument("--scenes", default=None, metavar="NAME,NAME",
+                        help="only these scenes (default: every accepted scene)")  # fmt: skip
+    verify.add_argument("--update", action="store_true",
+                        help="rewrite kept verifications; move rejected scenes aside")  # fmt: skip
+    verify.set_defaults(handler=suite_verify_command)
+
+
+def suite_faults_command(args: argparse.Namespace) -> int:
+    """Run ``toolsmith suite faults`` (:mod:`executive.cli.suite_faults`, imported now).
+
+    Returns:
+        0 when every scene was accepted, 1 when some was not.
+    """
+    from toolsmith.executive.cli.suite_faults import suite_faults_command as derive
+
+    return derive(args)
+
+
+def suite_verify_command(args: argparse.Namespace) -> int:
+    """Run ``toolsmith suite verify`` (:mod:`executive.cli.suite_verify`, imported now).
+
+    Returns:
+        0 when every scene is still accepted, 1 when some is not.
+    """
+    from toolsmith.executive.cli.suite_verify import suite_verify_command as verify
+
+    return verify(args)
 
 
 def suite_build_command(args: argparse.Namespace) -> int:
@@ -26,6 +162,8 @@ def suite_build_command(args: argparse.Namespace) -> int:
     """
     from rich.console import Console
 
+    from toolsmith.executive.lab.progress import progress_bar
+    from toolsmith.executive.lab.suite_build import build_suite
     from toolsmith.worlds.suites import get_suite
 
     config = _config(args, get_suite(args.suite))
@@ -52,7 +190,13 @@ def suite_build_command(args: argparse.Namespace) -> int:
 
 
 def _config(args: argparse.Namespace, suite: SuiteSpec) -> BuildConfig:
-    """Check the arguments and return the build's configuration."""
+    """Check the arguments and return the build's configuration.
+
+    Raises:
+        ExecutiveError: An unknown tool, a count below 1, a negative seed or a file as --out.
+    """
+    from toolsmith.executive.lab.suite_build import BuildConfig
+
     tools = tuple(t.strip() for t in args.tools.split(",")) if args.tools else suite.tools
     unknown = [t for t in tools if t not in suite.tools]
     if unknown:

@@ -12,12 +12,69 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from toolsmith.executive.cli.options import Subcommands, add_command, out_option, seed_option
 from toolsmith.worlds.errors import ScenarioError
 
 if TYPE_CHECKING:
     from toolsmith.manipulation.skills.results import SkillResult
     from toolsmith.worlds.object_spec import ObjectSpec
     from toolsmith.worlds.scenario import Scenario
+
+
+def register(commands: Subcommands) -> None:
+    """Add ``toolsmith scenarios``, ``snapshot`` and ``try``.
+
+    Args:
+        commands: The top-level subparsers.
+    """
+    add_command(
+        commands,
+        "scenarios",
+        help="list the built-in simulated scenarios",
+        description="List the built-in scenarios: name, domain, task and number of candidate "
+        "objects; the default one is marked.",
+    ).set_defaults(handler=scenarios_command)
+    snapshot = add_command(
+        commands,
+        "snapshot",
+        help="save the camera's RGB and depth views of a scenario as a PNG",
+        description="Build the scenario's world and save the fixed RGB-D camera's colour and "
+        "depth images side by side (and with --overview a wide view of the whole scene).",
+        epilog="example: toolsmith snapshot cooking-flip-eggs --out eggs.png --overview",
+        parents=[out_option("FILE.png", "image to write")],
+    )
+    snapshot.add_argument("scenario", metavar="SCENARIO", help="built-in name or scenario file")
+    snapshot.add_argument("--overview", action="store_true", help="add a wide view of the scene")
+    snapshot.set_defaults(handler=snapshot_command)
+    _try_parser(commands)
+
+
+def _try_parser(commands: Subcommands) -> None:
+    """Add ``toolsmith try``."""
+    attempt = add_command(
+        commands,
+        "try",
+        help="make the arm join two objects into a tool and use it on the scenario's task",
+        description="Build the scenario's world; the Panda grasps HANDLE, attaches ACTION_PART "
+        "to it (pierce, grasp or magnets, as the handle allows) and uses the tool on the "
+        "scenario's task. Prints each step's outcome with what was measured. Exit code 0 when "
+        "the tool worked, 1 when the join or the use failed, 2 on bad input.",
+        epilog="example: toolsmith try woodworking-hit-nail metal_square wood_long_endPoint",
+        parents=[seed_option(None, "world seed (default: the scenario's)")],
+    )
+    attempt.add_argument("scenario", metavar="SCENARIO", help="built-in name or scenario file")
+    attempt.add_argument("action_part", metavar="ACTION_PART", help="object that does the work")
+    attempt.add_argument("handle", metavar="HANDLE", help="object the arm holds")
+    attempt.add_argument("--gui", action="store_true", help="watch in PyBullet's GUI (real time)")
+    attempt.add_argument(
+        "--use",
+        metavar="ACTION",
+        default=None,
+        help="tool-use action to build and use the tool for; needed when the scenario's task "
+        "allows two (fasten: hit or screw, cook: flip or scoop, clean: rake or squeegee; "
+        "default: the task's only one)",
+    )
+    attempt.set_defaults(handler=try_command)
 
 
 def scenarios_command(args: argparse.Namespace) -> int:

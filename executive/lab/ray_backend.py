@@ -73,7 +73,7 @@ def _import_ray() -> ModuleType:
     except ImportError as exc:
         raise ExecutiveError(
             f"--backend ray: cannot import ray ({exc}); install it with "
-            "`pip install ray` (or `pip install -e .`), or use --backend local"
+            "`pip install 'toolsmith[ray]'`, or use --backend local"
         ) from None
     return ray
 

@@ -57,6 +57,10 @@ class ReportError(ExecutiveError):
     """A results file cannot be reported: missing, not JSON, no cases or a malformed case."""
 
 
+class NotResultsError(ReportError):
+    """A JSON file that is no results file at all (no list ``cases``): another benchmark's."""
+
+
 @dataclass(frozen=True)
 class CaseResult:
     """One benchmark case as the report needs it (optional fields are None when absent)."""
@@ -123,6 +127,7 @@ def load_results(path: Path) -> Results:
     """Read and validate a results JSON file.
 
     Raises:
+        NotResultsError: The file is JSON but no results file (no list ``cases``).
         ReportError: The file is missing or unreadable, not JSON, has no cases, or a case is
             malformed (the message names the file, the case index and the field).
 
@@ -136,7 +141,7 @@ def load_results(path: Path) -> Results:
     except json.JSONDecodeError as exc:
         raise ReportError(f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}") from None
     if not isinstance(data, dict) or not isinstance(data.get("cases"), list):
-        raise ReportError(f"{path}: expected an object with a list 'cases'")
+        raise NotResultsError(f"{path}: expected an object with a list 'cases'")
     if not data["cases"]:
         raise ReportError(f"{path}: no cases to report")
     cases = tuple(parse_case(c, f"{path}: cases[{i}]") for i, c in enumerate(data["cases"]))

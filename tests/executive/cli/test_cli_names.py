@@ -5,7 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
-from toolsmith.executive.cli.main import CONFIG_NAMES, HEURISTIC_NAMES, SEARCH_NAMES
+from toolsmith.executive.cli.options import CONFIG_NAMES, HEURISTIC_NAMES, SEARCH_NAMES
 from toolsmith.planner.benchmark import CONFIGS
 from toolsmith.planner.heuristics import HEURISTICS
 from toolsmith.planner.planning import SEARCHES

@@ -149,7 +149,7 @@ def test_the_attempts_table_names_each_attempts_tool() -> None:
     from rich.console import Console
 
     from toolsmith.executive.behaviours.records import AttemptRecord
-    from toolsmith.executive.cli.run import attempts_table
+    from toolsmith.executive.cli.run_view import attempts_table
 
     attempts = (
         AttemptRecord(1, "hit", "coin", "pliers", True, 1.0, "use_failed", "nail 1 mm"),

@@ -1,0 +1,186 @@
+"""What the commands share: the help formatter, parent parsers of shared options, value types.
+
+Every command module adds its parsers with :func:`add_command`, so every ``--help`` shows every
+default the same way; options that several commands take (``--out``, ``--jobs``, ``--seed``,
+``--models``, ``--budget``) come from the parent parsers here, each command giving its own
+metavar, default and words where they differ. Importing this module imports no project package
+beyond the standard library.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Sequence
+
+Handler = Callable[[argparse.Namespace], int]
+"""A command's handler: the parsed arguments -> the exit code."""
+
+Subcommands = argparse._SubParsersAction
+"""What ``add_subparsers`` returns; commands are added to it."""
+
+# The registries' names, spelled out so that starting the CLI imports no planner module;
+# tests/executive/cli/test_cli_names.py checks them against the registries.
+SEARCH_NAMES = ("astar", "wastar", "gbfs", "ehc", "ucs")
+HEURISTIC_NAMES = ("blind", "hmax", "hadd", "ff", "lmcount", "lmcut")
+CONFIG_NAMES = ("fs+h", "h", "fs", "ucs", "wastar+ff", "ehc+ff", "fs+lmcut")
+
+MODELS_HELP = "trained perception models (default: perception/models, from toolsmith train)"
+"""The words of ``--models``: its default is None, which means the shipped folder."""
+
+
+class DefaultsFormatter(argparse.HelpFormatter):
+    """Append ``(default: X)`` to every option whose default is a value.
+
+    A default of None, False (a flag) or a suppressed one says nothing by itself, so those
+    options say in their own words what happens without them (``default: the scenario's``).
+    """
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        default = action.default
+        if default is None or default is False or default is argparse.SUPPRESS:
+            return text
+        if isinstance(default, bool) or "%(default)" in text:
+            return text
+        if action.option_strings or action.nargs in (argparse.OPTIONAL, argparse.ZERO_OR_MORE):
+            return f"{text} (default: %(default)s)"
+        return text
+
+
+class RawDefaultsFormatter(DefaultsFormatter, argparse.RawDescriptionHelpFormatter):
+    """:class:`DefaultsFormatter` that keeps the description's line breaks (the top level)."""
+
+
+def add_command(
+    commands: Subcommands,
+    name: str,
+    *,
+    help: str,
+    description: str,
+    epilog: str | None = None,
+    parents: Sequence[argparse.ArgumentParser] = (),
+) -> argparse.ArgumentParser:
+    """Add one command with the shared formatter and return its parser.
+
+    Args:
+        commands: The subparsers to add to.
+        name: The command's name.
+        help: One line for the parent's command list.
+        description: The command's ``--help`` text.
+        epilog: An example, printed after the options.
+        parents: Parent parsers of shared options.
+
+    Returns:
+        The new command's parser.
+    """
+    parser: argparse.ArgumentParser = commands.add_parser(
+        name,
+        help=help,
+        description=description,
+        epilog=epilog,
+        parents=list(parents),
+        formatter_class=DefaultsFormatter,
+    )
+    return parser
+
+
+def _parent() -> argparse.ArgumentParser:
+    """Return an empty parent parser (no ``-h`` of its own)."""
+    return argparse.ArgumentParser(add_help=False)
+
+
+def out_option(
+    metavar: str, help: str, *, required: bool = True, default: str | None = None
+) -> argparse.ArgumentParser:
+    """Return a parent parser with ``--out``: where a command writes.
+
+    Args:
+        metavar: What is written, for example ``FILE.json`` or ``DIR``.
+        help: The option's words (a None default must be described here).
+        required: Whether the command needs it.
+        default: The path without ``--out`` (only when not required).
+
+    Returns:
+        The parent parser.
+    """
+    parent = _parent()
+    parent.add_argument("--out", required=required, default=default, metavar=metavar, help=help)
+    return parent
+
+
+def jobs_option() -> argparse.ArgumentParser:
+    """Return a parent parser with ``--jobs N``: worker processes, default 1."""
+    parent = _parent()
+    parent.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes")
+    return parent
+
+
+def seed_option(default: int | None, help: str, metavar: str = "N") -> argparse.ArgumentParser:
+    """Return a parent parser with ``--seed``.
+
+    Args:
+        default: The seed without ``--seed``; None means the command's own (say so in ``help``).
+        help: The option's words.
+        metavar: The value's name in the usage line.
+
+    Returns:
+        The parent parser.
+    """
+    parent = _parent()
+    parent.add_argument("--seed", type=int, default=default, metavar=metavar, help=help)
+    return parent
+
+
+def models_option(help: str = MODELS_HELP) -> argparse.ArgumentParser:
+    """Return a parent parser with ``--models DIR`` (default None: the shipped models)."""
+    parent = _parent()
+    parent.add_argument("--models", default=None, metavar="DIR", help=help)
+    return parent
+
+
+def budget_option(
+    help: str = "stop a case after N failed attempts (default: no limit)",
+    value_type: Callable[[str], int] = int,
+) -> argparse.ArgumentParser:
+    """Return a parent parser with ``--budget N`` (default None: no limit).
+
+    Args:
+        help: The option's words.
+        value_type: Parses and checks the value (``int``, or :func:`count` for N >= 1).
+
+    Returns:
+        The parent parser.
+    """
+    parent = _parent()
+    parent.add_argument("--budget", type=value_type, default=None, metavar="N", help=help)
+    return parent
+
+
+def count(text: str) -> int:
+    """An argparse type: a whole number >= 1.
+
+    Raises:
+        argparse.ArgumentTypeError: Not a whole number, or below 1.
+    """
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
+    return value
+
+
+def seconds(text: str) -> float:
+    """An argparse type: a positive, finite number of seconds.
+
+    Raises:
+        argparse.ArgumentTypeError: Not a number, not positive, or infinite.
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds > 0, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected seconds > 0, got {text}")
+    return value
