@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -160,3 +162,65 @@ def test_the_attempts_table_names_each_attempts_tool() -> None:
     rows = [line for line in console.export_text().splitlines() if "coin" in line]
     cells = [[c.strip() for c in row.split("│")[1:3]] for row in rows]
     assert cells == [["1", "hit"], ["2", "screw"]]
+
+
+def _wait_for_event(trace: Path, event: str, process: subprocess.Popen[str]) -> None:
+    """Wait until the trace holds ``event`` (the run is under way), or fail if the run ends."""
+    deadline = time.monotonic() + 240
+    while time.monotonic() < deadline:
+        assert process.poll() is None, "the run ended before it could be stopped"
+        if trace.exists() and f'"event": "{event}"' in trace.read_text():
+            return
+        time.sleep(0.05)
+    pytest.fail(f"no {event} event in {trace} within 240 s")
+
+
+def test_sigterm_stops_a_run_like_ctrl_c_with_exit_143(fast_models: Path, tmp_path: Path) -> None:
+    trace = tmp_path / "term.jsonl"
+    argv = ["run", "cooking-flip-eggs", "--models", str(fast_models), "--trace", str(trace)]
+    process = subprocess.Popen(
+        [sys.executable, "-m", "toolsmith", *argv],
+        cwd=Path(__file__).resolve().parents[3],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        _wait_for_event(trace, "trajectory", process)  # the arm is moving
+        process.send_signal(signal.SIGTERM)
+        out, err = process.communicate(timeout=120)
+    finally:
+        process.kill()
+    assert process.returncode == 143, err[-2000:]
+    assert "task not done" in out and "nodes expanded" in out and f"trace: {trace}" in out
+    assert "Traceback" not in err and "stopped by SIGTERM" in err
+    events = read_trace(trace)
+    assert events[-1]["event"] == "summary" and events[-1]["complete"] is False
+    summary = json.loads(trace.with_suffix(".summary.json").read_text())
+    assert summary["complete"] is False and summary["outcome"] == "aborted"
+    assert "stopped by SIGTERM; motion stopped smoothly" in summary["error"]
+    assert summary["ticks"] > 0 and "wall_s" in summary
+
+
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP])
+def test_a_stop_signal_is_passed_on_to_the_ctrl_c_handler(signum: signal.Signals) -> None:
+    from toolsmith.executive.cli.run import StopSignals
+
+    calls: list[int] = []
+    before = signal.signal(signal.SIGINT, lambda s, f: calls.append(s))
+    try:
+        with StopSignals() as stop:
+            signal.raise_signal(signum)
+        assert calls == [signal.SIGINT] and stop.received == signum
+        assert stop.exit_code() == 128 + signum
+        assert signal.getsignal(signum) is not stop._handle  # restored on exit
+    finally:
+        signal.signal(signal.SIGINT, before)
+
+
+def test_a_stop_signal_outside_a_run_interrupts_as_ctrl_c_does() -> None:
+    from toolsmith.executive.cli.run import StopSignals
+
+    with pytest.raises(KeyboardInterrupt), StopSignals() as stop:
+        signal.raise_signal(signal.SIGTERM)
+    assert stop.received == signal.SIGTERM

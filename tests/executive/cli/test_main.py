@@ -1,0 +1,177 @@
+"""The entry: the command table, ``--version``, defaults in every help, a closed pipe, bad input."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+import toolsmith
+from toolsmith.executive.cli.main import build_parser, dispatch, main
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+def _commands(
+    parser: argparse.ArgumentParser, prefix: str = "toolsmith"
+) -> Iterator[tuple[str, argparse.ArgumentParser]]:
+    """Yield every parser under ``parser`` (itself included) with its command line."""
+    yield prefix, parser
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield from _commands(sub, f"{prefix} {name}")
+
+
+def _option_helps(parser: argparse.ArgumentParser) -> Iterator[tuple[argparse.Action, str]]:
+    """Yield each option of ``parser`` with its help text as ``--help`` prints it."""
+    formatter = parser._get_formatter()
+    for action in parser._actions:
+        if action.help is argparse.SUPPRESS or isinstance(action, argparse._SubParsersAction):
+            continue
+        if isinstance(action, argparse._HelpAction | argparse._VersionAction):
+            continue
+        yield action, formatter._expand_help(action)
+
+
+ALL = list(_commands(build_parser()))
+
+
+def test_every_command_has_a_handler() -> None:
+    leaves = [(line, p) for line, p in ALL if not any(
+        isinstance(a, argparse._SubParsersAction) for a in p._actions)]  # fmt: skip
+    assert len(leaves) == 17
+    for line, parser in leaves:
+        assert callable(parser.get_default("handler")), line
+
+
+@pytest.mark.parametrize(("line", "parser"), ALL, ids=[line for line, _ in ALL])
+def test_every_help_shows_every_default_once(line: str, parser: argparse.ArgumentParser) -> None:
+    for action, text in _option_helps(parser):
+        name = action.option_strings[0] if action.option_strings else action.dest
+        assert text.count("(default") <= 1, f"{line} {name}: {text}"
+        if action.default not in (None, False) and (action.option_strings or action.nargs):
+            assert f"(default: {action.default})" in text, f"{line} {name}: {text}"
+        elif action.default is None and not action.required and action.nargs != 0:
+            # None says nothing by itself: the words must say what happens without the option
+            assert "default" in text, f"{line} {name}: {text}"
+
+
+@pytest.mark.parametrize(
+    ("argv", "shown"),
+    [
+        (["bench", "real", "--help"], "worker processes (default: 1)"),
+        (["bench", "sets", "--help"], "cases per tool (default: 10)"),
+        (["suite", "build", "--help"], "draws per scene before giving it up (default: 8)"),
+        (["suite", "build", "--help"], "suite seed (default: 0)"),
+        (["suite", "build", "--help"], "paper-sim or adapt-sim (default: paper-sim)"),
+        (["run", "--help"], "(default: 900.0)"),
+    ],
+)
+def test_hidden_defaults_are_shown(
+    argv: list[str], shown: str, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("COLUMNS", "300")  # one option a line, so the words are not broken
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 0
+    assert shown in capsys.readouterr().out
+
+
+def test_shared_options_keep_their_defaults() -> None:
+    parser = build_parser()
+    parse = parser.parse_args
+    assert parse(["bench", "sets", "--scores", "s", "--out", "o"]).seed == 0
+    assert parse(["bench", "sim", "--suite", "s", "--out", "o"]).jobs == 1
+    assert parse(["bench", "sim", "--suite", "s", "--out", "o"]).models is None
+    assert parse(["run"]).budget is None and parse(["run"]).seed is None
+    assert parse(["suite", "build", "--out", "o"]).max_attempts == 8
+    assert parse(["report", "r.json"]).out == "report.md"
+    assert parse(["train"]).out is None and parse(["train"]).seed == 0
+
+
+def test_version(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"toolsmith {toolsmith.__version__}"
+
+
+def test_a_closed_pipe_ends_the_command_quietly_with_141() -> None:
+    # A real pipe whose reader is gone before the command writes: every write fails (EPIPE).
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "toolsmith", "plan", "--json"],
+            cwd=ROOT,
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+    finally:
+        os.close(write_end)
+    assert done.returncode == 141
+    assert done.stderr == ""
+
+
+def test_a_shell_pipe_to_head_leaves_no_traceback() -> None:
+    done = subprocess.run(
+        f"{sys.executable} -m toolsmith plan --json | head -1",
+        shell=True,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.stdout == "{\n" and done.stderr == ""
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["plan", "only-a-domain.pddl"], "give both DOMAIN and PROBLEM"),
+        (
+            [
+                "bench",
+                "real",
+                "--sets",
+                "x",
+                "--pddl",
+                "x",
+                "--scores",
+                "x",
+                "--out",
+                "o",
+                "--config",
+                "nope",
+            ],
+            "nope",
+        ),  # fmt: skip
+        (["bench", "sets", "--scores", "x", "--out", "o", "--per-tool", "0"], "--per-tool"),
+        (["report", "/nonexistent/results.json"], "cannot read results file"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(
+    argv: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("toolsmith: error: ") and message in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_ctrl_c_in_a_command_exits_130(capsys: pytest.CaptureFixture[str]) -> None:
+    def interrupted(args: argparse.Namespace) -> int:
+        raise KeyboardInterrupt
+
+    assert dispatch(argparse.Namespace(handler=interrupted)) == 130
+    assert capsys.readouterr().err == "toolsmith: interrupted\n"
