@@ -15,6 +15,9 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+KEY_WORD = 20
+"""A word (a name) up to this long is never broken; a longer one folds."""
+
 CELL_PADDING = 3
 """Columns a cell takes beyond its text: one space each side and a border."""
 
@@ -65,10 +68,9 @@ def _min_width(data: TableData, index: int) -> int:
     texts = [Text.from_markup(row[index]).plain for row in data.rows]
     texts.append(data.columns[index])
     if _wraps(data, index):
-        # A key column folds a long name, but no narrower than 8 so it stays readable.
-        return min(8, max((len(w) for t in texts for w in t.split()), default=1))
-    header_word = max((len(w) for w in data.columns[index].split()), default=1)
-    return max([header_word] + [len(t) for t in texts[:-1]])
+        # A wrapping column keeps words whole up to KEY_WORD, and folds only longer ones.
+        return min(KEY_WORD, max((len(w) for t in texts for w in t.split()), default=1))
+    return max(len(t) for t in texts)  # the header too: a column that never wraps
 
 
 def to_rich(data: TableData, columns: Sequence[int] | None = None) -> Table:
@@ -82,7 +84,7 @@ def to_rich(data: TableData, columns: Sequence[int] | None = None) -> Table:
             justify="left" if wraps else "right",
             no_wrap=not wraps,
             overflow="fold",
-            min_width=None if wraps else _min_width(data, i),
+            min_width=_min_width(data, i),
         )
     for row in data.rows:
         table.add_row(*(row[i] for i in chosen))

@@ -40,11 +40,12 @@ def _option_helps(parser: argparse.ArgumentParser) -> Iterator[tuple[argparse.Ac
 
 
 ALL = list(_commands(build_parser()))
+BENCH_REAL = ["--sets", "x", "--pddl", "x", "--scores", "x", "--out", "o"]
 
 
 def test_every_command_has_a_handler() -> None:
-    leaves = [(line, p) for line, p in ALL if not any(
-        isinstance(a, argparse._SubParsersAction) for a in p._actions)]  # fmt: skip
+    groups = {line for line, p in ALL if p._subparsers is not None}
+    leaves = [(line, p) for line, p in ALL if line not in groups]
     assert len(leaves) == 17
     for line, parser in leaves:
         assert callable(parser.get_default("handler")), line
@@ -139,23 +140,7 @@ def test_a_shell_pipe_to_head_leaves_no_traceback() -> None:
     ("argv", "message"),
     [
         (["plan", "only-a-domain.pddl"], "give both DOMAIN and PROBLEM"),
-        (
-            [
-                "bench",
-                "real",
-                "--sets",
-                "x",
-                "--pddl",
-                "x",
-                "--scores",
-                "x",
-                "--out",
-                "o",
-                "--config",
-                "nope",
-            ],
-            "nope",
-        ),  # fmt: skip
+        (["bench", "real", *BENCH_REAL, "--config", "nope"], "nope"),
         (["bench", "sets", "--scores", "x", "--out", "o", "--per-tool", "0"], "--per-tool"),
         (["report", "/nonexistent/results.json"], "cannot read results file"),
     ],
