@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -48,3 +49,16 @@ def test_bench_sets_then_bad_config(
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "unknown config 'best'" in err[0]
+
+
+def test_backend_ray_without_ray_says_how_to_install_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
+    argv = ["bench", "sim", "--suite", str(tmp_path), "--backend", "ray", "--out", "r.json"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (
+        "toolsmith: error: --backend ray needs ray, an optional extra: "
+        "pip install 'toolsmith[ray]' (or use --backend local)"
+    )

@@ -332,3 +332,52 @@ def test_replay_imports_neither_py_trees_nor_pybullet() -> None:
         [sys.executable, "-c", code], cwd=REPO_ROOT, capture_output=True, text=True, check=True
     )
     assert done.stdout.strip() == "[]"
+
+
+PERCEPTION_AND_SCORES: list[dict[str, object]] = [
+    {"event": "start", "scenario": "woodworking-hit-nail", "seed": 3, "t_wall": 0.0},
+    {
+        "event": "perception", "stage": "segmentation", "unmatched_objects": [],
+        "unnamed_clusters": 1, "t_wall": 0.83,
+        "objects": {
+            f"object_{i}": {"points": 800 + i, "centroid_m": [0.3364, 0.2551, 0.6413],
+                            "extents_m": [0.0805, 0.0804, 0.0737]}
+            for i in range(14)
+        },
+    },
+    {
+        "event": "scores", "stage": "objects", "t_wall": 1.13,
+        "objects": {
+            "purple_block": {
+                "seen": True, "handle": 0.0016355796251446009, "pierceable": False,
+                "shape": {"hit": 0.27751508355140686, "squeegee": 0.44209614396095276},
+                "material": {"hit": 0.9931173045859225, "screw": "-inf"},
+            },
+        },
+    },
+    {
+        "event": "scores", "stage": "candidates", "candidates": 6, "rejected": 6, "t_wall": 1.2,
+        "top": [
+            {"tool": "hit", "action_part": "purple_block", "handle": "screwdriver_small",
+             "phi": "-inf", "shape": 0.16439458014730057},
+        ],
+    },
+]  # fmt: skip
+
+
+def test_perception_and_scores_are_short_tables(tmp_path: Path) -> None:
+    story = tell_story(load_trace(write_trace(tmp_path / "run.jsonl", PERCEPTION_AND_SCORES)))
+    assert max(len(line) for line in story) < 100
+    start = story.index("perception (t 0.83 s): stage segmentation; unmatched_objects none; "
+                        "unnamed_clusters 1")  # fmt: skip
+    assert story[start + 1].split() == ["objects", "points", "centroid_m", "extents_m"]
+    assert story[start + 2].split() == [
+        "object_0", "800", "0.336,", "0.255,", "0.641", "0.0805,", "0.0804,", "0.0737",
+    ]  # fmt: skip
+    assert story[start + 14] == "  … (+2 more)"
+    row = next(line for line in story if line.strip().startswith("purple_block  yes"))
+    assert row.split() == ["purple_block", "yes", "0.00164", "no", "squeegee", "0.4421", "hit",
+                           "0.9931"]  # fmt: skip
+    assert "scores (t 1.20 s): stage candidates; candidates 6; rejected 6" in story
+    top = next(line for line in story if "screwdriver_small" in line)
+    assert top.split() == ["1", "hit", "purple_block", "screwdriver_small", "-inf", "0.164"]
