@@ -49,6 +49,11 @@ def register(commands: Subcommands) -> None:
     features.add_argument("--clouds", required=True, metavar="DIR", help="folder of .ply files")
     features.set_defaults(handler=features_command)
     _score_parser(commands)
+    _train_parser(commands)
+
+
+def _train_parser(commands: Subcommands) -> None:
+    """Add ``toolsmith train``."""
     train = add_command(
         commands,
         "train",

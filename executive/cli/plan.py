@@ -35,6 +35,13 @@ def register(commands: Subcommands) -> None:
         "--heuristic", choices=HEURISTIC_NAMES, default="lmcount", help="heuristic (ucs ignores it)"
     )
     p.add_argument("--weight", type=float, default=5.0, help="weight w of wastar")
+    _guidance_options(p)
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(handler=plan_command)
+
+
+def _guidance_options(p: argparse.ArgumentParser) -> None:
+    """Add the options of the feature score, the sensors' trust and the time limit."""
     p.add_argument(
         "--scores",
         metavar="DIR",
@@ -62,8 +69,6 @@ def register(commands: Subcommands) -> None:
         metavar="S",
         help="wall-clock limit of the search in seconds (default: none)",
     )
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.set_defaults(handler=plan_command)
 
 
 def _plan_inputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None, Path | None]:

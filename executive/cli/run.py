@@ -102,6 +102,12 @@ def _run_parser(commands: Subcommands) -> None:
         help="built-in name or scenario file (default: cooking-flip-eggs)",
     )
     run.add_argument("--gui", action="store_true", help="watch in PyBullet's GUI (real time)")
+    _run_options(run)
+    run.set_defaults(handler=run_command)
+
+
+def _run_options(run: argparse.ArgumentParser) -> None:
+    """Add the run's time limits, its trace file and its operator."""
     run.add_argument(
         "--timeout",
         type=seconds,
@@ -132,7 +138,6 @@ def _run_parser(commands: Subcommands) -> None:
         "(approve, veto, edit PART HANDLE, abort, abort-after N, otherwise ...; default: "
         "approve every construction)",
     )
-    run.set_defaults(handler=run_command)
 
 
 def default_trace_path(scenario: str, seed: int) -> Path:
