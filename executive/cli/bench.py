@@ -15,6 +15,7 @@ from toolsmith.executive.cli.options import (
     Subcommands,
     add_command,
     budget_option,
+    config_names,
     jobs_option,
     models_option,
     out_option,
@@ -150,23 +151,6 @@ def bench_sim_command(args: argparse.Namespace) -> int:
     from toolsmith.executive.cli.bench_sim import run_bench_sim
 
     return run_bench_sim(args)
-
-
-def config_names(text: str) -> tuple[str, ...]:
-    """Split and check a comma-separated list of configuration names.
-
-    Raises:
-        PlannerError: No name, or a name that is no configuration (the valid ones listed).
-    """
-    from toolsmith.planner.benchmark import config_named
-    from toolsmith.planner.errors import PlannerError
-
-    names = tuple(dict.fromkeys(part.strip() for part in text.split(",") if part.strip()))
-    if not names:
-        raise PlannerError("--config: give at least one configuration")
-    for name in names:
-        config_named(name)
-    return names
 
 
 def bench_real_command(args: argparse.Namespace) -> int:

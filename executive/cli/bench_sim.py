@@ -22,7 +22,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from toolsmith.executive.cli.bench import config_names
+from toolsmith.executive.cli.options import config_names
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.bench_sim import (
     SuiteListing,

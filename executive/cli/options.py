@@ -184,3 +184,20 @@ def seconds(text: str) -> float:
     if not value > 0 or value == float("inf"):
         raise argparse.ArgumentTypeError(f"expected seconds > 0, got {text}")
     return value
+
+
+def config_names(text: str) -> tuple[str, ...]:
+    """Split and check a comma-separated list of configuration names.
+
+    Raises:
+        PlannerError: No name, or a name that is no configuration (the valid ones listed).
+    """
+    from toolsmith.planner.benchmark import config_named
+    from toolsmith.planner.errors import PlannerError
+
+    names = tuple(dict.fromkeys(part.strip() for part in text.split(",") if part.strip()))
+    if not names:
+        raise PlannerError("--config: give at least one configuration")
+    for name in names:
+        config_named(name)
+    return names
