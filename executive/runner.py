@@ -251,6 +251,8 @@ def interrupts_stop(services: Services) -> Iterator[None]:
         if services.interrupted:
             raise KeyboardInterrupt
         services.interrupted = True
+        if signum != signal.SIGINT:  # a stop signal passed on by the command line
+            services.interrupted_by = signal.Signals(signum).name
 
     previous = signal.signal(signal.SIGINT, handler)
     try:

@@ -156,7 +156,8 @@ class Services:
         magnets: Declared magnets per object (from the catalogue specs).
         jaws: The jaws of the pliers or tongs on the table, if any.
         viewpoint: The camera's position (3,), world frame, m.
-        interrupted: Set by the runner on Ctrl-C: stop smoothly.
+        interrupted: Set by the runner on Ctrl-C (or SIGTERM, SIGHUP): stop smoothly.
+        interrupted_by: What asked to stop: ``Ctrl-C``, ``SIGTERM`` or ``SIGHUP``.
     """
 
     settings: ExecutiveSettings
@@ -173,6 +174,7 @@ class Services:
     jaws: GraspTool | None = None
     viewpoint: NDArray[np.float64] | None = None
     interrupted: bool = False
+    interrupted_by: str = "Ctrl-C"
 
 
 class ExecutiveBehaviour(py_trees.behaviour.Behaviour):

@@ -45,7 +45,9 @@ class IsAbortRequested(_Guard):
         """Poll the operator once a tick, and the Ctrl-C flag."""
         services = self.services
         if services.interrupted:
-            return RunOutcome("aborted", "interrupted (Ctrl-C); motion stopped smoothly")
+            return RunOutcome(
+                "aborted", f"interrupted ({services.interrupted_by}); motion stopped smoothly"
+            )
         if self.bb.get(keys.ABORT) or services.operator.abort_requested():
             return RunOutcome("aborted", "the operator aborted the run; motion stopped smoothly")
         return None

@@ -177,12 +177,12 @@ class StopSignals:
             signal.signal(signum, handler)  # type: ignore[arg-type]
 
     def _handle(self, signum: int, frame: FrameType | None) -> None:
-        """Keep the signal and interrupt as Ctrl-C would."""
+        """Keep the signal and interrupt as Ctrl-C would, naming the signal to the handler."""
         self.received = signal.Signals(signum)
         interrupt = signal.getsignal(signal.SIGINT)
         if not callable(interrupt):  # SIGINT ignored or default: stop as Python's Ctrl-C does
             raise KeyboardInterrupt
-        interrupt(signal.SIGINT, frame)
+        interrupt(signum, frame)
 
     def exit_code(self) -> int:
         """Return 128 + the received signal, the shell's code for a command it stopped."""

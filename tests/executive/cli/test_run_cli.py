@@ -211,7 +211,7 @@ def test_a_stop_signal_is_passed_on_to_the_ctrl_c_handler(signum: signal.Signals
     try:
         with StopSignals() as stop:
             signal.raise_signal(signum)
-        assert calls == [signal.SIGINT] and stop.received == signum
+        assert calls == [signum] and stop.received == signum
         assert stop.exit_code() == 128 + signum
         assert signal.getsignal(signum) is not stop._handle  # restored on exit
     finally:
