@@ -83,7 +83,11 @@ def _once(models: Path, operator: Operator) -> dict[str, Any]:
         "outcome": result.outcome,
         "reason": result.reason,
         "attempts": [
-            {"action_part": a.action_part, "handle": a.handle, "outcome": a.outcome}
+            {
+                "action_part": a.construction.action_part,
+                "handle": a.construction.handle,
+                "outcome": a.outcome.value,
+            }
             for a in result.attempts
         ],
         "failed_attempts": result.failed_attempts,

@@ -36,9 +36,12 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from functools import partial
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from benchmarks.planner_report import ADMISSIBLE, fastest_optimal, markdown, median, targets
+
+if TYPE_CHECKING:
+    from toolsmith.planner.case_record import CaseRecord
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = REPO.parent / "shared" / "data" / "robogyver"
@@ -340,14 +343,14 @@ def pyperplan_lmcut(names: Sequence[str], bench: Bench) -> dict[str, dict[str, A
     return out
 
 
-def _attempt_stats(records: list[dict[str, Any]]) -> dict[str, Any]:
+def _attempt_stats(records: list[CaseRecord]) -> dict[str, Any]:
     """Return the mean search seconds of first and later attempts over case records."""
-    first = [r["attempts"][0]["seconds"] for r in records if r["attempts"]]
-    later = [a["seconds"] for r in records for a in r["attempts"][1:]]
+    first = [r.attempts[0].seconds for r in records if r.attempts]
+    later = [a.seconds for r in records for a in r.attempts[1:]]
     return {
         "cases": len(records),
-        "success": sum(r["success"] for r in records),
-        "mean_failed_attempts": round(statistics.fmean(r["failed_attempts"] for r in records), 3),
+        "success": sum(r.success for r in records),
+        "mean_failed_attempts": round(statistics.fmean(r.failed_attempts for r in records), 3),
         "mean_first_attempt_s": round(statistics.fmean(first), 6) if first else None,
         "mean_later_attempt_s": round(statistics.fmean(later), 6) if later else None,
         "later_attempts": len(later),
@@ -379,9 +382,9 @@ def replanning_cost() -> dict[str, Any]:
     return {
         **_attempt_stats(records),
         "grounding_s": round(ground_s, 3),
-        "total_search_s": round(sum(r["search_seconds"] for r in records), 3),
+        "total_search_s": round(sum(r.search_seconds for r in records), 3),
         "total_case_wall_s": round(sum(walls), 3),
-        "per_tool": {t: _attempt_stats([r for r in records if r["tool"] == t]) for t in TASKS},
+        "per_tool": {t: _attempt_stats([r for r in records if r.tool == t]) for t in TASKS},
     }
 
 
@@ -446,7 +449,7 @@ def bench_library(bench: Bench) -> dict[str, Any]:
         "timed": "library: planner.benchmark.run_benchmark(jobs=2) in-process",
         "seconds": round(seconds, 3),
         "cases": len(records),
-        "success": sum(r["success"] for r in records),
+        "success": sum(r.success for r in records),
     }
 
 

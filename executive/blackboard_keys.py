@@ -45,6 +45,9 @@ ABORT = f"{NAMESPACE}/abort"
 EXPANDED = f"{NAMESPACE}/expanded"
 """int: nodes expanded by every search of the run."""
 
+SEARCHES = f"{NAMESPACE}/searches"
+"""tuple[SearchRecord, ...]: every search of the run (and every edited plan), in order."""
+
 OUTCOME = f"{NAMESPACE}/outcome"
 """RunOutcome | None: why the run stopped, once it has."""
 
@@ -60,6 +63,7 @@ DEFAULTS: Mapping[str, object] = MappingProxyType(
         EXHAUSTED: False,
         ABORT: False,
         EXPANDED: 0,
+        SEARCHES: (),
         OUTCOME: None,
     }
 )

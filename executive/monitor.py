@@ -21,7 +21,6 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
-from toolsmith.planner.search.space import JOIN_PREFIX
 from toolsmith.planner.task import Operator, Task, facts_of
 
 HeldPair = Callable[[], tuple[str, str] | None]
@@ -88,7 +87,7 @@ class WorldFacts:
         # actions add (an adaptability task's goal) holds when either's prop check passes.
         self._used: dict[int, set[tuple[str, bool]]] = {}
         for op in task.operators:
-            if op.name.startswith(JOIN_PREFIX):
+            if op.construction_tool is not None:
                 pair = (binding.get(op.args[0], op.args[0]), binding.get(op.args[1], op.args[1]))
                 for f in op.add:
                     self._built.setdefault(f, set()).add(pair)

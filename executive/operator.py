@@ -14,7 +14,6 @@ prompts on the console; Ctrl-C is an abort request, not a traceback).
 from __future__ import annotations
 
 import logging
-import math
 import signal
 import sys
 import threading
@@ -28,6 +27,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from toolsmith.executive.errors import OperatorScriptError
+from toolsmith.planner.construction import Construction
 
 logger = logging.getLogger(__name__)
 
@@ -47,39 +47,25 @@ class Proposal:
 
     Attributes:
         n: the attempt's number, from 1.
-        tool: the tool to build, for example ``"hammer"``.
-        action_part: the object that does the work.
-        handle: the object the arm holds.
-        trust: whether the sensors are trusted (false after escalation: shape score only).
-        phi: the construction's feature score, or None when there is none.
+        construction: the tool, action part and handle, with the trust and score it was
+            proposed with.
     """
 
     n: int
-    tool: str
-    action_part: str
-    handle: str
-    trust: bool
-    phi: float | None
+    construction: Construction
 
     def __post_init__(self) -> None:
         if isinstance(self.n, bool) or not isinstance(self.n, int) or self.n < 1:
             raise ValueError(f"n: expected an attempt number from 1, got {self.n!r}")
-        if not isinstance(self.tool, str) or not self.tool:
-            raise ValueError(f"tool: expected a non-empty string, got {self.tool!r}")
-        _check_name(self.action_part, "action_part")
-        _check_name(self.handle, "handle")
-        if not isinstance(self.trust, bool):
-            raise ValueError(f"trust: expected a bool, got {self.trust!r}")
-        if self.phi is not None and (not isinstance(self.phi, int | float) or math.isnan(self.phi)):
-            raise ValueError(f"phi: expected a number or None, got {self.phi!r}")
+        if not isinstance(self.construction, Construction):
+            raise ValueError(f"construction: expected a Construction, got {self.construction!r}")
 
     def describe(self) -> str:
         """Return one line: the attempt, the pair, the score and the trust."""
-        score = f"phi {self.phi:.3f}" if self.phi is not None else "no feature score"
-        trust = "trusted sensors" if self.trust else "shape only, sensors not trusted"
+        built = self.construction
         return (
-            f"attempt {self.n}: build the {self.tool} from action part {self.action_part} "
-            f"and handle {self.handle} ({score}, {trust})"
+            f"attempt {self.n}: build the {built.tool} from action part {built.action_part} "
+            f"and handle {built.handle} ({built.describe_score()})"
         )
 
 
@@ -427,7 +413,9 @@ class InteractiveOperator:
     def _edit(self, proposal: Proposal) -> Decision:
         """Ask for the pair to build instead; Enter keeps the proposed object."""
         names: list[str] = []
-        for role, proposed in (("action part", proposal.action_part), ("handle", proposal.handle)):
+        for role, proposed in zip(
+            ("action part", "handle"), proposal.construction.pair, strict=True
+        ):
             while True:
                 answer = self._read(f"{role} [{proposed}]: ")
                 if answer is None:
@@ -438,7 +426,7 @@ class InteractiveOperator:
                     names.append(words[0] if words else proposed)
                     break
                 self.console.print(f"one object name, please (got {answer.strip()!r})")
-        if names == [proposal.action_part, proposal.handle]:
+        if tuple(names) == proposal.construction.pair:
             return APPROVE
         return Decision("edit", names[0], names[1])
 

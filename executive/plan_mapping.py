@@ -18,7 +18,6 @@ from collections.abc import Collection, Mapping
 from dataclasses import dataclass
 
 from toolsmith.planner.planning import Plan
-from toolsmith.planner.search.space import JOIN_PREFIX
 from toolsmith.planner.task import Operator, Task
 
 JOIN = "join"
@@ -66,7 +65,7 @@ UseActions = str | Collection[str]
 
 def step_kind(op: Operator, use_actions: UseActions) -> str:
     """Return how ``op`` runs when the scenario's tool-use actions are ``use_actions``."""
-    if op.name.startswith(JOIN_PREFIX):
+    if op.construction_tool is not None:
         return JOIN
     uses = (use_actions,) if isinstance(use_actions, str) else use_actions
     if op.name in uses:
@@ -83,7 +82,7 @@ def map_step(
     label = "(" + " ".join((op.name, *names)) + ")"
     kind = step_kind(op, use_actions)
     if kind == JOIN:
-        return PlanStep(index, kind, label, op.name[len(JOIN_PREFIX) :], names[0], names[1])
+        return PlanStep(index, kind, label, op.construction_tool or "", names[0], names[1])
     if kind == USE:
         return PlanStep(index, kind, label, op.name)
     return PlanStep(index, kind, label)
@@ -110,9 +109,8 @@ def construction_index(task: Task, tool: str, part_symbol: str, handle_symbol: s
     Grounding prunes constructions that cannot help reach the goal, so a pair the domain does
     not allow for this task has no operator.
     """
-    name = f"{JOIN_PREFIX}{tool}"
     for i, op in enumerate(task.operators):
-        if op.name == name and op.args[:2] == (part_symbol, handle_symbol):
+        if op.construction_tool == tool and op.args[:2] == (part_symbol, handle_symbol):
             return i
     return None
 
@@ -123,7 +121,7 @@ def replace_construction(task: Task, indices: tuple[int, ...], new_op: int) -> t
     Raises:
         ValueError: The plan has no construction.
     """
-    joins = [k for k, i in enumerate(indices) if task.operators[i].name.startswith(JOIN_PREFIX)]
+    joins = [k for k, i in enumerate(indices) if task.operators[i].construction_tool is not None]
     if not joins:
         raise ValueError("the plan builds no tool")
     k = joins[-1]

@@ -29,6 +29,7 @@ from toolsmith.executive.behaviours.records import (
     AttemptRecord,
     CurrentPlan,
     RunOutcome,
+    SearchRecord,
     failed_count,
 )
 from toolsmith.executive.operator import AutoApprove, Operator
@@ -55,6 +56,7 @@ class RunResult:
         reason: One sentence for people.
         attempts: Every construction attempt, in order.
         nodes_expanded: Nodes expanded by every search.
+        searches: Every search (and edited plan), in order: the per-attempt nodes and seconds.
         wall_s: Wall-clock time of the run, s.
         sim_s: Simulated time of the run, s.
         ticks: Ticks of the tree.
@@ -72,6 +74,7 @@ class RunResult:
     wall_s: float
     sim_s: float
     ticks: int
+    searches: tuple[SearchRecord, ...] = ()
     phases: Mapping[str, float] = field(default_factory=dict)
     trace_path: Path | None = None
 
@@ -227,6 +230,7 @@ class Runner:
             wall_s=clock.wall_s(),
             sim_s=clock.sim_s,
             ticks=self.ticks,
+            searches=self._bb.get(keys.SEARCHES),
             phases=MappingProxyType(dict(clock.phases)),
             trace_path=trace_path,
         )

@@ -10,17 +10,18 @@ from __future__ import annotations
 
 import logging
 import os
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import NotRequired, TypedDict
 
+from toolsmith.planner.case_record import CaseAttempt, CaseRecord, configs_of
 from toolsmith.planner.errors import PlannerError, ScoreError
 from toolsmith.planner.grounding import ground
 from toolsmith.planner.heuristics.base import Heuristic
 from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
 from toolsmith.planner.planning import SearchConfig
-from toolsmith.planner.replanning import FeatureGuidedPlanner, phi_or_none
+from toolsmith.planner.replanning import FeatureGuidedPlanner
 from toolsmith.planner.scene_sets import SceneSet
 from toolsmith.planner.score_table import TableScoreSource
 from toolsmith.planner.search.space import OperatorGroups
@@ -120,7 +121,7 @@ def run_case(
     options: BenchmarkOptions,
     cache: TaskCache,
     scores: TableScoreSource,
-) -> dict[str, Any]:
+) -> CaseRecord:
     """Run one scene set under one configuration until success, exhaustion or the budget.
 
     Returns:
@@ -141,7 +142,7 @@ def run_case(
         escalate=options.escalate,
         heuristic_cache=shared,
     )
-    attempts: list[dict[str, Any]] = []
+    attempts: list[CaseAttempt] = []
     success, failed, plan_length, status = False, 0, 0, "exhausted"
     while True:
         attempt = planner.next_plan()
@@ -150,16 +151,11 @@ def run_case(
             status = result.status.value
             break
         plan_length = len(result.plan)
-        part, handle = (planner.real_name(s) for s in attempt.symbols or ("", ""))
+        built = attempt.construction
+        part, handle = built.pair if built is not None else ("", "")
+        seconds = round(result.seconds, 6)
         attempts.append(
-            {
-                "action_part": part,
-                "handle": handle,
-                "trust": attempt.trust,
-                "phi": phi_or_none(attempt.candidate, attempt.trust),
-                "nodes_expanded": result.expanded,
-                "seconds": round(result.seconds, 6),
-            }
+            CaseAttempt(part, handle, attempt.trust, attempt.phi, result.expanded, seconds)
         )
         if attempt.op is None or (part, handle) == scene.truth:
             success, status = True, "success"
@@ -169,28 +165,28 @@ def run_case(
         if options.budget is not None and failed >= options.budget:
             status = "budget"
             break
-    return {
-        "tool": scene.tool,
-        "domain": scene.domain,
-        "case": scene.name,
-        "config": config_name,
-        "success": success,
-        "trusted_success": success and bool(attempts) and attempts[-1]["trust"],
-        "failed_attempts": failed,
-        "status": status,
-        "nodes_expanded": sum(a["nodes_expanded"] for a in attempts)
+    return CaseRecord(
+        tool=scene.tool,
+        domain=scene.domain,
+        case=scene.name,
+        config=config_name,
+        success=success,
+        trusted_success=success and bool(attempts) and attempts[-1].trust,
+        failed_attempts=failed,
+        status=status,
+        nodes_expanded=sum(a.nodes_expanded for a in attempts)
         + (0 if success else result.expanded),
-        "plan_length": plan_length,
-        "search_seconds": round(
-            sum(a["seconds"] for a in attempts) + (0 if success else result.seconds), 6
+        plan_length=plan_length,
+        search_seconds=round(
+            sum(a.seconds for a in attempts) + (0 if success else result.seconds), 6
         ),
-        "attempts": attempts,
-    }
+        attempts=tuple(attempts),
+    )
 
 
 def _run_unit(
     scenes: list[SceneSet], config_name: str, options: BenchmarkOptions
-) -> list[dict[str, Any]]:
+) -> list[CaseRecord]:
     """Run the cases of one (domain, tool, config) unit in this process."""
     cache = TaskCache(options.pddl_root)
     scores = TableScoreSource(options.scores)
@@ -201,8 +197,8 @@ def run_benchmark(
     scenes: Iterable[SceneSet],
     options: BenchmarkOptions,
     jobs: int = 1,
-    progress: Callable[[int, int, list[dict[str, Any]]], None] | None = None,
-) -> list[dict[str, Any]]:
+    progress: Callable[[int, int, list[CaseRecord]], None] | None = None,
+) -> list[CaseRecord]:
     """Run every scene set under every configuration.
 
     Args:
@@ -230,7 +226,7 @@ def run_benchmark(
         for scene in scenes:
             units.setdefault((config_name, scene.domain, scene.tool), []).append(scene)
     total = len(scenes) * len(options.configs)
-    records: list[dict[str, Any]] = []
+    records: list[CaseRecord] = []
     chunks = [
         (key[0], group[i : i + 4]) for key, group in units.items() for i in range(0, len(group), 4)
     ]
@@ -252,11 +248,40 @@ def run_benchmark(
                 if progress:
                     progress(len(records), total, finished)
     order = {name: i for i, name in enumerate(options.configs)}
-    records.sort(key=lambda r: (order[r["config"]], r["tool"], r["case"]))
+    records.sort(key=lambda r: (order[r.config], r.tool, r.case))
     return records
 
 
-def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
+Stats = dict[str, float]
+"""Aggregates of some cases: cases, successes, trusted successes and the means."""
+
+
+class BenchmarkSummary(TypedDict):
+    """The results file's ``summary``: stats per config, per domain and config, per tool and config.
+
+    ``wall_seconds`` (the whole run's) is added by the command that ran it.
+    """
+
+    configs: dict[str, Stats]
+    domains: dict[str, dict[str, Stats]]
+    tools: dict[str, dict[str, Stats]]
+    wall_seconds: NotRequired[float]
+
+
+def _stats(rows: Sequence[CaseRecord]) -> Stats:
+    """Return the aggregates of a non-empty group of cases."""
+    n = len(rows)
+    return {
+        "cases": n,
+        "success": sum(r.success for r in rows),
+        "trusted_success": sum(r.trusted_success for r in rows),
+        "mean_failed_attempts": sum(r.failed_attempts for r in rows) / n,
+        "mean_nodes_expanded": sum(r.nodes_expanded for r in rows) / n,
+        "mean_search_seconds": sum(r.search_seconds for r in rows) / n,
+    }
+
+
+def summarize(records: Sequence[CaseRecord]) -> BenchmarkSummary:
     """Aggregate case records per configuration, per domain and per tool.
 
     Returns:
@@ -265,37 +290,27 @@ def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
         successes, mean failed attempts, mean nodes expanded and mean search seconds.
 
     """
+    configs = configs_of(records)
 
-    def stats(rows: list[dict[str, Any]]) -> dict[str, float]:
-        n = len(rows)
-        return {
-            "cases": n,
-            "success": sum(r["success"] for r in rows),
-            "trusted_success": sum(r["trusted_success"] for r in rows),
-            "mean_failed_attempts": sum(r["failed_attempts"] for r in rows) / n,
-            "mean_nodes_expanded": sum(r["nodes_expanded"] for r in rows) / n,
-            "mean_search_seconds": sum(r["search_seconds"] for r in rows) / n,
-        }
-
-    def grouped(key: str) -> dict[str, dict[str, dict[str, float]]]:
-        out: dict[str, dict[str, dict[str, float]]] = {}
-        for value in sorted({r[key] for r in records}):
-            for config in dict.fromkeys(r["config"] for r in records):
-                rows = [r for r in records if r[key] == value and r["config"] == config]
+    def grouped(key: Callable[[CaseRecord], str]) -> dict[str, dict[str, Stats]]:
+        out: dict[str, dict[str, Stats]] = {}
+        for value in sorted({key(r) for r in records}):
+            for config in configs:
+                rows = [r for r in records if key(r) == value and r.config == config]
                 if rows:
-                    out.setdefault(value, {})[config] = stats(rows)
+                    out.setdefault(value, {})[config] = _stats(rows)
         return out
 
-    configs = {
-        c: stats([r for r in records if r["config"] == c])
-        for c in dict.fromkeys(r["config"] for r in records)
+    return {
+        "configs": {c: _stats([r for r in records if r.config == c]) for c in configs},
+        "domains": grouped(lambda r: r.domain),
+        "tools": grouped(lambda r: r.tool),
     }
-    return {"configs": configs, "domains": grouped("domain"), "tools": grouped("tool")}
 
 
-def cases_by(records: list[dict[str, Any]], key: str) -> Mapping[str, list[dict[str, Any]]]:
-    """Group case records by one of their fields, in first-seen order."""
-    out: dict[str, list[dict[str, Any]]] = {}
-    for record in records:
-        out.setdefault(str(record[key]), []).append(record)
-    return out
+def uses_trust(config: str) -> bool:
+    """Whether a config plans with the feature score (so has sensor trust to drop).
+
+    A config this version does not know (a later bench's) counts as one that does.
+    """
+    return CONFIGS[config].use_phi if config in CONFIGS else True

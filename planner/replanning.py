@@ -17,6 +17,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from toolsmith.planner.construction import Construction
 from toolsmith.planner.errors import ScoreError
 from toolsmith.planner.feature_score import (
     FeatureWeights,
@@ -27,7 +28,7 @@ from toolsmith.planner.feature_score import (
 from toolsmith.planner.heuristics import make_heuristic
 from toolsmith.planner.heuristics.base import Heuristic
 from toolsmith.planner.planning import PlanResult, PlanStatus, SearchConfig, run_search
-from toolsmith.planner.search.space import JOIN_PREFIX, OperatorGroups, SearchSpace
+from toolsmith.planner.search.space import OperatorGroups, SearchSpace
 from toolsmith.planner.task import Task, facts_of
 
 logger = logging.getLogger(__name__)
@@ -43,6 +44,8 @@ class Attempt:
         op: Index of the plan's construction operator, or ``None`` if the plan builds nothing.
         candidate: The scored construction, when a score source is used.
         symbols: The construction's planning symbols ``(action part, handle)``.
+        construction: The construction with real object names, or ``None`` if the plan builds
+            nothing.
 
     """
 
@@ -51,6 +54,12 @@ class Attempt:
     op: int | None = None
     candidate: ToolCandidate | None = None
     symbols: tuple[str, str] | None = None
+    construction: Construction | None = None
+
+    @property
+    def phi(self) -> float | None:
+        """The score the attempt was ranked by (``None`` without scores or when infinite)."""
+        return _phi_of(self.candidate, self.trust)
 
 
 def _combine(first: PlanResult, second: PlanResult) -> PlanResult:
@@ -128,12 +137,30 @@ class FeatureGuidedPlanner:
         """Return the real object bound to a planning symbol (the symbol itself if unbound)."""
         return self.binding.get(symbol, symbol)
 
+    def construction_of(self, op: int, trust: bool) -> Construction:
+        """Return construction operator ``op`` as a construction with real names.
+
+        Args:
+            op: A construction operator's index.
+            trust: Whether the sensors are trusted (which score ranks it).
+
+        Raises:
+            ValueError: ``op`` is not a construction operator.
+
+        """
+        operator = self.task.operators[op]
+        tool = operator.construction_tool
+        if tool is None:
+            raise ValueError(f"operator {op} {operator.label} is not a construction")
+        part, handle = (self.real_name(s) for s in operator.args[:2])
+        return Construction(tool, part, handle, trust, _phi_of(self.candidates.get(op), trust))
+
     def _score_all(self, scores: ScoreSource, weights: FeatureWeights) -> dict[int, ToolCandidate]:
         """Score every construction operator."""
         candidates = {}
         for i in sorted(self.construction_ops - self._never):
             op = self.task.operators[i]
-            tool = op.name[len(JOIN_PREFIX) :]
+            tool = op.construction_tool or ""
             part, handle = (self.real_name(s) for s in op.args[:2])
             candidates[i] = score_candidate(
                 tool, scores.features(part), scores.features(handle), weights
@@ -215,7 +242,14 @@ class FeatureGuidedPlanner:
             return Attempt(result, self.trust)
         op = joins[-1]
         symbols = tuple(self.task.operators[op].args[:2])
-        return Attempt(result, self.trust, op, self.candidates.get(op), (symbols[0], symbols[1]))
+        return Attempt(
+            result,
+            self.trust,
+            op,
+            self.candidates.get(op),
+            (symbols[0], symbols[1]),
+            self.construction_of(op, self.trust),
+        )
 
     def record_failure(self, op: int) -> None:
         """Exclude construction operator ``op`` from every later search."""
@@ -224,8 +258,8 @@ class FeatureGuidedPlanner:
         self.failed.add(op)
 
 
-def phi_or_none(candidate: ToolCandidate | None, trust: bool) -> float | None:
-    """Return the score an attempt was ranked by, for reports (``None`` without scores)."""
+def _phi_of(candidate: ToolCandidate | None, trust: bool) -> float | None:
+    """Return the score a construction is ranked by, for reports (``None`` without scores)."""
     if candidate is None:
         return None
     value = candidate.score if trust else candidate.shape_score

@@ -9,6 +9,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 
+from toolsmith.planner.construction import JOIN_PREFIX
 from toolsmith.planner.errors import GroundingError
 
 
@@ -81,6 +82,13 @@ class Operator:
         object.__setattr__(self, "add_mask", add_mask)
         # The complement of the delete list, minus the adds: add-after-delete semantics.
         object.__setattr__(self, "keep_mask", ~(mask_of(self.delete) & ~add_mask))
+
+    @property
+    def construction_tool(self) -> str | None:
+        """The tool this operator builds (``flip`` for ``join-flip``), or None for any other."""
+        if self.name.startswith(JOIN_PREFIX):
+            return self.name[len(JOIN_PREFIX) :]
+        return None
 
     @property
     def label(self) -> str:

@@ -20,6 +20,7 @@ from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan
 from toolsmith.executive.behaviours.stepping import SkillRunner
 from toolsmith.executive.monitor import ExpectedFactsMonitor
 from toolsmith.executive.plan_mapping import JOIN, SYMBOLIC, USE, PlanStep
+from toolsmith.planner.construction import Outcome
 
 
 class IsPlanCurrent(ExecutiveBehaviour):
@@ -63,7 +64,7 @@ class _PlanStepBehaviour(ExecutiveBehaviour):
         self.bb.set(keys.STATE, reported)
         self.feedback_message = what
         if self.last:
-            self._record("success", what, measured)
+            self._record(Outcome.SUCCESS, what, measured)
         return Status.SUCCESS
 
     def _fail(self, state: int, reason: str, measured: Mapping[str, float]) -> Status:
@@ -75,13 +76,13 @@ class _PlanStepBehaviour(ExecutiveBehaviour):
         self.feedback_message = reason
         return Status.FAILURE
 
-    def _failure_outcome(self) -> str:
+    def _failure_outcome(self) -> Outcome:
         """A failed join, or a tool that came apart, is a construction failure."""
         if self.step.kind == JOIN or self.services.robot.came_apart():
-            return "attach_failed"
-        return "use_failed"
+            return Outcome.ATTACH_FAILED
+        return Outcome.USE_FAILED
 
-    def _record(self, outcome: str, reason: str, measured: Mapping[str, float]) -> None:
+    def _record(self, outcome: Outcome, reason: str, measured: Mapping[str, float]) -> None:
         """Record the current plan's attempt (nothing when it builds no tool)."""
         plan: CurrentPlan | None = self.bb.get(keys.PLAN)
         if plan is not None:

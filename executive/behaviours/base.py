@@ -20,6 +20,7 @@ import py_trees
 
 from toolsmith.executive.behaviours.records import AttemptRecord, CurrentPlan
 from toolsmith.executive.blackboard_keys import ATTEMPTS, register
+from toolsmith.planner.construction import Outcome
 from toolsmith.planner.planning import SearchConfig
 
 if TYPE_CHECKING:
@@ -225,7 +226,7 @@ class ExecutiveBehaviour(py_trees.behaviour.Behaviour):
     def record_attempt(
         self,
         plan: CurrentPlan,
-        outcome: str,
+        outcome: Outcome,
         reason: str,
         measured: Mapping[str, float] | None = None,
     ) -> None:
@@ -233,17 +234,12 @@ class ExecutiveBehaviour(py_trees.behaviour.Behaviour):
 
         A plan that builds no tool is no construction attempt and is not recorded.
         """
-        join = plan.construction
-        if join is None:
+        if plan.construction is None:
             return
         clock = self.services.clock
         record = AttemptRecord(
             n=plan.n,
-            tool=join.tool,
-            action_part=join.action_part,
-            handle=join.handle,
-            trust=plan.trust,
-            phi=plan.phi,
+            construction=plan.construction,
             outcome=outcome,
             reason=reason,
             measured=measured or {},

@@ -14,11 +14,12 @@ is a legal construction (else it is a veto, with the reason), abort stops the ru
 
 from __future__ import annotations
 
+import dataclasses
 from typing import TYPE_CHECKING
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
-from toolsmith.executive.behaviours.records import CurrentPlan
+from toolsmith.executive.behaviours.records import CurrentPlan, SearchRecord
 from toolsmith.executive.behaviours.stepping import SkillRunner
 from toolsmith.executive.operator import Decision, Proposal
 from toolsmith.executive.plan_mapping import (
@@ -29,7 +30,8 @@ from toolsmith.executive.plan_mapping import (
     replace_construction,
     replays,
 )
-from toolsmith.planner.replanning import Attempt, FeatureGuidedPlanner, phi_or_none
+from toolsmith.planner.construction import Outcome
+from toolsmith.planner.replanning import Attempt, FeatureGuidedPlanner
 
 if TYPE_CHECKING:
     from toolsmith.executive.live_scores import LiveScoreSource
@@ -50,6 +52,7 @@ class PlanOrRepair(ExecutiveBehaviour):
         keys.EXHAUSTED,
         keys.ABORT,
         keys.EXPANDED,
+        keys.SEARCHES,
     )
 
     def __init__(self, name: str = "Plan or repair") -> None:
@@ -145,29 +148,40 @@ class PlanOrRepair(ExecutiveBehaviour):
         result = attempt.result
         self.bb.set(keys.EXPANDED, self.bb.get(keys.EXPANDED) + result.expanded)
         n = len(self.bb.get(keys.ATTEMPTS)) + 1
-        phi = phi_or_none(attempt.candidate, attempt.trust)
         steps = self._steps(attempt)
-        services.trace.emit(
-            "plan",
-            n=n,
-            status=result.status.value,
-            actions=[s.label for s in steps],
-            trust=attempt.trust,
-            phi=phi,
-            expanded=result.expanded,
-            seconds=round(result.seconds, 6),
+        self._record_search(
+            SearchRecord(n, result.status.value, len(steps), result.expanded, result.seconds),
+            steps,
+            attempt.trust,
+            attempt.phi,
         )
         if result.plan is None:
             self.bb.set(keys.EXHAUSTED, True)
             self.feedback_message = f"no plan: {result.status.value}"
             return Status.FAILURE
-        plan = CurrentPlan(n, steps, attempt.op, attempt.trust, phi, result.expanded)
-        join = plan.construction
-        if join is None or attempt.op is None:
+        plan = CurrentPlan(n, steps, attempt.op, attempt.construction, result.expanded)
+        if plan.construction is None:
             return self._adopt(plan)
-        proposal = Proposal(n, join.tool, join.action_part, join.handle, attempt.trust, phi)
-        decision = services.operator.review(proposal)
+        decision = services.operator.review(Proposal(n, plan.construction))
         return self._decide(decision, plan, attempt, state)
+
+    def _record_search(
+        self, search: SearchRecord, steps: tuple[PlanStep, ...], trust: bool, phi: float | None
+    ) -> None:
+        """Keep a search (or an edited plan) on the blackboard and trace it as a ``plan`` event."""
+        seconds = round(search.seconds, 6)
+        kept = SearchRecord(search.n, search.status, search.actions, search.expanded, seconds)
+        self.bb.set(keys.SEARCHES, (*self.bb.get(keys.SEARCHES), kept))
+        self.services.trace.emit(
+            "plan",
+            n=kept.n,
+            status=kept.status,
+            actions=[s.label for s in steps],
+            trust=trust,
+            phi=phi,
+            expanded=kept.expanded,
+            seconds=kept.seconds,
+        )
 
     def _steps(self, attempt: Attempt) -> tuple[PlanStep, ...]:
         """The plan's steps (none without a plan)."""
@@ -192,16 +206,10 @@ class PlanOrRepair(ExecutiveBehaviour):
         edited = self._edited(decision, plan, attempt, state)
         if isinstance(edited, str):
             return self._veto(plan, edited)
-        self.services.trace.emit(
-            "plan",
-            n=edited.n,
-            status="edited",
-            actions=[s.label for s in edited.steps],
-            trust=edited.trust,
-            phi=edited.phi,
-            expanded=0,
-            seconds=0.0,
-        )
+        built = edited.construction
+        assert built is not None
+        search = SearchRecord(edited.n, "edited", len(edited.steps), 0, 0.0)
+        self._record_search(search, edited.steps, built.trust, built.phi)
         return self._adopt(edited)
 
     def _adopt(self, plan: CurrentPlan) -> Status:
@@ -214,7 +222,7 @@ class PlanOrRepair(ExecutiveBehaviour):
         """Record the proposed pair as failed (``vetoed``) and search again next tick."""
         assert self.planner is not None and plan.op is not None
         self.planner.record_failure(plan.op)
-        self.record_attempt(plan, "vetoed", reason)
+        self.record_attempt(plan, Outcome.VETOED, reason)
         self.feedback_message = reason
         return Status.RUNNING
 
@@ -223,8 +231,8 @@ class PlanOrRepair(ExecutiveBehaviour):
     ) -> CurrentPlan | str:
         """Return the plan with the operator's pair, or why that pair cannot be built."""
         grounded, planner = self.services.grounded, self.planner
-        join, found = plan.construction, attempt.result.plan
-        assert join is not None and planner is not None and found is not None
+        built, found = plan.construction, attempt.result.plan
+        assert built is not None and planner is not None and found is not None
         part, handle = decision.action_part or "", decision.handle or ""
         objects = list(grounded.binding.values())
         for role, name in (("action part", part), ("handle", handle)):
@@ -234,14 +242,15 @@ class PlanOrRepair(ExecutiveBehaviour):
             return f"edit: the action part and the handle are both {part!r}"
         part_symbol, handle_symbol = grounded.symbol_of(part), grounded.symbol_of(handle)
         assert part_symbol is not None and handle_symbol is not None
-        op = construction_index(grounded.task, join.tool, part_symbol, handle_symbol)
+        op = construction_index(grounded.task, built.tool, part_symbol, handle_symbol)
         if op is None:
-            return f"edit: (join-{join.tool} {part} {handle}) is not a construction of the domain"
+            label = dataclasses.replace(built, action_part=part, handle=handle).label
+            return f"edit: {label} is not a construction of the domain"
         if op in planner.failed:
             return f"edit: {part} with {handle} has already failed"
         indices = replace_construction(grounded.task, found.indices, op)
         if not replays(grounded.task, state, indices):
             return f"edit: the plan with {part} and {handle} does not reach the goal"
-        phi = phi_or_none(planner.candidates.get(op), plan.trust)
         steps = tuple(map_step(grounded.task, i, grounded.binding, grounded.uses) for i in indices)
-        return CurrentPlan(plan.n, steps, op, plan.trust, phi, plan.expanded)
+        construction = planner.construction_of(op, built.trust)
+        return CurrentPlan(plan.n, steps, op, construction, plan.expanded)

@@ -7,9 +7,7 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from toolsmith.executive.plan_mapping import JOIN, PlanStep
-
-OUTCOMES = ("success", "attach_failed", "use_failed", "vetoed")
-"""How a construction attempt ended (the trace's ``attempt.outcome``)."""
+from toolsmith.planner.construction import Construction, Outcome
 
 RUN_ENDS = ("success", "aborted", "timeout", "budget", "exhausted", "perception_failed", "failed")
 """Why a run stopped (``failed``: the tree failed for a reason no guard names)."""
@@ -23,23 +21,53 @@ class CurrentPlan:
         n: The attempt number (from 1); the plan subtree's behaviours carry it in their names.
         steps: The plan's steps.
         op: The construction operator's index, or None when the plan builds nothing.
-        trust: Whether the planner trusted the sensors for it.
-        phi: The score it was ranked by (None without one).
+        construction: What the plan builds (with the trust and score it was proposed with), or
+            None when it builds nothing.
         expanded: Nodes the search expanded.
     """
 
     n: int
     steps: tuple[PlanStep, ...]
     op: int | None
-    trust: bool
-    phi: float | None
+    construction: Construction | None
     expanded: int = 0
 
+    def __post_init__(self) -> None:
+        """Check that a construction comes with its operator and join step.
+
+        Raises:
+            ValueError: A construction without an operator or a join step, or the reverse.
+        """
+        if (self.construction is None) != (self.op is None) or (self.construction is None) != (
+            self.join_step is None
+        ):
+            raise ValueError(f"plan {self.n}: a construction needs its operator and join step")
+
     @property
-    def construction(self) -> PlanStep | None:
+    def join_step(self) -> PlanStep | None:
         """The plan's join step, or None."""
         joins = [s for s in self.steps if s.kind == JOIN]
         return joins[-1] if joins else None
+
+
+@dataclass(frozen=True)
+class SearchRecord:
+    """One search of the run, as the planner reported it.
+
+    Attributes:
+        n: The attempt number it searched for.
+        status: The search's status (``solved``, ``unsolvable``, ``timeout``), or ``edited``
+            for a plan the operator edited (no search ran).
+        actions: Steps of the plan found (0 without one).
+        expanded: Nodes it expanded.
+        seconds: Its wall-clock time, s, rounded to microseconds as the trace writes it.
+    """
+
+    n: int
+    status: str
+    actions: int
+    expanded: int
+    seconds: float
 
 
 @dataclass(frozen=True)
@@ -48,12 +76,8 @@ class AttemptRecord:
 
     Attributes:
         n: The attempt number, from 1.
-        tool: The tool-use action it builds for.
-        action_part: The action part.
-        handle: The handle.
-        trust: Whether the sensors were trusted.
-        phi: The score it was ranked by, or None.
-        outcome: One of :data:`OUTCOMES`.
+        construction: What was built (tool, action part, handle, trust, phi).
+        outcome: How it ended.
         reason: What happened, for people.
         measured: What the skills measured (units in the names).
         t_sim: Simulated time of the run when it ended, s.
@@ -62,12 +86,8 @@ class AttemptRecord:
     """
 
     n: int
-    tool: str
-    action_part: str
-    handle: str
-    trust: bool
-    phi: float | None
-    outcome: str
+    construction: Construction
+    outcome: Outcome
     reason: str
     measured: Mapping[str, float] = field(default_factory=dict)
     t_sim: float = 0.0
@@ -75,26 +95,33 @@ class AttemptRecord:
     op: int | None = None
 
     def __post_init__(self) -> None:
-        """Check the outcome; freeze the measurements."""
-        if self.outcome not in OUTCOMES:
-            raise ValueError(f"attempt outcome {self.outcome!r} (known: {', '.join(OUTCOMES)})")
+        """Check the outcome; freeze the measurements.
+
+        Raises:
+            ValueError: An outcome that is not one of :class:`Outcome`.
+        """
+        if self.outcome not in Outcome.__members__.values():
+            known = ", ".join(o.value for o in Outcome)
+            raise ValueError(f"attempt outcome {self.outcome!r} (known: {known})")
+        object.__setattr__(self, "outcome", Outcome(self.outcome))
         object.__setattr__(self, "measured", MappingProxyType(dict(self.measured)))
 
     @property
     def failed(self) -> bool:
         """Whether the attempt did not succeed (a veto counts as a failed attempt)."""
-        return self.outcome != "success"
+        return self.outcome is not Outcome.SUCCESS
 
     def event(self) -> dict[str, object]:
         """Return the trace's ``attempt`` event fields (the trace adds its own ``t_wall``)."""
+        built = self.construction
         return {
             "n": self.n,
-            "tool": self.tool,
-            "action_part": self.action_part,
-            "handle": self.handle,
-            "trust": self.trust,
-            "phi": self.phi,
-            "outcome": self.outcome,
+            "tool": built.tool,
+            "action_part": built.action_part,
+            "handle": built.handle,
+            "trust": built.trust,
+            "phi": built.phi,
+            "outcome": self.outcome.value,
             "reason": self.reason,
             "measured": dict(self.measured),
             "t_sim": round(self.t_sim, 4),
@@ -108,13 +135,13 @@ class ActionFailure:
     Attributes:
         n: The attempt whose plan failed.
         step: The step's label.
-        outcome: ``attach_failed`` or ``use_failed``.
+        outcome: :attr:`Outcome.ATTACH_FAILED` or :attr:`Outcome.USE_FAILED`.
         reason: Why.
     """
 
     n: int
     step: str
-    outcome: str
+    outcome: Outcome
     reason: str
 
 

@@ -11,7 +11,15 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.lab.json_files import write_json_atomic
-from toolsmith.planner.benchmark import BenchmarkOptions, config_named, run_benchmark, summarize
+from toolsmith.planner.benchmark import (
+    BenchmarkOptions,
+    BenchmarkSummary,
+    config_named,
+    run_benchmark,
+    summarize,
+    uses_trust,
+)
+from toolsmith.planner.case_record import TABLE3_TITLE, CaseRecord, table3
 from toolsmith.planner.errors import PlannerError
 from toolsmith.planner.scene_sets import find_scene_sets, generate_scene_sets, write_scene_set
 from toolsmith.planner.score_table import TableScoreSource
@@ -54,15 +62,16 @@ def bench_real_command(args: argparse.Namespace) -> int:
         TimeRemainingColumn(),
     )
     header = _header(args, options)
-    partial: list[dict[str, Any]] = []
+    partial: list[CaseRecord] = []
     saved = [time.perf_counter()]
 
-    def finished(done: int, total: int, records: list[dict[str, Any]]) -> None:
+    def finished(done: int, total: int, records: list[CaseRecord]) -> None:
         progress.update(bar, completed=done)
         partial.extend(records)
         # Save what is done every few seconds: an interrupted run keeps its finished cases.
         if time.perf_counter() - saved[0] > 5.0 and done < total:
-            write_json_atomic(Path(args.out), {**header, "complete": False, "cases": partial})
+            cases = [r.to_json() for r in partial]
+            write_json_atomic(Path(args.out), {**header, "complete": False, "cases": cases})
             saved[0] = time.perf_counter()
 
     with Progress(*columns, console=err, transient=False) as progress:
@@ -70,10 +79,12 @@ def bench_real_command(args: argparse.Namespace) -> int:
         records = run_benchmark(scenes, options, jobs=args.jobs, progress=finished)
     summary = summarize(records)
     summary["wall_seconds"] = round(time.perf_counter() - started, 3)
-    results = {**header, "complete": True, "cases": records, "summary": summary}
+    cases = [r.to_json() for r in records]
+    results = {**header, "complete": True, "cases": cases, "summary": summary}
     write_json_atomic(Path(args.out), results)
     # Off a terminal rich assumes 80 columns, which truncates the tables' cells.
-    _print_tables(summary, options.configs, Console(width=None if sys.stdout.isatty() else 160))
+    console = Console(width=None if sys.stdout.isatty() else 160)
+    _print_tables(summary, records, options.configs, console)
     err.print(f"wrote {args.out} ({len(records)} cases, {summary['wall_seconds']:.1f} s)")
     return 0
 
@@ -96,7 +107,9 @@ def _header(args: argparse.Namespace, options: BenchmarkOptions) -> dict[str, An
     }
 
 
-def _print_tables(summary: dict[str, Any], configs: tuple[str, ...], console: Any) -> None:
+def _print_tables(
+    summary: BenchmarkSummary, records: list[CaseRecord], configs: tuple[str, ...], console: Any
+) -> None:
     """Print Table 1 (per domain: nodes and failed attempts) and Table 3 (per tool: trust)."""
     from rich.table import Table
 
@@ -116,24 +129,14 @@ def _print_tables(summary: dict[str, Any], configs: tuple[str, ...], console: An
             )
         table1.add_row(domain, *cells)
     console.print(table1)
-    table3 = Table(title="Table 3: success per tool, trusted sensors vs escalated to shape only")
-    table3.add_column("tool")
-    for name in configs:
-        table3.add_column(f"{name} trusted", justify="right")
-        table3.add_column(f"{name} escalated", justify="right")
-    for tool, per_config in summary["tools"].items():
-        cells = []
-        for name in configs:
-            stats = per_config.get(name)
-            if stats:
-                n = stats["cases"]
-                # Without the feature score there is no trust to drop: no trusted column.
-                trusted = f"{stats['trusted_success']}/{n}" if config_named(name).use_phi else "-"
-                cells += [trusted, f"{stats['success']}/{n}"]
-            else:
-                cells += ["-", "-"]
-        table3.add_row(tool, *cells)
-    console.print(table3)
+    head, rows = table3(records, configs, uses_trust)
+    table3_view = Table(title=TABLE3_TITLE)
+    table3_view.add_column(head[0])
+    for column in head[1:]:
+        table3_view.add_column(column, justify="right")
+    for row in rows:
+        table3_view.add_row(*row)
+    console.print(table3_view)
     overall = Table(title="Overall")
     for column in ("config", "success", "failed attempts", "nodes", "search s"):
         overall.add_column(column, justify="right")

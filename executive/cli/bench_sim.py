@@ -33,6 +33,7 @@ from toolsmith.executive.lab.bench_sim import (
 )
 from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.executive.lab.progress import progress_bar
+from toolsmith.planner.case_record import CaseRecord, CaseRecordError, read_cases
 
 BACKENDS = ("local", "ray")
 """Accepted ``--backend`` values: ``local`` (a process pool, the default) or ``ray`` (Ray tasks)."""
@@ -79,7 +80,7 @@ def bench_sim_command(args: argparse.Namespace) -> int:
         cases = _run_all(todo, models, args.budget, args.jobs, not args.no_escalate, args.backend)
         for record in cases:
             records.append(record)
-            advance(f"{record['case']} {record['config']}")
+            advance(f"{record.case} {record.config}")
             write_json_atomic(out, _results(header, records, configs, listing, False))
     # The sweep's own wall time (this invocation: a resumed run counts only the cases it ran).
     header["run"] = {"cases": len(todo), "seconds": round(time.perf_counter() - started, 1)}
@@ -110,7 +111,7 @@ def _header(
     }
 
 
-def _resumed(out: Path, header: dict[str, Any]) -> dict[tuple[str, str], dict[str, Any]]:
+def _resumed(out: Path, header: dict[str, Any]) -> dict[tuple[str, str], CaseRecord]:
     """Return the cases an existing results file already holds, keyed by (case, config).
 
     Raises:
@@ -132,7 +133,11 @@ def _resumed(out: Path, header: dict[str, Any]) -> dict[tuple[str, str], dict[st
                 f"--out: {out} holds a run with {key} {old.get(key)!r}, not {new[key]!r}; "
                 "give another --out or the same options"
             )
-    return {(c["case"], c["config"]): c for c in data["cases"]}
+    try:
+        cases = read_cases(data["cases"], f"--out: {out}")
+    except CaseRecordError as exc:
+        raise ExecutiveError(f"cannot resume: {exc}") from None
+    return {(c.case, c.config): c for c in cases}
 
 
 def _run_all(
@@ -142,7 +147,7 @@ def _run_all(
     jobs: int,
     escalate: bool = True,
     backend: str = "local",
-) -> Iterator[dict[str, Any]]:
+) -> Iterator[CaseRecord]:
     """Yield each case's record as it finishes (locally: in this process with one job)."""
     if backend == "ray":
         from toolsmith.executive.lab.ray_backend import run_all_ray
@@ -156,7 +161,7 @@ def _run_all(
     # Spawned, not forked: a forked child would inherit the parent's PyBullet state.
     context = multiprocessing.get_context("spawn")
     with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=context) as pool:
-        futures: list[Future[dict[str, Any]]] = [
+        futures: list[Future[CaseRecord]] = [
             pool.submit(run_case, scene, config, models, budget, escalate) for scene, config in todo
         ]
         for future in as_completed(futures):
@@ -184,7 +189,7 @@ class CaseProgress:
 
 def _results(
     header: dict[str, Any],
-    records: list[dict[str, Any]],
+    records: list[CaseRecord],
     configs: tuple[str, ...],
     listing: SuiteListing,
     complete: bool,
@@ -194,33 +199,33 @@ def _results(
     scene_order = {s.name: i for i, s in enumerate(listing.scenes)}
     cases = sorted(
         records,
-        key=lambda r: (config_order[r["config"]], scene_order.get(r["case"], len(scene_order))),
+        key=lambda r: (config_order[r.config], scene_order.get(r.case, len(scene_order))),
     )
-    return {**header, "complete": complete, "cases": cases}
+    return {**header, "complete": complete, "cases": [r.to_json() for r in cases]}
 
 
-def summary_rows(records: list[dict[str, Any]], configs: tuple[str, ...]) -> list[list[str]]:
+def summary_rows(records: list[CaseRecord], configs: tuple[str, ...]) -> list[list[str]]:
     """Return per config: name, successes/cases, mean failed attempts, mean nodes, mean sim s."""
     rows = []
     for name in configs:
-        group = [r for r in records if r["config"] == name]
+        group = [r for r in records if r.config == name]
         if not group:
             continue
         n = len(group)
         rows.append(
             [
                 name,
-                f"{sum(r['success'] for r in group)}/{n}",
-                f"{sum(r['failed_attempts'] for r in group) / n:.2f}",
-                f"{sum(r['nodes_expanded'] for r in group) / n:.0f}",
-                f"{sum(r['wall_s'] for r in group) / n:.1f}",
-                f"{sum(r['sim_s'] for r in group) / n:.1f}",
+                f"{sum(r.success for r in group)}/{n}",
+                f"{sum(r.failed_attempts for r in group) / n:.2f}",
+                f"{sum(r.nodes_expanded for r in group) / n:.0f}",
+                f"{sum(r.wall_s or 0.0 for r in group) / n:.1f}",
+                f"{sum(r.sim_s or 0.0 for r in group) / n:.1f}",
             ]
         )
     return rows
 
 
-def _print_summary(records: list[dict[str, Any]], configs: tuple[str, ...]) -> None:
+def _print_summary(records: list[CaseRecord], configs: tuple[str, ...]) -> None:
     """Print the summary table to stdout."""
     from rich.console import Console
     from rich.table import Table

@@ -11,6 +11,7 @@ from typing import Any
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.manipulation.errors import ManipulationError
 from toolsmith.perception.errors import PerceptionError
+from toolsmith.planner.construction import trust_words
 from toolsmith.planner.data import DEFAULT_DOMAIN, DEFAULT_PROBLEM, DEFAULT_SCORES, DEFAULT_SET
 from toolsmith.planner.errors import PlannerError
 from toolsmith.worlds.errors import ScenarioError
@@ -112,7 +113,7 @@ def plan_command(args: argparse.Namespace) -> int:
     from toolsmith.planner.grounding import ground
     from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
     from toolsmith.planner.planning import SearchConfig
-    from toolsmith.planner.replanning import FeatureGuidedPlanner, phi_or_none
+    from toolsmith.planner.replanning import FeatureGuidedPlanner
 
     domain_path, problem_path, scores_path, set_path = _plan_inputs(args)
     domain = parse_domain(domain_path)
@@ -144,19 +145,19 @@ def plan_command(args: argparse.Namespace) -> int:
         if result.plan
         else None,
         "cost": result.plan.cost if result.plan else None,
-        "phi": phi_or_none(attempt.candidate, attempt.trust),
+        "phi": attempt.phi,
         "construction": None,
         "expanded": result.expanded,
         "generated": result.generated,
         "evaluated": result.evaluated,
         "seconds": round(result.seconds, 6),
     }
-    if attempt.symbols is not None and result.plan is not None:
-        op = task.operators[attempt.op] if attempt.op is not None else None
+    built = attempt.construction
+    if built is not None and result.plan is not None:
         report["construction"] = {
-            "tool": op.name.removeprefix("join-") if op else None,
-            "action_part": name(attempt.symbols[0]),
-            "handle": name(attempt.symbols[1]),
+            "tool": built.tool,
+            "action_part": built.action_part,
+            "handle": built.handle,
             "breakdown": dict(attempt.candidate.breakdown) if attempt.candidate else None,
         }
     if args.json:
@@ -195,7 +196,7 @@ def _print_plan(report: dict[str, Any]) -> None:
     if construction:
         phi = report["phi"]
         score = f", phi {phi:.3f}" if phi is not None else ""
-        trust = "trusted sensors" if report["trust"] else "shape only (sensors not trusted)"
+        trust = trust_words(report["trust"])
         print(
             f"construction: {construction['tool']} from action part {construction['action_part']} "
             f"and handle {construction['handle']}{score} ({trust})"

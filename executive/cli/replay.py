@@ -21,6 +21,7 @@ from toolsmith.executive.trace_tree import (
     tick_range,
     tree_at_tick,
 )
+from toolsmith.planner.construction import trust_words
 
 OUTCOME_WORDS = {
     "success": "SUCCESS",
@@ -102,7 +103,7 @@ def _phi(value: object) -> str:
 
 def _trust(value: object) -> str:
     """Return the trust flag in words."""
-    return "trusted sensors" if value is not False else "sensors not trusted (shape only)"
+    return trust_words(value is not False)
 
 
 def _at(event: Mapping[str, object]) -> str:

@@ -27,6 +27,7 @@ from toolsmith.executive.operator import (
     Operator,
     Proposal,
 )
+from toolsmith.planner.construction import Construction
 
 if TYPE_CHECKING:
     from toolsmith.executive.behaviours.records import AttemptRecord
@@ -82,7 +83,7 @@ class LiveView:
         plan = "plan: -"
         if view.plan is not None:
             steps = " -> ".join(s.label for s in view.plan.steps)
-            plan = f"plan {view.plan.n}: {escape(steps)} ({_score(view.plan.trust, view.plan.phi)})"
+            plan = f"plan {view.plan.n}: {escape(steps)} ({_score(view.plan.construction)})"
         return Group(header, running, plan, attempts_table(view.attempts))
 
 
@@ -106,9 +107,9 @@ class PausingOperator:
         return self.inner.abort_requested()
 
 
-def _score(trust: bool, phi: float | None) -> str:
-    value = "no score" if phi is None else f"phi {phi:.3f}"
-    return f"{value}, {'trusted' if trust else 'shape only'}"
+def _score(construction: Construction | None) -> str:
+    """Return a construction's score and trust in words (``-`` for a plan that builds nothing)."""
+    return "-" if construction is None else construction.describe_score()
 
 
 def attempts_table(attempts: tuple[AttemptRecord, ...]) -> Table:
@@ -117,14 +118,15 @@ def attempts_table(attempts: tuple[AttemptRecord, ...]) -> Table:
     for column in ("n", "tool", "action part", "handle", "score", "outcome", "why"):
         table.add_column(column)
     for a in attempts:
-        style = "green" if a.outcome == "success" else "red"
+        style = "red" if a.failed else "green"
+        built = a.construction
         table.add_row(
             str(a.n),
-            escape(a.tool),
-            escape(a.action_part),
-            escape(a.handle),
-            _score(a.trust, a.phi),
-            f"[{style}]{a.outcome}[/]",
+            escape(built.tool),
+            escape(built.action_part),
+            escape(built.handle),
+            _score(built),
+            f"[{style}]{a.outcome.value}[/]",
             escape(a.reason[:80]),
         )
     return table

@@ -12,6 +12,7 @@ from pathlib import Path
 import py_trees
 
 from toolsmith.executive.errors import ExecutiveError
+from toolsmith.planner.construction import Construction
 
 
 def example_plan_tree(scenario_name: str) -> py_trees.behaviour.Behaviour:
@@ -44,10 +45,11 @@ def example_plan_tree(scenario_name: str) -> py_trees.behaviour.Behaviour:
         raise ExecutiveError(f"{scenario.origin}: its task has no plan with its truth")
     indices = replace_construction(task, found.indices, op)
     steps = tuple(map_step(task, i, grounded.binding, grounded.tool) for i in indices)
+    built = Construction(tool, scenario.truth.action_part, scenario.truth.handle, True, None)
     root = create_run_tree()
     selector = find_selector(root)
     selector.replace_child(
-        selector.children[PLAN_SLOT], create_plan_tree(CurrentPlan(1, steps, op, True, None))
+        selector.children[PLAN_SLOT], create_plan_tree(CurrentPlan(1, steps, op, built))
     )
     return root
 

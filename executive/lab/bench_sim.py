@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any
 from toolsmith.executive.behaviours.base import ExecutiveSettings
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.planner.benchmark import config_named
+from toolsmith.planner.case_record import CaseAttempt, CaseRecord, SimAttempt, SimCase, TaskChoice
 
 if TYPE_CHECKING:
     from toolsmith.executive.live_scores import ScoringComponents
@@ -146,21 +147,6 @@ def executive_settings(
     return ExecutiveSettings(budget=budget, search=search, escalate=escalate)
 
 
-class PlanCollector:
-    """A trace that keeps only the planner's ``plan`` events (the per-search nodes and time)."""
-
-    def __init__(self) -> None:
-        self.plans: list[dict[str, Any]] = []
-
-    def emit(self, event: str, **fields: object) -> None:
-        """Keep a ``plan`` event."""
-        if event == "plan":
-            self.plans.append(dict(fields))
-
-    def close(self, summary: Mapping[str, object]) -> None:
-        """Nothing to close."""
-
-
 @functools.lru_cache(maxsize=2)
 def _components(models: Path) -> ScoringComponents:
     """Load the perception models once per worker process."""
@@ -175,7 +161,7 @@ def run_case(
     models: Path,
     budget: int | None = None,
     escalate: bool = True,
-) -> dict[str, Any]:
+) -> CaseRecord:
     """Run one scene under one config with the executive and return its case record.
 
     Args:
@@ -195,16 +181,13 @@ def run_case(
     from toolsmith.worlds.scenario import load_scenario
 
     scenario = load_scenario(str(scene.file))
-    collector = PlanCollector()
     result = run_scenario(
         scenario,
         _components(models),
         executive_settings(config_name, budget, escalate),
-        trace=collector,
         handle_interrupts=False,
     )
-    return case_record(scene, config_name, scenario.domain, result, collector.plans,
-                       scenario.task.tool)  # fmt: skip
+    return case_record(scene, config_name, scenario.domain, result, scenario.task.tool)
 
 
 def case_record(
@@ -212,60 +195,60 @@ def case_record(
     config_name: str,
     domain: str,
     result: RunResult,
-    plans: list[dict[str, Any]],
     task: str | None = None,
-) -> dict[str, Any]:
-    """Turn a run's result and its ``plan`` events into the case record.
+) -> CaseRecord:
+    """Turn a run's result (its attempts and searches) into the case record.
 
     ``task`` is the scenario's task (default the scene's tool).
     """
-    task = task or scene.tool
-    searched = {int(p["n"]): p for p in plans if p.get("status") != "edited"}
-    attempts = [
-        {
-            "action_part": a.action_part,
-            "handle": a.handle,
-            "trust": a.trust,
-            "phi": a.phi,
-            "outcome": a.outcome,
-            "reason": a.reason,
-            "nodes_expanded": int(searched.get(a.n, {}).get("expanded", 0)),
-            "seconds": float(searched.get(a.n, {}).get("seconds", 0.0)),
-            "t_sim": round(a.t_sim, 4),
-        }
+    searched = {s.n: s for s in result.searches if s.status != "edited"}
+    attempts = tuple(
+        CaseAttempt(
+            a.construction.action_part,
+            a.construction.handle,
+            a.construction.trust,
+            a.construction.phi,
+            searched[a.n].expanded if a.n in searched else 0,
+            searched[a.n].seconds if a.n in searched else 0.0,
+            SimAttempt(a.outcome, a.reason, round(a.t_sim, 4)),
+        )
         for a in result.attempts
-    ]
-    built = [a for a in result.attempts if a.outcome == "success"]
-    adopted = [p for p in plans if p.get("actions")]
-    return {
-        "tool": scene.tool,
-        "domain": domain,
-        "case": scene.name,
-        "config": config_name,
-        "seed": result.seed,
-        "truth": list(scene.truth) if scene.truth else None,
-        "success": result.success,
-        "trusted_success": result.success and bool(built) and built[-1].trust,
-        "failed_attempts": result.failed_attempts,
-        "status": result.outcome,
-        "reason": result.reason,
-        "nodes_expanded": result.nodes_expanded,
-        "plan_length": len(adopted[-1]["actions"]) if adopted else 0,
-        "search_seconds": round(sum(float(p.get("seconds", 0.0)) for p in plans), 6),
-        "wall_s": round(result.wall_s, 3),
-        "sim_s": round(result.sim_s, 4),
-        "phases_wall_s": {k: round(v, 3) for k, v in sorted(result.phases.items())},
-        "tool_built": built[-1].tool if built else None,
-        "first_tool": result.attempts[0].tool if result.attempts else None,
-        "task": task,
-        "attempts": attempts,
-    }
+    )
+    built = [a for a in result.attempts if not a.failed]
+    adopted = [s for s in result.searches if s.actions]
+    sim = SimCase(
+        seed=result.seed,
+        truth=scene.truth,
+        reason=result.reason,
+        wall_s=round(result.wall_s, 3),
+        sim_s=round(result.sim_s, 4),
+        phases_wall_s={k: round(v, 3) for k, v in sorted(result.phases.items())},
+        tool_built=built[-1].construction.tool if built else None,
+        choice=TaskChoice(
+            result.attempts[0].construction.tool if result.attempts else None, task or scene.tool
+        ),
+    )
+    return CaseRecord(
+        tool=scene.tool,
+        domain=domain,
+        case=scene.name,
+        config=config_name,
+        success=result.success,
+        trusted_success=result.success and bool(built) and built[-1].construction.trust,
+        failed_attempts=result.failed_attempts,
+        status=result.outcome,
+        nodes_expanded=result.nodes_expanded,
+        plan_length=adopted[-1].actions if adopted else 0,
+        search_seconds=round(sum(s.seconds for s in result.searches), 6),
+        attempts=attempts,
+        sim=sim,
+    )
 
 
-def without_wall_clock(record: Mapping[str, Any]) -> dict[str, Any]:
-    """Return a record without the fields that depend on wall-clock time (for comparisons)."""
+def without_wall_clock(record: Mapping[str, object]) -> dict[str, object]:
+    """Return a stored record without the fields that depend on wall-clock time (to compare)."""
     out = {k: v for k, v in record.items() if k not in WALL_CLOCK_FIELDS}
-    out["attempts"] = [
-        {k: v for k, v in a.items() if k != "seconds"} for a in record.get("attempts", [])
-    ]
+    attempts = record.get("attempts", [])
+    assert isinstance(attempts, list)
+    out["attempts"] = [{k: v for k, v in a.items() if k != "seconds"} for a in attempts]
     return out

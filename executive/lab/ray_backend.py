@@ -18,6 +18,7 @@ from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.bench_sim import SuiteScene, run_case
+from toolsmith.planner.case_record import CaseRecord
 
 CONNECT_TIMEOUT_S = 3.0
 """How long to wait for the ``RAY_ADDRESS`` host to accept a connection before giving up."""
@@ -29,7 +30,7 @@ def run_all_ray(
     budget: int | None,
     jobs: int,
     escalate: bool = True,
-) -> Iterator[dict[str, Any]]:
+) -> Iterator[CaseRecord]:
     """Yield each case's record as its Ray task finishes.
 
     Args:

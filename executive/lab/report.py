@@ -17,6 +17,14 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
+from toolsmith.planner.case_record import (
+    TABLE3_TITLE,
+    CaseRecord,
+    CaseRecordError,
+    configs_of,
+    read_cases,
+    table3,
+)
 
 TABLE2_CONFIGS = ("wastar+ff", "ehc+ff")
 """The paper's Table 2 configs (weighted A* and enforced hill climbing with FF)."""
@@ -33,48 +41,9 @@ PAPER_NOTES = {
 }
 """Suite -> report section -> the paper's figures quoted there (multi-file reports only)."""
 
-_REQUIRED = {
-    "tool": str,
-    "case": str,
-    "config": str,
-    "success": bool,
-    "failed_attempts": int,
-    "nodes_expanded": int,
-}
-_OPTIONAL = {
-    "domain": str,
-    "trusted_success": bool,
-    "search_seconds": float,
-    "wall_s": float,
-    "sim_s": float,
-    "tool_built": str,
-    "first_tool": str,
-    "task": str,
-}
-
 
 class ReportError(ExecutiveError):
     """A results file cannot be reported: missing, not JSON, no cases or a malformed case."""
-
-
-@dataclass(frozen=True)
-class CaseResult:
-    """One benchmark case as the report needs it (optional fields are None when absent)."""
-
-    tool: str
-    case: str
-    config: str
-    success: bool
-    failed_attempts: int
-    nodes_expanded: int
-    domain: str | None = None
-    trusted_success: bool | None = None
-    search_seconds: float | None = None
-    wall_s: float | None = None
-    sim_s: float | None = None
-    tool_built: str | None = None
-    first_tool: str | None = None
-    task: str | None = None
 
 
 @dataclass(frozen=True)
@@ -83,40 +52,21 @@ class Results:
 
     source: str
     header: dict[str, Any]
-    cases: tuple[CaseResult, ...]
+    cases: tuple[CaseRecord, ...]
 
 
-def _field(name: str, value: object, kind: type, where: str) -> object:
-    """Check one case field's type (bool is not a number; an int is a float)."""
-    ok = isinstance(value, kind) and not (kind is not bool and isinstance(value, bool))
-    if kind is float:
-        ok = isinstance(value, int | float) and not isinstance(value, bool)
-    if kind is int and ok and value < 0:  # type: ignore[operator]
-        raise ReportError(f"{where}: field {name!r}: expected a whole number >= 0, got {value!r}")
-    if not ok:
-        raise ReportError(f"{where}: field {name!r}: expected {kind.__name__}, got {value!r}")
-    return float(value) if kind is float else value  # type: ignore[arg-type]
-
-
-def parse_case(raw: object, where: str) -> CaseResult:
-    """Validate one entry of ``cases``.
+def parse_case(raw: object, where: str) -> CaseRecord:
+    """Validate one entry of ``cases`` (see :meth:`planner.case_record.CaseRecord.from_json`).
 
     Raises:
-        ReportError: Not an object, a required field missing, or a field of the wrong type
-            (the message starts with ``where``, e.g. ``results.json: cases[3]``).
+        ReportError: Not an object, a field missing, or a field of the wrong type (the message
+            starts with ``where``, e.g. ``results.json: cases[3]``).
 
     """
-    if not isinstance(raw, dict):
-        raise ReportError(f"{where}: expected an object, got {raw!r}")
-    values: dict[str, object] = {}
-    for name, kind in _REQUIRED.items():
-        if name not in raw:
-            raise ReportError(f"{where}: missing field {name!r}")
-        values[name] = _field(name, raw[name], kind, where)
-    for name, kind in _OPTIONAL.items():
-        if raw.get(name) is not None:
-            values[name] = _field(name, raw[name], kind, where)
-    return CaseResult(**values)  # type: ignore[arg-type]
+    try:
+        return CaseRecord.from_json(raw, where)
+    except CaseRecordError as exc:
+        raise ReportError(str(exc)) from None
 
 
 def load_results(path: Path) -> Results:
@@ -139,7 +89,10 @@ def load_results(path: Path) -> Results:
         raise ReportError(f"{path}: expected an object with a list 'cases'")
     if not data["cases"]:
         raise ReportError(f"{path}: no cases to report")
-    cases = tuple(parse_case(c, f"{path}: cases[{i}]") for i, c in enumerate(data["cases"]))
+    try:
+        cases = read_cases(data["cases"], str(path))
+    except CaseRecordError as exc:
+        raise ReportError(str(exc)) from None
     header = {k: v for k, v in data.items() if k not in ("cases", "summary")}
     return Results(str(path), header, cases)
 
@@ -151,24 +104,19 @@ def suite_of(results: Results) -> str:
     return suite if isinstance(suite, str) and suite else Path(results.source).stem
 
 
-def configs_of(cases: Sequence[CaseResult]) -> tuple[str, ...]:
-    """Return the configs in first-seen order."""
-    return tuple(dict.fromkeys(c.config for c in cases))
-
-
 def _mean(values: Sequence[float]) -> float:
     """Return the arithmetic mean of a non-empty sequence."""
     return sum(values) / len(values)
 
 
-def mean_of(cases: Sequence[CaseResult], config: str, attr: str) -> float | None:
+def mean_of(cases: Sequence[CaseRecord], config: str, attr: str) -> float | None:
     """Return the mean of ``attr`` over one config's cases, None when it has none."""
     values = [getattr(c, attr) for c in cases if c.config == config]
     values = [v for v in values if v is not None]
     return _mean(values) if values else None
 
 
-def success_by_budget(cases: Sequence[CaseResult], config: str) -> list[float]:
+def success_by_budget(cases: Sequence[CaseRecord], config: str) -> list[float]:
     """Return the fraction of a config's cases solved within k failed attempts, k = 0..max.
 
     ``max`` is the largest failed-attempt count of any case (of any config), so every config's
@@ -192,10 +140,10 @@ def _table(head: Sequence[str], rows: Sequence[Sequence[str]], right_from: int =
     return "\n".join([_row(head), _row(align), *(_row(r) for r in rows)])
 
 
-def _groups(cases: Sequence[CaseResult]) -> list[tuple[str, list[CaseResult]]]:
+def _groups(cases: Sequence[CaseRecord]) -> list[tuple[str, list[CaseRecord]]]:
     """Return the rows of the means tables: each domain/tool, each domain, then all."""
     domains = sorted({c.domain or "-" for c in cases})
-    out: list[tuple[str, list[CaseResult]]] = []
+    out: list[tuple[str, list[CaseRecord]]] = []
     for domain in domains:
         in_domain = [c for c in cases if (c.domain or "-") == domain]
         for tool in sorted({c.tool for c in in_domain}):
@@ -206,7 +154,7 @@ def _groups(cases: Sequence[CaseResult]) -> list[tuple[str, list[CaseResult]]]:
     return out
 
 
-def means_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
+def means_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str:
     """Return the Table 1 shape: mean failed attempts and nodes expanded per config and tool."""
     head = ["domain / tool"]
     for name in configs:
@@ -223,31 +171,14 @@ def means_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
 
 
 def trust_table(
-    cases: Sequence[CaseResult], configs: Sequence[str], uses_trust: Callable[[str], bool]
-) -> str | None:
-    """Return Table 3: successes per tool with trusted sensors vs after escalation.
+    cases: Sequence[CaseRecord], configs: Sequence[str], uses_trust: Callable[[str], bool]
+) -> str:
+    """Return Table 3 (:func:`planner.case_record.table3`) as Markdown.
 
-    Returns None when some case lacks ``trusted_success``. Configs for which ``uses_trust`` is
-    false (no feature score, so no trust to drop) show ``-`` as trusted.
+    Configs for which ``uses_trust`` is false (no feature score, so no trust to drop) show
+    ``-`` as trusted.
     """
-    if any(c.trusted_success is None for c in cases):
-        return None
-    head = ["tool"]
-    for name in configs:
-        head += [f"{name} trusted", f"{name} escalated"]
-    rows = []
-    for tool in [*sorted({c.tool for c in cases}), "**all**"]:
-        cells = [tool]
-        for name in configs:
-            group = [c for c in cases if c.config == name and tool in (c.tool, "**all**")]
-            if not group:
-                cells += ["-", "-"]
-                continue
-            trusted = sum(bool(c.trusted_success) for c in group)
-            solved = sum(c.success for c in group)
-            n = len(group)
-            cells += [f"{trusted}/{n}" if uses_trust(name) else "-", f"{solved}/{n}"]
-        rows.append(cells)
+    head, rows = table3(cases, configs, uses_trust)
     return _table(head, rows)
 
 
@@ -260,7 +191,7 @@ def budget_points(top: int) -> list[int]:
     return points
 
 
-def budget_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
+def budget_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str:
     """Return the success rate within a budget of k failed attempts, one column per config."""
     curves = {name: success_by_budget(cases, name) for name in configs}
     top = len(next(iter(curves.values()))) - 1
@@ -268,7 +199,7 @@ def budget_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
     return _table(["budget k", *configs], rows)
 
 
-def overall_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
+def overall_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str:
     """Return per config: successes, means, and the seconds fields that are present."""
     extra = [
         (attr, label)
@@ -295,7 +226,7 @@ def overall_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str:
     return _table(head, rows)
 
 
-def adapt_counts(cases: Sequence[CaseResult]) -> tuple[int, int | None, int] | None:
+def adapt_counts(cases: Sequence[CaseRecord]) -> tuple[int, int | None, int] | None:
     """Return (right tool built, right first tool, cases); a case that built nothing is wrong.
 
     The right first tool is None when no such case has ``first_tool`` (older files); the whole
@@ -310,7 +241,7 @@ def adapt_counts(cases: Sequence[CaseResult]) -> tuple[int, int | None, int] | N
     return right, first, len(cases)
 
 
-def adaptability_table(cases: Sequence[CaseResult], configs: Sequence[str]) -> str | None:
+def adaptability_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | None:
     """Return per config how often the tool built (and the first tool) was the right one.
 
     Returns None without ``tool_built``, or when no case's task allows another tool than its
@@ -391,10 +322,7 @@ def render_body(
     if table2:
         table = means_table([c for c in cases if c.config in table2], table2)
         section("table2", "Table 2: weighted A* and enforced hill climbing with FF", table)
-    trust = trust_table(cases, configs, uses_trust)
-    if trust is not None:
-        title = "Table 3: successes with trusted sensors vs escalated to shape only"
-        section("table3", title, trust)
+    section("table3", TABLE3_TITLE, trust_table(cases, configs, uses_trust))
     adapt = adaptability_table(cases, configs)
     if adapt is not None:
         section("adaptability", "Adaptability: the right tool built", adapt)

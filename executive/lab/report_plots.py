@@ -10,10 +10,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from toolsmith.executive.lab.report import PLOTS, CaseResult, configs_of, mean_of, success_by_budget
+from toolsmith.executive.lab.report import PLOTS, configs_of, mean_of, success_by_budget
+from toolsmith.planner.case_record import CaseRecord
 
 
-def write_plots(cases: Sequence[CaseResult], plots: dict[str, Path]) -> None:
+def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
     """Write the three PNG plots (matplotlib, Agg backend).
 
     Args:

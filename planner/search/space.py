@@ -19,15 +19,13 @@ from toolsmith.planner.task import Task, facts_of
 Successor = tuple[int, int, float, float]
 """One successor: (operator index of the group's chosen member, state, cost, phi contributed)."""
 
-JOIN_PREFIX = "join-"
-
 _CACHE_LIMIT = 400_000
 """States whose applicable groups are remembered; the cache is cleared beyond this."""
 
 
 def construction_operators(task: Task) -> frozenset[int]:
     """Return the indices of the operators that build a tool (named ``join-<tool>``)."""
-    return frozenset(i for i, op in enumerate(task.operators) if op.name.startswith(JOIN_PREFIX))
+    return frozenset(i for i, op in enumerate(task.operators) if op.construction_tool is not None)
 
 
 _CHUNK_BITS = 8

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from toolsmith.planner.benchmark import (
     run_case,
     summarize,
 )
+from toolsmith.planner.case_record import CaseRecord
 from toolsmith.planner.errors import PlannerError
 from toolsmith.planner.grounding import ground
 from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
@@ -39,12 +41,12 @@ def test_flip_example_needs_escalation_and_succeeds() -> None:
     record = run_case(
         scene, "fs+h", options, TaskCache(options.pddl_root), TableScoreSource(options.scores)
     )
-    assert record["success"] and not record["trusted_success"]
-    last = record["attempts"][-1]
-    assert (last["action_part"], last["handle"]) == ("metal_square", "tongs") and not last["trust"]
-    assert record["failed_attempts"] == len(record["attempts"]) - 1
-    assert record["plan_length"] >= 20
-    assert record["nodes_expanded"] == sum(a["nodes_expanded"] for a in record["attempts"])
+    assert record.success and not record.trusted_success
+    last = record.attempts[-1]
+    assert (last.action_part, last.handle) == ("metal_square", "tongs") and not last.trust
+    assert record.failed_attempts == len(record.attempts) - 1
+    assert record.plan_length >= 20
+    assert record.nodes_expanded == sum(a.nodes_expanded for a in record.attempts)
 
 
 @needs_data
@@ -53,11 +55,11 @@ def test_without_escalation_the_flip_example_fails_and_the_budget_caps_attempts(
     scores = TableScoreSource(DATA / "robogyver" / "scores")
     options = _options(escalate=False)
     record = run_case(scene, "fs+h", options, TaskCache(options.pddl_root), scores)
-    assert not record["success"] and record["status"] == "unsolvable"
-    assert all(a["trust"] for a in record["attempts"])
+    assert not record.success and record.status == "unsolvable"
+    assert all(a.trust for a in record.attempts)
     capped = _options(budget=2)
     record = run_case(scene, "fs+h", capped, TaskCache(capped.pddl_root), scores)
-    assert record["failed_attempts"] == 2 and record["status"] == "budget" and not record["success"]
+    assert record.failed_attempts == 2 and record.status == "budget" and not record.success
 
 
 @needs_data
@@ -67,8 +69,8 @@ def test_squeegee_example_is_found_first_by_feature_guided_search() -> None:
     options = _options()
     guided = run_case(scene, "fs+h", options, TaskCache(options.pddl_root), scores)
     blind = run_case(scene, "h", options, TaskCache(options.pddl_root), scores)
-    assert guided["success"] and blind["success"]
-    assert guided["failed_attempts"] < blind["failed_attempts"]
+    assert guided.success and blind.success
+    assert guided.failed_attempts < blind.failed_attempts
 
 
 @needs_data
@@ -110,8 +112,8 @@ def test_run_benchmark_parallel_equals_serial_and_summarizes(tmp_path: Path) -> 
     serial = run_benchmark(scenes, options, jobs=1)
     parallel = run_benchmark(scenes, options, jobs=2)
 
-    def strip(rs: list[dict]) -> list[dict]:
-        return [{k: v for k, v in r.items() if k not in ("search_seconds", "attempts")} for r in rs]
+    def strip(rs: list[CaseRecord]) -> list[CaseRecord]:
+        return [dataclasses.replace(r, search_seconds=0.0, attempts=()) for r in rs]
 
     assert strip(serial) == strip(parallel)
     summary = summarize(serial)

@@ -218,3 +218,36 @@ def test_the_heuristic_precomputation_is_reused_across_attempts(task) -> None:  
         assert attempt.op is not None
         planner.record_failure(attempt.op)
     assert len(cache) == 1
+
+
+def test_the_attempt_carries_its_construction_with_real_names_and_phi(task) -> None:  # type: ignore[no-untyped-def]
+    binding = {"obj0": "foam", "obj1": "good_blade", "obj2": "stick", "obj3": "poor_blade"}
+    planner = FeatureGuidedPlanner(task, SearchConfig(), _scores(), binding)
+    while (attempt := planner.next_plan()).result.plan is not None:
+        built, candidate = attempt.construction, attempt.candidate
+        assert built is not None and candidate is not None and attempt.op is not None
+        assert (built.tool, built.action_part, built.handle) == (
+            candidate.tool,
+            candidate.action_part,
+            candidate.handle,
+        )
+        assert built.trust == attempt.trust
+        expected = candidate.score if attempt.trust else candidate.shape_score
+        assert attempt.phi == built.phi == expected and math.isfinite(expected)
+        assert planner.task.operators[attempt.op].construction_tool == built.tool
+        assert planner.construction_of(attempt.op, attempt.trust) == built
+        planner.record_failure(attempt.op)
+    assert attempt.construction is None and attempt.phi is None
+
+
+def test_without_scores_the_construction_has_no_phi(task) -> None:  # type: ignore[no-untyped-def]
+    planner = FeatureGuidedPlanner(task, SearchConfig(use_phi=False), binding={"obj0": "plate"})
+    attempt = planner.next_plan()
+    assert attempt.construction is not None and attempt.phi is None
+    assert attempt.construction.phi is None and attempt.construction.trust
+    symbols = attempt.symbols
+    assert symbols is not None
+    assert attempt.construction.pair == tuple(planner.real_name(s) for s in symbols)
+    non_join = next(i for i, op in enumerate(task.operators) if op.construction_tool is None)
+    with pytest.raises(ValueError, match="is not a construction"):
+        planner.construction_of(non_join, True)
