@@ -15,6 +15,7 @@ from run_doubles import (
     small_scenario,
 )
 
+from toolsmith.planner.construction import Construction
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveSettings, Services
 from toolsmith.executive.behaviours.records import CurrentPlan
@@ -41,7 +42,8 @@ def _plan_tree(
     use = next(i for i, op in enumerate(task.operators) if op.name == "hit")
     assert join is not None
     steps = tuple(map_step(task, i, grounded.binding, "hit") for i in (join, use))
-    plan = CurrentPlan(1, steps, join, True, 1.5)
+    built = Construction("hit", steps[0].action_part, steps[0].handle, True, 1.5)
+    plan = CurrentPlan(1, steps, join, built)
     blackboard().set(keys.PLAN, plan)
     tree = create_plan_tree(plan)
     for node in tree.iterate():

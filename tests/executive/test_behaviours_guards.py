@@ -12,6 +12,7 @@ from run_doubles import (
     small_scenario,
 )
 
+from toolsmith.planner.construction import Construction, Outcome
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveSettings, Services
 from toolsmith.executive.behaviours.guards import (
@@ -41,7 +42,7 @@ def _ready(behaviour: py_trees.behaviour.Behaviour, services: Services) -> None:
 
 
 def _attempt(n: int, outcome: str) -> AttemptRecord:
-    return AttemptRecord(n, "hit", "a", "b", True, 1.0, outcome, "scripted")
+    return AttemptRecord(n, Construction("hit", "a", "b", True, 1.0), Outcome(outcome), "scripted")
 
 
 def test_abort_fires_when_the_operator_asks_and_writes_the_outcome() -> None:

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
+from toolsmith.planner.construction import Construction
 from toolsmith.executive.errors import ExecutiveError, OperatorScriptError
 from toolsmith.executive.operator import (
     ABORT,
@@ -24,7 +25,7 @@ from toolsmith.executive.operator import (
 
 
 def proposal(n: int = 1, phi: float | None = 0.8125) -> Proposal:
-    return Proposal(n, "spatula", "metal_plate", "wood_stick", True, phi)
+    return Proposal(n, Construction("spatula", "metal_plate", "wood_stick", True, phi))
 
 
 def test_proposal_describes_itself() -> None:
@@ -32,7 +33,7 @@ def test_proposal_describes_itself() -> None:
         "attempt 1: build the spatula from action part metal_plate and handle wood_stick "
         "(phi 0.812, trusted sensors)"
     )
-    untrusted = Proposal(2, "hammer", "a", "b", False, None)
+    untrusted = Proposal(2, Construction("hammer", "a", "b", False, None))
     assert untrusted.describe().endswith("(no feature score, shape only, sensors not trusted)")
 
 
@@ -41,21 +42,13 @@ def test_proposal_describes_itself() -> None:
     [
         ({"n": 0}, "n: expected an attempt number from 1, got 0"),
         ({"n": True}, "n: expected an attempt number"),
-        ({"tool": ""}, "tool: expected a non-empty string"),
-        ({"action_part": "two words"}, "action_part: expected an object name without spaces"),
-        ({"handle": ""}, "handle: expected an object name"),
-        ({"trust": 1}, "trust: expected a bool, got 1"),
-        ({"phi": float("nan")}, "phi: expected a number or None, got nan"),
+        ({"construction": ("a", "b")}, r"construction: expected a Construction, got \('a', 'b'\)"),
     ],
 )
 def test_a_bad_proposal_says_which_field(fields: dict[str, object], message: str) -> None:
     base: dict[str, object] = {
         "n": 1,
-        "tool": "spatula",
-        "action_part": "a",
-        "handle": "b",
-        "trust": True,
-        "phi": 0.5,
+        "construction": Construction("spatula", "a", "b", True, 0.5),
     }
     with pytest.raises(ValueError, match=message):
         Proposal(**{**base, **fields})  # type: ignore[arg-type]

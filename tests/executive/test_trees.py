@@ -17,6 +17,7 @@ from run_doubles import (
     small_scenario,
 )
 
+from toolsmith.planner.construction import Construction
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveSettings
 from toolsmith.executive.behaviours.records import CurrentPlan
@@ -82,7 +83,7 @@ def test_a_plan_subtree_is_a_gated_memory_sequence_named_by_its_attempt() -> Non
         PlanStep(7, "symbolic", "(grab nail1)"),
         PlanStep(9, "use", "(hit nail1 wood-block)", "hit"),
     )
-    tree = create_plan_tree(CurrentPlan(4, steps, 3, True, 1.0))
+    tree = create_plan_tree(CurrentPlan(4, steps, 3, Construction("hit", "a", "b", True, 1.0)))
     assert isinstance(tree, py_trees.composites.Sequence) and tree.memory
     assert [c.name for c in tree.children] == [
         "Plan 4 current?",

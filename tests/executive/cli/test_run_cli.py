@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from toolsmith.planner.construction import Construction, Outcome
 from toolsmith.executive.cli.main import main
 from toolsmith.executive.trace import read_trace, without_wall_clock
 from toolsmith.worlds.scenario import builtin_scenarios
@@ -152,8 +153,12 @@ def test_the_attempts_table_names_each_attempts_tool() -> None:
     from toolsmith.executive.cli.run import attempts_table
 
     attempts = (
-        AttemptRecord(1, "hit", "coin", "pliers", True, 1.0, "use_failed", "nail 1 mm"),
-        AttemptRecord(2, "screw", "coin", "pliers", True, 0.9, "success", "turned 110 deg"),
+        AttemptRecord(
+            1, Construction("hit", "coin", "pliers", True, 1.0), Outcome.USE_FAILED, "nail 1 mm"
+        ),
+        AttemptRecord(
+            2, Construction("screw", "coin", "pliers", True, 0.9), Outcome.SUCCESS, "turned 110 deg"
+        ),
     )
     console = Console(width=200, record=True)
     console.print(attempts_table(attempts))

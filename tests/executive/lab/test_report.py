@@ -24,13 +24,25 @@ def _case(tool: str, config: str, success: bool, failed: int, nodes: int, **extr
         "case": f"{tool}_00",
         "config": config,
         "success": success,
+        "trusted_success": False,
         "failed_attempts": failed,
+        "status": "success" if success else "exhausted",
         "nodes_expanded": nodes,
         "plan_length": 5,
         "search_seconds": 0.5,
         "attempts": [],
         **extra,
-    }
+    } | (_sim(tool, extra) if set(extra) & SIM_FIELDS else {})
+
+
+SIM_FIELDS = {"wall_s", "sim_s", "tool_built", "first_tool", "task"}
+
+
+def _sim(tool: str, extra: dict[str, Any]) -> dict[str, Any]:
+    """The fields bench sim adds, defaulted where a test does not set them."""
+    sim = {"seed": 0, "truth": None, "reason": "", "wall_s": 0.0, "sim_s": 0.0}
+    sim |= {"phases_wall_s": {}, "tool_built": None, "first_tool": None, "task": tool}
+    return sim | extra
 
 
 CASES = [
@@ -97,7 +109,7 @@ def test_table2_sim_fields_and_adaptability(tmp_path: Path) -> None:
     assert "| wastar+ff | 1/1 | 3.00 | 50 | 0.500 | 1.000 | 2.000 |" in text
     assert "| fs+h | 1/1 | 100.0% |" in text
     assert "| wastar+ff | 0/1 | 0.0% |" in text
-    assert "Table 3" not in text  # no trusted_success in these cases
+    assert "| flip | 0/1 | 1/1 | 0/1 | 1/1 |" in text  # Table 3: no trusted success
 
 
 def test_plots_written_and_linked(tmp_path: Path) -> None:
