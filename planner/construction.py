@@ -19,8 +19,9 @@ JOIN_PREFIX = "join-"
 TRUSTED_WORDS = "trusted sensors"
 """How a trusted construction (feature score with material and attachability) is described."""
 
-UNTRUSTED_WORDS = "shape only, sensors not trusted"
-"""How an escalated construction (scored by shape alone) is described."""
+UNTRUSTED_WORDS = "sensors not trusted (shape only)"
+"""How an escalated construction (scored by shape alone) is described (as ``replay`` always has,
+so stored traces replay with the same text)."""
 
 
 def trust_words(trust: bool) -> str:

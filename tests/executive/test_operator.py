@@ -34,7 +34,7 @@ def test_proposal_describes_itself() -> None:
         "(phi 0.812, trusted sensors)"
     )
     untrusted = Proposal(2, Construction("hammer", "a", "b", False, None))
-    assert untrusted.describe().endswith("(no feature score, shape only, sensors not trusted)")
+    assert untrusted.describe().endswith("(no feature score, sensors not trusted (shape only))")
 
 
 @pytest.mark.parametrize(

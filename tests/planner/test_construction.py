@@ -22,12 +22,12 @@ def test_a_construction_describes_its_score_and_trust() -> None:
     assert built.label == "(join-flip metal_square tongs)"
     assert built.describe_score() == "phi 0.812, trusted sensors"
     shape = Construction("flip", "metal_square", "tongs", False, None)
-    assert shape.describe_score() == "no feature score, shape only, sensors not trusted"
+    assert shape.describe_score() == "no feature score, sensors not trusted (shape only)"
 
 
 def test_trust_has_one_wording() -> None:
     assert trust_words(True) == TRUSTED_WORDS == "trusted sensors"
-    assert trust_words(False) == UNTRUSTED_WORDS == "shape only, sensors not trusted"
+    assert trust_words(False) == UNTRUSTED_WORDS == "sensors not trusted (shape only)"
 
 
 @pytest.mark.parametrize(
