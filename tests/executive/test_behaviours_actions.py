@@ -70,7 +70,7 @@ def test_a_plan_runs_its_steps_in_order_and_reaches_the_goal() -> None:
     bb = blackboard()
     assert services.grounded.task.is_goal(bb.get(keys.STATE))
     (attempt,) = bb.get(keys.ATTEMPTS)
-    assert (attempt.outcome, attempt.action_part, attempt.handle) == (
+    assert (attempt.outcome, *attempt.construction.pair) == (
         "success",
         "metal_square",
         "wood_long_endPoint",

@@ -80,7 +80,7 @@ def test_the_first_plan_builds_the_best_trusted_pair_and_waits_for_its_subtree()
     behaviour.tick_once()
     assert behaviour.status == Status.RUNNING
     plan = blackboard().get(keys.PLAN)
-    assert plan.n == 1 and plan.trust
+    assert plan.n == 1 and plan.construction.trust
     assert _pair(plan) == ("metal_square", "wood_long_endPoint")
     assert [s.label for s in plan.steps] == [
         "(join-hit metal_square wood_long_endPoint)",
@@ -106,7 +106,11 @@ def test_a_veto_records_the_pair_and_the_next_tick_plans_another() -> None:
     bb = blackboard()
     assert behaviour.status == Status.RUNNING and bb.get(keys.PLAN) is None
     (vetoed,) = bb.get(keys.ATTEMPTS)
-    assert (vetoed.n, vetoed.outcome, vetoed.action_part) == (1, "vetoed", "metal_square")
+    assert (vetoed.n, vetoed.outcome, vetoed.construction.action_part) == (
+        1,
+        "vetoed",
+        "metal_square",
+    )
     assert trace.of("attempt")[0]["outcome"] == "vetoed"
     behaviour.tick_once()
     plan = bb.get(keys.PLAN)
@@ -163,8 +167,8 @@ def test_vetoing_everything_escalates_then_exhausts() -> None:
         statuses.append(behaviour.status)
     assert statuses == [Status.RUNNING] * 6 + [Status.FAILURE] * 2
     attempts = blackboard().get(keys.ATTEMPTS)
-    assert [a.trust for a in attempts] == [True, True, False, False, False, False]
-    assert len({(a.action_part, a.handle) for a in attempts}) == 6
+    assert [a.construction.trust for a in attempts] == [True, True, False, False, False, False]
+    assert len({a.construction.pair for a in attempts}) == 6
     assert blackboard().get(keys.EXHAUSTED) is True
 
 

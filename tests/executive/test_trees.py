@@ -122,7 +122,7 @@ def test_a_failed_use_is_repaired_and_the_next_plan_is_swapped_in() -> None:
     runner, trace = _run(_FailOnce(robot))
     result = runner.result(SCENARIO.name, SCENARIO.seed, None)
     assert runner.root.status == Status.SUCCESS and result.success
-    assert [(a.action_part, a.handle, a.outcome) for a in result.attempts] == [
+    assert [(*a.construction.pair, a.outcome) for a in result.attempts] == [
         ("yellow_foam", "screwdriver_small", "use_failed"),
         ("metal_square", "wood_long_endPoint", "success"),
     ]
@@ -151,7 +151,7 @@ def test_when_nothing_works_the_run_ends_exhausted() -> None:
     runner, trace = _run(robot)
     result = runner.result(SCENARIO.name, SCENARIO.seed, None)
     assert result.outcome == "exhausted" and not result.success
-    pairs = {(a.action_part, a.handle) for a in result.attempts}
+    pairs = {a.construction.pair for a in result.attempts}
     assert len(pairs) == len(result.attempts) == 12  # every ordered pair of four objects
     assert trace.of("plan")[-1]["status"] == "unsolvable"
 

@@ -217,7 +217,7 @@ def test_several_files_one_report(tmp_path: Path, capsys: pytest.CaptureFixture[
         "right first tool 1/3"
     ) in text
     assert text.count("### Overall") == 3
-    assert text.count("### Table 3") == 2  # paper-sim and faults-sim have trusted_success
+    assert text.count("### Table 3") == 3  # trusted_success is in every case record
     assert "| config | right tool | right first tool | accuracy |" in text
     assert "| fs+h | 2/3 | 1/3 | 66.7% |" in text
     assert text.count("Paper (real objects): ") == 2
