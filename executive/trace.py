@@ -34,6 +34,7 @@ from typing import Protocol
 import numpy as np
 
 from toolsmith.executive.errors import TraceError
+from toolsmith.planner.construction import Outcome
 
 logger = logging.getLogger(__name__)
 
@@ -49,9 +50,6 @@ EVENTS: Mapping[str, str] = {
     "summary": "success, reason, failed_attempts, nodes_expanded, wall_s, sim_s, complete",
 }
 """The event vocabulary: name -> its fields. ``emit`` accepts other names too."""
-
-ATTEMPT_OUTCOMES = ("success", "attach_failed", "use_failed", "vetoed")
-"""The values of an ``attempt`` event's ``outcome``."""
 
 FSYNC_EVENTS = frozenset({"start", "plan", "attempt", "summary"})
 """Events whose line is ``os.fsync``'ed as well as flushed (the rare, important ones)."""
@@ -178,15 +176,15 @@ class TraceWriter:
 
         Raises:
             ValueError: on an empty name, or an attempt whose outcome is not one of
-                :data:`ATTEMPT_OUTCOMES`.
+                :class:`~toolsmith.planner.construction.Outcome`.
             TypeError: when a field has no JSON form.
             TraceError: when the trace is closed or the write fails.
         """
         if not event:
             raise ValueError("an event needs a non-empty name")
-        if event == "attempt" and fields.get("outcome") not in ATTEMPT_OUTCOMES:
+        if event == "attempt" and fields.get("outcome") not in {o.value for o in Outcome}:
             raise ValueError(
-                f"attempt.outcome: expected one of {', '.join(ATTEMPT_OUTCOMES)}, "
+                f"attempt.outcome: expected one of {', '.join(Outcome)}, "
                 f"got {fields.get('outcome')!r}"
             )
         record = self._record(event, fields)

@@ -30,6 +30,7 @@ from typing import Any
 
 from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.executive.lab.progress import SceneEvent
+from toolsmith.planner.construction import Outcome
 from toolsmith.worlds.catalogue import load_catalogue
 from toolsmith.worlds.errors import ScenarioError
 from toolsmith.worlds.scenario import Construction, Scenario, load_scenario
@@ -45,8 +46,8 @@ from toolsmith.worlds.suites import (
 
 logger = logging.getLogger(__name__)
 
-OUTCOMES = ("attach_failed", "use_failed", "success")
-"""A pair's outcome: its join did not hold, its use failed, or the tool worked."""
+OUTCOMES = (Outcome.ATTACH_FAILED, Outcome.USE_FAILED, Outcome.SUCCESS)
+"""A pair's outcome: its join did not hold, its use failed, or the tool worked (no veto here)."""
 
 
 @dataclass(frozen=True)
@@ -70,7 +71,7 @@ class PairOutcome:
     action_part: str
     handle: str
     kind: str
-    outcome: str
+    outcome: Outcome
     tool: str
     join_reason: str
     use_reason: str | None
@@ -79,13 +80,15 @@ class PairOutcome:
     sim_seconds: float = 0.0
 
     def __post_init__(self) -> None:
-        """Check the outcome.
+        """Check the outcome and store it as an :class:`Outcome` (a name is accepted).
 
         Raises:
             ValueError: On an outcome not in :data:`OUTCOMES`.
         """
         if self.outcome not in OUTCOMES:
-            raise ValueError(f"outcome: expected one of {OUTCOMES}, got {self.outcome!r}")
+            known = tuple(o.value for o in OUTCOMES)
+            raise ValueError(f"outcome: expected one of {known}, got {self.outcome!r}")
+        object.__setattr__(self, "outcome", Outcome(self.outcome))
 
     @property
     def construction(self) -> Construction:
@@ -100,7 +103,7 @@ class PairOutcome:
             "tool": self.tool,
             "designated": designated,
             "kind": self.kind,
-            "outcome": self.outcome,
+            "outcome": self.outcome.value,
             "join_reason": self.join_reason,
             "use_reason": self.use_reason,
             "measured": self.measured,
@@ -193,9 +196,9 @@ def verify_pair(
     if used is not None:
         measured.update({f"use.{k}": v for k, v in used.measured.items()})
     if not joined.success:
-        outcome = "attach_failed"
+        outcome = Outcome.ATTACH_FAILED
     else:
-        outcome = "success" if used is not None and used.success else "use_failed"
+        outcome = Outcome.SUCCESS if used is not None and used.success else Outcome.USE_FAILED
     return PairOutcome(
         action_part,
         handle,
@@ -258,13 +261,13 @@ def verify_scene(
     outcomes = [first]
     if on_pair is not None:
         on_pair(first)
-    if first.outcome != "success":
+    if first.outcome is not Outcome.SUCCESS:
         reason = f"designated pair {first.outcome}: {first.use_reason or first.join_reason}"
         return SceneVerification(scenario.name, designated, (first,), False, reason,
                                  time.perf_counter() - started)  # fmt: skip
     settled = verify_pair(str(scenario_file), truth.action_part, truth.handle, designated.tool,
                           SETTLE_CHECK_S)  # fmt: skip
-    if settled.outcome != "success":
+    if settled.outcome is not Outcome.SUCCESS:
         why = settled.use_reason or settled.join_reason
         reason = f"designated pair {settled.outcome} after the world settled {SETTLE_CHECK_S:g} s"
         return SceneVerification(scenario.name, designated, (first,), False, f"{reason}: {why}",
@@ -274,7 +277,7 @@ def verify_scene(
               for c in pairs]  # fmt: skip
     others = [c for c in others if c != designated]
     outcomes.extend(_run_others(scenario_file, others, pool, on_pair))
-    rivals = [o for o in outcomes[1:] if o.outcome == "success"]
+    rivals = [o for o in outcomes[1:] if o.outcome is Outcome.SUCCESS]
     accepted = not rivals and len(outcomes) == len(others) + 1
     if rivals:
         reason = f"{rivals[0].action_part} on {rivals[0].handle} works too"
@@ -317,7 +320,7 @@ def _run_others(
             done.append(verify_pair(str(scenario_file), pair.action_part, pair.handle, pair.tool))
             if on_pair is not None:
                 on_pair(done[-1])
-            if done[-1].outcome == "success":
+            if done[-1].outcome is Outcome.SUCCESS:
                 break
         return done
     futures: list[Future[PairOutcome]] = [
@@ -328,7 +331,7 @@ def _run_others(
             done.append(future.result())
             if on_pair is not None:
                 on_pair(done[-1])
-            if done[-1].outcome == "success":
+            if done[-1].outcome is Outcome.SUCCESS:
                 break
     finally:
         for future in futures:
@@ -513,7 +516,10 @@ def rival_distractors(verification: SceneVerification) -> set[str]:
     designated = {verification.designated.action_part, verification.designated.handle}
     out = set()
     for outcome in verification.pairs:
-        if outcome.outcome != "success" or outcome.construction == verification.designated:
+        if (
+            outcome.outcome is not Outcome.SUCCESS
+            or outcome.construction == verification.designated
+        ):
             continue
         part = outcome.action_part
         out.add(part if part not in designated else outcome.handle)

@@ -149,7 +149,7 @@ def _reverify_scene(
         was = before.get(key)
         if was != outcome.outcome:
             changed.append({"action_part": key[0], "handle": key[1], "tool": key[2],
-                            "before": was, "now": outcome.outcome,
+                            "before": was, "now": outcome.outcome.value,
                             "reason": outcome.use_reason or outcome.join_reason})  # fmt: skip
     if update:
         _update_files(scene_file, check_file, stored, verification.to_json(), verification.accepted,
