@@ -33,6 +33,7 @@ from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.bench_sim import read_manifest
+from toolsmith.planner.construction import Outcome
 from toolsmith.worlds.scenario import load_scenario
 
 # isort: split
@@ -97,14 +98,15 @@ def flip_try(scene_file: str, dx: float, dy: float, yaw: float) -> dict[str, Any
         finally:
             skill_base.SkillBase.phase = phase  # type: ignore[method-assign]
     if used is None:
-        outcome, reason = "attach_failed", joined.reason
+        outcome, reason = Outcome.ATTACH_FAILED, joined.reason
     else:
-        outcome, reason = ("success" if used.success else "use_failed"), used.reason
+        outcome = Outcome.SUCCESS if used.success else Outcome.USE_FAILED
+        reason = used.reason
     return {
         "scene": scenario.name,
         "shift_m": [round(dx, 5), round(dy, 5)],
         "distance_m": round(math.hypot(dx, dy), 5),
-        "outcome": outcome,
+        "outcome": outcome.value,
         "reason": reason,
         "egg_z_at_turn_m": heights.get("egg_z_at_turn_m"),
     }
@@ -164,7 +166,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"{result['outcome']}",
                 flush=True,
             )
-    worked = sum(r["outcome"] == "success" for r in results)
+    worked = sum(r["outcome"] == Outcome.SUCCESS for r in results)
     report = {
         "benchmark": "flip_robustness",
         "when": datetime.now(UTC).isoformat(timespec="seconds"),

@@ -21,13 +21,13 @@ from toolsmith.executive.trace_tree import (
     tick_range,
     tree_at_tick,
 )
-from toolsmith.planner.construction import trust_words
+from toolsmith.planner.construction import Outcome, trust_words
 
-OUTCOME_WORDS = {
-    "success": "SUCCESS",
-    "attach_failed": "ATTACH FAILED (the parts would not hold together)",
-    "use_failed": "USE FAILED (the tool did not do the task)",
-    "vetoed": "VETOED by the operator",
+OUTCOME_WORDS: dict[str, str] = {
+    Outcome.SUCCESS: "SUCCESS",
+    Outcome.ATTACH_FAILED: "ATTACH FAILED (the parts would not hold together)",
+    Outcome.USE_FAILED: "USE FAILED (the tool did not do the task)",
+    Outcome.VETOED: "VETOED by the operator",
 }
 
 
