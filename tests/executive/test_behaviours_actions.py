@@ -15,12 +15,12 @@ from run_doubles import (
     small_scenario,
 )
 
-from toolsmith.planner.construction import Construction
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveSettings, Services
 from toolsmith.executive.behaviours.records import CurrentPlan
 from toolsmith.executive.plan_mapping import construction_index, map_step
 from toolsmith.executive.trees.plan_tree import create_plan_tree
+from toolsmith.planner.construction import Construction
 
 Status = py_trees.common.Status
 SCENARIO = small_scenario("woodworking-hit-nail", ["metal_square", "wood_long_endPoint"])

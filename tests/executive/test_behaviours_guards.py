@@ -12,7 +12,6 @@ from run_doubles import (
     small_scenario,
 )
 
-from toolsmith.planner.construction import Construction, Outcome
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveSettings, Services
 from toolsmith.executive.behaviours.guards import (
@@ -26,6 +25,7 @@ from toolsmith.executive.behaviours.guards import (
 )
 from toolsmith.executive.behaviours.records import ActionFailure, AttemptRecord
 from toolsmith.executive.operator import ScriptedOperator
+from toolsmith.planner.construction import Construction, Outcome
 
 Status = py_trees.common.Status
 SCENARIO = small_scenario("woodworking-hit-nail", ["metal_square", "wood_long_endPoint"])

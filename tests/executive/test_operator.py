@@ -9,7 +9,6 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from toolsmith.planner.construction import Construction
 from toolsmith.executive.errors import ExecutiveError, OperatorScriptError
 from toolsmith.executive.operator import (
     ABORT,
@@ -22,6 +21,7 @@ from toolsmith.executive.operator import (
     Proposal,
     ScriptedOperator,
 )
+from toolsmith.planner.construction import Construction
 
 
 def proposal(n: int = 1, phi: float | None = 0.8125) -> Proposal:

@@ -17,7 +17,6 @@ from run_doubles import (
     small_scenario,
 )
 
-from toolsmith.planner.construction import Construction
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveSettings
 from toolsmith.executive.behaviours.records import CurrentPlan
@@ -30,6 +29,7 @@ from toolsmith.executive.trees.run_tree import (
     create_run_tree,
     find_selector,
 )
+from toolsmith.planner.construction import Construction
 
 Status = py_trees.common.Status
 OBJECTS = ["metal_square", "wood_long_endPoint", "yellow_foam", "screwdriver_small"]

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import pytest
 
-from toolsmith.planner.construction import Construction, Outcome
 from toolsmith.executive.cli.main import main
 from toolsmith.executive.trace import read_trace, without_wall_clock
+from toolsmith.planner.construction import Construction, Outcome
 from toolsmith.worlds.scenario import builtin_scenarios
 
 
