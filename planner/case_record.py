@@ -181,6 +181,12 @@ class SimCase:
         """Freeze the phases."""
         object.__setattr__(self, "phases_wall_s", MappingProxyType(dict(self.phases_wall_s)))
 
+    def __reduce__(self) -> tuple[type[SimCase], tuple[object, ...]]:
+        """Pickle with the phases as a dict (a mappingproxy does not pickle; workers send these)."""
+        phases = dict(self.phases_wall_s)
+        fields = (self.seed, self.truth, self.reason, self.wall_s, self.sim_s, phases)
+        return type(self), (*fields, self.tool_built, self.choice)
+
 
 @dataclass(frozen=True)
 class CaseRecord:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import pickle
 from pathlib import Path
 
 import pytest
@@ -57,6 +58,14 @@ def test_sim_fields_and_outcomes_are_typed() -> None:
     older = read_cases(_stored(sample), sample.name)
     assert all(r.sim is not None and r.sim.choice is None for r in older)
     assert all(r.first_tool is None and r.task is None for r in older)
+
+
+def test_a_sim_record_pickles_for_the_worker_processes() -> None:
+    path = ROOT / "benchmarks" / "results" / "sim_faults.json"
+    record = read_cases(_stored(path), path.name)[0]
+    assert record.sim is not None and record.sim.phases_wall_s
+    copy = pickle.loads(pickle.dumps(record))
+    assert copy == record and copy.to_json() == record.to_json()
 
 
 def _case(**changes: object) -> dict[str, object]:
