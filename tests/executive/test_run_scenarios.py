@@ -47,7 +47,7 @@ def _run(
 
 
 def _pairs(result: RunResult) -> list[tuple[str, str, bool, str]]:
-    return [(a.action_part, a.handle, a.trust, a.outcome) for a in result.attempts]
+    return [(*a.construction.pair, a.construction.trust, a.outcome) for a in result.attempts]
 
 
 @pytest.fixture(scope="module")
@@ -97,7 +97,7 @@ def test_only_a_construction_the_sensors_reject_works_after_escalation() -> None
     }
     result, trace = _run(FOUR, materials)
     assert result.success
-    trusts = [a.trust for a in result.attempts]
+    trusts = [a.construction.trust for a in result.attempts]
     assert trusts[0] and not any(trusts[1:])
     assert _pairs(result)[-1] == ("metal_square", "wood_long_endPoint", False, "success")
     assert [p["trust"] for p in trace.of("plan")] == trusts
@@ -108,7 +108,7 @@ def test_when_nothing_works_the_run_ends_with_a_clean_failure_report() -> None:
     assert not result.success and result.outcome == "exhausted"
     assert result.reason == "no construction is left to try"
     assert len(result.attempts) == 6 == result.failed_attempts
-    assert len({(a.action_part, a.handle) for a in result.attempts}) == 6
+    assert len({a.construction.pair for a in result.attempts}) == 6
     assert all(a.reason for a in result.attempts)
     assert trace.of("plan")[-1]["status"] == "unsolvable"
     assert trace.summary is not None and trace.summary["failed_attempts"] == 6
