@@ -26,7 +26,8 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from toolsmith.executive.cli.tables import TableData
-    from toolsmith.planner.benchmark import BenchmarkOptions
+    from toolsmith.planner.benchmark import BenchmarkOptions, BenchmarkSummary
+    from toolsmith.planner.case_record import CaseRecord
 
 CONFIG_HELP = "comma-separated configs (" + ", ".join(CONFIG_NAMES) + ")"
 
@@ -190,15 +191,16 @@ def bench_real_command(args: argparse.Namespace) -> int:
         TimeRemainingColumn(),
     )
     header = _header(args, options)
-    partial: list[dict[str, Any]] = []
+    partial: list[CaseRecord] = []
     saved = [time.perf_counter()]
 
-    def finished(done: int, total: int, records: list[dict[str, Any]]) -> None:
+    def finished(done: int, total: int, records: list[CaseRecord]) -> None:
         progress.update(bar, completed=done)
         partial.extend(records)
         # Save what is done every few seconds: an interrupted run keeps its finished cases.
         if time.perf_counter() - saved[0] > 5.0 and done < total:
-            write_json_atomic(Path(args.out), {**header, "complete": False, "cases": partial})
+            cases = [r.to_json() for r in partial]
+            write_json_atomic(Path(args.out), {**header, "complete": False, "cases": cases})
             saved[0] = time.perf_counter()
 
     with Progress(*columns, console=err, transient=False) as progress:
@@ -206,9 +208,10 @@ def bench_real_command(args: argparse.Namespace) -> int:
         records = run_benchmark(scenes, options, jobs=args.jobs, progress=finished)
     summary = summarize(records)
     summary["wall_seconds"] = round(time.perf_counter() - started, 3)
-    results = {**header, "complete": True, "cases": records, "summary": summary}
+    cases = [r.to_json() for r in records]
+    results = {**header, "complete": True, "cases": cases, "summary": summary}
     write_json_atomic(Path(args.out), results)
-    _print_tables(summary, options.configs, stdout_console())
+    _print_tables(summary, records, options.configs, stdout_console())
     err.print(f"wrote {args.out} ({len(records)} cases, {summary['wall_seconds']:.1f} s)")
     return 0
 
@@ -231,16 +234,21 @@ def _header(args: argparse.Namespace, options: BenchmarkOptions) -> dict[str, An
     }
 
 
-def _print_tables(summary: dict[str, Any], configs: tuple[str, ...], console: Console) -> None:
+def _print_tables(
+    summary: BenchmarkSummary,
+    records: list[CaseRecord],
+    configs: tuple[str, ...],
+    console: Console,
+) -> None:
     """Print Table 1 (per domain: nodes and failed attempts) and Table 3 (per tool: trust)."""
     from toolsmith.executive.cli.tables import print_table
 
     print_table(console, _table1(summary, configs))
-    print_table(console, _table3(summary, configs))
+    print_table(console, _table3(records, configs))
     print_table(console, _overall(summary))
 
 
-def _table1(summary: dict[str, Any], configs: tuple[str, ...]) -> TableData:
+def _table1(summary: BenchmarkSummary, configs: tuple[str, ...]) -> TableData:
     """Return Table 1: per domain and config, mean nodes expanded and failed attempts."""
     from toolsmith.executive.cli.tables import TableData
 
@@ -261,31 +269,20 @@ def _table1(summary: dict[str, Any], configs: tuple[str, ...]) -> TableData:
     return table
 
 
-def _table3(summary: dict[str, Any], configs: tuple[str, ...]) -> TableData:
-    """Return Table 3: per tool and config, successes with trusted sensors and escalated."""
+def _table3(records: list[CaseRecord], configs: tuple[str, ...]) -> TableData:
+    """Return Table 3 (the planner's one builder): per tool, trusted sensors and escalated."""
     from toolsmith.executive.cli.tables import TableData
-    from toolsmith.planner.benchmark import config_named
+    from toolsmith.planner.benchmark import uses_trust
+    from toolsmith.planner.case_record import TABLE3_TITLE, table3
 
-    headers = [f"{name} {what}" for name in configs for what in ("trusted", "escalated")]
-    table = TableData(
-        "Table 3: success per tool, trusted sensors vs escalated to shape only", ("tool", *headers)
-    )
-    for tool, per_config in summary["tools"].items():
-        cells: list[str] = []
-        for name in configs:
-            stats = per_config.get(name)
-            if stats:
-                n = stats["cases"]
-                # Without the feature score there is no trust to drop: no trusted column.
-                trusted = f"{stats['trusted_success']}/{n}" if config_named(name).use_phi else "-"
-                cells += [trusted, f"{stats['success']}/{n}"]
-            else:
-                cells += ["-", "-"]
-        table.add_row(tool, *cells)
+    head, rows = table3(records, configs, uses_trust)
+    table = TableData(TABLE3_TITLE, tuple(head))
+    for row in rows:
+        table.add_row(*row)
     return table
 
 
-def _overall(summary: dict[str, Any]) -> TableData:
+def _overall(summary: BenchmarkSummary) -> TableData:
     """Return the overall table: per config, successes and means."""
     from toolsmith.executive.cli.tables import TableData
 

@@ -27,12 +27,18 @@ TABLE_ROWS = 12
 CELL_CHARS = 28
 """A free-form table's cell is cut to this many characters (with an ellipsis)."""
 
-OUTCOME_WORDS = {
-    "success": "SUCCESS",
-    "attach_failed": "ATTACH FAILED (the parts would not hold together)",
-    "use_failed": "USE FAILED (the tool did not do the task)",
-    "vetoed": "VETOED by the operator",
-}
+
+def outcome_words(outcome: str) -> str:
+    """Return an attempt's outcome (an :class:`~toolsmith.planner.construction.Outcome`) in words."""
+    from toolsmith.planner.construction import Outcome
+
+    words = {
+        Outcome.SUCCESS: "SUCCESS",
+        Outcome.ATTACH_FAILED: "ATTACH FAILED (the parts would not hold together)",
+        Outcome.USE_FAILED: "USE FAILED (the tool did not do the task)",
+        Outcome.VETOED: "VETOED by the operator",
+    }
+    return words.get(outcome, outcome)  # type: ignore[call-overload]
 
 
 def register(commands: Subcommands) -> None:
@@ -146,7 +152,9 @@ def _phi(value: object) -> str:
 
 def _trust(value: object) -> str:
     """Return the trust flag in words."""
-    return "trusted sensors" if value is not False else "sensors not trusted (shape only)"
+    from toolsmith.planner.construction import trust_words
+
+    return trust_words(value is not False)
 
 
 def _at(event: Mapping[str, object]) -> str:
@@ -307,7 +315,7 @@ class _Story:
             f"attempt {event.get('n', '?')} ({_at(event)}{sim}): action part "
             f"{event.get('action_part', '?')}, handle {event.get('handle', '?')}, "
             f"{_phi(event.get('phi'))}, {_trust(event.get('trust'))}: "
-            f"{OUTCOME_WORDS.get(outcome, outcome)}"
+            f"{outcome_words(outcome)}"
         )
         measured = event.get("measured")
         if isinstance(measured, dict) and measured:

@@ -20,6 +20,7 @@ from toolsmith.executive.behaviours.base import ExecutiveSettings, Services
 from toolsmith.executive.behaviours.records import CurrentPlan
 from toolsmith.executive.plan_mapping import construction_index, map_step
 from toolsmith.executive.trees.plan_tree import create_plan_tree
+from toolsmith.planner.construction import Construction
 
 Status = py_trees.common.Status
 SCENARIO = small_scenario("woodworking-hit-nail", ["metal_square", "wood_long_endPoint"])
@@ -41,7 +42,8 @@ def _plan_tree(
     use = next(i for i, op in enumerate(task.operators) if op.name == "hit")
     assert join is not None
     steps = tuple(map_step(task, i, grounded.binding, "hit") for i in (join, use))
-    plan = CurrentPlan(1, steps, join, True, 1.5)
+    built = Construction("hit", steps[0].action_part, steps[0].handle, True, 1.5)
+    plan = CurrentPlan(1, steps, join, built)
     blackboard().set(keys.PLAN, plan)
     tree = create_plan_tree(plan)
     for node in tree.iterate():
@@ -68,7 +70,7 @@ def test_a_plan_runs_its_steps_in_order_and_reaches_the_goal() -> None:
     bb = blackboard()
     assert services.grounded.task.is_goal(bb.get(keys.STATE))
     (attempt,) = bb.get(keys.ATTEMPTS)
-    assert (attempt.outcome, attempt.action_part, attempt.handle) == (
+    assert (attempt.outcome, *attempt.construction.pair) == (
         "success",
         "metal_square",
         "wood_long_endPoint",

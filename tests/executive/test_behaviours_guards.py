@@ -25,6 +25,7 @@ from toolsmith.executive.behaviours.guards import (
 )
 from toolsmith.executive.behaviours.records import ActionFailure, AttemptRecord
 from toolsmith.executive.operator import ScriptedOperator
+from toolsmith.planner.construction import Construction, Outcome
 
 Status = py_trees.common.Status
 SCENARIO = small_scenario("woodworking-hit-nail", ["metal_square", "wood_long_endPoint"])
@@ -41,7 +42,7 @@ def _ready(behaviour: py_trees.behaviour.Behaviour, services: Services) -> None:
 
 
 def _attempt(n: int, outcome: str) -> AttemptRecord:
-    return AttemptRecord(n, "hit", "a", "b", True, 1.0, outcome, "scripted")
+    return AttemptRecord(n, Construction("hit", "a", "b", True, 1.0), Outcome(outcome), "scripted")
 
 
 def test_abort_fires_when_the_operator_asks_and_writes_the_outcome() -> None:

@@ -29,6 +29,7 @@ from toolsmith.executive.trees.run_tree import (
     create_run_tree,
     find_selector,
 )
+from toolsmith.planner.construction import Construction
 
 Status = py_trees.common.Status
 OBJECTS = ["metal_square", "wood_long_endPoint", "yellow_foam", "screwdriver_small"]
@@ -82,7 +83,7 @@ def test_a_plan_subtree_is_a_gated_memory_sequence_named_by_its_attempt() -> Non
         PlanStep(7, "symbolic", "(grab nail1)"),
         PlanStep(9, "use", "(hit nail1 wood-block)", "hit"),
     )
-    tree = create_plan_tree(CurrentPlan(4, steps, 3, True, 1.0))
+    tree = create_plan_tree(CurrentPlan(4, steps, 3, Construction("hit", "a", "b", True, 1.0)))
     assert isinstance(tree, py_trees.composites.Sequence) and tree.memory
     assert [c.name for c in tree.children] == [
         "Plan 4 current?",
@@ -121,7 +122,7 @@ def test_a_failed_use_is_repaired_and_the_next_plan_is_swapped_in() -> None:
     runner, trace = _run(_FailOnce(robot))
     result = runner.result(SCENARIO.name, SCENARIO.seed, None)
     assert runner.root.status == Status.SUCCESS and result.success
-    assert [(a.action_part, a.handle, a.outcome) for a in result.attempts] == [
+    assert [(*a.construction.pair, a.outcome) for a in result.attempts] == [
         ("yellow_foam", "screwdriver_small", "use_failed"),
         ("metal_square", "wood_long_endPoint", "success"),
     ]
@@ -150,7 +151,7 @@ def test_when_nothing_works_the_run_ends_exhausted() -> None:
     runner, trace = _run(robot)
     result = runner.result(SCENARIO.name, SCENARIO.seed, None)
     assert result.outcome == "exhausted" and not result.success
-    pairs = {(a.action_part, a.handle) for a in result.attempts}
+    pairs = {a.construction.pair for a in result.attempts}
     assert len(pairs) == len(result.attempts) == 12  # every ordered pair of four objects
     assert trace.of("plan")[-1]["status"] == "unsolvable"
 
