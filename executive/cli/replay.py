@@ -29,7 +29,7 @@ CELL_CHARS = 28
 
 
 def outcome_words(outcome: str) -> str:
-    """Return an attempt's outcome (an :class:`~toolsmith.planner.construction.Outcome`) in words."""
+    """Return an attempt's outcome as words."""
     from toolsmith.planner.construction import Outcome
 
     words = {
