@@ -41,12 +41,7 @@ REPO = Path(__file__).resolve().parent.parent
 SOURCES = (
     "benchmarks/material_loo.py",
     "perception/errors.py",
-    "perception/spectra.py",
-    "perception/material_data.py",
-    "perception/material_model.py",
-    "perception/material_network.py",
-    "perception/material_training.py",
-    "perception/material_evaluation.py",
+    "perception/material",
     "worlds/catalogue.py",
     "worlds/data/objects",
     "worlds/materials.py",

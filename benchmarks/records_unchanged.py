@@ -130,7 +130,12 @@ def rerun(name: str, jobs: int, per_tool: int | None) -> dict[str, Any]:
         _toolsmith(argv)
         seconds = time.perf_counter() - started
         now = json.loads(out.read_text(encoding="utf-8"))
-    return compare(stored["cases"], now["cases"]) | {
+    cases = stored["cases"]
+    if per_tool is not None and argv[:2] == ["bench", "sim"]:
+        # Only the first scenes of each tool ran: compare those.
+        ran = {c["case"] for c in now["cases"]}
+        cases = [c for c in cases if c["case"] in ran]
+    return compare(cases, now["cases"]) | {
         "file": name,
         "command": "toolsmith " + shlex.join(argv),
         "seconds": round(seconds, 1),

@@ -13,8 +13,9 @@ adapt-sim partly redrawn) under Haswell, and faults-sim derived again from paper
 
 :func:`pin_blas_kernels` sets ``OPENBLAS_CORETYPE=Haswell`` (AVX2 and FMA, which nearly every
 x86-64 CPU in use has) and ``OPENBLAS_L2_SIZE`` before numpy is imported, unless the user set
-them. The project's packages call it first thing, so any entry point gets it; child processes
-inherit the variables. This module imports only the standard library.
+them. The entry points call it first thing (the ``toolsmith`` command, the benchmarks'
+package and the test configuration); importing a project package changes nothing. Child
+processes inherit the variables. This module imports only the standard library.
 """
 
 from __future__ import annotations

@@ -5,19 +5,12 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from toolsmith.executive.cli.options import Subcommands, add_command, out_option
-from toolsmith.executive.lab.report import (
-    NotResultsError,
-    ReportError,
-    Results,
-    load_results,
-    plot_paths,
-    render_markdown,
-    render_report,
-    suite_of,
-)
-from toolsmith.executive.lab.report_plots import write_plots
+
+if TYPE_CHECKING:
+    from toolsmith.executive.lab.report import Results
 
 DEFAULT_OUT = "report.md"
 """The report's default path: in the current folder, never over the committed docs."""
@@ -72,6 +65,10 @@ def _load_all(paths: list[str]) -> list[Results]:
         ReportError: A file is missing, unreadable or malformed, or none is a results file (one
             line naming each).
     """
+    # The report's modules read case records with the planner's types: imported only now, so
+    # that starting the CLI loads no planner code.
+    from toolsmith.executive.lab.report import NotResultsError, ReportError, load_results
+
     loaded: list[Results] = []
     skipped: list[NotResultsError] = []
     for path in paths:
@@ -112,6 +109,8 @@ def _title(results: Results) -> str:
     """Return a file's section title: its suite, with ``-no-escalate`` for a trusted-only run."""
     options = results.header.get("options")
     trusted_only = isinstance(options, dict) and options.get("escalate") is False
+    from toolsmith.executive.lab.report import suite_of
+
     return suite_of(results) + ("-no-escalate" if trusted_only else "")
 
 
@@ -129,6 +128,14 @@ def report_command(args: argparse.Namespace) -> int:
         ReportError: A results file is missing or malformed, or the report cannot be written.
 
     """
+    from toolsmith.executive.lab.report import (
+        ReportError,
+        plot_paths,
+        render_markdown,
+        render_report,
+    )
+    from toolsmith.executive.lab.report_plots import write_plots
+
     loaded = _load_all(list(args.results))
     out = Path(args.out)
     if len(loaded) == 1:

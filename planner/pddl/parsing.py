@@ -1,4 +1,4 @@
-"""Read PDDL files with the ``pddl`` library into toolsmith's immutable :mod:`pddl_model` values.
+"""Read PDDL files with the ``pddl`` library into the immutable values of :mod:`.model`.
 
 The ``pddl`` library's grammar is compiled once and cached on disk by Lark, so a fresh process
 parses a domain in tens of milliseconds. Everything the library does not check (unknown

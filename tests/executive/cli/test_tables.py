@@ -15,6 +15,8 @@ from toolsmith.executive.cli.bench import _print_tables
 from toolsmith.executive.cli.bench_sim import _print_summary, summary_rows
 from toolsmith.executive.cli.run_view import attempts_table
 from toolsmith.executive.cli.tables import TableData, column_groups, print_table, stdout_console
+from toolsmith.planner.case_record import read_cases
+from toolsmith.planner.construction import Construction, Outcome
 
 ROOT = Path(__file__).resolve().parents[3]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -34,7 +36,8 @@ def test_bench_real_tables_at_80_columns_keep_every_measurement() -> None:
     results = json.loads((RESULTS / "real_12_sets_all_configs.json").read_text())
     configs = tuple(results["options"]["configs"])
     summary = results["summary"]
-    text = _printed(80, lambda c: _print_tables(summary, configs, c))
+    records = list(read_cases(results["cases"], "real_12_sets_all_configs.json"))
+    text = _printed(80, lambda c: _print_tables(summary, records, configs, c))
     assert max(len(line) for line in text.splitlines()) <= 80
     assert "…" not in text
     tokens = _tokens(text)
@@ -52,11 +55,12 @@ def test_bench_real_tables_at_80_columns_keep_every_measurement() -> None:
 def test_bench_sim_table_at_80_columns(monkeypatch: pytest.MonkeyPatch) -> None:
     results = json.loads((RESULTS / "sim_paper.json").read_text())
     configs = tuple(results["options"]["configs"])
-    rows = summary_rows(results["cases"], configs)
+    records = list(read_cases(results["cases"], "sim_paper.json"))
+    rows = summary_rows(records, configs)
     monkeypatch.setenv("COLUMNS", "80")
     console = Console(width=80, record=True, file=io.StringIO())
     monkeypatch.setattr("toolsmith.executive.cli.tables.stdout_console", lambda: console)
-    _print_summary(results["cases"], configs)
+    _print_summary(records, configs)
     text = console.export_text()
     assert max(len(line) for line in text.splitlines()) <= 80
     tokens = _tokens(text)
@@ -90,15 +94,12 @@ def test_too_many_columns_are_split_into_tables_that_repeat_the_key() -> None:
 def test_the_attempts_table_fits_80_columns() -> None:
     from toolsmith.executive.behaviours.records import AttemptRecord
 
+    built = Construction("squeegee", "wood_long_endPoint", "screwdriver_small", True, 0.123)
     attempts = (
         AttemptRecord(
             1,
-            "squeegee",
-            "wood_long_endPoint",
-            "screwdriver_small",
-            True,
-            0.123,
-            "use_failed",
+            built,
+            Outcome.USE_FAILED,
             "the squeegee left 42 % of the water on the table after three strokes",
         ),
     )

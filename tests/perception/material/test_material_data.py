@@ -1,4 +1,4 @@
-"""Tests of perception.material_data: the real-plus-simulated training set."""
+"""Tests of perception.material.data: the real-plus-simulated training set."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of perception.material_evaluation: leave-one-object-out bookkeeping and one fold."""
+"""Tests of perception.material.evaluation: leave-one-object-out bookkeeping and one fold."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Tests of perception.spectra: the SCiO reader (both layouts) and the derivative features."""
+"""Tests of perception.material.spectra: the SCiO reader (both layouts) and the derivatives."""
 
 from __future__ import annotations
 
