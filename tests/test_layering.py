@@ -17,8 +17,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("planner", "perception", "manipulation", "worlds", "executive")
-UNITS = (*PACKAGES, "executive.lab", "executive.cli", "benchmarks")
-"""The layering units: the five packages, the executive's two rooms, and the benchmarks."""
+UNITS = (*PACKAGES, "executive.lab", "executive.cli", "benchmarks", "toolsmith")
+"""The layering units: the five packages, the executive's two rooms, the benchmarks and the
+namespace's own modules (``toolsmith/__init__.py`` and ``__main__.py``)."""
 
 _BELOW_EXECUTIVE = {"planner", "perception", "manipulation", "worlds"}
 ALLOWED: dict[str, set[str]] = {
@@ -30,10 +31,13 @@ ALLOWED: dict[str, set[str]] = {
     "executive.lab": {"executive", *_BELOW_EXECUTIVE},
     "executive.cli": {"toolsmith", "executive.lab", "executive", *_BELOW_EXECUTIVE},
     "benchmarks": {"executive.cli", "executive.lab", "executive", *_BELOW_EXECUTIVE},
+    "toolsmith": {"executive.cli"},
 }
 """Unit -> the other units it may import (``toolsmith`` is the root package: its version)."""
 
 PLANNER_THIRD_PARTY = {"pddl", "lark", "numpy"}
+"""The planner's third-party imports: the ``pddl`` library, its parser library Lark (compiled
+once and cached on disk by :mod:`toolsmith.planner.pddl.parsing`) and numpy."""
 OLD_TOPS = {*PACKAGES, "tests"}
 
 
@@ -111,7 +115,7 @@ def violations(unit: str, source: str, filename: str = "<source>", module: str =
 
 def project_files() -> list[tuple[str, Path]]:
     """Return ``(unit, path)`` of every Python file of the packages and the benchmarks."""
-    files = []
+    files = [(unit_of(module_name(p)) or "", p) for p in sorted((ROOT / "toolsmith").glob("*.py"))]
     for folder in (*PACKAGES, "benchmarks"):
         for path in sorted((ROOT / folder).rglob("*.py")):
             if "__pycache__" not in path.parts:
@@ -124,7 +128,6 @@ def project_files() -> list[tuple[str, Path]]:
 def import_graph() -> dict[str, set[str]]:
     """Return module -> the project modules it imports (a package's name means its __init__)."""
     sources = {module_name(path): path for _, path in project_files()}
-    sources.update({module_name(p): p for p in (ROOT / "toolsmith").glob("*.py")})
     graph: dict[str, set[str]] = {name: set() for name in sources}
     for name, path in sources.items():
         text = path.read_text(encoding="utf-8")
@@ -237,6 +240,8 @@ def test_relative_imports_are_resolved() -> None:
         ("executive", "from tests.conftest import SHARED_DATA", 1),
         ("benchmarks", "from toolsmith.executive.lab.bench_sim import x", 0),
         ("benchmarks", "from tests.conftest import SHARED_DATA", 1),
+        ("toolsmith", "from toolsmith.executive.cli.main import main", 0),
+        ("toolsmith", "from toolsmith.executive.runner import run_scenario", 1),
     ],
 )
 def test_the_checker_itself(unit: str, source: str, expected: int) -> None:
