@@ -13,7 +13,7 @@ from collections.abc import Callable, Generator
 import numpy as np
 from numpy.typing import NDArray
 
-from toolsmith.manipulation.skills.base import SkillBase
+from toolsmith.manipulation.skills.base import SkillBase, SkillFailed
 from toolsmith.manipulation.skills.geometry import DOWN, Vector, axis_angle, rotation_between
 from toolsmith.manipulation.skills.shape import PartShape, part_shape
 from toolsmith.manipulation.skills.tool import HeldTool
@@ -25,8 +25,13 @@ class MotionSkill(SkillBase):
     """A skill that moves a joined tool: what every task motion may call on it."""
 
     def shape(self, tool: HeldTool) -> PartShape:
-        """The action part measured in the hand frame now."""
-        assert tool.join is not None
+        """The action part measured in the hand frame now.
+
+        Raises (inside the body):
+            SkillFailed: when the tool holds no action part.
+        """
+        if tool.join is None:
+            raise SkillFailed(f"{tool.handle_name} holds no action part")
         return part_shape(tool, self.ctx.spec(tool.join.part_name))
 
 

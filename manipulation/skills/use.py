@@ -16,28 +16,15 @@ on rims and walls that a real, closed tool would clear.
 
 from __future__ import annotations
 
-from collections.abc import Generator, Mapping
-from types import MappingProxyType
+from collections.abc import Generator
 
 from toolsmith.manipulation.errors import ManipulationError
 from toolsmith.manipulation.skills.base import SkillFailed
 from toolsmith.manipulation.skills.context import SkillContext
-from toolsmith.manipulation.skills.motions import TASK_MOTIONS
+from toolsmith.manipulation.skills.motions import TASK_MOTIONS, TASK_PROPS
 from toolsmith.manipulation.skills.results import SkillResult
 from toolsmith.manipulation.skills.task_motion import MotionSkill
 from toolsmith.manipulation.skills.tool import HeldTool
-
-TASK_PROPS: Mapping[str, str] = MappingProxyType(
-    {
-        "hit": "nail",
-        "screw": "screw",
-        "flip": "pan",
-        "scoop": "pot",
-        "rake": "rake_zone",
-        "squeegee": "pane",
-    }
-)
-"""Task (a scenario's tool-use action) -> the kind of prop whose check judges it."""
 
 SETTLE_S = 0.5
 """Time the world is left to come to rest before the prop is checked, s."""

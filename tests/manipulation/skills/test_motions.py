@@ -6,7 +6,7 @@ import inspect
 
 import pytest
 
-from toolsmith.manipulation.skills.motions import TASK_MOTIONS
+from toolsmith.manipulation.skills.motions import TASK_MOTIONS, TASKS
 from toolsmith.manipulation.skills.use import TASK_PROPS
 
 
@@ -33,6 +33,7 @@ def test_each_task_runs_its_domains_generator_of_the_same_name(task: str, module
     assert motion.__module__ == f"toolsmith.manipulation.skills.{module}"
 
 
-def test_the_registry_is_read_only() -> None:
-    with pytest.raises(TypeError):
-        TASK_MOTIONS["stir"] = TASK_MOTIONS["flip"]  # type: ignore[index]
+def test_the_props_and_motions_come_from_one_table() -> None:
+    assert dict(TASK_PROPS) == {task: prop for task, (prop, _) in TASKS.items()}
+    assert dict(TASK_MOTIONS) == {task: motion for task, (_, motion) in TASKS.items()}
+    assert TASK_PROPS["scoop"] == "pot" and TASK_PROPS["squeegee"] == "pane"
