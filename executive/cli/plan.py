@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from toolsmith.executive.cli.options import HEURISTIC_NAMES, SEARCH_NAMES, Subcommands, add_command
+
+if TYPE_CHECKING:
+    from toolsmith.planner.planning import SearchConfig
+    from toolsmith.planner.replanning import FeatureGuidedPlanner
 
 
 def register(commands: Subcommands) -> None:
@@ -95,6 +100,22 @@ def _plan_inputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None, Pat
 
 def plan_command(args: argparse.Namespace) -> int:
     """Plan one task and print the validated plan; exit 0 when solved, 1 when not."""
+    report = _plan_report(args)
+    if args.json:
+        print(json.dumps(finite_json(report), indent=1, allow_nan=False, default=str))
+    else:
+        _print_plan(report)
+    return 0 if report["plan"] is not None else 1
+
+
+def _planner(
+    args: argparse.Namespace,
+) -> tuple[FeatureGuidedPlanner, SearchConfig, Path, Path, bool]:
+    """Parse and ground the task and return the planner, its config, the paths and whether phi.
+
+    Raises:
+        PlannerError: Bad inputs or options (the CLI exits 2).
+    """
     from toolsmith.planner.grounding import ground
     from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
     from toolsmith.planner.planning import SearchConfig
@@ -115,9 +136,16 @@ def plan_command(args: argparse.Namespace) -> int:
 
         binding = load_scene_set(set_path).binding
     planner = FeatureGuidedPlanner(task, config, scores, binding, escalate=not args.no_escalate)
+    return planner, config, domain_path, problem_path, use_phi
+
+
+def _plan_report(args: argparse.Namespace) -> dict[str, Any]:
+    """Plan once and return the report that ``plan`` prints (as text or JSON)."""
+    planner, config, domain_path, problem_path, use_phi = _planner(args)
     attempt = planner.next_plan()
     result = attempt.result
     name = planner.real_name
+    plan = result.plan
     report: dict[str, Any] = {
         "status": result.status.value,
         "domain": str(domain_path),
@@ -126,10 +154,8 @@ def plan_command(args: argparse.Namespace) -> int:
         "heuristic": config.heuristic_name,
         "feature_score": use_phi,
         "trust": attempt.trust,
-        "plan": [_named(op.name, op.args, name) for op in result.plan.operators]
-        if result.plan
-        else None,
-        "cost": result.plan.cost if result.plan else None,
+        "plan": [_named(op.name, op.args, name) for op in plan.operators] if plan else None,
+        "cost": plan.cost if plan else None,
         "phi": attempt.phi,
         "construction": None,
         "expanded": result.expanded,
@@ -138,18 +164,14 @@ def plan_command(args: argparse.Namespace) -> int:
         "seconds": round(result.seconds, 6),
     }
     built = attempt.construction
-    if built is not None and result.plan is not None:
+    if built is not None and plan is not None:
         report["construction"] = {
             "tool": built.tool,
             "action_part": built.action_part,
             "handle": built.handle,
             "breakdown": dict(attempt.candidate.breakdown) if attempt.candidate else None,
         }
-    if args.json:
-        print(json.dumps(report, indent=1, default=_json_number))
-    else:
-        _print_plan(report)
-    return 0 if result.plan is not None else 1
+    return report
 
 
 def _named(action: str, args: tuple[str, ...], name: Any) -> str:
@@ -157,9 +179,26 @@ def _named(action: str, args: tuple[str, ...], name: Any) -> str:
     return "(" + " ".join((action, *(name(a) for a in args))) + ")"
 
 
-def _json_number(value: object) -> object:
-    """JSON has no infinity: write it as a string."""
-    return str(value)
+def finite_json(value: Any) -> Any:
+    """Return ``value`` with every non-finite float replaced by a string, for valid JSON.
+
+    JSON has no infinity or NaN, and ``json.dumps`` writes them as ``Infinity`` / ``NaN``
+    without calling ``default``, so they are converted before dumping: ``-inf`` becomes the
+    string ``"-inf"``, ``nan`` the string ``"nan"``. Dicts, lists and tuples are walked.
+
+    Args:
+        value: A JSON-like value (dicts, lists, tuples, strings, numbers, None).
+
+    Returns:
+        The same structure (tuples as lists) with only finite numbers.
+    """
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    if isinstance(value, dict):
+        return {key: finite_json(item) for key, item in value.items()}
+    if isinstance(value, list | tuple):
+        return [finite_json(item) for item in value]
+    return value
 
 
 def _print_plan(report: dict[str, Any]) -> None:
