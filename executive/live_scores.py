@@ -33,6 +33,7 @@ from toolsmith.perception.scene_object import SceneObject
 from toolsmith.planner.errors import ScoreError
 from toolsmith.planner.feature_score import TOOLS, ObjectFeatures
 from toolsmith.worlds.object_spec import GraspTool
+from toolsmith.worlds.spectrometer import SpectrumReading
 
 
 class MaterialClassifier(Protocol):
@@ -218,3 +219,69 @@ def load_components(folder: Path) -> ScoringComponents:
         return found.count
 
     return ScoringComponents(material, shape, grasps)
+
+
+def mean_spectra(path: Path) -> dict[str, SpectrumReading]:
+    """Return object name -> the mean of its scans in a SCiO export.
+
+    Raises:
+        PerceptionError: The export is unreadable or malformed.
+    """
+    from toolsmith.perception.material.spectra import read_scio_csv
+
+    table = read_scio_csv(path)
+    readings = {}
+    for name in sorted(set(table.object_names)):
+        rows = [i for i, n in enumerate(table.object_names) if n == name]
+        values = np.asarray(table.values)[rows].mean(axis=0)
+        readings[name] = SpectrumReading(np.asarray(table.wavelengths_nm), values)
+    return readings
+
+
+def score_objects(
+    clouds: Mapping[str, NDArray[np.float64]],
+    spectra: Mapping[str, SpectrumReading],
+    magnets: Mapping[str, int],
+    models: Path,
+) -> list[ObjectScores]:
+    """Score each object's shape, material, pierceability and grasps with the trained models.
+
+    Args:
+        clouds: Object name -> (N, 3) float64 points in m, in the camera frame (camera at the
+            origin).
+        spectra: Object name -> its spectrum; every object of ``clouds`` needs one.
+        magnets: Object name -> declared magnet count (missing: 0).
+        models: A ``toolsmith train`` folder.
+
+    Returns:
+        One :class:`ObjectScores` per object, sorted by name.
+
+    Raises:
+        PerceptionError: The models are missing or unreadable.
+    """
+    components = load_components(models)
+    jaws = widest_jaws()
+    scores = []
+    for name in sorted(clouds):
+        obj = SceneObject.from_points(name, clouds[name], spectra[name])
+        material = components.material(obj)
+        assert material is not None  # every object has a spectrum
+        scores.append(
+            ObjectScores(
+                name,
+                components.shape(obj),
+                material.probabilities,
+                material.p_pierceable,
+                components.grasps(obj, jaws, np.zeros(3), None),
+                magnets.get(name, 0),
+            )
+        )
+    return scores
+
+
+def widest_jaws() -> GraspTool:
+    """Return the catalogue's grasping tool with the widest opening (the tongs)."""
+    from toolsmith.worlds.catalogue import load_catalogue
+
+    tools = [s.grasp_tool for s in load_catalogue().values() if s.grasp_tool is not None]
+    return max(tools, key=lambda t: (t.jaw_width_m, t.jaw_depth_m))

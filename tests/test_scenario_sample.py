@@ -16,8 +16,8 @@ from typing import Any
 import pytest
 
 from toolsmith.executive.cli.main import main
-from toolsmith.executive.cli.perception import DEFAULT_MODELS
 from toolsmith.executive.lab.suite_manifest import SuiteManifest
+from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
 from toolsmith.worlds.scenario import DATA
 
 pytestmark = pytest.mark.scenario_sample
@@ -41,7 +41,7 @@ def _sample(folder: Path, scenes: dict[str, str]) -> Path:
 
 def _cases(suite: Path, out: Path, *extra: str) -> dict[str, dict[str, Any]]:
     argv = ["bench", "sim", "--suite", str(suite), "--config", "fs+h", "--out", str(out)]
-    code = main([*argv, "--models", str(DEFAULT_MODELS), "--budget", "10", *extra])
+    code = main([*argv, "--models", str(DEFAULT_MODELS_DIR), "--budget", "10", *extra])
     assert code == 0
     document = json.loads(out.read_text(encoding="utf-8"))
     assert document["complete"] is True

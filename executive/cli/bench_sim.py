@@ -72,8 +72,8 @@ def run_bench_sim(args: argparse.Namespace) -> int:
     """
     from rich.console import Console
 
-    from toolsmith.executive.cli.perception import DEFAULT_MODELS
     from toolsmith.executive.live_scores import load_components
+    from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
 
     check_backend(args.backend)
     if args.jobs < 1:
@@ -86,7 +86,7 @@ def run_bench_sim(args: argparse.Namespace) -> int:
         if args.per_tool < 1:
             raise ExecutiveError(f"--per-tool must be >= 1, got {args.per_tool}")
         listing = first_per_tool(listing, args.per_tool)
-    models = Path(args.models) if args.models else DEFAULT_MODELS
+    models = Path(args.models) if args.models else DEFAULT_MODELS_DIR
     load_components(models)  # fail on missing models before any worker starts
     out = Path(args.out)
     header = _header(args, listing, configs)

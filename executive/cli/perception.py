@@ -7,8 +7,6 @@ not pay for them.
 from __future__ import annotations
 
 import argparse
-import csv
-from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -24,10 +22,6 @@ from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
 if TYPE_CHECKING:
     import numpy as np
     from numpy.typing import NDArray
-
-    from toolsmith.perception.io.score_tables import ObjectScores
-    from toolsmith.worlds.object_spec import GraspTool
-    from toolsmith.worlds.spectrometer import SpectrumReading
 
 
 def register(commands: Subcommands) -> None:
@@ -134,10 +128,6 @@ def features_command(args: argparse.Namespace) -> int:
     return 0
 
 
-DEFAULT_MODELS = DEFAULT_MODELS_DIR
-"""Where ``toolsmith train`` writes by default, and where ``score`` and ``run`` read."""
-
-
 def train_command(args: argparse.Namespace) -> int:
     """Train every perception model (shape and material) and write them with a manifest."""
     from rich.console import Console
@@ -151,7 +141,7 @@ def train_command(args: argparse.Namespace) -> int:
 
     from toolsmith.perception.training import train_perception
 
-    out = Path(args.out) if args.out else DEFAULT_MODELS
+    out = Path(args.out) if args.out else DEFAULT_MODELS_DIR
     err = Console(stderr=True)
     columns = (
         "[progress.description]{task.description}",
@@ -177,19 +167,20 @@ def train_command(args: argparse.Namespace) -> int:
 
 def score_command(args: argparse.Namespace) -> int:
     """Score real clouds and spectra into the authors' five tables (shape, material, ...)."""
-    from toolsmith.perception.io.score_tables import TABLE_FILES, write_score_tables
+    from toolsmith.executive.live_scores import mean_spectra, score_objects
+    from toolsmith.perception.io.score_tables import TABLE_FILES, read_magnets, write_score_tables
 
     clouds = _read_clouds(Path(args.clouds))
-    spectra = _mean_spectra(Path(args.spectra))
+    spectra = mean_spectra(Path(args.spectra))
     _check_coverage(sorted(clouds), sorted(spectra), args.clouds, args.spectra)
-    magnets = _read_magnets(Path(args.magnets), sorted(clouds)) if args.magnets else {}
+    magnets = read_magnets(Path(args.magnets), sorted(clouds)) if args.magnets else {}
     keep = [t if t.endswith(".csv") else f"{t}.csv" for t in _split(args.keep)]
     if args.keep_from is None and keep:
         keep = []
     if args.keep_from is not None and not keep:
         keep = ["material_class.csv", "pierce.csv"]
     computed = [t for t in TABLE_FILES if t not in keep]
-    scores = _score_objects(clouds, spectra, magnets, Path(args.models or DEFAULT_MODELS))
+    scores = score_objects(clouds, spectra, magnets, Path(args.models or DEFAULT_MODELS_DIR))
     keep_from = Path(args.keep_from) if args.keep_from else None
     written = write_score_tables(Path(args.out), scores, keep_from, keep)
     print(f"wrote {len(written)} tables for {len(scores)} objects into {args.out}")
@@ -221,23 +212,6 @@ def _read_clouds(folder: Path) -> dict[str, NDArray[np.float64]]:
     return {path.stem: np.asarray(read_ply(path).points) for path in files}
 
 
-def _mean_spectra(path: Path) -> dict[str, SpectrumReading]:
-    """Object name -> the mean of its scans in a SCiO export."""
-    import numpy as np
-
-    from toolsmith.perception.material.spectra import read_scio_csv
-    from toolsmith.worlds.spectrometer import SpectrumReading
-
-    table = read_scio_csv(path)
-    names = sorted(set(table.object_names))
-    readings = {}
-    for name in names:
-        rows = [i for i, n in enumerate(table.object_names) if n == name]
-        values = np.asarray(table.values)[rows].mean(axis=0)
-        readings[name] = SpectrumReading(np.asarray(table.wavelengths_nm), values)
-    return readings
-
-
 def _check_coverage(clouds: list[str], spectra: list[str], cloud_dir: str, csv: str) -> None:
     """Every object needs both a cloud and a spectrum; name those that lack one."""
     from toolsmith.perception.errors import PerceptionError
@@ -251,72 +225,3 @@ def _check_coverage(clouds: list[str], spectra: list[str], cloud_dir: str, csv: 
         problems.append(f"no cloud in {cloud_dir} for {', '.join(no_cloud)}")
     if problems:
         raise PerceptionError("; ".join(problems))
-
-
-def _read_magnets(path: Path, names: list[str]) -> dict[str, int]:
-    """Object -> declared magnet count, from a ``Name,magnets`` table covering ``names``."""
-    from toolsmith.perception.errors import PerceptionError
-
-    try:
-        rows = list(csv.reader(path.read_text(encoding="utf-8-sig").splitlines()))
-    except OSError as exc:
-        raise PerceptionError(f"--magnets: {path}: cannot read: {exc.strerror}") from None
-    if not rows or [c.strip().lower() for c in rows[0][:2]] != ["name", "magnets"]:
-        raise PerceptionError(f"{path}:1: expected the header Name,magnets")
-    counts: dict[str, int] = {}
-    for line, row in enumerate(rows[1:], start=2):
-        if not row:
-            continue
-        name = row[0].strip().removesuffix(".ply")
-        try:
-            counts[name] = int(row[1])
-        except (IndexError, ValueError):
-            raise PerceptionError(f"{path}:{line}: expected a magnet count for {name}") from None
-        if counts[name] < 0:
-            raise PerceptionError(f"{path}:{line}: negative magnet count for {name}")
-    missing = [n for n in names if n not in counts]
-    if missing:
-        raise PerceptionError(f"{path}: no magnet count for {', '.join(missing)}")
-    return counts
-
-
-def _score_objects(
-    clouds: Mapping[str, NDArray[np.float64]],
-    spectra: Mapping[str, SpectrumReading],
-    magnets: Mapping[str, int],
-    models: Path,
-) -> list[ObjectScores]:
-    """Shape, material, pierceability and grasps of each object, from the trained models."""
-    import numpy as np
-
-    from toolsmith.executive.live_scores import load_components
-    from toolsmith.perception.io.score_tables import ObjectScores
-    from toolsmith.perception.scene_object import SceneObject
-
-    components = load_components(models)
-    jaws = _widest_jaws()
-    scores = []
-    for name in sorted(clouds):
-        obj = SceneObject.from_points(name, clouds[name], spectra[name])
-        material = components.material(obj)
-        assert material is not None  # every object has a spectrum (checked above)
-        scores.append(
-            ObjectScores(
-                name,
-                components.shape(obj),
-                material.probabilities,
-                material.p_pierceable,
-                # Real clouds are in the camera frame: the camera is at the origin.
-                components.grasps(obj, jaws, np.zeros(3), None),
-                magnets.get(name, 0),
-            )
-        )
-    return scores
-
-
-def _widest_jaws() -> GraspTool:
-    """The grasping tool of the catalogue with the widest opening (the tongs)."""
-    from toolsmith.worlds.catalogue import load_catalogue
-
-    tools = [s.grasp_tool for s in load_catalogue().values() if s.grasp_tool is not None]
-    return max(tools, key=lambda t: (t.jaw_width_m, t.jaw_depth_m))

@@ -218,16 +218,16 @@ def _prepare(args: argparse.Namespace) -> RunSetUp:
         ScenarioError, PerceptionError, ExecutiveError: Bad input (the CLI exits 2).
     """
     from toolsmith.executive.behaviours.base import ExecutiveSettings
-    from toolsmith.executive.cli.perception import DEFAULT_MODELS
     from toolsmith.executive.errors import ExecutiveError
     from toolsmith.executive.live_scores import load_components
+    from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
     from toolsmith.worlds.scenario import DEFAULT_SCENARIO, load_scenario
 
     scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
     seed = scenario.seed if args.seed is None else args.seed
     if seed < 0:
         raise ExecutiveError(f"--seed: expected an integer >= 0, got {seed}")
-    components = load_components(Path(args.models) if args.models else DEFAULT_MODELS)
+    components = load_components(Path(args.models) if args.models else DEFAULT_MODELS_DIR)
     settings = ExecutiveSettings(
         budget=args.budget, run_timeout_s=args.timeout, action_timeout_s=args.action_timeout
     )

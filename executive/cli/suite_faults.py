@@ -22,14 +22,14 @@ def suite_faults_command(args: argparse.Namespace) -> int:
     """
     from rich.console import Console
 
-    from toolsmith.executive.cli.perception import DEFAULT_MODELS
     from toolsmith.executive.live_scores import load_components
+    from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
 
     source, out = Path(args.source), Path(args.out)
     if out.exists() and not out.is_dir():
         raise ExecutiveError(f"--out: {out} is a file, expected a folder")
     _, scenes = read_source(source)
-    components = load_components(Path(args.models) if args.models else DEFAULT_MODELS)
+    components = load_components(Path(args.models) if args.models else DEFAULT_MODELS_DIR)
     err = Console(stderr=True)
     with progress_bar(err) as progress:
         bar = progress.add_task("scenes", total=len(scenes))

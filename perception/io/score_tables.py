@@ -180,3 +180,40 @@ def write_score_tables(
                 csv.writer(handle, lineterminator="\n").writerows(_rows(table, objects))
         written.append(path)
     return written
+
+
+def read_magnets(path: Path, names: Sequence[str]) -> dict[str, int]:
+    """Read a ``Name,magnets`` table (the layout :func:`write_score_tables` writes).
+
+    Args:
+        path: The CSV: a ``Name,magnets`` header, then one object per row (``.ply`` optional).
+        names: The objects it must cover.
+
+    Returns:
+        Object name (without ``.ply``) -> declared magnet count.
+
+    Raises:
+        PerceptionError: The file is unreadable, lacks the header, has a bad or negative count,
+            or misses an object of ``names`` (file and line named).
+    """
+    try:
+        rows = list(csv.reader(path.read_text(encoding="utf-8-sig").splitlines()))
+    except OSError as exc:
+        raise PerceptionError(f"{path}: cannot read: {exc.strerror}") from None
+    if not rows or [c.strip().lower() for c in rows[0][:2]] != ["name", "magnets"]:
+        raise PerceptionError(f"{path}:1: expected the header Name,magnets")
+    counts: dict[str, int] = {}
+    for line, row in enumerate(rows[1:], start=2):
+        if not row:
+            continue
+        name = row[0].strip().removesuffix(".ply")
+        try:
+            counts[name] = int(row[1])
+        except (IndexError, ValueError):
+            raise PerceptionError(f"{path}:{line}: expected a magnet count for {name}") from None
+        if counts[name] < 0:
+            raise PerceptionError(f"{path}:{line}: negative magnet count for {name}")
+    missing = [n for n in names if n not in counts]
+    if missing:
+        raise PerceptionError(f"{path}: no magnet count for {', '.join(missing)}")
+    return counts

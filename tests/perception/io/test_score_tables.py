@@ -7,12 +7,14 @@ from pathlib import Path
 
 import pytest
 
+from toolsmith.perception.errors import PerceptionError
 from toolsmith.perception.io.score_tables import (
     SHAPE_OUTPUTS,
     TABLE_FILES,
     ObjectScores,
     ScoreTableError,
     material_fitness,
+    read_magnets,
     write_score_tables,
 )
 from toolsmith.planner.score_table import TableScoreSource
@@ -73,3 +75,25 @@ def test_bad_scores_are_refused() -> None:
         _scores("coin", "metal", 1.5, 0)
     with pytest.raises(ScoreTableError, match="negative grasp"):
         _scores("coin", "metal", 0.1, -1)
+
+
+def test_read_magnets_reads_what_write_score_tables_writes(tmp_path: Path) -> None:
+    objects = [_scores("coin", "metal", 0.1, 0, magnets=2), _scores("cup", "plastic", 0.1, 0)]
+    write_score_tables(tmp_path, objects)
+    assert read_magnets(tmp_path / "magnets.csv", ["coin", "cup"]) == {"coin": 2, "cup": 0}
+
+
+@pytest.mark.parametrize(
+    ("text", "pattern"),
+    [
+        ("Object,count\n", r":1: expected the header Name,magnets"),
+        ("Name,magnets\ncoin.ply,x\n", r":2: expected a magnet count for coin"),
+        ("Name,magnets\ncoin.ply,-1\n", r":2: negative magnet count for coin"),
+        ("Name,magnets\ncoin.ply,1\n", r"no magnet count for cup"),
+    ],
+)
+def test_read_magnets_names_the_bad_line(tmp_path: Path, text: str, pattern: str) -> None:
+    path = tmp_path / "magnets.csv"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(PerceptionError, match=pattern):
+        read_magnets(path, ["coin", "cup"])
