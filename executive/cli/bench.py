@@ -1,14 +1,16 @@
-"""``toolsmith bench real`` and ``bench sets``: run the real-data benchmark, print tables."""
+"""``toolsmith bench real``, ``sets`` and ``sim``: the benchmarks, their tables and exit codes.
+
+``real`` runs the recorded scene sets through the planner (:mod:`executive.lab.real_bench`),
+``sets`` draws scene-set manifests from a score table, and ``sim`` runs a scenario suite with the
+executive (:mod:`executive.lab.sim_sweep`: a local spawn process pool or Ray tasks, saved after
+every case and resumable).
+"""
 
 from __future__ import annotations
 
 import argparse
-import platform
-import sys
-import time
-from datetime import UTC, datetime
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from toolsmith.executive.cli.options import (
     CONFIG_NAMES,
@@ -26,10 +28,20 @@ if TYPE_CHECKING:
     from rich.console import Console
 
     from toolsmith.executive.cli.tables import TableData
-    from toolsmith.planner.benchmark import BenchmarkOptions, BenchmarkSummary
+    from toolsmith.executive.lab.sim_sweep import SimSweep
+    from toolsmith.planner.benchmark import BenchmarkSummary
     from toolsmith.planner.case_record import CaseRecord
 
 CONFIG_HELP = "comma-separated configs (" + ", ".join(CONFIG_NAMES) + ")"
+
+BACKENDS = ("local", "ray")
+"""Accepted ``--backend`` values: ``local`` (a process pool, the default) or ``ray`` (Ray tasks)."""
+
+RAY_MISSING = (
+    "--backend ray needs ray, an optional extra: pip install 'toolsmith[ray]' "
+    "(or use --backend local)"
+)
+"""The one line for ``--backend ray`` without ray installed."""
 
 
 def register(commands: Subcommands) -> None:
@@ -110,8 +122,8 @@ def _sim_parser(sub: Subcommands) -> None:
         description="Run every accepted scene of a `toolsmith suite build` folder under every "
         "config with the executive (physics decides each attempt); the results file is saved "
         "after every case and an interrupted run resumes from it.",
-        epilog="example: toolsmith bench sim --suite suites/paper-sim --config fs+h,ucs "
-        "--jobs 2 --out results/sim.json",
+        epilog="example: toolsmith bench sim --suite worlds/data/suites/paper-sim "
+        "--config fs+h,ucs --jobs 2 --out results/sim.json",
         parents=[
             jobs_option(),
             budget_option(),
@@ -136,43 +148,29 @@ def _sim_parser(sub: Subcommands) -> None:
     sim.add_argument(
         "--backend",
         default="local",
-        choices=("local", "ray"),
+        choices=BACKENDS,
         help="local: a process pool; ray: Ray tasks on the cluster at RAY_ADDRESS, else on a "
         "local Ray with --jobs CPUs (needs the extra: pip install 'toolsmith[ray]')",
     )
     sim.set_defaults(handler=bench_sim_command)
 
 
-def bench_sim_command(args: argparse.Namespace) -> int:
-    """Run ``toolsmith bench sim`` (:mod:`executive.cli.bench_sim`, imported only now).
-
-    Returns:
-        0 when every case ran.
-    """
-    from toolsmith.executive.cli.bench_sim import run_bench_sim
-
-    return run_bench_sim(args)
-
-
 def bench_real_command(args: argparse.Namespace) -> int:
     """Run the real benchmark, print the paper's tables and write the results JSON.
+
+    Returns:
+        0 when every case ran (whatever its outcome).
 
     Raises:
         PlannerError: Bad options or inputs (the CLI exits 2).
     """
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
 
     from toolsmith.executive.cli.tables import stdout_console
-    from toolsmith.executive.lab.json_files import write_json_atomic
-    from toolsmith.planner.benchmark import BenchmarkOptions, run_benchmark, summarize
-    from toolsmith.planner.errors import PlannerError
+    from toolsmith.executive.lab.real_bench import real_header, run_real_benchmark
+    from toolsmith.planner.benchmark import BenchmarkOptions
     from toolsmith.planner.scene_sets import find_scene_sets
 
-    if args.jobs < 1:
-        raise PlannerError(f"--jobs must be >= 1, got {args.jobs}")
-    if args.budget is not None and args.budget < 0:
-        raise PlannerError(f"--budget must be >= 0, got {args.budget}")
     options = BenchmarkOptions(
         pddl_root=Path(args.pddl),
         scores=Path(args.scores),
@@ -182,56 +180,116 @@ def bench_real_command(args: argparse.Namespace) -> int:
         time_limit_s=args.time_limit,
     )
     scenes = find_scene_sets(args.sets)
+    header = real_header(options, (args.sets, args.pddl, args.scores), args.budget, args.jobs)
     err = Console(stderr=True)
-    started = time.perf_counter()
-    columns = (
-        "[progress.description]{task.description}",
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeRemainingColumn(),
-    )
-    header = _header(args, options)
-    partial: list[CaseRecord] = []
-    saved = [time.perf_counter()]
-
-    def finished(done: int, total: int, records: list[CaseRecord]) -> None:
-        progress.update(bar, completed=done)
-        partial.extend(records)
-        # Save what is done every few seconds: an interrupted run keeps its finished cases.
-        if time.perf_counter() - saved[0] > 5.0 and done < total:
-            cases = [r.to_json() for r in partial]
-            write_json_atomic(Path(args.out), {**header, "complete": False, "cases": cases})
-            saved[0] = time.perf_counter()
-
-    with Progress(*columns, console=err, transient=False) as progress:
-        bar = progress.add_task("cases", total=len(scenes) * len(options.configs))
-        records = run_benchmark(scenes, options, jobs=args.jobs, progress=finished)
-    summary = summarize(records)
-    summary["wall_seconds"] = round(time.perf_counter() - started, 3)
-    cases = [r.to_json() for r in records]
-    results = {**header, "complete": True, "cases": cases, "summary": summary}
-    write_json_atomic(Path(args.out), results)
+    records, summary = run_real_benchmark(scenes, options, args.jobs, Path(args.out), header, err)
     _print_tables(summary, records, options.configs, stdout_console())
     err.print(f"wrote {args.out} ({len(records)} cases, {summary['wall_seconds']:.1f} s)")
     return 0
 
 
-def _header(args: argparse.Namespace, options: BenchmarkOptions) -> dict[str, Any]:
-    """Return the results file's description of the run."""
-    return {
-        "created": datetime.now(UTC).isoformat(timespec="seconds"),
-        "command": "toolsmith " + " ".join(sys.argv[1:]),
-        "machine": {"python": platform.python_version(), "platform": platform.platform()},
-        "options": {
-            "sets": str(args.sets),
-            "pddl": str(args.pddl),
-            "scores": str(args.scores),
-            "configs": list(options.configs),
-            "budget": args.budget,
-            "escalate": options.escalate,
-            "jobs": args.jobs,
-        },
-    }
+def bench_sim_command(args: argparse.Namespace) -> int:
+    """Run the simulated benchmark, write the results JSON and print the summary table.
+
+    Returns:
+        0 when every case ran (whatever its outcome).
+
+    Raises:
+        ExecutiveError, PlannerError, PerceptionError: Bad input (the CLI exits 2).
+    """
+    import time
+
+    from rich.console import Console
+
+    from toolsmith.executive.lab.sim_sweep import run_sweep, start_sweep
+
+    sweep = _sweep(args)
+    start = start_sweep(sweep)
+    err = Console(stderr=True)
+    if start.done:
+        err.print(f"resuming {sweep.out}: {len(start.done)} cases done, {len(start.todo)} to run")
+    started = time.perf_counter()
+    records = run_sweep(sweep, start, err)
+    _print_summary(records, sweep.configs)
+    err.print(f"wrote {sweep.out} ({len(records)} cases, {time.perf_counter() - started:.1f} s)")
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> SimSweep:
+    """Check ``bench sim``'s arguments and return what it runs.
+
+    Raises:
+        ExecutiveError: A bad ``--backend`` or ``--per-tool``.
+        PerceptionError: The models are missing (checked before any worker starts).
+    """
+    from toolsmith.executive.errors import ExecutiveError
+    from toolsmith.executive.lab.bench_sim import first_per_tool, list_scenes
+    from toolsmith.executive.lab.sim_sweep import SimSweep
+    from toolsmith.executive.live_scores import load_components
+    from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
+
+    check_backend(args.backend)
+    configs = config_names(args.config)
+    listing = list_scenes(Path(args.suite))
+    if args.per_tool is not None:
+        if args.per_tool < 1:
+            raise ExecutiveError(f"--per-tool must be >= 1, got {args.per_tool}")
+        listing = first_per_tool(listing, args.per_tool)
+    models = Path(args.models) if args.models else DEFAULT_MODELS_DIR
+    load_components(models)  # fail on missing models before any worker starts
+    return SimSweep(listing, configs, models, Path(args.out), args.budget,
+                    not args.no_escalate, args.backend, args.jobs, args.per_tool)  # fmt: skip
+
+
+def check_backend(backend: str) -> None:
+    """Fail early on an unknown backend, or on ``ray`` when ray is not installed.
+
+    Raises:
+        ExecutiveError: The backend is unknown, or ray cannot be imported (how to install it said).
+    """
+    from toolsmith.executive.errors import ExecutiveError
+
+    if backend not in BACKENDS:
+        raise ExecutiveError(f"unknown --backend {backend!r} (known: {', '.join(BACKENDS)})")
+    if backend == "ray":
+        try:
+            import ray  # noqa: F401  (only whether it imports)
+        except ImportError:
+            raise ExecutiveError(RAY_MISSING) from None
+
+
+def summary_rows(records: list[CaseRecord], configs: tuple[str, ...]) -> list[list[str]]:
+    """Return per config: name, successes/cases, mean failed attempts, mean nodes, mean sim s."""
+    rows = []
+    for name in configs:
+        group = [r for r in records if r.config == name]
+        if not group:
+            continue
+        n = len(group)
+        rows.append(
+            [
+                name,
+                f"{sum(r.success for r in group)}/{n}",
+                f"{sum(r.failed_attempts for r in group) / n:.2f}",
+                f"{sum(r.nodes_expanded for r in group) / n:.0f}",
+                f"{sum(r.wall_s or 0.0 for r in group) / n:.1f}",
+                f"{sum(r.sim_s or 0.0 for r in group) / n:.1f}",
+            ]
+        )
+    return rows
+
+
+def _print_summary(records: list[CaseRecord], configs: tuple[str, ...]) -> None:
+    """Print ``bench sim``'s summary table to stdout, within the terminal's width."""
+    from toolsmith.executive.cli.tables import TableData, print_table, stdout_console
+
+    table = TableData(
+        "bench sim: per config (means per case)",
+        ("config", "success", "failed attempts", "nodes", "wall s", "sim s"),
+    )
+    for row in summary_rows(records, configs):
+        table.add_row(*row)
+    print_table(stdout_console(), table)
 
 
 def _print_tables(

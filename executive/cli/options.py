@@ -27,6 +27,12 @@ CONFIG_NAMES = ("fs+h", "h", "fs", "ucs", "wastar+ff", "ehc+ff", "fs+lmcut")
 MODELS_HELP = "trained perception models (default: perception/models, from toolsmith train)"
 """The words of ``--models``: its default is None, which means the shipped folder."""
 
+BUDGET_HELP = (
+    "stop a case after N >= 1 failed attempts; the first attempt always runs, so 0 is "
+    "refused (default: no limit)"
+)
+"""The words of ``--budget`` (bench real, bench sim, run)."""
+
 
 class DefaultsFormatter(argparse.HelpFormatter):
     """Append ``(default: X)`` to every option whose default is a value.
@@ -84,6 +90,21 @@ def add_command(
     return parser
 
 
+def count(text: str) -> int:
+    """An argparse type: a whole number >= 1.
+
+    Raises:
+        argparse.ArgumentTypeError: Not a whole number, or below 1.
+    """
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
+    return value
+
+
 def _parent() -> argparse.ArgumentParser:
     """Return an empty parent parser (no ``-h`` of its own)."""
     return argparse.ArgumentParser(add_help=False)
@@ -109,9 +130,9 @@ def out_option(
 
 
 def jobs_option() -> argparse.ArgumentParser:
-    """Return a parent parser with ``--jobs N``: worker processes, default 1."""
+    """Return a parent parser with ``--jobs N``: worker processes, default 1, N >= 1 checked."""
     parent = _parent()
-    parent.add_argument("--jobs", type=int, default=1, metavar="N", help="worker processes")
+    parent.add_argument("--jobs", type=count, default=1, metavar="N", help="worker processes")
     return parent
 
 
@@ -139,14 +160,14 @@ def models_option(help: str = MODELS_HELP) -> argparse.ArgumentParser:
 
 
 def budget_option(
-    help: str = "stop a case after N failed attempts (default: no limit)",
-    value_type: Callable[[str], int] = int,
+    help: str = BUDGET_HELP,
+    value_type: Callable[[str], int] = count,
 ) -> argparse.ArgumentParser:
-    """Return a parent parser with ``--budget N`` (default None: no limit).
+    """Return a parent parser with ``--budget N`` (default None: no limit; N >= 1 checked).
 
     Args:
         help: The option's words.
-        value_type: Parses and checks the value (``int``, or :func:`count` for N >= 1).
+        value_type: Parses and checks the value (:func:`count`: N >= 1).
 
     Returns:
         The parent parser.
@@ -154,21 +175,6 @@ def budget_option(
     parent = _parent()
     parent.add_argument("--budget", type=value_type, default=None, metavar="N", help=help)
     return parent
-
-
-def count(text: str) -> int:
-    """An argparse type: a whole number >= 1.
-
-    Raises:
-        argparse.ArgumentTypeError: Not a whole number, or below 1.
-    """
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
-    return value
 
 
 def seconds(text: str) -> float:

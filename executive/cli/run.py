@@ -66,7 +66,7 @@ def register(commands: Subcommands) -> None:
     style = tree.add_mutually_exclusive_group()
     style.add_argument("--dot", action="store_true", help="Graphviz dot text")
     style.add_argument("--ascii", action="store_true", help="ASCII art (the default)")
-    tree.set_defaults(handler=tree_command)
+    tree.set_defaults(handler=_lazy_tree_command)
 
 
 def _run_parser(commands: Subcommands) -> None:
@@ -189,15 +189,15 @@ class StopSignals:
         return 128 + int(self.received) if self.received is not None else 130
 
 
-def tree_command(args: argparse.Namespace) -> int:
-    """Draw the run tree (:mod:`executive.cli.tree`, imported only now: it needs py_trees).
+def _lazy_tree_command(args: argparse.Namespace) -> int:
+    """Run :func:`executive.cli.tree.tree_command`, imported only now (it needs py_trees).
 
     Returns:
         0 once drawn.
     """
-    from toolsmith.executive.cli.tree import tree_command as draw
+    from toolsmith.executive.cli.tree import tree_command
 
-    return draw(args)
+    return tree_command(args)
 
 
 def _operator(args: argparse.Namespace) -> Operator:

@@ -1,14 +1,16 @@
 """``toolsmith suite build``, ``faults`` and ``verify``: physics-verified scenario suites.
 
-``build`` is here; ``faults`` and ``verify`` are in :mod:`executive.cli.suite_faults` and
-:mod:`executive.cli.suite_verify`, imported when they run (they need the simulator).
+The work is :mod:`executive.lab` (``suite_build``, ``suite_faults``, ``suite_verify``), imported
+when a command runs (they need the simulator); here are the parsers, the progress lines, the
+summary line and the exit codes.
 """
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable, Collection
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 from toolsmith.executive.cli.options import (
     Subcommands,
@@ -21,8 +23,24 @@ from toolsmith.executive.cli.options import (
 from toolsmith.executive.errors import ExecutiveError
 
 if TYPE_CHECKING:
-    from toolsmith.executive.lab.suite_build import BuildConfig, BuildEvent
+    from rich.progress import Progress, TaskID
+
+    from toolsmith.executive.lab.suite_build import BuildConfig
+    from toolsmith.executive.lab.suite_manifest import SuiteManifest
     from toolsmith.worlds.suites import SuiteSpec
+
+
+class _SceneEvent(Protocol):
+    """What the suite builders report: a kind, the scene and words for people."""
+
+    @property
+    def kind(self) -> str: ...
+
+    @property
+    def scene(self) -> str: ...
+
+    @property
+    def detail(self) -> str: ...
 
 
 def register(commands: Subcommands) -> None:
@@ -91,7 +109,8 @@ def _faults_parser(sub: Subcommands) -> None:
         "must be -inf and its trust = false score finite, else the next fault is tried. The "
         "physics verification is the source scene's. Exit code 0 when every scene was "
         "accepted, 1 when some was not, 2 on bad input.",
-        epilog="example: toolsmith suite faults --from suites/paper-sim --out suites/faults-sim",
+        epilog="example: toolsmith suite faults --from worlds/data/suites/paper-sim "
+        "--out suites/faults-sim",
         parents=[out_option("DIR", "folder to write"), models_option()],
     )
     faults.add_argument("--from", dest="source", required=True, metavar="DIR",
@@ -128,28 +147,6 @@ def _verify_parser(sub: Subcommands) -> None:
     verify.set_defaults(handler=suite_verify_command)
 
 
-def suite_faults_command(args: argparse.Namespace) -> int:
-    """Run ``toolsmith suite faults`` (:mod:`executive.cli.suite_faults`, imported now).
-
-    Returns:
-        0 when every scene was accepted, 1 when some was not.
-    """
-    from toolsmith.executive.cli.suite_faults import suite_faults_command as derive
-
-    return derive(args)
-
-
-def suite_verify_command(args: argparse.Namespace) -> int:
-    """Run ``toolsmith suite verify`` (:mod:`executive.cli.suite_verify`, imported now).
-
-    Returns:
-        0 when every scene is still accepted, 1 when some is not.
-    """
-    from toolsmith.executive.cli.suite_verify import suite_verify_command as verify
-
-    return verify(args)
-
-
 def suite_build_command(args: argparse.Namespace) -> int:
     """Build the suite into ``--out``, showing a progress bar with the time left.
 
@@ -167,24 +164,120 @@ def suite_build_command(args: argparse.Namespace) -> int:
     from toolsmith.worlds.suites import get_suite
 
     config = _config(args, get_suite(args.suite))
-    err = Console(stderr=True)
-    with progress_bar(err) as progress:
+    with progress_bar(Console(stderr=True)) as progress:
         bar = progress.add_task("scenes", total=len(config.tools) * config.per_tool)
-
-        def on_event(event: BuildEvent) -> None:
-            if event.kind == "pair":
-                progress.update(bar, description=f"{event.scene}: {event.detail}")
-            elif event.kind in ("scene", "skipped", "failed"):
-                progress.advance(bar)
-                progress.console.print(f"{event.scene}: {event.kind}: {event.detail}")
-            else:
-                progress.console.print(f"{event.scene}: {event.detail}")
-
+        on_event = _on_scene_event(progress, bar, ("pair",), ("scene", "skipped", "failed"))
         manifest = build_suite(config, on_event)
+    return _accepted_summary(manifest, config.out)
+
+
+def suite_faults_command(args: argparse.Namespace) -> int:
+    """Write the faulted copy of the ``--from`` suite into ``--out``, one line per scene.
+
+    Returns:
+        0 when every scene's designated pair was made trusted-rejected, 1 when some was not.
+
+    Raises:
+        ExecutiveError: No source manifest, or ``--out`` is a file (the option is named).
+        PerceptionError: The perception models are missing (the message says how to train).
+    """
+    from rich.console import Console
+
+    from toolsmith.executive.lab.progress import progress_bar
+    from toolsmith.executive.lab.suite_faults import build_fault_suite, read_source
+    from toolsmith.executive.live_scores import load_components
+    from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
+
+    source, out = Path(args.source), Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ExecutiveError(f"--out: {out} is a file, expected a folder")
+    _, scenes = read_source(source)
+    components = load_components(Path(args.models) if args.models else DEFAULT_MODELS_DIR)
+    with progress_bar(Console(stderr=True)) as progress:
+        bar = progress.add_task("scenes", total=len(scenes))
+        on_event = _on_scene_event(progress, bar, ("tried",), None, echo_described=True)
+        manifest = build_fault_suite(source, out, components, on_event)
+    return _accepted_summary(manifest, out)
+
+
+def suite_verify_command(args: argparse.Namespace) -> int:
+    """Verify the suite in SUITE again, print what changed and write the report.
+
+    Returns:
+        0 when every scene is still accepted, 1 when some is not.
+
+    Raises:
+        ExecutiveError: On bad arguments or a malformed suite (the option or file is named).
+    """
+    from rich.console import Console
+
+    from toolsmith.executive.lab.json_files import write_json_atomic
+    from toolsmith.executive.lab.progress import progress_bar
+    from toolsmith.executive.lab.suite_verify import reverify_suite
+
+    folder = Path(args.suite)
+    out = Path(args.out) if args.out else folder / "reverification.json"
+    if not out.parent.is_dir():
+        raise ExecutiveError(f"--out: {out.parent}: no such folder")
+    with progress_bar(Console(stderr=True)) as progress:
+        bar = progress.add_task("scenes", total=None)
+        on_event = _on_scene_event(progress, bar, ("pair",), None)
+        only = frozenset(n.strip() for n in args.scenes.split(",")) if args.scenes else None
+        report = reverify_suite(folder, args.jobs, args.update, on_event, only)
+    write_json_atomic(out, report)
+    total = len(report["scenes"])
+    print(
+        f"{report['kept']}/{total} scenes still accepted, {report['changed_pairs']} pair "
+        f"outcomes changed, in {report['seconds']:.1f} s; wrote {out}"
+    )
+    if report["rejected"]:
+        moved = " (moved aside as .stale.json; `toolsmith suite build` draws them again)"
+        print(f"no longer accepted: {', '.join(report['rejected'])}{moved if args.update else ''}")
+    return 0 if not report["rejected"] else 1
+
+
+def _on_scene_event(
+    progress: Progress,
+    bar: TaskID,
+    described: Collection[str],
+    advancing: Collection[str] | None,
+    *,
+    echo_described: bool = False,
+) -> Callable[[_SceneEvent], None]:
+    """Return the progress callback of a suite command.
+
+    Args:
+        progress: The progress bar.
+        bar: Its task.
+        described: Kinds that only set the bar's description (the work in progress).
+        advancing: Kinds that end a scene: the bar advances and ``scene: kind: detail`` is
+            printed; None: every other kind. Any other kind prints ``scene: detail``.
+        echo_described: Also print the described kinds (``scene: kind detail``).
+
+    Returns:
+        The callback.
+    """
+
+    def on_event(event: _SceneEvent) -> None:
+        if event.kind in described:
+            progress.update(bar, description=f"{event.scene}: {event.detail}")
+            if echo_described:
+                progress.console.print(f"{event.scene}: {event.kind} {event.detail}")
+        elif advancing is None or event.kind in advancing:
+            progress.advance(bar)
+            progress.console.print(f"{event.scene}: {event.kind}: {event.detail}")
+        else:
+            progress.console.print(f"{event.scene}: {event.detail}")
+
+    return on_event
+
+
+def _accepted_summary(manifest: SuiteManifest, out: Path) -> int:
+    """Print how many scenes were accepted and return the exit code (0: all, 1: not all)."""
     total = len(manifest.scenes)
     print(
         f"{manifest.accepted_count}/{total} scenes accepted in {manifest.seconds or 0.0:.1f} s; "
-        f"wrote {config.out / 'manifest.json'}"
+        f"wrote {out / 'manifest.json'}"
     )
     return 0 if manifest.accepted_count == total else 1
 
@@ -204,8 +297,7 @@ def _config(args: argparse.Namespace, suite: SuiteSpec) -> BuildConfig:
             f"--tools: unknown {', '.join(unknown)} (valid: {', '.join(suite.tools)})"
         )
     per_tool = suite.per_tool if args.per_tool is None else args.per_tool
-    for option, value in (("--per-tool", per_tool), ("--jobs", args.jobs),
-                          ("--max-attempts", args.max_attempts)):  # fmt: skip
+    for option, value in (("--per-tool", per_tool), ("--max-attempts", args.max_attempts)):
         if value < 1:
             raise ExecutiveError(f"{option} must be >= 1, got {value}")
     if args.seed < 0:

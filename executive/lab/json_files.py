@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import platform
+import sys
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
@@ -18,3 +21,20 @@ def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(data, indent=1, default=str) + "\n", encoding="utf-8")
     tmp.replace(path)
+
+
+def run_header(options: dict[str, Any]) -> dict[str, Any]:
+    """Return a results file's description of the run: when, the command, the machine, options.
+
+    Args:
+        options: The run's options as stored under ``options``.
+
+    Returns:
+        ``created``, ``command``, ``machine`` and ``options``, JSON-ready.
+    """
+    return {
+        "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "command": "toolsmith " + " ".join(sys.argv[1:]),
+        "machine": {"python": platform.python_version(), "platform": platform.platform()},
+        "options": options,
+    }

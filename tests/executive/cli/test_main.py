@@ -123,17 +123,25 @@ def test_a_closed_pipe_ends_the_command_quietly_with_141() -> None:
     assert done.stderr == ""
 
 
-def test_a_shell_pipe_to_head_leaves_no_traceback() -> None:
-    done = subprocess.run(
-        f"{sys.executable} -m toolsmith plan --json | head -1",
-        shell=True,
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=120,
-        check=False,
-    )
-    assert done.stdout == "{\n" and done.stderr == ""
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["bench", "real", *BENCH_REAL, "--jobs", "0"],
+        ["bench", "sim", "--suite", "s", "--out", "o", "--jobs", "0"],
+        ["suite", "build", "--out", "o", "--jobs", "0"],
+        ["suite", "verify", "s", "--jobs", "-1"],
+        ["bench", "real", *BENCH_REAL, "--budget", "0"],
+        ["bench", "sim", "--suite", "s", "--out", "o", "--budget", "0"],
+    ],
+)
+def test_jobs_and_budget_below_one_are_usage_errors(
+    argv: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err
+    assert "expected a whole number >= 1" in err and "Traceback" not in err
 
 
 @pytest.mark.parametrize(

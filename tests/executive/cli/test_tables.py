@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from toolsmith.executive.cli.bench import _print_tables
-from toolsmith.executive.cli.bench_sim import _print_summary, summary_rows
+from toolsmith.executive.cli.bench import _print_summary, _print_tables, summary_rows
 from toolsmith.executive.cli.run_view import attempts_table
 from toolsmith.executive.cli.tables import TableData, column_groups, print_table, stdout_console
+from toolsmith.planner.case_record import read_cases
 
 ROOT = Path(__file__).resolve().parents[3]
 RESULTS = ROOT / "benchmarks" / "results"
@@ -34,7 +34,8 @@ def test_bench_real_tables_at_80_columns_keep_every_measurement() -> None:
     results = json.loads((RESULTS / "real_12_sets_all_configs.json").read_text())
     configs = tuple(results["options"]["configs"])
     summary = results["summary"]
-    text = _printed(80, lambda c: _print_tables(summary, configs, c))
+    records = read_cases(results["cases"], "results")
+    text = _printed(80, lambda c: _print_tables(summary, records, configs, c))
     assert max(len(line) for line in text.splitlines()) <= 80
     assert "…" not in text
     tokens = _tokens(text)
