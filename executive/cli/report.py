@@ -53,7 +53,7 @@ def register(commands: Subcommands) -> None:
         parents=[
             out_option(
                 "FILE.md",
-                "report to write, the plots beside it (the current folder by default)",
+                "report to write, the plots beside it",
                 required=False,
                 default=DEFAULT_OUT,
             )

@@ -274,8 +274,11 @@ def _run(setup: RunSetUp, gui: bool, console: Console, stop: StopSignals) -> Run
         )
         summary = result.summary()
         if stop.received is not None:
-            stopped = f"stopped by {stop.received.name}; motion stopped smoothly"
-            summary = {**summary, "complete": False, "error": stopped}
+            summary = {**summary, "complete": False}
+            # The outcome's reason already says "interrupted (SIGTERM)" once the tree saw it;
+            # only a signal it never saw needs saying here.
+            if stop.received.name not in str(summary.get("reason", "")):
+                summary["error"] = f"stopped by {stop.received.name}"
         trace.close(summary)
     return result
 

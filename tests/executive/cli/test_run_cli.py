@@ -203,7 +203,8 @@ def test_sigterm_stops_a_run_like_ctrl_c_with_exit_143(fast_models: Path, tmp_pa
     assert events[-1]["event"] == "summary" and events[-1]["complete"] is False
     summary = json.loads(trace.with_suffix(".summary.json").read_text())
     assert summary["complete"] is False and summary["outcome"] == "aborted"
-    assert "stopped by SIGTERM; motion stopped smoothly" in summary["error"]
+    assert summary["reason"] == "interrupted (SIGTERM); motion stopped smoothly"
+    assert "error" not in summary  # the one fact is said once, in the reason
     assert summary["ticks"] > 0 and "wall_s" in summary
 
 
