@@ -120,8 +120,6 @@ def test_bench_sim_records_resume_and_jobs_agree(
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (["--jobs", "0"], "--jobs must be >= 1, got 0"),
-        (["--budget", "0"], "--budget must be >= 1, got 0"),
         (["--per-tool", "0"], "--per-tool must be >= 1, got 0"),
         (["--config", "fs+h,nope"], "unknown config 'nope' (known: fs+h, h, fs"),
     ],
@@ -135,6 +133,16 @@ def test_bad_options_exit_2_with_a_message(
 ) -> None:
     assert _bench(tiny_suite, tmp_path, tmp_path / "r.json", *extra) == 2
     assert message in " ".join(capsys.readouterr().err.split())
+
+
+@pytest.mark.parametrize("option", ["--jobs", "--budget"])
+def test_jobs_and_budget_below_one_are_usage_errors(
+    option: str, tiny_suite: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        _bench(tiny_suite, tmp_path, tmp_path / "r.json", option, "0")
+    assert exit_info.value.code == 2
+    assert "expected a whole number >= 1, got 0" in capsys.readouterr().err
 
 
 def test_a_folder_without_manifest_exits_2(
