@@ -66,7 +66,7 @@ def register(commands: Subcommands) -> None:
     style = tree.add_mutually_exclusive_group()
     style.add_argument("--dot", action="store_true", help="Graphviz dot text")
     style.add_argument("--ascii", action="store_true", help="ASCII art (the default)")
-    tree.set_defaults(handler=tree_command)
+    tree.set_defaults(handler=_lazy_tree_command)
 
 
 def _run_parser(commands: Subcommands) -> None:
@@ -189,15 +189,15 @@ class StopSignals:
         return 128 + int(self.received) if self.received is not None else 130
 
 
-def tree_command(args: argparse.Namespace) -> int:
-    """Draw the run tree (:mod:`executive.cli.tree`, imported only now: it needs py_trees).
+def _lazy_tree_command(args: argparse.Namespace) -> int:
+    """Run :func:`executive.cli.tree.tree_command`, imported only now (it needs py_trees).
 
     Returns:
         0 once drawn.
     """
-    from toolsmith.executive.cli.tree import tree_command as draw
+    from toolsmith.executive.cli.tree import tree_command
 
-    return draw(args)
+    return tree_command(args)
 
 
 def _operator(args: argparse.Namespace) -> Operator:
@@ -218,16 +218,16 @@ def _prepare(args: argparse.Namespace) -> RunSetUp:
         ScenarioError, PerceptionError, ExecutiveError: Bad input (the CLI exits 2).
     """
     from toolsmith.executive.behaviours.base import ExecutiveSettings
-    from toolsmith.executive.cli.perception import DEFAULT_MODELS
     from toolsmith.executive.errors import ExecutiveError
     from toolsmith.executive.live_scores import load_components
+    from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
     from toolsmith.worlds.scenario import DEFAULT_SCENARIO, load_scenario
 
     scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
     seed = scenario.seed if args.seed is None else args.seed
     if seed < 0:
         raise ExecutiveError(f"--seed: expected an integer >= 0, got {seed}")
-    components = load_components(Path(args.models) if args.models else DEFAULT_MODELS)
+    components = load_components(Path(args.models) if args.models else DEFAULT_MODELS_DIR)
     settings = ExecutiveSettings(
         budget=args.budget, run_timeout_s=args.timeout, action_timeout_s=args.action_timeout
     )
@@ -274,8 +274,11 @@ def _run(setup: RunSetUp, gui: bool, console: Console, stop: StopSignals) -> Run
         )
         summary = result.summary()
         if stop.received is not None:
-            stopped = f"stopped by {stop.received.name}; motion stopped smoothly"
-            summary = {**summary, "complete": False, "error": stopped}
+            summary = {**summary, "complete": False}
+            # The outcome's reason already says "interrupted (SIGTERM)" once the tree saw it;
+            # only a signal it never saw needs saying here.
+            if stop.received.name not in str(summary.get("reason", "")):
+                summary["error"] = f"stopped by {stop.received.name}"
         trace.close(summary)
     return result
 

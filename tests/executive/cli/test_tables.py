@@ -11,8 +11,7 @@ from pathlib import Path
 import pytest
 from rich.console import Console
 
-from toolsmith.executive.cli.bench import _print_tables
-from toolsmith.executive.cli.bench_sim import _print_summary, summary_rows
+from toolsmith.executive.cli.bench import _print_summary, _print_tables, summary_rows
 from toolsmith.executive.cli.run_view import attempts_table
 from toolsmith.executive.cli.tables import TableData, column_groups, print_table, stdout_console
 from toolsmith.planner.case_record import read_cases
