@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 import math
+import shutil
+import textwrap
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -93,7 +95,8 @@ def replay_command(args: argparse.Namespace) -> int:
         snapshot = tree_at_tick(contents, tick if tick is not None else 0)
         print(render_dot(snapshot) if args.dot else tree_section(snapshot), end="")
         return 0
-    print("\n".join(tell_story(contents)))
+    width = shutil.get_terminal_size((80, 24)).columns
+    print("\n".join(tell_story(contents, width)))
     if tick is not None and any(e["event"] == "tree" for e in contents.events):
         print()
         print(tree_section(tree_at_tick(contents, tick)), end="")
@@ -108,12 +111,19 @@ def tree_section(snapshot: TreeSnapshot) -> str:
     return f"{heading}\n{render_ascii(snapshot)}"
 
 
-def tell_story(contents: TraceContents) -> list[str]:
-    """Return the run's story, a line a step, from its events in order."""
-    story = _Story()
+def tell_story(contents: TraceContents, width: int | None = None) -> list[str]:
+    """Return the run's story, a line a step, from its events in order.
+
+    Args:
+        contents: The trace.
+        width: The terminal's width: tables are split and long lines wrapped to fit it
+            (default: no limit).
+    """
+    story = _Story(width)
     for event in contents.events:
         story.tell(event)
-    return [*_header(contents), *story.lines, *story.ending(contents)]
+    lines = [*_header(contents), *story.lines, *story.ending(contents)]
+    return lines if width is None else fit_lines(lines, width)
 
 
 def _header(contents: TraceContents) -> list[str]:
@@ -226,27 +236,66 @@ def _cell(value: object) -> str:
     return text if len(text) <= CELL_CHARS else text[: CELL_CHARS - 1] + "…"
 
 
-def short_table(title: str, rows: Mapping[str, Mapping[str, object]]) -> list[str]:
-    """Return named records as an aligned text table, at most :data:`TABLE_ROWS` rows.
+def short_table(
+    title: str, rows: Mapping[str, Mapping[str, object]], width: int | None = None
+) -> list[str]:
+    """Return named records as aligned text tables, at most :data:`TABLE_ROWS` rows.
 
-    A score map (action -> score) shows its best entry, so a row stays one short line.
+    A score map (action -> score) shows its best entry, so a row stays one short line. With a
+    ``width``, columns that do not fit go to a further table that repeats the name column, so
+    no cell is cut.
     """
     columns = list(dict.fromkeys(k for r in rows.values() for k in r if k != "name"))
     body = [[name, *(_cell(r.get(c, "")) for c in columns)] for name, r in rows.items()]
     shown = body[:TABLE_ROWS]
     grid = [[title, *columns], *shown]
     widths = [max(len(row[i]) for row in grid) for i in range(len(grid[0]))]
-    lines = ["  " + "  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)).rstrip()
-             for row in grid]  # fmt: skip
+    lines: list[str] = []
+    for group in _column_groups(widths, width):
+        lines.extend(
+            "  " + "  ".join(row[i].ljust(widths[i]) for i in group).rstrip() for row in grid
+        )
     if len(body) > TABLE_ROWS:
         lines.append(f"  … (+{len(body) - TABLE_ROWS} more)")
     return lines
 
 
+def _column_groups(widths: list[int], width: int | None) -> list[list[int]]:
+    """Return the columns of each table: the name column plus what fits in ``width``."""
+    if width is None:
+        return [list(range(len(widths)))]
+    groups: list[list[int]] = []
+    group = [0]
+    used = 2 + widths[0]
+    for i in range(1, len(widths)):
+        if len(group) > 1 and used + 2 + widths[i] > width:
+            groups.append(group)
+            group, used = [0], 2 + widths[0]
+        group.append(i)
+        used += 2 + widths[i]
+    groups.append(group)
+    return groups
+
+
+def fit_lines(lines: list[str], width: int) -> list[str]:
+    """Return the story's lines wrapped at ``width``, continued lines indented by four spaces."""
+    out: list[str] = []
+    for line in lines:
+        if len(line) <= width:
+            out.append(line)
+            continue
+        indent = " " * (len(line) - len(line.lstrip()))
+        out.extend(
+            textwrap.wrap(line, width, subsequent_indent=indent + "    ", break_long_words=False)
+        )
+    return out
+
+
 class _Story:
     """Accumulates the story's lines, remembering what a later event needs (trust, failures)."""
 
-    def __init__(self) -> None:
+    def __init__(self, width: int | None = None) -> None:
+        self.width = width
         self.lines: list[str] = []
         self.trust: bool | None = None
         self.failures: list[str] = []
@@ -280,7 +329,7 @@ class _Story:
             parts = ", ".join(f"{key} {len(rows)}" for key, rows in tables.items())
         self.lines.append(f"{event['event']} ({_at(event)}): {parts or 'nothing recorded'}")
         for key, rows in tables.items():
-            self.lines.extend(short_table(key, rows))
+            self.lines.extend(short_table(key, rows, self.width))
 
     def _plan(self, event: Mapping[str, object]) -> None:
         trust = event.get("trust") is not False

@@ -133,8 +133,9 @@ def replay(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, st
 
 
 def test_the_story_tells_plans_attempts_replan_escalation_and_summary(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    monkeypatch.setenv("COLUMNS", "300")  # a wide terminal: no line is wrapped
     path = write_trace(tmp_path / "run.jsonl", EVENTS)
     code, out = replay([str(path)], capsys)
     assert code == 0
@@ -252,8 +253,9 @@ def test_a_tick_outside_the_trace_is_bad_input(tmp_path: Path) -> None:
 
 
 def test_a_truncated_trace_is_told_as_incomplete(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    monkeypatch.setenv("COLUMNS", "300")  # a wide terminal: no line is wrapped
     path = write_trace(tmp_path / "run.jsonl", EVENTS[:9], tail='{"event": "tick", "tick": 2, ')
     code, out = replay([str(path)], capsys)
     assert code == 0
@@ -381,3 +383,19 @@ def test_perception_and_scores_are_short_tables(tmp_path: Path) -> None:
     assert "scores (t 1.20 s): stage candidates; candidates 6; rejected 6" in story
     top = next(line for line in story if "screwdriver_small" in line)
     assert top.split() == ["1", "hit", "purple_block", "screwdriver_small", "-inf", "0.164"]
+
+
+def test_at_80_columns_every_line_fits_and_no_table_cell_is_lost(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = write_trace(tmp_path / "run.jsonl", [*PERCEPTION_AND_SCORES, *EVENTS])
+    wide = tell_story(load_trace(path))
+    monkeypatch.setenv("COLUMNS", "80")
+    code, out = replay([str(path)], capsys)
+    assert code == 0
+    assert max(len(line) for line in out.splitlines()) <= 80
+    assert max(len(line) for line in wide) > 80  # the story needed fitting
+    words = set(out.split())
+    assert {w for line in wide for w in line.split()} <= words
+    monkeypatch.setenv("COLUMNS", "300")
+    assert replay([str(path)], capsys)[1].splitlines()[: len(wide)] == wide
