@@ -18,11 +18,11 @@ from __future__ import annotations
 import argparse
 import json
 import shlex
+import shutil
 import subprocess
 import sys
 import tempfile
 import time
-from collections import Counter
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -94,19 +94,27 @@ def _toolsmith(argv: list[str]) -> None:
         raise SystemExit(f"toolsmith {shlex.join(argv)} failed:\n{done.stderr[-2000:]}")
 
 
-def _sets_for(stored: dict[str, Any], argv: list[str], folder: Path) -> list[str]:
-    """Generate the ``bench real`` scene sets again (``bench sets`` with seed 0).
+SETS_PER_TOOL = 10
+"""``bench sets --per-tool`` of the stored runs' scene sets (the README's command, seed 0)."""
 
-    The stored command names a temporary folder; its sets were drawn with ``--seed 0`` and as
-    many cases per tool as the stored records hold for one config.
+
+def _sets_for(stored: dict[str, Any], argv: list[str], folder: Path) -> list[str]:
+    """Generate the ``bench real`` scene sets again and keep the stored run's cases.
+
+    The stored command names a temporary folder of sets drawn by ``bench sets --per-tool 10
+    --seed 0`` (the 12-set run took the first two of each tool of those); the same draw is made
+    again and only the sets the stored records name are kept.
     """
-    first = stored["cases"][0]["config"]
-    per_tool = Counter(c["tool"] for c in stored["cases"] if c["config"] == first)
-    count = max(per_tool.values())
     scores = _option(argv, "--scores") or "../shared/data/robogyver/scores"
-    sets = folder / "sets"
-    seeded = ["--per-tool", str(count), "--seed", "0"]
-    _toolsmith(["bench", "sets", "--scores", scores, "--out", str(sets), *seeded])
+    drawn, sets = folder / "drawn", folder / "sets"
+    seeded = ["--per-tool", str(SETS_PER_TOOL), "--seed", "0"]
+    _toolsmith(["bench", "sets", "--scores", scores, "--out", str(drawn), *seeded])
+    wanted = {c["case"] for c in stored["cases"]}
+    for path in sorted(drawn.rglob("*.json")):
+        if path.stem in wanted:
+            target = sets / path.relative_to(drawn)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy(path, target)
     return _replace(argv, "--sets", str(sets))
 
 
