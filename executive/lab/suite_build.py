@@ -10,17 +10,24 @@ folder; a build that finds a scene already written skips it, so an interrupted b
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.executive.lab.progress import SceneEvent
+from toolsmith.executive.lab.scene_records import (
+    RejectedDraws,
+    VerificationFile,
+    read_rejected,
+    read_verification,
+    write_rejected,
+    write_verification,
+)
 from toolsmith.executive.lab.scene_verification import (
+    SETTLE_CHECK_S,
     PairCallback,
     PairOutcome,
     pair_pool,
@@ -30,7 +37,7 @@ from toolsmith.executive.lab.scene_verification import (
 from toolsmith.executive.lab.suite_manifest import MANIFEST_FILE, SceneEntry, SuiteManifest
 from toolsmith.worlds.catalogue import load_catalogue
 from toolsmith.worlds.errors import ScenarioError
-from toolsmith.worlds.scenario import Construction, load_scenario
+from toolsmith.worlds.scenario import load_scenario
 from toolsmith.worlds.suites import (
     EXCLUDE_RIVALS,
     SuiteSpec,
@@ -134,14 +141,14 @@ def _build_scene(
     entry = SceneEntry(name, designated_tool(config.suite, tool, index), scene_file.name,
                        check_file.name, tool if config.suite.adapt else None)  # fmt: skip
     if scene_file.is_file() and check_file.is_file():
-        previous = json.loads(check_file.read_text(encoding="utf-8"))
+        previous = read_verification(check_file)
         emit(BuildEvent("skipped", name, "already written"))
         return _verified(entry, previous, resumed=True)
     rejections: list[str] = []
     excluded: set[str] = set()
     if rejected_file.is_file():
-        earlier = json.loads(rejected_file.read_text(encoding="utf-8"))
-        rejections, excluded = list(earlier["rejections"]), set(earlier["excluded"])
+        earlier = read_rejected(rejected_file)
+        rejections, excluded = list(earlier.rejections), set(earlier.excluded)
         if len(rejections) >= config.max_attempts:
             emit(BuildEvent("skipped", name, f"no draw accepted in {len(rejections)} attempts"))
             return dataclasses.replace(entry, attempts=len(rejections), resumed=True)
@@ -165,11 +172,14 @@ def _build_scene(
             emit(BuildEvent("rejected", name, rejections[-1]))
             continue
         if verification.accepted:
-            document = {**verification.to_json(), "attempt": attempt,
-                        "scene_seconds": round(time.perf_counter() - started, 3)}  # fmt: skip
-            if excluded:
-                document["excluded_distractors"] = sorted(excluded)
-            write_json_atomic(check_file, document)
+            document = VerificationFile(
+                verification,
+                SETTLE_CHECK_S if verification.settled is not None else None,
+                attempt,
+                round(time.perf_counter() - started, 3),
+                tuple(sorted(excluded)) if excluded else None,
+            )
+            write_verification(check_file, document)
             draft.replace(scene_file)
             rejected_file.unlink(missing_ok=True)  # an earlier build's record of its draws
             for stale in stale_files(config.out, name):
@@ -182,8 +192,7 @@ def _build_scene(
             excluded |= rival_distractors(verification)
     emit(BuildEvent("failed", name, f"no draw accepted in {config.max_attempts} attempts"))
     seconds = round(time.perf_counter() - started, 3)
-    write_json_atomic(rejected_file, {"scenario": name, "rejections": rejections,
-                                      "excluded": sorted(excluded)})  # fmt: skip
+    write_rejected(rejected_file, RejectedDraws(name, tuple(rejections), tuple(sorted(excluded))))
     (work / f"{name}.json").unlink(missing_ok=True)  # the last rejected draft
     return dataclasses.replace(entry, attempts=config.max_attempts, resumed=False,
                                scene_seconds=seconds)  # fmt: skip
@@ -204,16 +213,17 @@ def _pair_events(name: str, emit: BuildCallback) -> PairCallback:
     return on_pair
 
 
-def _verified(entry: SceneEntry, document: dict[str, Any], resumed: bool) -> SceneEntry:
-    """Return ``entry`` with the manifest's view of its verification document."""
-    designated = document["designated"]
+def _verified(entry: SceneEntry, document: VerificationFile, resumed: bool) -> SceneEntry:
+    """Return ``entry`` with the manifest's view of its verification file."""
+    verification = document.verification
+    seconds = round(verification.seconds, 3)
     return dataclasses.replace(
         entry,
-        accepted=bool(document["accepted"]),
-        truth=Construction(designated["action_part"], designated["handle"], designated["tool"]),
-        pairs_tried=len(document["pairs"]),
-        attempts=int(document.get("attempt", 0)) + 1,
-        seconds=document["seconds"],
-        scene_seconds=document.get("scene_seconds", document["seconds"]),
+        accepted=verification.accepted,
+        truth=verification.designated,
+        pairs_tried=len(verification.pairs),
+        attempts=(document.attempt or 0) + 1,
+        seconds=seconds,
+        scene_seconds=document.scene_seconds if document.scene_seconds is not None else seconds,
         resumed=resumed,
     )

@@ -18,7 +18,7 @@ physics ground truth is the source scene's: the verification file is the source'
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.executive.lab.progress import SceneEvent
+from toolsmith.executive.lab.scene_records import read_verification, write_verification
 from toolsmith.executive.lab.suite_manifest import (
     MANIFEST_FILE,
     SceneEntry,
@@ -37,6 +38,7 @@ from toolsmith.executive.lab.suite_manifest import (
 )
 from toolsmith.planner.feature_score import TOOLS
 from toolsmith.worlds.scenario import Construction, Scenario, SensorFaults, load_scenario
+from toolsmith.worlds.suites import scenario_json
 
 if TYPE_CHECKING:
     from toolsmith.executive.live_scores import LiveScoreSource, ScoringComponents
@@ -309,10 +311,11 @@ def _fault_scene(
         reason = f"{_injected(tried[-1].faults)} rejects the pair while trusted"
     else:
         reason = f"no fault rejects {truth.action_part} on {truth.handle} ({len(tried)} tried)"
-    verification = json.loads(scene.verification_file.read_text(encoding="utf-8"))
+    source = read_verification(scene.verification_file)
     record = _faults_record(scene, tried, accepted, reason)
-    verification["faults"] = {**record, "seconds": round(time.perf_counter() - started, 3)}
-    write_json_atomic(check_file, verification)
+    seconds = round(time.perf_counter() - started, 3)
+    verification = dataclasses.replace(source, faults={**record, "seconds": seconds})
+    write_verification(check_file, verification)
     emit(FaultEvent("scene" if accepted else "failed", name, reason))
     return SceneEntry(
         scenario=name,
@@ -323,10 +326,10 @@ def _fault_scene(
         reason=reason,
         source_scenario=scene.entry.scenario,
         faults=tried[-1].faults if tried else SensorFaults(),
-        pairs_tried=len(verification.get("pairs", [])),
+        pairs_tried=len(verification.verification.pairs),
         truth=scene.truth,
         candidates_tried=len(tried),
-        seconds=verification["faults"]["seconds"],
+        seconds=seconds,
     )
 
 
@@ -345,12 +348,12 @@ def _try_faults(
     Returns:
         The checks of the candidates tried, in order; the file holds the last one's faults.
     """
-    # The scene is the source's JSON, renamed, with the faults: physics sees the same world.
-    document = {**json.loads(scene.scenario_file.read_text(encoding="utf-8")), "name": name}
-    write_json_atomic(scene_file, document)
+    # The scene is the source scene, renamed, with the faults: physics sees the same world.
+    renamed = dataclasses.replace(load_scenario(scene.scenario_file), name=name, source=None)
+    write_json_atomic(scene_file, scenario_json(renamed))
     tried: list[FaultCheck] = []
     for faults in candidates:
-        write_json_atomic(scene_file, {**document, "faults": faults.to_json()})
+        write_json_atomic(scene_file, scenario_json(dataclasses.replace(renamed, faults=faults)))
         tried.append(check_faults(load_scenario(scene_file), truth, tools, components))
         emit(FaultEvent("tried", name, _describe(tried[-1])))
         if tried[-1].rejected:

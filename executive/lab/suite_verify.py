@@ -15,17 +15,24 @@ attempt.
 
 from __future__ import annotations
 
-import json
+import dataclasses
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.executive.lab.progress import SceneEvent
+from toolsmith.executive.lab.scene_records import (
+    RejectedDraws,
+    VerificationFile,
+    read_verification,
+    write_rejected,
+    write_verification,
+)
 from toolsmith.executive.lab.scene_verification import (
     PairOutcome,
+    SceneVerification,
     pair_pool,
     rival_distractors,
     verify_scene,
@@ -42,30 +49,13 @@ VerifyEvent = SceneEvent
 VerifyCallback = Callable[[VerifyEvent], None]
 
 
-def stored_outcomes(
-    document: dict[str, Any], where: str, default_tool: str
-) -> dict[tuple[str, str, str], str]:
+def stored_outcomes(stored: VerificationFile) -> dict[tuple[str, str, str], str]:
     """Return (action part, handle, tool) -> outcome of a verification file's pairs.
 
-    Files written before adaptability scenes name no tool: their pairs are ``default_tool``'s.
-
-    Raises:
-        ExecutiveError: A pair lacks a field (``where`` starts the message).
+    Files written before adaptability scenes name no tool: their pairs are the designated
+    pair's tool (:func:`~toolsmith.executive.lab.scene_records.read_verification`).
     """
-    pairs = document.get("pairs")
-    if not isinstance(pairs, list):
-        raise ExecutiveError(f"{where}: pairs: expected a list")
-    designated = document.get("designated") or {}
-    out = {}
-    for i, pair in enumerate(pairs):
-        try:
-            tool = pair.get("tool") or designated.get("tool") or default_tool
-            out[(pair["action_part"], pair["handle"], tool)] = pair["outcome"]
-        except (KeyError, TypeError, AttributeError):
-            raise ExecutiveError(
-                f"{where}: pairs[{i}]: expected action_part, handle and outcome"
-            ) from None
-    return out
+    return {(o.action_part, o.handle, o.tool): o.outcome.value for o in stored.verification.pairs}
 
 
 def reverify_suite(
@@ -133,12 +123,9 @@ def _reverify_scene(
     for path in (scene_file, check_file):
         if not path.is_file():
             raise ExecutiveError(f"{where}: {path}: no such file")
-    try:
-        stored = json.loads(check_file.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise ExecutiveError(f"{check_file}: not JSON: {exc}") from None
+    stored = read_verification(check_file)
     scenario = load_scenario(scene_file)
-    before = stored_outcomes(stored, str(check_file), scenario.task.tool)
+    before = stored_outcomes(stored)
 
     def on_pair(outcome: PairOutcome) -> None:
         emit(VerifyEvent("pair", name, f"{outcome.action_part} on {outcome.handle}: "
@@ -154,14 +141,13 @@ def _reverify_scene(
                             "before": was, "now": outcome.outcome.value,
                             "reason": outcome.use_reason or outcome.join_reason})  # fmt: skip
     if update:
-        _update_files(scene_file, check_file, stored, verification.to_json(), verification.accepted,
-                      stale_files(folder, name))  # fmt: skip
+        _update_files(scene_file, check_file, stored, verification, stale_files(folder, name))
         if not verification.accepted:
             tool = entry.task or entry.tool or scenario.task.tool
             record = rejected_record(name, stored, verification.reason,
                                      rival_distractors(verification) if tool in EXCLUDE_RIVALS
                                      else set())  # fmt: skip
-            write_json_atomic(folder / f"{name}.rejected.json", record)
+            write_rejected(folder / f"{name}.rejected.json", record)
     kind = "scene" if verification.accepted else "failed"
     detail = verification.reason + (f"; {len(changed)} pairs changed" if changed else "")
     emit(VerifyEvent(kind, name, detail))
@@ -171,8 +157,8 @@ def _reverify_scene(
 
 
 def rejected_record(
-    name: str, stored: dict[str, Any], reason: str, rivals: set[str]
-) -> dict[str, Any]:
+    name: str, stored: VerificationFile, reason: str, rivals: set[str]
+) -> RejectedDraws:
     """Return the ``.rejected.json`` of a scene no longer accepted, for the build to go on.
 
     The draws before the stored one were rejected by the build that accepted it, and the stored
@@ -180,27 +166,26 @@ def rejected_record(
     distractors the stored draw left out and those of the rivals found now (as it does after
     any rejected draw of a rake, squeegee or clean scene).
     """
-    attempt = int(stored.get("attempt", 0))
+    attempt = stored.attempt or 0
     rejections = [f"attempt {i}: rejected by the build that accepted attempt {attempt}"
                   for i in range(attempt)]  # fmt: skip
     rejections.append(f"attempt {attempt}: no longer accepted by suite verify: {reason}")
-    excluded = set(stored.get("excluded_distractors", [])) | rivals
-    return {"scenario": name, "rejections": rejections, "excluded": sorted(excluded)}
+    excluded = set(stored.excluded_distractors or ()) | rivals
+    return RejectedDraws(name, tuple(rejections), tuple(sorted(excluded)))
 
 
 def _update_files(
     scene_file: Path,
     check_file: Path,
-    stored: dict[str, Any],
-    document: dict[str, Any],
-    accepted: bool,
+    stored: VerificationFile,
+    verification: SceneVerification,
     stale: tuple[Path, Path],
 ) -> None:
     """Rewrite a kept scene's verification (keeping its build fields), or move both aside."""
-    if accepted:
-        build = ("attempt", "scene_seconds", "excluded_distractors")
-        kept: dict[str, Any] = {k: stored[k] for k in build if k in stored}
-        write_json_atomic(check_file, {**document, **kept})
+    if verification.accepted:
+        # The settled check's idle time is today's; the build's fields are the stored ones.
+        kept = dataclasses.replace(stored, verification=verification, settle_s=None, faults=None)
+        write_verification(check_file, kept)
         return
     scene_file.replace(stale[0])
     check_file.replace(stale[1])

@@ -40,13 +40,17 @@ def _tiny_suite(folder: Path) -> Path:
         base = json.loads(builtin_scenarios()[builtin].read_text())
         data = {**base, "name": name, "objects": [o for o in base["objects"] if o["name"] in keep]}
         (folder / f"{name}.json").write_text(json.dumps(data))
+        designated = {**base["truth"], "tool": base["task"]["tool"]}
+        pair = {**designated, "designated": True, "kind": "grasp", "outcome": "success",
+                "join_reason": "held", "use_reason": "worked", "measured": {},
+                "seconds": 1.0, "sim_seconds": 1.0}  # fmt: skip
         check = {
             "scenario": name,
-            "designated": base["truth"],
+            "designated": designated,
             "accepted": True,
             "reason": "only the designated pair works",
             "seconds": 1.0,
-            "pairs": [{**base["truth"], "designated": True, "outcome": "success"}],
+            "pairs": [pair],
         }
         (folder / f"{name}.verification.json").write_text(json.dumps(check))
         entries.append(

@@ -103,15 +103,19 @@ def test_a_folder_without_a_manifest_exits_2(
 
 
 def test_the_rejected_record_lets_the_build_go_on_from_the_next_draw() -> None:
+    from toolsmith.executive.lab.scene_records import VerificationFile
+    from toolsmith.executive.lab.scene_verification import SceneVerification
     from toolsmith.executive.lab.suite_verify import rejected_record
+    from toolsmith.worlds.scenario import Construction
 
-    stored = {"attempt": 2, "excluded_distractors": ["disc"]}
+    verification = SceneVerification("rake-07", Construction("a", "b", "rake"), (), True, "ok", 1.0)
+    stored = VerificationFile(verification, attempt=2, excluded_distractors=("disc",))
     record = rejected_record("rake-07", stored, "pizza on tongs works too", {"pizza"})
-    assert len(record["rejections"]) == 3
-    assert record["rejections"][-1] == (
+    assert len(record.rejections) == 3
+    assert record.rejections[-1] == (
         "attempt 2: no longer accepted by suite verify: pizza on tongs works too"
     )
-    assert record["excluded"] == ["disc", "pizza"]
+    assert record.excluded == ("disc", "pizza")
 
 
 def test_scenes_limits_the_check_and_names_an_unknown_scene(

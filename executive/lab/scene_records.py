@@ -1,0 +1,299 @@
+"""A suite scene's verification and rejected-draws files, each read and written as a typed value.
+
+``<scene>.verification.json`` holds a :class:`~toolsmith.executive.lab.scene_verification.
+SceneVerification` plus the build's fields (``attempt``, ``scene_seconds``,
+``excluded_distractors``) and, for a faulted scene, the ``faults`` record of ``suite faults``;
+:class:`VerificationFile` is it, :func:`read_verification` and :func:`write_verification` its
+one reader and writer. ``<scene>.rejected.json`` records the draws no build accepted;
+:class:`RejectedDraws` is it. Keys are written in the order the builders always wrote them, so a
+shipped file read and written again is byte-identical.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.json_files import write_json_atomic
+from toolsmith.executive.lab.scene_verification import PairOutcome, SceneVerification
+from toolsmith.worlds.scenario import Construction
+
+_MISSING = object()
+
+
+class _Fields:
+    """Typed access to one JSON object's fields; errors name the file and the field."""
+
+    def __init__(self, data: object, where: str) -> None:
+        """Keep ``data`` (which must be an object) and where it is, for messages.
+
+        Raises:
+            ExecutiveError: When ``data`` is not an object.
+        """
+        if not isinstance(data, dict):
+            raise ExecutiveError(f"{where}: expected an object, got {type(data).__name__}")
+        self.data: dict[str, Any] = data
+        self.where = where
+
+    def error(self, key: str, why: str) -> ExecutiveError:
+        """Return the error for field ``key``."""
+        return ExecutiveError(f"{self.where}: {key}: {why}")
+
+    def get(self, key: str, required: bool = True) -> Any:
+        """Return field ``key``, :data:`_MISSING` when absent and not required."""
+        if key not in self.data:
+            if required:
+                raise self.error(key, "missing required field")
+            return _MISSING
+        return self.data[key]
+
+    def string(self, key: str, required: bool = True, none: bool = False) -> Any:
+        """Return a string field (None allowed when ``none``)."""
+        value = self.get(key, required)
+        if value is _MISSING or (none and value is None) or isinstance(value, str):
+            return value
+        raise self.error(key, f"expected a string, got {value!r}")
+
+    def number(self, key: str, required: bool = True) -> Any:
+        """Return a number field, as written (an int stays an int)."""
+        value = self.get(key, required)
+        if value is _MISSING or (isinstance(value, int | float) and not isinstance(value, bool)):
+            return value
+        raise self.error(key, f"expected a number, got {value!r}")
+
+    def boolean(self, key: str) -> bool:
+        """Return a required boolean field."""
+        value = self.get(key)
+        if isinstance(value, bool):
+            return value
+        raise self.error(key, f"expected true or false, got {value!r}")
+
+    def strings(self, key: str, required: bool = True) -> Any:
+        """Return a list-of-strings field as a tuple."""
+        value = self.get(key, required)
+        if value is _MISSING:
+            return value
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            raise self.error(key, f"expected a list of strings, got {value!r}")
+        return tuple(value)
+
+    def objects(self, key: str) -> list[Any]:
+        """Return a required list field."""
+        value = self.get(key)
+        if not isinstance(value, list):
+            raise self.error(key, f"expected a list, got {value!r}")
+        return value
+
+
+@dataclass(frozen=True)
+class VerificationFile:
+    """A scene's ``<scene>.verification.json``.
+
+    Attributes:
+        verification: The physics verification.
+        settle_s: The settled-world check's idle time as written (s), None without one.
+        attempt: The accepted draw's attempt (``suite build``), None when absent.
+        scene_seconds: Wall-clock time of the scene's build (s), None when absent.
+        excluded_distractors: The distractors left out of the draw, None when absent.
+        faults: The ``suite faults`` record of a faulted scene, None otherwise.
+    """
+
+    verification: SceneVerification
+    settle_s: float | None = None
+    attempt: int | None = None
+    scene_seconds: float | None = None
+    excluded_distractors: tuple[str, ...] | None = None
+    faults: Mapping[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        """Check the build fields.
+
+        Raises:
+            ValueError: Naming the field.
+        """
+        if self.attempt is not None and self.attempt < 0:
+            raise ValueError(f"attempt: expected >= 0, got {self.attempt}")
+        if self.faults is not None and not isinstance(self.faults, Mapping):
+            raise ValueError(f"faults: expected an object, got {self.faults!r}")
+
+    def to_json(self) -> dict[str, Any]:
+        """Return the file's document (absent fields left out)."""
+        document = self.verification.to_json()
+        if "settled" in document and self.settle_s is not None:
+            document["settled"]["settle_s"] = self.settle_s
+        extra = {
+            "attempt": self.attempt,
+            "scene_seconds": self.scene_seconds,
+            "excluded_distractors": (
+                list(self.excluded_distractors) if self.excluded_distractors is not None else None
+            ),
+            "faults": dict(self.faults) if self.faults is not None else None,
+        }
+        document.update({k: v for k, v in extra.items() if v is not None})
+        return document
+
+    @classmethod
+    def from_json(cls, data: object, where: str) -> VerificationFile:
+        """Return the file read from its parsed JSON ``data``.
+
+        Raises:
+            ExecutiveError: On a missing or mistyped field (``where: FIELD: why``).
+        """
+        fields = _Fields(data, where)
+        designated = _Fields(fields.get("designated"), f"{where}: designated")
+        tool = designated.string("tool")
+        truth = Construction(designated.string("action_part"), designated.string("handle"), tool)
+        raw_pairs = fields.objects("pairs")
+        pairs = tuple(_pair(raw, f"{where}: pairs[{i}]", tool) for i, raw in enumerate(raw_pairs))
+        settled, settle_s = None, None
+        if fields.get("settled", required=False) is not _MISSING:
+            settled = _pair(fields.data["settled"], f"{where}: settled", tool)
+            settle_s = _Fields(fields.data["settled"], f"{where}: settled").number("settle_s")
+        verification = SceneVerification(
+            fields.string("scenario"), truth, pairs, fields.boolean("accepted"),
+            fields.string("reason"), fields.number("seconds"), settled,
+        )  # fmt: skip
+        attempt = fields.number("attempt", required=False)
+        if attempt is not _MISSING and not isinstance(attempt, int):
+            raise fields.error("attempt", f"expected an integer, got {attempt!r}")
+        faults = fields.get("faults", required=False)
+        if faults is not _MISSING and not isinstance(faults, dict):
+            raise fields.error("faults", f"expected an object, got {faults!r}")
+        try:
+            return cls(
+                verification,
+                settle_s,
+                _absent(attempt),
+                _absent(fields.number("scene_seconds", required=False)),
+                _absent(fields.strings("excluded_distractors", required=False)),
+                _absent(faults),
+            )
+        except ValueError as exc:
+            raise ExecutiveError(f"{where}: {exc}") from None
+
+
+def _absent(value: Any) -> Any:
+    """Return None for :data:`_MISSING`, else ``value``."""
+    return None if value is _MISSING else value
+
+
+def _pair(data: object, where: str, default_tool: str) -> PairOutcome:
+    """Return one pair's outcome (a file written before adaptability scenes names no tool)."""
+    fields = _Fields(data, where)
+    tool = fields.string("tool", required=False)
+    measured = fields.get("measured")
+    if not isinstance(measured, dict) or not all(
+        isinstance(v, int | float) and not isinstance(v, bool) for v in measured.values()
+    ):
+        raise fields.error("measured", f"expected an object of name -> number, got {measured!r}")
+    try:
+        return PairOutcome(
+            fields.string("action_part"),
+            fields.string("handle"),
+            fields.string("kind"),
+            fields.string("outcome"),
+            default_tool if tool is _MISSING else tool,
+            fields.string("join_reason"),
+            fields.string("use_reason", none=True),
+            measured,
+            fields.number("seconds"),
+            fields.number("sim_seconds"),
+        )
+    except ValueError as exc:
+        raise ExecutiveError(f"{where}: {exc}") from None
+
+
+@dataclass(frozen=True)
+class RejectedDraws:
+    """A scene's ``<scene>.rejected.json``: the draws no build accepted.
+
+    Attributes:
+        scenario: The scene's name.
+        rejections: Why each draw was rejected, in attempt order (``attempt N: why``).
+        excluded: The distractors the next draw leaves out, sorted.
+    """
+
+    scenario: str
+    rejections: tuple[str, ...]
+    excluded: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        """Check the fields.
+
+        Raises:
+            ValueError: Naming the field.
+        """
+        if not self.scenario:
+            raise ValueError("scenario: expected a name")
+        if list(self.excluded) != sorted(self.excluded):
+            raise ValueError(f"excluded: expected sorted names, got {list(self.excluded)}")
+
+    def to_json(self) -> dict[str, Any]:
+        """Return the file's document."""
+        return {
+            "scenario": self.scenario,
+            "rejections": list(self.rejections),
+            "excluded": list(self.excluded),
+        }
+
+    @classmethod
+    def from_json(cls, data: object, where: str) -> RejectedDraws:
+        """Return the record read from its parsed JSON ``data``.
+
+        Raises:
+            ExecutiveError: On a missing or mistyped field (``where: FIELD: why``).
+        """
+        fields = _Fields(data, where)
+        try:
+            return cls(fields.string("scenario"), fields.strings("rejections"),
+                       fields.strings("excluded"))  # fmt: skip
+        except ValueError as exc:
+            raise ExecutiveError(f"{where}: {exc}") from None
+
+
+def _read_json(path: Path) -> object:
+    """Return the parsed JSON of ``path``.
+
+    Raises:
+        ExecutiveError: No such file or not JSON (``FILE: why``).
+    """
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ExecutiveError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ExecutiveError(f"{path}: not JSON: {exc}") from None
+
+
+def read_verification(path: Path) -> VerificationFile:
+    """Read a scene's verification file.
+
+    Raises:
+        ExecutiveError: No such file, not JSON, or a bad field (``FILE: FIELD: why``).
+    """
+    return VerificationFile.from_json(_read_json(path), str(path))
+
+
+def write_verification(path: Path, record: VerificationFile) -> None:
+    """Write a scene's verification file (atomically, as every suite file is written)."""
+    write_json_atomic(path, record.to_json())
+
+
+def read_rejected(path: Path) -> RejectedDraws:
+    """Read a scene's rejected-draws file.
+
+    Raises:
+        ExecutiveError: No such file, not JSON, or a bad field (``FILE: FIELD: why``).
+    """
+    return RejectedDraws.from_json(_read_json(path), str(path))
+
+
+def write_rejected(path: Path, record: RejectedDraws) -> None:
+    """Write a scene's rejected-draws file (atomically)."""
+    write_json_atomic(path, record.to_json())
