@@ -120,7 +120,7 @@ def shape_section(models: Path, quick: bool) -> dict[str, Any]:
     aucs = {k: v["auc"] for k, v in metrics["outputs"].items()}  # type: ignore[attr-defined]
     return {
         "model": folder.chosen,
-        "trained": {"seed": manifest.get("seed"), "data_version": manifest.get("data_version")},
+        "trained": {"seed": manifest.seed, "data_version": manifest.data_version},
         "eval_seed": EVAL_SEED,
         "variants": sorted(HELD_OUT_VARIANTS),
         "clouds": len(labels),

@@ -124,9 +124,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     start, cpu_start = time.perf_counter(), _cpu_seconds()
     report = train_perception(args.models, args.config, args.seed, progress=_progress())
     wall, cpu = time.perf_counter() - start, _cpu_seconds() - cpu_start
-    shape = report.manifest["shape"]
-    assert isinstance(shape, dict)
-    kinds = list(shape["kinds"])
+    manifest = report.manifest
+    trained = dict(manifest.shape.kinds or {})
+    kinds = list(trained)
     real = _real_scores(args.models, kinds) if (DATA / "real_scans").is_dir() else {}
     files = {p.name: p.stat().st_size for p in sorted(args.models.glob("*.pt"))}
     result = {
@@ -137,18 +137,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         "seed": args.seed,
         "outputs": list(OUTPUTS),
         "chosen": report.chosen,
-        "selection": shape["selection"],
-        "data_version": report.manifest["data_version"],
-        "dataset": report.manifest["dataset"],
-        "seconds": report.manifest["seconds"],
+        "selection": manifest.shape.selection,
+        "data_version": manifest.data_version,
+        "dataset": manifest.dataset,
+        "seconds": manifest.seconds,
         "training_wall_s": round(wall, 1),
         "training_cpu_s": round(cpu, 1),
         "load_average_1_5_15": [round(x, 2) for x in os.getloadavg()],
         "training_target_s": TRAINING_TARGET_S,
-        "held_out": {k: v["metrics"]["held_out"] for k, v in shape["kinds"].items()},
-        "train": {k: v["metrics"]["train"] for k, v in shape["kinds"].items()},
+        "held_out": {k: (v.metrics or {})["held_out"] for k, v in trained.items()},
+        "train": {k: (v.metrics or {})["train"] for k, v in trained.items()},
         "held_out_by_variant": {
-            k: v["metrics"]["held_out_by_variant"] for k, v in shape["kinds"].items()
+            k: (v.metrics or {})["held_out_by_variant"] for k, v in trained.items()
         },
         "real_scans": real,
         "real_scans_high": _high_counts(real, kinds) if real else {},

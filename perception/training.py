@@ -30,9 +30,11 @@ from numpy.typing import NDArray
 
 from toolsmith.perception.errors import PerceptionError
 from toolsmith.perception.model_folder import (
-    MANIFEST_FORMAT,
     MATERIAL_MODEL_FILE,
     SHAPE_MODEL_FILE,
+    ModelEntry,
+    ModelManifest,
+    ShapeSection,
     shape_kind_file,
     write_manifest,
 )
@@ -203,7 +205,7 @@ class TrainingReport:
     """
 
     out_dir: Path
-    manifest: Mapping[str, object]
+    manifest: ModelManifest
     chosen: str
     models: Mapping[str, ShapeModel]
 
@@ -380,13 +382,15 @@ def _train_extras(
     trainers: Mapping[str, ExtraTrainer] | None,
     seconds: dict[str, float],
     progress: ProgressCallback | None,
-) -> dict[str, object]:
+) -> dict[str, ModelEntry]:
     """Run the extra trainers; return their manifest entries by name."""
     chosen = EXTRA_TRAINERS if trainers is None else trainers
-    entries: dict[str, object] = {}
+    entries: dict[str, ModelEntry] = {}
     for i, (name, trainer) in enumerate(chosen.items()):
         clock = time.perf_counter()
-        entries[name] = dict(trainer(out, config_name, seed))
+        entries[name] = ModelEntry.from_json(
+            dict(trainer(out, config_name, seed)), f"extra trainer {name!r}: extra.{name}."
+        )
         seconds[name] = time.perf_counter() - clock
         if progress is not None:
             progress("extra", i + 1, len(chosen))
@@ -402,21 +406,20 @@ def _manifest(
     version: str,
     results: Mapping[str, tuple[ShapeModel, dict[str, object]]],
     chosen: str,
-    extras: Mapping[str, object],
+    extras: Mapping[str, ModelEntry],
     seconds: Mapping[str, float],
-) -> dict[str, object]:
-    """Return the manifest's JSON data."""
+) -> ModelManifest:
+    """Return the manifest."""
     variants = sorted(set(data.variant_names))
-    return {
-        "format": MANIFEST_FORMAT,
-        "config_name": cfg.name,
-        "seed": seed,
-        "data_version": version,
-        "data_generator": DATA_VERSION,
-        "data_fingerprint": data.fingerprint(),
-        "torch_version": torch.__version__,
-        "config": cfg.to_json(),
-        "dataset": {
+    return ModelManifest(
+        config_name=cfg.name,
+        seed=seed,
+        data_version=version,
+        data_generator=DATA_VERSION,
+        data_fingerprint=data.fingerprint(),
+        torch_version=torch.__version__,
+        config=cfg.to_json(),
+        dataset={
             "clouds": len(data),
             "train_clouds": len(train),
             "held_out_clouds": len(held_out),
@@ -424,16 +427,16 @@ def _manifest(
             "held_out_variants": [v for v in variants if v in HELD_OUT_VARIANTS],
             "points": len(data.points),
         },
-        "shape": {
-            "outputs": list(OUTPUTS),
-            "chosen": chosen,
-            "selection": "highest mean AUC over the outputs on the held-out variants",
-            "file": SHAPE_MODEL_FILE,
-            "kinds": {
-                kind: {"file": shape_kind_file(kind), "metrics": metrics}
+        shape=ShapeSection(
+            outputs=tuple(OUTPUTS),
+            chosen=chosen,
+            selection="highest mean AUC over the outputs on the held-out variants",
+            file=SHAPE_MODEL_FILE,
+            kinds={
+                kind: ModelEntry(shape_kind_file(kind), metrics)
                 for kind, (_, metrics) in results.items()
             },
-        },
-        "extra": dict(extras),
-        "seconds": {k: round(v, 2) for k, v in seconds.items()},
-    }
+        ),
+        extra=dict(extras),
+        seconds={k: round(v, 2) for k, v in seconds.items()},
+    )

@@ -168,9 +168,7 @@ def train_command(args: argparse.Namespace) -> int:
             progress.update(bars[stage], completed=done, total=total)
 
         trained = train_perception(out, args.config, seed=args.seed, progress=report)
-    manifest = trained.manifest
-    seconds = manifest.get("seconds", {})
-    total = seconds.get("total", 0.0) if isinstance(seconds, dict) else 0.0
+    total = (trained.manifest.seconds or {}).get("total", 0.0)
     print(f"wrote {out}: shape model {trained.chosen!r} chosen, manifest.json ({total:.0f} s)")
     return 0
 

@@ -33,7 +33,7 @@ from torch import nn
 
 from toolsmith.perception.errors import PerceptionError
 from toolsmith.perception.esf import ESF_LENGTH
-from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
+from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR, read_model_folder
 from toolsmith.perception.shape.features import (
     canonical_points,
     esf_features,
@@ -50,8 +50,6 @@ from toolsmith.perception.shape.networks import (
 )
 
 MODEL_FORMAT = "toolsmith-shape-model/1"
-DEFAULT_MODEL_PATH = DEFAULT_MODELS_DIR / "shape_model.pt"
-"""The shipped default shape model, written by ``train_perception`` with the default config."""
 
 
 class ShapeModel(ABC):
@@ -211,18 +209,20 @@ def load_shape_model(path: Path) -> ShapeModel:
 
 
 def load_default_shape_model() -> ShapeModel:
-    """Read the shipped default model (:data:`DEFAULT_MODEL_PATH`).
+    """Read the shipped default model, the shape model the shipped folder's manifest names.
 
     Raises:
-        PerceptionError: If it is missing (train it with
-            ``perception.training.train_perception("perception/models", "default")``).
+        PerceptionError: If the shipped folder has no manifest or the model is missing (train
+            it with ``perception.training.train_perception("perception/models", "default")``).
     """
-    if not DEFAULT_MODEL_PATH.exists():
+    try:
+        folder = read_model_folder(DEFAULT_MODELS_DIR)
+    except PerceptionError as exc:
         raise PerceptionError(
-            f"{DEFAULT_MODEL_PATH}: no default shape model; train one with "
+            f"{exc}; no default shape model: train one with "
             "perception.training.train_perception(out_dir=perception/models, config='default')"
-        )
-    return load_shape_model(DEFAULT_MODEL_PATH)
+        ) from None
+    return load_shape_model(folder.shape_file)
 
 
 def _tuples(data: Mapping[str, Any]) -> dict[str, Any]:

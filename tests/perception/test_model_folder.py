@@ -15,6 +15,9 @@ from toolsmith.perception.model_folder import (
     MANIFEST_FORMAT,
     MATERIAL_MODEL_FILE,
     SHAPE_MODEL_FILE,
+    ModelEntry,
+    ModelManifest,
+    ShapeSection,
     has_models,
     read_manifest,
     read_model_folder,
@@ -32,6 +35,10 @@ def _manifest() -> dict[str, object]:
     }
 
 
+def _typed() -> ModelManifest:
+    return ModelManifest.from_json(_manifest(), "test")
+
+
 def _folder(tmp_path: Path) -> Path:
     for name in (SHAPE_MODEL_FILE, MATERIAL_MODEL_FILE):
         (tmp_path / name).write_bytes(b"model")
@@ -41,11 +48,12 @@ def _folder(tmp_path: Path) -> Path:
 def test_a_written_manifest_reads_back_with_its_model_files(tmp_path: Path) -> None:
     folder = _folder(tmp_path)
     assert not has_models(folder)
-    path = write_manifest(folder, _manifest())
+    path = write_manifest(folder, _typed())
     assert path == folder / MANIFEST_FILE and has_models(folder)
     assert path.read_text() == json.dumps(_manifest(), indent=2) + "\n"
     models = read_model_folder(folder)
-    assert models.manifest == _manifest() and models.chosen == "pointnet"
+    assert models.manifest.to_json() == _manifest() and models.chosen == "pointnet"
+    assert models.manifest.extra["material"] == ModelEntry(MATERIAL_MODEL_FILE, {"accuracy": 0.9})
     assert models.shape_file == folder / SHAPE_MODEL_FILE
     assert models.material_file == folder / MATERIAL_MODEL_FILE
     assert shape_kind_file("esf_mlp") == "shape_model_esf_mlp.pt"
@@ -53,15 +61,38 @@ def test_a_written_manifest_reads_back_with_its_model_files(tmp_path: Path) -> N
 
 def test_the_shipped_models_folder_reads() -> None:
     models = read_model_folder(DEFAULT_MODELS_DIR)
-    assert models.manifest["format"] == MANIFEST_FORMAT
+    assert models.manifest.format == MANIFEST_FORMAT
     assert models.shape_file.name == SHAPE_MODEL_FILE and models.material_file.is_file()
 
 
-def test_the_writer_refuses_a_manifest_without_format_or_shape_file(tmp_path: Path) -> None:
-    with pytest.raises(PerceptionError, match="format: expected 'toolsmith-perception-manifest/1'"):
-        write_manifest(tmp_path, {**_manifest(), "format": "other"})
-    with pytest.raises(PerceptionError, match=r"shape\.file: expected a file name, got None"):
-        write_manifest(tmp_path, {**_manifest(), "shape": {"chosen": "pointnet"}})
+def test_the_shipped_manifest_reads_and_writes_back_byte_identically(tmp_path: Path) -> None:
+    write_manifest(tmp_path, read_manifest(DEFAULT_MODELS_DIR))
+    shipped = (DEFAULT_MODELS_DIR / MANIFEST_FILE).read_bytes()
+    assert (tmp_path / MANIFEST_FILE).read_bytes() == shipped
+
+
+def test_a_typed_manifest_writes_its_fields_in_order() -> None:
+    manifest = ModelManifest(
+        ShapeSection(SHAPE_MODEL_FILE, chosen="esf_mlp", kinds={"esf_mlp": ModelEntry("a.pt")}),
+        extra={"material": ModelEntry(MATERIAL_MODEL_FILE, config={"hidden": [4]})},
+        seed=1,
+    )
+    assert list(manifest.to_json()) == ["format", "seed", "shape", "extra"]
+    assert manifest.to_json()["shape"] == {
+        "chosen": "esf_mlp", "file": SHAPE_MODEL_FILE, "kinds": {"esf_mlp": {"file": "a.pt"}}
+    }  # fmt: skip
+    assert ModelManifest.from_json(manifest.to_json(), "x") == manifest
+
+
+def test_a_manifest_without_format_or_shape_file_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(
+        PerceptionError, match="x: format: expected 'toolsmith-perception-manifest/1'"
+    ):
+        ModelManifest.from_json({**_manifest(), "format": "other"}, "x")
+    with pytest.raises(PerceptionError, match=r"x: shape\.file: expected a file name, got None"):
+        ModelManifest.from_json({**_manifest(), "shape": {"chosen": "pointnet"}}, "x")
+    with pytest.raises(PerceptionError, match="format: expected"):
+        ModelManifest(ShapeSection(SHAPE_MODEL_FILE), format="other")
     assert not has_models(tmp_path)
 
 
@@ -77,6 +108,12 @@ def test_a_folder_without_a_manifest_says_so(tmp_path: Path) -> None:
         ("[]", "expected an object, got list"),
         (json.dumps({**_manifest(), "extra": {}}), "extra.material.file: expected a file name"),
         (json.dumps({**_manifest(), "shape": {"file": 3}}), "shape.file: expected a file name"),
+        (json.dumps({**_manifest(), "seed": "3"}), "seed: expected an integer, got '3'"),
+        (
+            json.dumps({**_manifest(), "shape": {"file": "s.pt", "kinds": {"pointnet": {}}}}),
+            "shape.kinds.pointnet.file: expected a file name",
+        ),
+        (json.dumps({**_manifest(), "colour": 1}), "colour: unknown field"),
     ],
 )
 def test_a_bad_manifest_names_the_file_and_field(tmp_path: Path, text: str, message: str) -> None:
@@ -86,8 +123,8 @@ def test_a_bad_manifest_names_the_file_and_field(tmp_path: Path, text: str, mess
 
 
 def test_a_named_model_file_that_is_missing_is_named(tmp_path: Path) -> None:
-    write_manifest(_folder(tmp_path), _manifest())
+    write_manifest(_folder(tmp_path), _typed())
     (tmp_path / MATERIAL_MODEL_FILE).unlink()
-    assert read_manifest(tmp_path)["seed"] == 3
+    assert read_manifest(tmp_path).seed == 3
     with pytest.raises(PerceptionError, match=f"names {MATERIAL_MODEL_FILE}, which is missing"):
         read_model_folder(tmp_path)

@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.model_folder import MANIFEST_FORMAT
 from toolsmith.perception.shape.dataset import DATA_VERSION
 from toolsmith.perception.shape.models import KINDS, load_shape_model
 from toolsmith.perception.training import (
     CONFIGS,
     EXTRA_TRAINERS,
-    MANIFEST_FORMAT,
     SHAPE_MODEL_FILE,
     TrainingReport,
     get_config,
@@ -29,7 +29,7 @@ def fast(tmp_path_factory: pytest.TempPathFactory) -> TrainingReport:
 def test_fast_training_writes_models_and_a_manifest(fast: TrainingReport) -> None:
     out = fast.out_dir
     manifest = json.loads((out / "manifest.json").read_text())
-    assert manifest == json.loads(json.dumps(fast.manifest))
+    assert manifest == json.loads(json.dumps(fast.manifest.to_json()))
     assert manifest["format"] == MANIFEST_FORMAT and manifest["seed"] == 3
     assert manifest["config_name"] == "fast" and manifest["config"]["name"] == "fast"
     assert manifest["data_version"].startswith(DATA_VERSION + ":")
@@ -41,7 +41,7 @@ def test_fast_training_writes_models_and_a_manifest(fast: TrainingReport) -> Non
 
 
 def test_the_better_kind_on_held_out_shapes_is_chosen(fast: TrainingReport) -> None:
-    shape = fast.manifest["shape"]
+    shape = fast.manifest.to_json()["shape"]
     assert isinstance(shape, dict)
     kinds = shape["kinds"]
     assert set(kinds) == set(KINDS) and shape["chosen"] == fast.chosen
@@ -60,7 +60,7 @@ def test_the_better_kind_on_held_out_shapes_is_chosen(fast: TrainingReport) -> N
 
 def test_the_material_model_is_trained_into_the_same_manifest(fast: TrainingReport) -> None:
     assert "material" in EXTRA_TRAINERS
-    extra = fast.manifest["extra"]
+    extra = fast.manifest.to_json()["extra"]
     assert isinstance(extra, dict)
     material = extra["material"]
     assert (fast.out_dir / material["file"]).exists() and "metrics" in material
@@ -77,8 +77,9 @@ def test_extra_trainers_are_a_plug_point(tmp_path: Path) -> None:
     config = CONFIGS["fast"]
     report = train_perception(tmp_path, config, seed=1, extra_trainers={"counter": counting})
     assert calls == [(tmp_path, "fast", 1)]
-    assert report.manifest["extra"] == {"counter": {"file": "counter.txt", "metrics": {"ok": True}}}
-    seconds = report.manifest["seconds"]
+    written = report.manifest.to_json()
+    assert written["extra"] == {"counter": {"file": "counter.txt", "metrics": {"ok": True}}}
+    seconds = written["seconds"]
     assert isinstance(seconds, dict) and "counter" in seconds and "material" not in seconds
 
 

@@ -7,12 +7,12 @@ import pytest
 import torch
 
 from toolsmith.perception.errors import PerceptionError, PointCloudError
+from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR, has_models
 from toolsmith.perception.shape.dataset import DatasetConfig, ShapeDataset, build_dataset
 from toolsmith.perception.shape.features import canonical_points, esf_features, log_extents
 from toolsmith.perception.shape.labels import OUTPUTS
 from toolsmith.perception.shape.metrics import shape_metrics
 from toolsmith.perception.shape.models import (
-    DEFAULT_MODEL_PATH,
     EsfMlpModel,
     PointNetModel,
     load_default_shape_model,
@@ -174,10 +174,10 @@ def test_load_rejects_other_files(tmp_path: Path) -> None:
 
 
 def test_the_shipped_default_model_tells_bowls_from_sticks() -> None:
-    if not DEFAULT_MODEL_PATH.exists():
+    if not has_models(DEFAULT_MODELS_DIR):
         with pytest.raises(PerceptionError, match="no default shape model"):
             load_default_shape_model()
-        pytest.skip(f"{DEFAULT_MODEL_PATH} is not there (train it with the default config)")
+        pytest.skip(f"{DEFAULT_MODELS_DIR} has no models (train them with the default config)")
     model = load_default_shape_model()
     config = DatasetConfig(per_variant=2, views_per_shape=2, variants=("bowl", "square_stick"))
     data = build_dataset(config, seed=99)
