@@ -184,7 +184,7 @@ def test_a_handle_the_arm_cannot_set_down_in_place_is_set_down_a_little_higher()
     """In this adapt-sim scene the pliers come back from a failed clamp where the fingers would
     touch the table at the set-down pose; they are let go 2 cm above it and land flat, not
     dropped from wherever the hand stopped."""
-    scene = load_scenario(Path(__file__).parent / "data" / "adapt-sim-fasten-01-v2.json")
+    scene = load_scenario(Path(__file__).parents[1] / "data" / "adapt-sim-fasten-01-v2.json")
     with skill_world(scene) as (_, ctx):
         rest = object_poses(ctx)
         failed = run_skill(JoinSkill(ctx, "square_wood", "pliers"))

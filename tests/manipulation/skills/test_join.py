@@ -28,10 +28,10 @@ from toolsmith.worlds.catalogue import load_catalogue
 from toolsmith.worlds.parts import local_aabb
 from toolsmith.worlds.scenario import load_scenario
 
-FLIP_01 = Path(__file__).parent / "data" / "paper-sim-flip-01-v1.json"
+FLIP_01 = Path(__file__).parents[1] / "data" / "paper-sim-flip-01-v1.json"
 """paper-sim-flip-01 as first built (the suite has since drawn it again)."""
 
-FASTEN_01 = Path(__file__).parent / "data" / "adapt-sim-fasten-01-v2.json"
+FASTEN_01 = Path(__file__).parents[1] / "data" / "adapt-sim-fasten-01-v2.json"
 """adapt-sim-fasten-01: after a failed clamp the pliers come back beside the gripper sleeve."""
 
 
