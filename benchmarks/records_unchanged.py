@@ -189,8 +189,12 @@ def main(argv: list[str] | None = None) -> int:
         files.append(result)
         print(f"{name}: {result['identical']}/{result['compared']} identical, "
               f"{len(result['missing_now'])} missing, {result['seconds']} s")  # fmt: skip
+    commit = subprocess.run(
+        ["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True, check=False
+    ).stdout.strip()
     record = {
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
+        "commit": commit or None,
         "command": "python -m benchmarks.records_unchanged " + shlex.join(argv or sys.argv[1:]),
         "wall_clock_keys_left_out": sorted(WALL_CLOCK_KEYS),
         "all_identical": all(
