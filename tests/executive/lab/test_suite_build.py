@@ -181,13 +181,16 @@ def test_build_writes_scenes_verifications_manifest_and_resumes(
         (["--suite", "nope"], "unknown suite 'nope'"),
         (["--tools", "hit,saw"], "--tools: unknown saw"),
         (["--per-tool", "0"], "--per-tool must be >= 1"),
-        (["--jobs", "0"], "--jobs must be >= 1"),
+        (["--jobs", "0"], "--jobs: expected a whole number >= 1, got 0"),
     ],
 )
 def test_cli_bad_input_exits_2(
     extra: list[str], message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    code = main(["suite", "build", "--out", str(tmp_path / "o"), *extra])
+    try:
+        code = main(["suite", "build", "--out", str(tmp_path / "o"), *extra])
+    except SystemExit as stopped:  # argparse's own check of a typed option
+        code = stopped.code  # type: ignore[assignment]
     assert code == 2
     assert message in capsys.readouterr().err
 
