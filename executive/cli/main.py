@@ -98,6 +98,21 @@ def dispatch(args: argparse.Namespace) -> int:
     except errors as exc:
         print(f"toolsmith: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except UnicodeDecodeError as exc:
+        # A last net: every reader goes through worlds.files, which names the file.
+        print(
+            f"toolsmith: error: not UTF-8 text at byte offset {exc.start}: {exc}", file=sys.stderr
+        )
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        if isinstance(exc, BrokenPipeError):
+            raise
+        # A last net for a file the command did not check first: one line, never a traceback.
+        from toolsmith.worlds.files import reason
+
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"toolsmith: error: {where}{reason(exc)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("toolsmith: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
