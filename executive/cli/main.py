@@ -22,6 +22,7 @@ from toolsmith.executive.cli.options import (
     RawDefaultsFormatter,
     Subcommands,
 )
+from toolsmith.executive.cli.signals import StopSignals
 from toolsmith.worlds.numerics import pin_blas_kernels
 
 __all__ = ["CONFIG_NAMES", "HEURISTIC_NAMES", "SEARCH_NAMES", "build_parser", "main"]
@@ -31,7 +32,9 @@ toolsmith: a robot executive that improvises missing tools with Feature Guided S
 
 Exit codes: 0 success, 1 the task could not be done (no plan, no construction left),
 2 bad input (the message names the file, line or field), 130 interrupted (Ctrl-C),
-143 stopped by SIGTERM (129 SIGHUP), 141 the output was closed (a pipe to head)."""
+143 stopped by SIGTERM (129 SIGHUP), 141 the output was closed (a pipe to head).
+A stop signal is a Ctrl-C in every command: what was computed is kept (results files are saved
+after every case), traces end with complete: false."""
 
 COMMAND_GROUPS: tuple[Callable[[Subcommands], None], ...] = (
     plan.register,
@@ -89,12 +92,15 @@ def dispatch(args: argparse.Namespace) -> int:
         args: Parsed arguments with the ``handler`` their command set.
 
     Returns:
-        The handler's exit code, 2 on bad input, 130 on Ctrl-C.
+        The handler's exit code, 2 on bad input, 130 on Ctrl-C, 143 on SIGTERM, 129 on SIGHUP
+        (every handler runs inside :class:`StopSignals`, so a stop signal is a Ctrl-C).
     """
     handler: Handler = args.handler
     errors = _input_errors()
+    stop = StopSignals()
     try:
-        return handler(args)
+        with stop:
+            return handler(args)
     except errors as exc:
         print(f"toolsmith: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
@@ -114,6 +120,9 @@ def dispatch(args: argparse.Namespace) -> int:
         print(f"toolsmith: error: {where}{reason(exc)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
+        if stop.received is not None:
+            print(f"toolsmith: stopped by {stop.received.name}", file=sys.stderr)
+            return stop.exit_code()
         print("toolsmith: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
 

@@ -10,11 +10,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import signal
 import sys
-import threading
 from pathlib import Path
-from types import FrameType, TracebackType
 from typing import TYPE_CHECKING, NamedTuple
 
 from toolsmith.executive.cli.options import (
@@ -27,6 +24,7 @@ from toolsmith.executive.cli.options import (
     seconds,
     seed_option,
 )
+from toolsmith.executive.cli.signals import StopSignals
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -39,9 +37,6 @@ if TYPE_CHECKING:
 
 DEFAULT_TRACE_DIR = Path("traces")
 """Where a run's trace goes without ``--trace``: ``traces/<scenario>-<seed>.jsonl``."""
-
-STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
-"""Signals that stop a run smoothly, as Ctrl-C does."""
 
 
 def register(commands: Subcommands) -> None:
@@ -143,50 +138,6 @@ def _run_options(run: argparse.ArgumentParser) -> None:
 def default_trace_path(scenario: str, seed: int) -> Path:
     """Return the default trace file of a run."""
     return DEFAULT_TRACE_DIR / f"{scenario}-{seed}.jsonl"
-
-
-class StopSignals:
-    """While entered, SIGTERM and SIGHUP do what Ctrl-C does now, and the signal is kept.
-
-    The handler passes the signal on to the SIGINT handler in force when it arrives: during a
-    run that is the runner's smooth stop (or the interactive operator's abort request), before
-    and after it Python's, which raises :class:`KeyboardInterrupt`. Only the main thread can
-    set handlers; elsewhere this does nothing.
-
-    Attributes:
-        received: The last stop signal received, or None.
-    """
-
-    def __init__(self) -> None:
-        self.received: signal.Signals | None = None
-        self._previous: dict[signal.Signals, object] = {}
-
-    def __enter__(self) -> StopSignals:
-        if threading.current_thread() is threading.main_thread():
-            for signum in STOP_SIGNALS:
-                self._previous[signum] = signal.signal(signum, self._handle)
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        traceback: TracebackType | None,
-    ) -> None:
-        for signum, handler in self._previous.items():
-            signal.signal(signum, handler)  # type: ignore[arg-type]
-
-    def _handle(self, signum: int, frame: FrameType | None) -> None:
-        """Keep the signal and interrupt as Ctrl-C would, naming the signal to the handler."""
-        self.received = signal.Signals(signum)
-        interrupt = signal.getsignal(signal.SIGINT)
-        if not callable(interrupt):  # SIGINT ignored or default: stop as Python's Ctrl-C does
-            raise KeyboardInterrupt
-        interrupt(signum, frame)
-
-    def exit_code(self) -> int:
-        """Return 128 + the received signal, the shell's code for a command it stopped."""
-        return 128 + int(self.received) if self.received is not None else 130
 
 
 def _lazy_tree_command(args: argparse.Namespace) -> int:

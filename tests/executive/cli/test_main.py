@@ -168,3 +168,39 @@ def test_ctrl_c_in_a_command_exits_130(capsys: pytest.CaptureFixture[str]) -> No
 
     assert dispatch(argparse.Namespace(handler=interrupted)) == 130
     assert capsys.readouterr().err == "toolsmith: interrupted\n"
+
+
+@pytest.mark.parametrize(("signum", "code"), [("SIGTERM", 143), ("SIGHUP", 129)])
+def test_a_stop_signal_in_any_command_is_a_ctrl_c_with_its_own_code(
+    signum: str, code: int, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import signal
+
+    seen: list[str] = []
+
+    def handler(args: argparse.Namespace) -> int:
+        try:
+            os.kill(os.getpid(), getattr(signal, signum))
+            signal.pause()  # never reached: the signal raises first
+        except KeyboardInterrupt:
+            seen.append("interrupted")  # a command keeps its partial results here
+            raise
+        return 0
+
+    before = signal.getsignal(signal.SIGTERM)
+    assert dispatch(argparse.Namespace(handler=handler)) == code
+    assert seen == ["interrupted"]
+    assert capsys.readouterr().err == f"toolsmith: stopped by {signum}\n"
+    assert signal.getsignal(signal.SIGTERM) is before  # the command's handlers are undone
+
+
+def test_an_os_error_no_command_checked_is_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    import errno
+
+    def handler(args: argparse.Namespace) -> int:
+        raise OSError(errno.ENOSPC, "No space left on device", "out.csv")
+
+    assert dispatch(argparse.Namespace(handler=handler)) == 2
+    assert capsys.readouterr().err == (
+        "toolsmith: error: out.csv: the disk is full (no space left on the device)\n"
+    )

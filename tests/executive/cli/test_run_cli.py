@@ -210,7 +210,7 @@ def test_sigterm_stops_a_run_like_ctrl_c_with_exit_143(fast_models: Path, tmp_pa
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGHUP])
 def test_a_stop_signal_is_passed_on_to_the_ctrl_c_handler(signum: signal.Signals) -> None:
-    from toolsmith.executive.cli.run import StopSignals
+    from toolsmith.executive.cli.signals import StopSignals
 
     calls: list[int] = []
     before = signal.signal(signal.SIGINT, lambda s, f: calls.append(s))
@@ -225,7 +225,7 @@ def test_a_stop_signal_is_passed_on_to_the_ctrl_c_handler(signum: signal.Signals
 
 
 def test_a_stop_signal_outside_a_run_interrupts_as_ctrl_c_does() -> None:
-    from toolsmith.executive.cli.run import StopSignals
+    from toolsmith.executive.cli.signals import StopSignals
 
     with pytest.raises(KeyboardInterrupt), StopSignals() as stop:
         signal.raise_signal(signal.SIGTERM)
