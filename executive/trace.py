@@ -12,7 +12,9 @@ objects. JSON has no NaN or infinity, so non-finite floats are written as the st
 Every line is flushed when written, and the lines of :data:`FSYNC_EVENTS` are also ``os.fsync``'ed,
 so another process (or a crash) sees them at once. :meth:`TraceWriter.close` writes the final
 ``"summary"`` line and the same object, without the ``event`` field, to
-``<trace>.summary.json`` atomically (a temporary file renamed over it).
+``<trace>.summary.json`` atomically (:func:`toolsmith.worlds.files.write_atomic`). A trace or
+summary that cannot be written is one :class:`~toolsmith.worlds.errors.FileAccessError` naming the
+file and the reason (a full disk, a folder in the way).
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ import numpy as np
 
 from toolsmith.executive.errors import TraceError
 from toolsmith.planner.construction import Outcome
+from toolsmith.worlds.errors import FileAccessError
+from toolsmith.worlds.files import reason, write_atomic
 
 logger = logging.getLogger(__name__)
 
@@ -140,7 +144,7 @@ class TraceWriter:
         clock: seconds from an arbitrary origin, for ``t_wall`` (tests pass a fake one).
 
     Raises:
-        TraceError: when the file cannot be created (the path and the reason named).
+        FileAccessError: when the file cannot be created (the path and the reason named).
     """
 
     def __init__(self, path: Path, clock: Callable[[], float] = time.monotonic) -> None:
@@ -154,7 +158,7 @@ class TraceWriter:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = self.path.open("w", encoding="utf-8")
         except OSError as exc:
-            raise TraceError(f"{self.path}: cannot write the trace: {_reason(exc)}") from exc
+            raise _cannot_write(self.path, exc) from None
 
     @property
     def closed(self) -> bool:
@@ -178,7 +182,8 @@ class TraceWriter:
             ValueError: on an empty name, or an attempt whose outcome is not one of
                 :class:`~toolsmith.planner.construction.Outcome`.
             TypeError: when a field has no JSON form.
-            TraceError: when the trace is closed or the write fails.
+            TraceError: when the trace is closed.
+            FileAccessError: when the write fails (a full disk, say).
         """
         if not event:
             raise ValueError("an event needs a non-empty name")
@@ -198,7 +203,8 @@ class TraceWriter:
             summary: the run's summary; ``complete`` defaults to true.
 
         Raises:
-            TraceError: when the trace is already closed or a write fails.
+            TraceError: when the trace is already closed.
+            FileAccessError: when a write fails (the trace or the summary file named).
         """
         record = self._record("summary", {"complete": True, **summary})
         with self._lock:
@@ -206,7 +212,7 @@ class TraceWriter:
             self._closed = True
             self._file.close()
         body = {k: v for k, v in record.items() if k != "event"}
-        _write_atomic(self.summary_path, json.dumps(body, indent=1, allow_nan=False) + "\n")
+        write_atomic(self.summary_path, json.dumps(body, indent=1, allow_nan=False) + "\n")
 
     def __enter__(self) -> TraceWriter:
         return self
@@ -225,7 +231,7 @@ class TraceWriter:
         error = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
         try:
             self.close({"complete": False, "error": error})
-        except (TraceError, TypeError) as failure:
+        except (TraceError, FileAccessError, TypeError) as failure:
             # The run's own exception matters more: log this one and let that one go on.
             logger.error("%s: could not write the summary: %s", self.path, failure)
 
@@ -250,7 +256,7 @@ class TraceWriter:
             if sync:
                 os.fsync(self._file.fileno())
         except OSError as exc:
-            raise TraceError(f"{self.path}: cannot write the trace: {_reason(exc)}") from exc
+            raise _cannot_write(self.path, exc) from None
 
 
 def _reason(exc: OSError) -> str:
@@ -258,17 +264,9 @@ def _reason(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, fsync it and rename it over ``path``."""
-    temporary = path.with_name(f".{path.name}.tmp")
-    try:
-        with temporary.open("w", encoding="utf-8") as file:
-            file.write(text)
-            file.flush()
-            os.fsync(file.fileno())
-        os.replace(temporary, path)
-    except OSError as exc:
-        raise TraceError(f"{path}: cannot write the summary: {_reason(exc)}") from exc
+def _cannot_write(path: Path, exc: OSError) -> FileAccessError:
+    """Return the one-line error of a trace that cannot be written (the path and the reason)."""
+    return FileAccessError(f"{path}: cannot write the trace: {reason(exc)}")
 
 
 class NullTrace:

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.perception.errors import PerceptionError
+from toolsmith.worlds.files import write_atomic
 
 DEFAULT_MODELS_DIR = Path(__file__).resolve().parent / "models"
 """The models shipped with toolsmith (trained by ``toolsmith train``)."""
@@ -323,9 +324,12 @@ def write_manifest(folder: Path, manifest: ModelManifest) -> Path:
 
     Returns:
         The manifest file.
+
+    Raises:
+        FileAccessError: The manifest cannot be written (a full disk keeps the previous one).
     """
     path = folder / MANIFEST_FILE
-    path.write_text(json.dumps(manifest.to_json(), indent=2, sort_keys=False) + "\n")
+    write_atomic(path, json.dumps(manifest.to_json(), indent=2, sort_keys=False) + "\n")
     return path
 
 

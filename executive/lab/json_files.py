@@ -1,4 +1,8 @@
-"""Results and suite files written so that a crash never leaves a half-written one."""
+"""Results and suite files written so that a crash never leaves a half-written one.
+
+Every JSON file goes through :func:`toolsmith.worlds.files.write_atomic` (a temporary file in
+the same folder, fsync, rename), so a full disk or a signal keeps the previous file whole.
+"""
 
 from __future__ import annotations
 
@@ -9,18 +13,20 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from toolsmith.worlds.files import write_atomic
+
 
 def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
-    """Write ``data`` as indented JSON to a temporary file beside ``path``, then rename it over.
+    """Write ``data`` as indented JSON, atomically (:func:`toolsmith.worlds.files.write_atomic`).
 
     Args:
         path: The file to write; its folder is created if needed.
         data: JSON-ready data (other values are written as their ``str``).
+
+    Raises:
+        FileAccessError: The file cannot be written (a full disk: the previous file is kept).
     """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(data, indent=1, default=str) + "\n", encoding="utf-8")
-    tmp.replace(path)
+    write_atomic(path, json.dumps(data, indent=1, default=str) + "\n")
 
 
 def run_header(options: dict[str, Any]) -> dict[str, Any]:

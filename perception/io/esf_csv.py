@@ -20,6 +20,7 @@ from numpy.typing import NDArray
 from toolsmith.perception.errors import FeatureTableError
 from toolsmith.perception.esf import ESF_LENGTH, esf_descriptor
 from toolsmith.perception.io.ply import read_ply
+from toolsmith.worlds.files import write_atomic
 
 NAME_COLUMN = "Name"
 """Header of the first column, the cloud's file name."""
@@ -91,10 +92,11 @@ def write_feature_rows(rows: Iterable[FeatureRow], out: Path | str) -> None:
 
     Args:
         rows: The rows; each ``features`` must have 640 finite values.
-        out: The CSV file to write (overwritten).
+        out: The CSV file to write, atomically: a full disk keeps the previous file whole.
 
     Raises:
         FeatureTableError: A row has the wrong length or a non-finite value.
+        FileAccessError: The file cannot be written (the path and the reason named).
     """
     path = Path(out)
     lines = [",".join((NAME_COLUMN, *FEATURE_COLUMNS, ""))]
@@ -106,7 +108,7 @@ def write_feature_rows(rows: Iterable[FeatureRow], out: Path | str) -> None:
                 f"got shape {values.shape}"
             )
         lines.append(",".join((row.name, *(f"{v:.9g}" for v in values.tolist()), "")))
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_atomic(path, "\n".join(lines) + "\n")
 
 
 def read_features_csv(path: Path | str) -> list[FeatureRow]:

@@ -15,13 +15,14 @@ the suitable ones. Pierceable is ``p_pierceable >= 0.5``.
 from __future__ import annotations
 
 import csv
+import io
 import math
-import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from toolsmith.perception.errors import PerceptionError
+from toolsmith.worlds.files import write_atomic
 
 ACTIONS = ("hit", "scoop", "rake", "screw", "squeegee", "flip")
 """The tool-use actions, in the authors' column order."""
@@ -168,16 +169,16 @@ def write_score_tables(
         lacking = sorted(set(names) - _kept_names(keep_from / table))
         if lacking:
             raise ScoreTableError(f"--from: {keep_from / table} lacks objects {lacking}")
-    out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for table in TABLE_FILES:
         path = out_dir / table
         if table in keep:
             assert keep_from is not None
-            shutil.copyfile(keep_from / table, path)
+            write_atomic(path, (keep_from / table).read_bytes())  # copied byte for byte
         else:
-            with path.open("w", newline="", encoding="utf-8") as handle:
-                csv.writer(handle, lineterminator="\n").writerows(_rows(table, objects))
+            text = io.StringIO(newline="")
+            csv.writer(text, lineterminator="\n").writerows(_rows(table, objects))
+            write_atomic(path, text.getvalue())
         written.append(path)
     return written
 

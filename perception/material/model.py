@@ -10,6 +10,7 @@ wavelengths, preprocessing, seed, data version, config).
 
 from __future__ import annotations
 
+import io
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -28,6 +29,7 @@ from toolsmith.perception.material.data import (
 )
 from toolsmith.perception.material.network import MaterialModelConfig, SpectrumNet
 from toolsmith.perception.material.spectra import Preprocessing, spectrum_features
+from toolsmith.worlds.files import write_atomic
 from toolsmith.worlds.spectrometer import WAVELENGTHS_NM, SpectrumReading
 
 __all__ = ["MaterialModel", "MaterialPrediction"]
@@ -185,16 +187,15 @@ class MaterialModel:
         """Write the state dict and the JSON metadata to one small torch file.
 
         Raises:
-            SpectrumError: If the file cannot be written.
+            FileAccessError: If the file cannot be written (the path and the reason named).
         """
         payload = {
             "metadata_json": json.dumps(self.metadata()),
             "state_dict": self._net.state_dict(),
         }
-        try:
-            torch.save(payload, path)
-        except OSError as exc:
-            raise SpectrumError(f"{path.name}: cannot write: {exc.strerror}") from exc
+        buffer = io.BytesIO()
+        torch.save(payload, buffer)
+        write_atomic(Path(path), buffer.getvalue())
 
     @classmethod
     def load(cls, path: Path) -> MaterialModel:

@@ -19,6 +19,7 @@ Everything is a function of the seed: shape ``i``'s views use their own generato
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
 from collections.abc import Callable, Sequence
@@ -44,6 +45,7 @@ from toolsmith.worlds.camera import (
     look_at,
 )
 from toolsmith.worlds.depth_noise import DepthNoise
+from toolsmith.worlds.files import write_atomic
 
 DATA_VERSION = "toolsmith-shape-data/1"
 """Version of the generation procedure; bump it when shapes, labels or rendering change."""
@@ -217,10 +219,10 @@ class ShapeDataset:
         return digest.hexdigest()
 
     def save(self, path: Path) -> None:
-        """Write the dataset to a compressed ``.npz`` file.
+        """Write the dataset to a compressed ``.npz`` file, atomically (the previous one kept).
 
         Raises:
-            PerceptionError: If the file cannot be written.
+            FileAccessError: If the file cannot be written (the path and the reason named).
         """
         meta = {
             "variant_names": list(self.variant_names),
@@ -228,20 +230,18 @@ class ShapeDataset:
             "data_version": self.data_version,
             "config": json.loads(self.config_json),
         }
-        try:
-            with Path(path).open("wb") as handle:
-                np.savez_compressed(
-                    handle,
-                    points=self.points,
-                    offsets=self.offsets,
-                    labels=self.labels,
-                    shape_index=self.shape_index,
-                    variant=self.variant,
-                    held_out=self.held_out,
-                    meta=np.array(json.dumps(meta)),
-                )
-        except OSError as exc:
-            raise PerceptionError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+        buffer = io.BytesIO()
+        np.savez_compressed(
+            buffer,
+            points=self.points,
+            offsets=self.offsets,
+            labels=self.labels,
+            shape_index=self.shape_index,
+            variant=self.variant,
+            held_out=self.held_out,
+            meta=np.array(json.dumps(meta)),
+        )
+        write_atomic(Path(path), buffer.getvalue())
 
     @classmethod
     def load(cls, path: Path) -> ShapeDataset:

@@ -19,6 +19,7 @@ metadata (kind, config, seed, data version, feature statistics), read back with
 
 from __future__ import annotations
 
+import io
 import json
 from abc import ABC, abstractmethod
 from collections.abc import Mapping, Sequence
@@ -48,6 +49,7 @@ from toolsmith.perception.shape.networks import (
     PointNetConfig,
     TrainSchedule,
 )
+from toolsmith.worlds.files import write_atomic
 
 MODEL_FORMAT = "toolsmith-shape-model/1"
 
@@ -100,19 +102,18 @@ class ShapeModel(ABC):
         }
 
     def save(self, path: Path) -> None:
-        """Write the state dict and JSON metadata to one torch file.
+        """Write the state dict and JSON metadata to one torch file, atomically.
 
         Raises:
-            PerceptionError: If the file cannot be written.
+            FileAccessError: If the file cannot be written (the path and the reason named).
         """
         payload = {
             "metadata_json": json.dumps(self.metadata()),
             "state_dict": self.net.state_dict(),
         }
-        try:
-            torch.save(payload, Path(path))
-        except OSError as exc:
-            raise PerceptionError(f"{path}: cannot write: {exc.strerror or exc}") from exc
+        buffer = io.BytesIO()
+        torch.save(payload, buffer)
+        write_atomic(Path(path), buffer.getvalue())
 
 
 class EsfMlpModel(ShapeModel):

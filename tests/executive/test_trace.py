@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import errno
 import json
 import logging
 import os
@@ -13,7 +14,7 @@ import numpy as np
 import pytest
 
 from toolsmith.executive import trace as trace_module
-from toolsmith.executive.errors import ExecutiveError, TraceError
+from toolsmith.executive.errors import TraceError
 from toolsmith.executive.trace import (
     NullTrace,
     TraceWriter,
@@ -23,6 +24,8 @@ from toolsmith.executive.trace import (
     to_json,
     without_wall_clock,
 )
+from toolsmith.worlds import files as files_module
+from toolsmith.worlds.errors import FileAccessError
 
 
 class FakeClock:
@@ -131,10 +134,10 @@ def test_a_closed_writer_inside_the_block_is_left_alone(tmp_path: Path) -> None:
 def test_a_failing_summary_does_not_hide_the_runs_own_error(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
-    def refuse(path: Path, text: str) -> None:
-        raise TraceError(f"{path}: cannot write the summary: disk full")
+    def refuse(path: Path, data: str | bytes) -> None:
+        raise FileAccessError(f"cannot write {path}: disk full")
 
-    monkeypatch.setattr(trace_module, "_write_atomic", refuse)
+    monkeypatch.setattr(trace_module, "write_atomic", refuse)
     with (
         caplog.at_level(logging.ERROR, logger="toolsmith.executive.trace"),
         pytest.raises(ValueError, match="the real problem"),
@@ -201,11 +204,42 @@ def test_event_is_not_a_summary_field(tmp_path: Path) -> None:
 def test_an_unwritable_path_is_a_clear_error(tmp_path: Path) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
-    with pytest.raises(TraceError, match=r"file/run\.jsonl: cannot write the trace: ") as info:
+    with pytest.raises(FileAccessError, match=r"file/run\.jsonl: cannot write the trace: "):
         TraceWriter(blocker / "run.jsonl")
-    assert isinstance(info.value, ExecutiveError)
-    with pytest.raises(TraceError, match="cannot write the trace: Is a directory"):
+    with pytest.raises(FileAccessError, match="cannot write the trace: it is a folder"):
         TraceWriter(tmp_path)
+
+
+def _full_disk(*args: object) -> int:
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+def test_a_full_disk_while_streaming_is_one_line_naming_the_trace(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    writer = TraceWriter(tmp_path / "run.jsonl")
+    monkeypatch.setattr(trace_module.os, "fsync", _full_disk)
+    with pytest.raises(FileAccessError) as info:
+        writer.emit("start", scenario="s", seed=0, budget=1, operator=None)
+    assert str(info.value) == f"{tmp_path / 'run.jsonl'}: cannot write the trace: " + (
+        "the disk is full (no space left on the device)"
+    )
+
+
+def test_a_full_disk_keeps_the_previous_summary_and_leaves_no_temporary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "run.jsonl"
+    with TraceWriter(path) as first:
+        first.close({"success": True, "run": 1})
+    before = summary_path(path).read_text()
+    writer = TraceWriter(path)
+    monkeypatch.setattr(files_module.os, "write", _full_disk)
+    kept = r"run\.summary\.json: the disk is full.*the previous file is kept"
+    with pytest.raises(FileAccessError, match=kept):
+        writer.close({"success": False, "run": 2})
+    assert summary_path(path).read_text() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.jsonl", "run.summary.json"]
 
 
 def test_a_truncated_last_line_is_skipped_and_logged(
