@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from benchmarks.outputs import check_out, write_json
 from toolsmith.perception.esf import BINS, ESF_BLOCKS, esf_descriptor
 from toolsmith.perception.io.esf_csv import read_features_csv
 from toolsmith.perception.io.ply import read_ply
@@ -175,6 +176,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="timed runs per cloud")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
+    check_out(parser, args.out)
     csv_path = args.data / "pcl_esf_sample.csv"
     if not csv_path.is_file():
         sys.exit(
@@ -193,8 +195,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ]
     report["summary"] = summary(clouds)
     report["clouds"] = clouds
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    write_json(args.out, report, indent=1)
     print(table(clouds))
     print(json.dumps({k: v for k, v in report["summary"].items() if k != "mean_block_cosine"}))
     return 0

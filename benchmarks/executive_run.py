@@ -35,6 +35,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from benchmarks.outputs import check_out, write_json
+
 STARTED = time.perf_counter()
 
 from toolsmith.executive.behaviours.base import ExecutiveSettings  # noqa: E402
@@ -120,6 +122,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
+    check_out(parser, args.out)
     models, source = _models(args.models)
     operators: dict[str, Callable[[], Operator]] = {
         "as_planned": lambda: AutoApprove(),
@@ -141,8 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         "target_met": failed["failed_attempts"] == 1 and failed["process_wall_s"] < WALL_TARGET_S,
         "runs": runs,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(results, indent=2) + "\n")
+    write_json(args.out, results, indent=2)
     print(f"wrote {args.out}; target met: {results['target_met']}")
     return 0
 

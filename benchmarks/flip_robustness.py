@@ -19,7 +19,6 @@ The draws come from ``--seed``, so two runs on the same code give the same resul
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import platform
@@ -31,6 +30,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from benchmarks.outputs import check_out, write_json
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.suite_manifest import read_suite_folder
 from toolsmith.planner.construction import Outcome
@@ -147,6 +147,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="worker processes [2]")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results JSON")
     args = parser.parse_args(argv)
+    check_out(parser, args.out)
     try:
         scenes = flip_scenes(args.suite)
     except ExecutiveError as exc:
@@ -180,8 +181,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "wall_s": round(time.perf_counter() - started, 1),
         "results": results,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=1) + "\n")
+    write_json(args.out, report, indent=1)
     print(f"{worked}/{len(results)} flips worked; wrote {args.out}")
     return 0
 

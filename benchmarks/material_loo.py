@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from datetime import UTC, datetime
 from pathlib import Path
 
+from benchmarks.outputs import check_out, write_json
 from toolsmith.perception.material.evaluation import (
     ObjectResult,
     catalogue_accuracy,
@@ -86,6 +87,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--scans", type=Path, default=DEFAULT_SCANS_PATH.resolve())
     parser.add_argument("--out", type=Path, default=REPO / "benchmarks/results/material_loo.json")
     args = parser.parse_args(argv)
+    check_out(parser, args.out)
     config = MaterialModelConfig()
     real = read_scio_csv(args.scans)
     start = time.perf_counter()
@@ -112,8 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "per_material": in_simulation,
         },
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
+    write_json(args.out, result, indent=1)
     summary = {"overall": loo["overall"], "per_material": loo["per_material"]}
     print(json.dumps({**summary, "full_model_train_seconds": full_metrics.seconds}))
     return 0

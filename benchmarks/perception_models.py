@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 
 from benchmarks import esf_vs_pcl, material_loo, segmentation
+from benchmarks.outputs import check_out, write_json
 from toolsmith.perception.esf import esf_descriptor
 from toolsmith.perception.model_folder import read_model_folder
 from toolsmith.perception.shape.dataset import DatasetConfig, build_dataset
@@ -178,6 +179,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="fewer seeds and clouds")
     parser.add_argument("--out", type=Path, default=RESULTS / "toolsmith.perception.json")
     args = parser.parse_args(argv)
+    check_out(parser, args.out)
     started = time.perf_counter()
     result: dict[str, Any] = {
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
@@ -191,8 +193,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "segmentation": segmentation_section(args.quick),
     }
     result["wall_s"] = round(time.perf_counter() - started, 1)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
+    write_json(args.out, result, indent=1)
     print(json.dumps({k: result[k] for k in ("esf", "shape", "material", "segmentation")})[:3000])
     print(f"wrote {args.out}")
     return 0

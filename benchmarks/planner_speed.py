@@ -34,6 +34,7 @@ from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
+from benchmarks.outputs import check_out, write_json, write_text
 from benchmarks.planner_calls import (
     BIN,
     CALL_LIMIT_S,
@@ -238,10 +239,11 @@ def bench_library(bench: Bench) -> dict[str, Any]:
     from toolsmith.planner.benchmark import BenchmarkOptions, run_benchmark
     from toolsmith.planner.scene_sets import find_scene_sets, generate_scene_sets, write_scene_set
     from toolsmith.planner.score_table import TableScoreSource
+    from toolsmith.worlds.files import write_atomic
 
     folder = bench.workdir / "library-sets"
     for scene in generate_scene_sets(TableScoreSource(SCORES), SETS_PER_TOOL, SETS_SEED):
-        write_scene_set(scene, folder)
+        write_scene_set(scene, folder, write_atomic)
     scenes = find_scene_sets(folder)
     options = BenchmarkOptions(PDDL, SCORES, ("fs+h",))
     start = time.perf_counter()
@@ -362,6 +364,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=None, help="calls per timing (default 5)")
     parser.add_argument("--out", type=Path, default=REPO / "benchmarks/results/planner.json")
     args = parser.parse_args(argv)
+    check_out(parser, args.out)
+    check_out(parser, args.out.with_suffix(".md"), "--out (its Markdown)")
     repeats = args.repeats or (2 if args.quick else 5)
     driver = check_inputs()
     machine = machine_info()
@@ -384,10 +388,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         **measured,
         "total_runtime_s": round(time.perf_counter() - start, 1),
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=1) + "\n", encoding="utf-8")
+    write_json(args.out, result, indent=1)
     text = markdown(result)
-    args.out.with_suffix(".md").write_text(text, encoding="utf-8")
+    write_text(args.out.with_suffix(".md"), text)
     print(text)
     return 0
 

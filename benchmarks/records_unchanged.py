@@ -27,6 +27,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from benchmarks.outputs import check_out, write_json
+
 REPO = Path(__file__).resolve().parent.parent
 RESULTS = REPO / "benchmarks" / "results"
 DEFAULT_OUT = RESULTS / "records_unchanged.json"
@@ -181,6 +183,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="bench sim: rerun only the first N scenes of each tool")  # fmt: skip
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results file")
     args = parser.parse_args(argv)
+    check_out(parser, args.out)
     if not args.out.parent.is_dir():
         parser.error(f"--out: {args.out.parent}: no such folder")
     files = []
@@ -202,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
         ),
         "files": files,
     }
-    args.out.write_text(json.dumps(record, indent=1) + "\n", encoding="utf-8")
+    write_json(args.out, record, indent=1)
     print(f"wrote {args.out}: all identical: {record['all_identical']}")
     return 0 if record["all_identical"] else 1
 

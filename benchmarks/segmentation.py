@@ -39,6 +39,7 @@ import numpy as np
 import pybullet as p
 from scipy.spatial import cKDTree
 
+from benchmarks.outputs import check_out, write_json
 from toolsmith.perception.point_cloud import extract_object_points
 from toolsmith.perception.segmentation import (
     SceneSegmentation,
@@ -209,6 +210,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="timed pipeline runs per frame")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results file")
     args = parser.parse_args(argv)
+    check_out(parser, args.out)
     if args.seeds < 1 or args.repeats < 1:
         parser.error("--seeds and --repeats must be >= 1")
     runs = [
@@ -228,8 +230,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "summary": _summary(runs),
         "runs": runs,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    write_json(args.out, report, indent=1)
     print(_table(runs))
     print(json.dumps(report["summary"]))
     print(f"wrote {args.out}")

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
 import os
 import platform
 import resource
@@ -30,6 +29,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from benchmarks.outputs import check_out, write_json
 from toolsmith.perception.io.ply import read_ply
 from toolsmith.perception.model_folder import shape_kind_file
 from toolsmith.perception.shape.labels import OUTPUTS
@@ -120,6 +120,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--models", type=Path, default=DEFAULT_MODELS, help="model folder")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = parser.parse_args(argv)
+    check_out(parser, args.out)
+    check_out(parser, args.models, "--models", folder=True)
     print(f"training perception models ({args.config}, seed {args.seed}) into {args.models}")
     start, cpu_start = time.perf_counter(), _cpu_seconds()
     report = train_perception(args.models, args.config, args.seed, progress=_progress())
@@ -154,8 +156,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "real_scans_high": _high_counts(real, kinds) if real else {},
         "model_files_bytes": files,
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    write_json(args.out, result, indent=2)
     for kind, metrics in result["held_out"].items():
         aucs = " ".join(
             f"{o}={m['auc']:.3f}" if m["auc"] is not None else f"{o}=n/a"

@@ -27,6 +27,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from benchmarks.outputs import check_out, write_json
 from toolsmith.manipulation.skills import JoinSkill, ScanSkill, SkillContext, UseSkill, run_skill
 from toolsmith.manipulation.skills.results import SkillResult
 from toolsmith.worlds.scenario import builtin_scenarios, load_scenario
@@ -138,6 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=3, help="runs per tool (median kept)")
     parser.add_argument("--out", type=Path, default=DEFAULT_OUT, help="results file")
     args = parser.parse_args(argv)
+    check_out(parser, args.out)
     if args.repeats < 1:
         parser.error("--repeats must be >= 1")
     tools = [_median_run(name, args.repeats) for name in builtin_scenarios()]
@@ -157,8 +159,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "tools": tools,
         "summary": _summary(tools),
     }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=1) + "\n", encoding="utf-8")
+    write_json(args.out, report, indent=1)
     print(_table(tools))
     print(json.dumps(report["summary"]))
     print(f"wrote {args.out}")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import random
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -180,15 +180,29 @@ def generate_scene_sets(
     return sets
 
 
-def write_scene_set(scene: SceneSet, folder: Path) -> Path:
-    """Write ``scene`` as ``folder/<tool>/<name>.json`` and return the path."""
+TextWriter = Callable[[Path, str], None]
+"""Writes a text file whole: ``(path, text)``; its folder is created if needed. The planner
+imports no file layer of its own, so a caller passes one (``toolsmith.worlds.files.write_atomic``
+from the executive and the command line)."""
+
+
+def write_scene_set(scene: SceneSet, folder: Path, write: TextWriter) -> Path:
+    """Write ``scene`` as ``folder/<tool>/<name>.json`` through ``write`` and return the path.
+
+    Args:
+        scene: The scene set.
+        folder: The folder of manifests.
+        write: The writer (an atomic one, so that a full disk keeps the previous file).
+
+    Returns:
+        The file written.
+    """
     path = folder / scene.tool / f"{scene.name}.json"
-    path.parent.mkdir(parents=True, exist_ok=True)
     data = {
         "tool": scene.tool,
         "domain": scene.domain,
         "objects": list(scene.objects),
         "truth": {"action_part": scene.truth[0], "handle": scene.truth[1]},
     }
-    path.write_text(json.dumps(data, indent=1) + "\n", encoding="utf-8")
+    write(path, json.dumps(data, indent=1) + "\n")
     return path

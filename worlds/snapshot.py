@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from toolsmith.worlds import layout
 from toolsmith.worlds.camera import CameraIntrinsics, RGBDCamera
 from toolsmith.worlds.depth_noise import DepthNoise
+from toolsmith.worlds.files import write_atomic
 
 if TYPE_CHECKING:
     from toolsmith.worlds.world import World
@@ -57,7 +58,12 @@ def colorize_depth(
 
 
 def write_png(path: Path, rgb: NDArray[np.uint8]) -> None:
-    """Write an (H, W, 3) uint8 image as an 8-bit RGB PNG file."""
+    """Write an (H, W, 3) uint8 image as an 8-bit RGB PNG file, atomically.
+
+    Raises:
+        ValueError: The image is not (H, W, 3) uint8.
+        FileAccessError: The file cannot be written (a full disk keeps the previous one).
+    """
     if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
         raise ValueError(
             f"write_png: expected an (H, W, 3) uint8 image, got {rgb.dtype} {rgb.shape}"
@@ -68,7 +74,7 @@ def write_png(path: Path, rgb: NDArray[np.uint8]) -> None:
     data = b"\x89PNG\r\n\x1a\n"
     data += _chunk(b"IHDR", header) + _chunk(b"IDAT", zlib.compress(rows.tobytes(), 6))
     data += _chunk(b"IEND", b"")
-    path.write_bytes(data)
+    write_atomic(path, data)
 
 
 def _chunk(tag: bytes, payload: bytes) -> bytes:

@@ -163,6 +163,7 @@ def bench_real_command(args: argparse.Namespace) -> int:
 
     Raises:
         PlannerError: Bad options or inputs (the CLI exits 2).
+        FileAccessError: ``--out`` cannot be written (checked before any case runs).
     """
     from rich.console import Console
 
@@ -170,7 +171,9 @@ def bench_real_command(args: argparse.Namespace) -> int:
     from toolsmith.executive.lab.real_bench import real_header, run_real_benchmark
     from toolsmith.planner.benchmark import BenchmarkOptions
     from toolsmith.planner.scene_sets import find_scene_sets
+    from toolsmith.worlds.files import check_output_file
 
+    check_output_file(Path(args.out), "--out")
     options = BenchmarkOptions(
         pddl_root=Path(args.pddl),
         scores=Path(args.scores),
@@ -196,13 +199,16 @@ def bench_sim_command(args: argparse.Namespace) -> int:
 
     Raises:
         ExecutiveError, PlannerError, PerceptionError: Bad input (the CLI exits 2).
+        FileAccessError: ``--out`` cannot be written (checked before any case runs).
     """
     import time
 
     from rich.console import Console
 
     from toolsmith.executive.lab.sim_sweep import run_sweep, start_sweep
+    from toolsmith.worlds.files import check_output_file
 
+    check_output_file(Path(args.out), "--out")
     sweep = _sweep(args)
     start = start_sweep(sweep)
     err = Console(stderr=True)
@@ -363,17 +369,20 @@ def bench_sets_command(args: argparse.Namespace) -> int:
 
     Raises:
         PlannerError: A bad ``--per-tool`` or score table (the CLI exits 2).
+        FileAccessError: ``--out`` cannot be written (checked before anything is drawn).
     """
     from toolsmith.planner.errors import PlannerError
     from toolsmith.planner.scene_sets import generate_scene_sets, write_scene_set
     from toolsmith.planner.score_table import TableScoreSource
+    from toolsmith.worlds.files import check_output_folder, write_atomic
 
+    out = Path(args.out)
+    check_output_folder(out, "--out")
     if args.per_tool < 1:
         raise PlannerError(f"--per-tool must be >= 1, got {args.per_tool}")
     scores = TableScoreSource(args.scores)
     sets = generate_scene_sets(scores, args.per_tool, args.seed)
-    out = Path(args.out)
     for scene in sets:
-        write_scene_set(scene, out)
+        write_scene_set(scene, out, write_atomic)
     print(f"wrote {len(sets)} scene sets under {out} (seed {args.seed})")
     return 0

@@ -119,8 +119,10 @@ def features_command(args: argparse.Namespace) -> int:
     """Write the ESF descriptor of every ``.ply`` cloud in a folder, in PCL's table layout."""
     from toolsmith.perception.errors import PerceptionError
     from toolsmith.perception.io.esf_csv import write_features_csv
+    from toolsmith.worlds.files import check_output_file
 
     out = Path(args.out)
+    check_output_file(out, "--out")
     if not out.parent.is_dir():
         raise PerceptionError(f"--out: {out.parent}: no such folder")
     rows = write_features_csv(Path(args.clouds), out, seed=args.seed)
@@ -140,8 +142,10 @@ def train_command(args: argparse.Namespace) -> int:
     )
 
     from toolsmith.perception.training import train_perception
+    from toolsmith.worlds.files import check_output_folder
 
     out = Path(args.out) if args.out else DEFAULT_MODELS_DIR
+    check_output_folder(out, "--out")
     err = Console(stderr=True)
     columns = (
         "[progress.description]{task.description}",
@@ -167,7 +171,9 @@ def score_command(args: argparse.Namespace) -> int:
     """Score real clouds and spectra into the authors' five tables (shape, material, ...)."""
     from toolsmith.executive.live_scores import mean_spectra, score_objects
     from toolsmith.perception.io.score_tables import TABLE_FILES, read_magnets, write_score_tables
+    from toolsmith.worlds.files import check_output_folder
 
+    check_output_folder(Path(args.out), "--out")
     clouds = _read_clouds(Path(args.clouds))
     spectra = mean_spectra(Path(args.spectra))
     _check_coverage(sorted(clouds), sorted(spectra), args.clouds, args.spectra)

@@ -125,19 +125,17 @@ def report_command(args: argparse.Namespace) -> int:
         0 once the report is written.
 
     Raises:
-        ReportError: A results file is missing or malformed, or the report cannot be written.
+        ReportError: A results file is missing or malformed.
+        FileAccessError: The report or a plot cannot be written (checked before any is drawn).
 
     """
-    from toolsmith.executive.lab.report import (
-        ReportError,
-        plot_paths,
-        render_markdown,
-        render_report,
-    )
+    from toolsmith.executive.lab.report import plot_paths, render_markdown, render_report
     from toolsmith.executive.lab.report_plots import write_plots
+    from toolsmith.worlds.files import check_output_file, write_atomic
 
-    loaded = _load_all(list(args.results))
     out = Path(args.out)
+    check_output_file(out, "--out")
+    loaded = _load_all(list(args.results))
     if len(loaded) == 1:
         plots = [plot_paths(out)]
         text = render_markdown(loaded[0], plots[0], _uses_trust) + "\n"
@@ -145,13 +143,11 @@ def report_command(args: argparse.Namespace) -> int:
         titles = _unique([_title(results) for results in loaded])
         plots = [plot_paths(out, title) for title in titles]
         text = render_report(list(zip(titles, loaded, plots, strict=True)), _uses_trust)
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        for results, paths in zip(loaded, plots, strict=True):
-            write_plots(results.cases, paths)
-        out.write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise ReportError(f"{out}: cannot write the report ({exc.strerror or exc})") from None
+    for path in (p for paths in plots for p in paths.values()):
+        check_output_file(path, "--out (its plot)")
+    for results, paths in zip(loaded, plots, strict=True):
+        write_plots(results.cases, paths)
+    write_atomic(out, text)
     files = f" from {len(loaded)} files" if len(loaded) > 1 else ""
     cases = sum(len(results.cases) for results in loaded)
     print(f"wrote {out} and {sum(map(len, plots))} plots ({cases} cases{files})")

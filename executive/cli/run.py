@@ -167,22 +167,27 @@ def _prepare(args: argparse.Namespace) -> RunSetUp:
 
     Raises:
         ScenarioError, PerceptionError, ExecutiveError: Bad input (the CLI exits 2).
+        FileAccessError: The trace or its summary cannot be written (checked before the run).
     """
     from toolsmith.executive.behaviours.base import ExecutiveSettings
     from toolsmith.executive.errors import ExecutiveError
     from toolsmith.executive.live_scores import load_components
+    from toolsmith.executive.trace import summary_path
     from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
+    from toolsmith.worlds.files import check_output_file
     from toolsmith.worlds.scenario import DEFAULT_SCENARIO, load_scenario
 
     scenario = load_scenario(args.scenario or DEFAULT_SCENARIO)
     seed = scenario.seed if args.seed is None else args.seed
     if seed < 0:
         raise ExecutiveError(f"--seed: expected an integer >= 0, got {seed}")
+    trace_path = Path(args.trace) if args.trace else default_trace_path(scenario.name, seed)
+    check_output_file(trace_path, "--trace")
+    check_output_file(summary_path(trace_path), "--trace (its summary)")
     components = load_components(Path(args.models) if args.models else DEFAULT_MODELS_DIR)
     settings = ExecutiveSettings(
         budget=args.budget, run_timeout_s=args.timeout, action_timeout_s=args.action_timeout
     )
-    trace_path = Path(args.trace) if args.trace else default_trace_path(scenario.name, seed)
     return RunSetUp(scenario, seed, components, settings, _operator(args), trace_path)
 
 

@@ -178,7 +178,8 @@ def suite_faults_command(args: argparse.Namespace) -> int:
         0 when every scene's designated pair was made trusted-rejected, 1 when some was not.
 
     Raises:
-        ExecutiveError: No source manifest, or ``--out`` is a file (the option is named).
+        ExecutiveError: No source manifest.
+        FileAccessError: ``--out`` cannot be written into (checked before any scene is tried).
         PerceptionError: The perception models are missing (the message says how to train).
     """
     from rich.console import Console
@@ -187,10 +188,10 @@ def suite_faults_command(args: argparse.Namespace) -> int:
     from toolsmith.executive.lab.suite_faults import build_fault_suite, read_source
     from toolsmith.executive.live_scores import load_components
     from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
+    from toolsmith.worlds.files import check_output_folder
 
     source, out = Path(args.source), Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ExecutiveError(f"--out: {out} is a file, expected a folder")
+    check_output_folder(out, "--out")
     _, scenes = read_source(source)
     components = load_components(Path(args.models) if args.models else DEFAULT_MODELS_DIR)
     with progress_bar(Console(stderr=True)) as progress:
@@ -208,15 +209,20 @@ def suite_verify_command(args: argparse.Namespace) -> int:
 
     Raises:
         ExecutiveError: On bad arguments or a malformed suite (the option or file is named).
+        FileAccessError: ``--out`` (or SUITE with ``--update``) cannot be written, checked first.
     """
     from rich.console import Console
 
     from toolsmith.executive.lab.json_files import write_json_atomic
     from toolsmith.executive.lab.progress import progress_bar
     from toolsmith.executive.lab.suite_verify import reverify_suite
+    from toolsmith.worlds.files import check_output_file, check_output_folder
 
     folder = Path(args.suite)
     out = Path(args.out) if args.out else folder / "reverification.json"
+    check_output_file(out, "--out")
+    if args.update and folder.is_dir():
+        check_output_folder(folder, "--update: SUITE")  # kept scenes rewritten, rejected moved
     if not out.parent.is_dir():
         raise ExecutiveError(f"--out: {out.parent}: no such folder")
     with progress_bar(Console(stderr=True)) as progress:
@@ -286,7 +292,8 @@ def _config(args: argparse.Namespace, suite: SuiteSpec) -> BuildConfig:
     """Check the arguments and return the build's configuration.
 
     Raises:
-        ExecutiveError: An unknown tool, a count below 1, a negative seed or a file as --out.
+        ExecutiveError: An unknown tool, a count below 1 or a negative seed.
+        FileAccessError: ``--out`` cannot be written into (checked before any scene is drawn).
     """
     from toolsmith.executive.lab.suite_build import BuildConfig
 
@@ -302,7 +309,8 @@ def _config(args: argparse.Namespace, suite: SuiteSpec) -> BuildConfig:
             raise ExecutiveError(f"{option} must be >= 1, got {value}")
     if args.seed < 0:
         raise ExecutiveError(f"--seed must be >= 0, got {args.seed}")
+    from toolsmith.worlds.files import check_output_folder
+
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ExecutiveError(f"--out: {out} is a file, expected a folder")
+    check_output_folder(out, "--out")
     return BuildConfig(suite, tools, per_tool, args.seed, out, args.jobs, args.max_attempts)

@@ -57,17 +57,20 @@ def example_plan_tree(scenario_name: str) -> py_trees.behaviour.Behaviour:
 def tree_command(args: argparse.Namespace) -> int:
     """Print (or write) the run tree as ASCII art or Graphviz dot."""
     from toolsmith.executive.trees.run_tree import create_run_tree
+    from toolsmith.worlds.files import check_output_file, write_atomic
 
+    out = Path(args.out) if args.out else None
+    if out is not None:
+        check_output_file(out, "--out")
+        if not out.parent.is_dir():
+            raise ExecutiveError(f"--out: {out.parent}: no such folder")
     root = example_plan_tree(args.scenario) if args.scenario else create_run_tree()
     if args.dot:
         text = str(py_trees.display.dot_tree(root).to_string())
     else:
         text = py_trees.display.ascii_tree(root)
-    if args.out:
-        out = Path(args.out)
-        if not out.parent.is_dir():
-            raise ExecutiveError(f"--out: {out.parent}: no such folder")
-        out.write_text(text, encoding="utf-8")
+    if out is not None:
+        write_atomic(out, text)
         print(f"wrote {out}")
     else:
         print(text)

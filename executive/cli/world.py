@@ -95,10 +95,12 @@ def scenarios_command(args: argparse.Namespace) -> int:
 
 def snapshot_command(args: argparse.Namespace) -> int:
     """Save the camera's RGB and depth views (and with --overview a wide view) as a PNG."""
+    from toolsmith.worlds.files import check_output_file
     from toolsmith.worlds.snapshot import save_snapshot
     from toolsmith.worlds.world import World
 
     out = Path(args.out)
+    check_output_file(out, "--out")
     if not out.parent.is_dir():
         raise ScenarioError(f"--out: {out.parent}: no such folder")
     if out.suffix.lower() != ".png":

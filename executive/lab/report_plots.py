@@ -6,12 +6,14 @@ Markdown rendering of :mod:`executive.lab.report` never load it.
 
 from __future__ import annotations
 
+import io
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.lab.report import PLOTS, configs_of, mean_of, success_by_budget
 from toolsmith.planner.case_record import CaseRecord
+from toolsmith.worlds.files import write_atomic
 
 
 def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
@@ -21,6 +23,8 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
         cases: The cases to plot.
         plots: The PNG path of each plot, from :func:`executive.lab.report.plot_paths`.
 
+    Raises:
+        FileAccessError: A plot cannot be written (each is written atomically).
     """
     import matplotlib
 
@@ -66,9 +70,17 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
 
 
 def _save(fig: Any, path: Path) -> None:
-    """Save a figure and free it."""
+    """Render a figure to PNG bytes, write them atomically and free the figure.
+
+    Raises:
+        FileAccessError: The file cannot be written (a full disk keeps the previous one).
+    """
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    png = io.BytesIO()
+    try:
+        fig.savefig(png, format="png", dpi=100)
+    finally:
+        plt.close(fig)
+    write_atomic(path, png.getvalue())

@@ -20,6 +20,7 @@ from toolsmith.planner.scene_sets import (
     write_scene_set,
 )
 from toolsmith.planner.score_table import TableScoreSource
+from toolsmith.worlds.files import write_atomic
 
 VALID = {
     "tool": "flip",
@@ -214,7 +215,7 @@ def test_generate_on_the_embedded_table() -> None:
 
 def test_write_and_find_round_trip(tmp_path: Path) -> None:
     scene = SceneSet("flip_00", "flip", "cooking", ("a", "b", "c"), ("a", "c"))
-    path = write_scene_set(scene, tmp_path)
+    path = write_scene_set(scene, tmp_path, write_atomic)
     assert path == tmp_path / "flip" / "flip_00.json"
     (found,) = find_scene_sets(tmp_path)
     assert (found.name, found.tool, found.domain) == ("flip_00", "flip", "cooking")
