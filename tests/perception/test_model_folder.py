@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import json
 import re
 from pathlib import Path
@@ -24,6 +25,8 @@ from toolsmith.perception.model_folder import (
     shape_kind_file,
     write_manifest,
 )
+from toolsmith.worlds import files as files_module
+from toolsmith.worlds.errors import FileAccessError
 
 
 def _manifest() -> dict[str, object]:
@@ -57,6 +60,25 @@ def test_a_written_manifest_reads_back_with_its_model_files(tmp_path: Path) -> N
     assert models.shape_file == folder / SHAPE_MODEL_FILE
     assert models.material_file == folder / MATERIAL_MODEL_FILE
     assert shape_kind_file("esf_mlp") == "shape_model_esf_mlp.pt"
+
+
+def test_a_manifest_on_a_full_disk_keeps_the_previous_one_and_leaves_no_temporary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    folder = _folder(tmp_path)
+    path = write_manifest(folder, _typed())
+    before = path.read_bytes()
+
+    def full_disk(*args: object) -> int:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(files_module.os, "write", full_disk)
+    with pytest.raises(FileAccessError, match=r"manifest\.json: the disk is full.*kept"):
+        write_manifest(folder, _typed())
+    assert path.read_bytes() == before
+    assert sorted(p.name for p in folder.iterdir()) == sorted(
+        [MANIFEST_FILE, SHAPE_MODEL_FILE, MATERIAL_MODEL_FILE]
+    )
 
 
 def test_the_shipped_models_folder_reads() -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import struct
 import zlib
 from pathlib import Path
@@ -9,7 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from toolsmith.worlds import files as files_module
 from toolsmith.worlds.camera import CameraIntrinsics
+from toolsmith.worlds.errors import FileAccessError
 from toolsmith.worlds.scenario import DEFAULT_SCENARIO
 from toolsmith.worlds.snapshot import colorize_depth, save_snapshot, write_png
 from toolsmith.worlds.world import World, WorldConfig
@@ -41,6 +44,23 @@ def test_png_round_trip(tmp_path: Path) -> None:
     np.testing.assert_array_equal(read_png(tmp_path / "x.png"), image)
     with pytest.raises(ValueError, match=r"expected an \(H, W, 3\) uint8 image"):
         write_png(tmp_path / "y.png", image.astype(np.float64))
+
+
+def test_a_png_on_a_full_disk_keeps_the_previous_picture_and_no_temporary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "x.png"
+    write_png(path, np.zeros((2, 2, 3), dtype=np.uint8))
+    before = path.read_bytes()
+
+    def full_disk(*args: object) -> int:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(files_module.os, "write", full_disk)
+    with pytest.raises(FileAccessError, match=r"x\.png: the disk is full.*previous file is kept"):
+        write_png(path, np.full((3, 3, 3), 255, dtype=np.uint8))
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["x.png"]
 
 
 def test_depth_colours_near_yellow_far_purple_missing_black() -> None:

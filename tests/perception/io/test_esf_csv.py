@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import errno
 import shutil
 from pathlib import Path
 
@@ -15,6 +16,8 @@ from toolsmith.perception.io.esf_csv import (
     write_features_csv,
 )
 from toolsmith.perception.io.ply import write_ply
+from toolsmith.worlds import files as files_module
+from toolsmith.worlds.errors import FileAccessError
 
 HEADER = ",".join(["Name", *FEATURE_COLUMNS, ""])
 
@@ -183,3 +186,21 @@ def test_folder_errors(tmp_path: Path) -> None:
 def test_write_rejects_bad_rows(tmp_path: Path) -> None:
     with pytest.raises(FeatureTableError, match=r"row 'x\.ply': expected 640 finite values"):
         write_feature_rows([FeatureRow("x.ply", np.zeros(639))], tmp_path / "o.csv")
+
+
+def _full_disk(*args: object) -> int:
+    raise OSError(errno.ENOSPC, "No space left on device")
+
+
+def test_a_full_disk_leaves_the_previous_table_whole_and_no_temporary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "esf.csv"
+    rows = [FeatureRow("a.ply", np.linspace(0.0, 1.0, 640))]
+    write_feature_rows(rows, out)
+    before = out.read_bytes()
+    monkeypatch.setattr(files_module.os, "write", _full_disk)
+    with pytest.raises(FileAccessError, match=r"esf\.csv: the disk is full.*previous file is kept"):
+        write_feature_rows([*rows, FeatureRow("b.ply", np.zeros(640))], out)
+    assert out.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["esf.csv"]

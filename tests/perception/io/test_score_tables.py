@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import math
 from pathlib import Path
 
@@ -18,6 +19,8 @@ from toolsmith.perception.io.score_tables import (
     write_score_tables,
 )
 from toolsmith.planner.score_table import TableScoreSource
+from toolsmith.worlds import files as files_module
+from toolsmith.worlds.errors import FileAccessError
 
 
 def _scores(
@@ -97,3 +100,28 @@ def test_read_magnets_names_the_bad_line(tmp_path: Path, text: str, pattern: str
     path.write_text(text, encoding="utf-8")
     with pytest.raises(PerceptionError, match=pattern):
         read_magnets(path, ["coin", "cup"])
+
+
+def test_a_kept_table_is_copied_byte_for_byte(tmp_path: Path) -> None:
+    other = tmp_path / "other"
+    write_score_tables(other, [_scores("coin", "wood", 0.0, 1)])
+    kept = other / "pierce.csv"
+    kept.write_bytes(b"\xef\xbb\xbf" + kept.read_bytes().replace(b"\n", b"\r\n"))
+    out = tmp_path / "out"
+    write_score_tables(out, [_scores("coin", "metal", 0.1, 3)], other, ["pierce.csv"])
+    assert (out / "pierce.csv").read_bytes() == kept.read_bytes()
+
+
+def test_a_full_disk_keeps_every_previous_table_and_leaves_no_temporary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    write_score_tables(tmp_path, [_scores("coin", "metal", 0.1, 3)])
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+
+    def full_disk(*args: object) -> int:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(files_module.os, "write", full_disk)
+    with pytest.raises(FileAccessError, match=r"shape\.csv: the disk is full"):
+        write_score_tables(tmp_path, [_scores("sponge", "foam", 0.95, 0)])
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
