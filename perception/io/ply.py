@@ -26,6 +26,7 @@ from toolsmith.perception.io.ply_header import (
     PlyProperty,
     parse_ply_header,
 )
+from toolsmith.worlds.files import write_atomic
 
 logger = logging.getLogger(__name__)
 
@@ -332,7 +333,7 @@ def write_ply(
     """Write points (and optional colours) as a PLY ``vertex`` element of float32 x, y, z.
 
     Args:
-        path: The file to write (overwritten).
+        path: The file to write, atomically (a failed write keeps the previous file).
         points: (N, 3) positions in metres; stored as float32, as PCL stores them.
         binary: Write a binary body instead of ASCII.
         colours: Optional (N, 3) uint8 RGB, written as ``uchar red, green, blue``.
@@ -341,6 +342,7 @@ def write_ply(
     Raises:
         PointCloudError: ``points`` or ``colours`` have the wrong shape or dtype, or ``points``
             are non-finite.
+        FileAccessError: The file cannot be written (the path and the reason named).
     """
     path = Path(path)
     cloud = PointCloud(path.name, np.asarray(points, dtype=np.float64), colours)
@@ -366,7 +368,7 @@ def write_ply(
         lines += [f"property uchar {channel}" for channel in COLOUR_NAMES]
     header = ("\n".join([*lines, "end_header"]) + "\n").encode("ascii")
     if binary:
-        path.write_bytes(header + rows.tobytes())
+        write_atomic(path, header + rows.tobytes())
         return
     xyz = rows[list(AXES)]
     text = [" ".join(f"{float(v):.9g}" for v in row) for row in xyz.tolist()]
@@ -374,4 +376,4 @@ def write_ply(
         text = [
             f"{t} {r} {g} {b}" for t, (r, g, b) in zip(text, cloud.colours.tolist(), strict=True)
         ]
-    path.write_bytes(header + "".join(t + "\n" for t in text).encode("ascii"))
+    write_atomic(path, header + "".join(t + "\n" for t in text).encode("ascii"))
