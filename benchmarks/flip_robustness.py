@@ -26,7 +26,6 @@ import platform
 import sys
 import time
 from collections.abc import Sequence
-from concurrent.futures import ProcessPoolExecutor
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -35,6 +34,7 @@ from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.suite_manifest import read_suite_folder
 from toolsmith.planner.construction import Outcome
 from toolsmith.worlds.scenario import load_scenario
+from toolsmith.worlds.worker_pool import worker_pool
 
 # isort: split
 # After the project's packages, which pin the BLAS kernels first (worlds.numerics).
@@ -158,7 +158,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     jobs = draws(scenes, args.tries, args.radius_m, args.seed)
     started = time.perf_counter()
     results = []
-    with ProcessPoolExecutor(args.jobs) as pool:
+    with worker_pool(args.jobs) as pool:
         for k, result in enumerate(pool.map(flip_try, *zip(*jobs, strict=True)), 1):
             results.append(result)
             print(

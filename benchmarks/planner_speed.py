@@ -238,6 +238,7 @@ def bench_library(bench: Bench) -> dict[str, Any]:
     from toolsmith.planner.benchmark import BenchmarkOptions, run_benchmark
     from toolsmith.planner.scene_sets import find_scene_sets, generate_scene_sets, write_scene_set
     from toolsmith.planner.score_table import TableScoreSource
+    from toolsmith.worlds.worker_pool import worker_pool
 
     folder = bench.workdir / "library-sets"
     for scene in generate_scene_sets(TableScoreSource(SCORES), SETS_PER_TOOL, SETS_SEED):
@@ -245,7 +246,7 @@ def bench_library(bench: Bench) -> dict[str, Any]:
     scenes = find_scene_sets(folder)
     options = BenchmarkOptions(PDDL, SCORES, ("fs+h",))
     start = time.perf_counter()
-    records = run_benchmark(scenes, options, jobs=BENCH_JOBS)
+    records = run_benchmark(scenes, options, jobs=BENCH_JOBS, pool=worker_pool)
     seconds = time.perf_counter() - start
     return {
         "available": True,

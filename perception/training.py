@@ -17,7 +17,6 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field, replace
 from multiprocessing import get_context
 from pathlib import Path
@@ -52,6 +51,7 @@ from toolsmith.perception.shape.models import KINDS, ShapeModel
 from toolsmith.perception.shape.networks import EsfMlpConfig, PointNetConfig, TrainSchedule
 from toolsmith.perception.shape.training import DEFAULT_TORCH_THREADS, train_esf_mlp, train_pointnet
 from toolsmith.perception.shape.variants import HELD_OUT_VARIANTS
+from toolsmith.worlds.worker_pool import worker_pool
 
 logger = logging.getLogger(__name__)
 
@@ -368,7 +368,8 @@ def _parallel_esf(
         for piece, start in zip(pieces, starts, strict=True):
             collect(_esf_chunk(piece, config, seed, start))
     else:
-        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+        # Its workers die with this process; an interrupt cancels the rest and kills them at once.
+        with worker_pool(workers, get_context("spawn")) as pool:
             n = len(pieces)
             for part in pool.map(_esf_chunk, pieces, [config] * n, [seed] * n, starts):
                 collect(part)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import logging
 import os
 from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import Executor
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import NotRequired, TypedDict
@@ -28,6 +30,9 @@ from toolsmith.planner.search.space import OperatorGroups
 from toolsmith.planner.task import Task
 
 logger = logging.getLogger(__name__)
+
+PoolFactory = Callable[[int], AbstractContextManager[Executor]]
+"""Makes a process pool of the given number of workers, used as a context manager."""
 
 CONFIGS: dict[str, SearchConfig] = {
     "fs+h": SearchConfig("astar", "lmcount", use_phi=True),
@@ -198,6 +203,7 @@ def run_benchmark(
     options: BenchmarkOptions,
     jobs: int = 1,
     progress: Callable[[int, int, list[CaseRecord]], None] | None = None,
+    pool: PoolFactory | None = None,
 ) -> list[CaseRecord]:
     """Run every scene set under every configuration.
 
@@ -207,6 +213,9 @@ def run_benchmark(
         jobs: Worker processes (1 runs in this process).
         progress: Called as cases finish with (cases done, cases in all, the records that
             just finished), so a caller can save partial results.
+        pool: Makes the process pool for ``jobs`` > 1 (given the worker count); the command
+            passes ``worlds.worker_pool.worker_pool``, whose workers die with it and stop at
+            once on Ctrl-C. Default: a plain ``ProcessPoolExecutor``.
 
     Returns:
         Case records ordered by configuration, tool and case name.
@@ -240,8 +249,9 @@ def run_benchmark(
     else:
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        with ProcessPoolExecutor(max_workers=min(jobs, os.cpu_count() or jobs)) as pool:
-            futures = [pool.submit(_run_unit, chunk, name, options) for name, chunk in chunks]
+        make_pool = pool or ProcessPoolExecutor
+        with make_pool(min(jobs, os.cpu_count() or jobs)) as workers:
+            futures = [workers.submit(_run_unit, chunk, name, options) for name, chunk in chunks]
             for future in as_completed(futures):
                 finished = future.result()
                 records.extend(finished)

@@ -55,9 +55,14 @@ def run_all_ray(
         pending = [
             remote_case.remote(scene, config, models, budget, escalate) for scene, config in todo
         ]
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            yield ray.get(ready[0])
+        try:
+            while pending:
+                ready, pending = ray.wait(pending, num_returns=1)
+                yield ray.get(ready[0])
+        finally:
+            # Ctrl-C, a stop signal or an error (or the caller stopped): end the cases still out.
+            for ref in pending:
+                ray.cancel(ref, force=True)
     finally:
         if started_here:
             ray.shutdown()

@@ -1,7 +1,8 @@
 """The real-data benchmark of ``bench real``, with a progress bar and partial results saved.
 
-Every few seconds the finished cases are written with ``complete: false``, so an interrupted
-run keeps them; at the end the file holds every case and the summary, ``complete: true``.
+Every few seconds, and when Ctrl-C or a stop signal interrupts the run, the finished cases are
+written with ``complete: false``, so an interrupted run keeps them; at the end the file holds
+every case and the summary, ``complete: true``.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from toolsmith.executive.lab.json_files import run_header, write_json_atomic
 from toolsmith.executive.lab.progress import progress_bar
 from toolsmith.planner.benchmark import BenchmarkOptions, BenchmarkSummary, run_benchmark, summarize
+from toolsmith.worlds.worker_pool import worker_pool
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -85,11 +87,18 @@ def run_real_benchmark(
             partial.extend(records)
             # Save what is done every few seconds: an interrupted run keeps its finished cases.
             if time.perf_counter() - saved[0] > SAVE_EVERY_S and done < total:
-                cases = [r.to_json() for r in partial]
-                write_json_atomic(out, {**header, "complete": False, "cases": cases})
-                saved[0] = time.perf_counter()
+                save_partial()
 
-        records = run_benchmark(scenes, options, jobs=jobs, progress=finished)
+        def save_partial() -> None:
+            cases = [r.to_json() for r in partial]
+            write_json_atomic(out, {**header, "complete": False, "cases": cases})
+            saved[0] = time.perf_counter()
+
+        try:
+            records = run_benchmark(scenes, options, jobs, finished, worker_pool)
+        except KeyboardInterrupt:
+            save_partial()  # Ctrl-C or a stop signal: keep every case finished so far
+            raise
     summary = summarize(records)
     summary["wall_seconds"] = round(time.perf_counter() - started, 3)
     cases = [r.to_json() for r in records]

@@ -20,7 +20,7 @@ import logging
 import multiprocessing
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import Executor, Future
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,6 +30,7 @@ from toolsmith.planner.construction import Outcome
 from toolsmith.worlds.catalogue import load_catalogue
 from toolsmith.worlds.scenario import Construction, Scenario, load_scenario
 from toolsmith.worlds.suites import attachable_pairs
+from toolsmith.worlds.worker_pool import worker_pool
 
 logger = logging.getLogger(__name__)
 
@@ -333,8 +334,9 @@ def pair_pool(jobs: int) -> Iterator[Executor | None]:
         yield None
         return
     # Spawned, not forked: a forked child would inherit the parent's PyBullet state.
+    # Its workers die with this process; an interrupt cancels the rest and kills them at once.
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+    with worker_pool(jobs, context) as pool:
         yield pool
 
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 import json
 import multiprocessing
 import time
-from collections.abc import Iterator
-from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from collections.abc import Generator
+from concurrent.futures import Future, as_completed
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -22,6 +23,7 @@ from toolsmith.executive.lab.bench_sim import SuiteListing, SuiteScene, run_case
 from toolsmith.executive.lab.json_files import run_header, write_json_atomic
 from toolsmith.executive.lab.progress import CaseProgress
 from toolsmith.planner.case_record import CaseRecord, CaseRecordError, read_cases
+from toolsmith.worlds.worker_pool import worker_pool
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -113,10 +115,12 @@ def run_sweep(sweep: SimSweep, start: SweepStart, console: Console) -> list[Case
     with CaseProgress(console, len(configs) * len(listing.scenes), len(start.done)) as advance:
         cases = run_all(start.todo, sweep.models, sweep.budget, sweep.jobs, sweep.escalate,
                         sweep.backend)  # fmt: skip
-        for record in cases:
-            records.append(record)
-            advance(f"{record.case} {record.config}")
-            write_json_atomic(sweep.out, results(header, records, configs, listing, False))
+        # closing: an interrupt between two cases still stops the workers before it goes on.
+        with closing(cases):
+            for record in cases:
+                records.append(record)
+                advance(f"{record.case} {record.config}")
+                write_json_atomic(sweep.out, results(header, records, configs, listing, False))
     # The sweep's own wall time (this invocation: a resumed run counts only the cases it ran).
     header["run"] = {"cases": len(start.todo), "seconds": round(time.perf_counter() - started, 1)}
     write_json_atomic(sweep.out, results(header, records, configs, listing, True))
@@ -159,7 +163,7 @@ def run_all(
     jobs: int,
     escalate: bool = True,
     backend: str = "local",
-) -> Iterator[CaseRecord]:
+) -> Generator[CaseRecord, None, None]:
     """Yield each case's record as it finishes (locally: in this process with one job)."""
     if backend == "ray":
         from toolsmith.executive.lab.ray_backend import run_all_ray
@@ -171,8 +175,9 @@ def run_all(
             yield run_case(scene, config, models, budget, escalate)
         return
     # Spawned, not forked: a forked child would inherit the parent's PyBullet state.
+    # Its workers die with this process; an interrupt cancels the rest and kills them at once.
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=min(jobs, len(todo)), mp_context=context) as pool:
+    with worker_pool(min(jobs, len(todo)), context) as pool:
         futures: list[Future[CaseRecord]] = [
             pool.submit(run_case, scene, config, models, budget, escalate) for scene, config in todo
         ]

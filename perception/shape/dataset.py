@@ -22,7 +22,6 @@ import hashlib
 import json
 import math
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -44,6 +43,7 @@ from toolsmith.worlds.camera import (
     look_at,
 )
 from toolsmith.worlds.depth_noise import DepthNoise
+from toolsmith.worlds.worker_pool import worker_pool
 
 DATA_VERSION = "toolsmith-shape-data/1"
 """Version of the generation procedure; bump it when shapes, labels or rendering change."""
@@ -423,7 +423,8 @@ def build_dataset(
             collect(_render_chunk(config, seed, piece))
     else:
         # "spawn" gives each worker a clean interpreter: no forked torch or PyBullet state.
-        with ProcessPoolExecutor(config.workers, mp_context=get_context("spawn")) as pool:
+        # Its workers die with this process; an interrupt cancels the rest and kills them at once.
+        with worker_pool(config.workers, get_context("spawn")) as pool:
             for part in pool.map(
                 _render_chunk, [config] * len(chunks), [seed] * len(chunks), chunks
             ):
