@@ -223,7 +223,9 @@ def suite_verify_command(args: argparse.Namespace) -> int:
         bar = progress.add_task("scenes", total=None)
         on_event = _on_scene_event(progress, bar, ("pair",), None)
         only = frozenset(n.strip() for n in args.scenes.split(",")) if args.scenes else None
-        report = reverify_suite(folder, args.jobs, args.update, on_event, only)
+        # Saved after every scene (complete: false), so a Ctrl-C keeps the scenes verified.
+        report = reverify_suite(folder, args.jobs, args.update, on_event, only,
+                                lambda partial: write_json_atomic(out, partial))  # fmt: skip
     write_json_atomic(out, report)
     total = len(report["scenes"])
     print(

@@ -64,6 +64,7 @@ def reverify_suite(
     update: bool = False,
     on_event: VerifyCallback | None = None,
     only: frozenset[str] | None = None,
+    save: Callable[[dict[str, Any]], None] | None = None,
 ) -> dict[str, Any]:
     """Verify every accepted scene of the suite in ``folder`` again and compare.
 
@@ -73,6 +74,8 @@ def reverify_suite(
         update: Rewrite kept scenes' verifications; move rejected scenes aside.
         on_event: Progress callback.
         only: Only these scenes (names); default every accepted scene.
+        save: Called with the report so far (``complete: false``) after every scene, so that
+            an interrupted run keeps the scenes it verified.
 
     Returns:
         The report: per scene whether it is kept and which pairs changed outcome (before and
@@ -90,7 +93,7 @@ def reverify_suite(
             raise ExecutiveError(f"--scenes: not accepted scenes of {folder}: {', '.join(unknown)}")
         entries = [(where, entry) for where, entry in entries if entry.scenario in only]
     started = time.perf_counter()
-    scenes = []
+    scenes: list[dict[str, Any]] = []
     with pair_pool(jobs) as pool:
         for where, entry in entries:
             scenes.append(_reverify_scene(folder, where, entry, pool, update, emit))
@@ -98,8 +101,18 @@ def reverify_suite(
                 # Written after each scene so that an interrupted update leaves a true manifest.
                 manifest = manifest.marked_stale(entry.scenario)
                 manifest.write(folder / MANIFEST_FILE)
+            if save is not None and len(scenes) < len(entries):
+                save(_report(folder, scenes, update, started, complete=False))
+    return _report(folder, scenes, update, started, complete=True)
+
+
+def _report(
+    folder: Path, scenes: list[dict[str, Any]], update: bool, started: float, complete: bool
+) -> dict[str, Any]:
+    """Return the reverification report of the scenes verified so far."""
     return {
         "suite": str(folder),
+        "complete": complete,
         "scenes": scenes,
         "kept": sum(1 for s in scenes if s["kept"]),
         "rejected": [s["scenario"] for s in scenes if not s["kept"]],
