@@ -1,0 +1,41 @@
+"""An interrupted ``bench real`` writes every case finished before the interrupt."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from rich.console import Console
+
+from toolsmith.executive.lab import real_bench
+from toolsmith.planner import benchmark
+from toolsmith.planner.benchmark import BenchmarkOptions
+from toolsmith.planner.scene_sets import find_scene_sets
+
+
+def test_a_ctrl_c_in_the_second_case_keeps_the_first(
+    shared_data: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    real_case = benchmark.run_case
+    calls: list[str] = []
+
+    def interrupted_second(*args: object, **kwargs: object) -> object:
+        calls.append("case")
+        if len(calls) == 2:
+            raise KeyboardInterrupt  # as Ctrl-C, or SIGTERM through StopSignals, would
+        return real_case(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(benchmark, "run_case", interrupted_second)
+    options = BenchmarkOptions(
+        shared_data / "robogyver" / "pddl", shared_data / "robogyver" / "scores", ("fs+h",)
+    )
+    scenes = find_scene_sets(shared_data / "examples")
+    out = tmp_path / "results.json"
+    header = real_bench.real_header(options, ("sets", "pddl", "scores"), None, 1)
+    with pytest.raises(KeyboardInterrupt):
+        # jobs 1: the cases run in this process, so the interrupt lands between two of them
+        real_bench.run_real_benchmark(scenes, options, 1, out, header, Console(quiet=True))
+    saved = json.loads(out.read_text())
+    assert saved["complete"] is False
+    assert len(saved["cases"]) == 1 and saved["cases"][0]["config"] == "fs+h"
