@@ -9,6 +9,7 @@ Files written before adaptability tasks lack ``first_tool`` and ``task`` (:class
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -41,6 +42,10 @@ def _typed(raw: JSONObject, name: str, kind: type[_T], where: str, optional: boo
         return value  # type: ignore[return-value]
     if kind is float:
         ok = isinstance(value, int | float) and not isinstance(value, bool)
+        if ok and not math.isfinite(value):  # type: ignore[arg-type]
+            raise CaseRecordError(
+                f"{where}: field {name!r}: expected a finite number, got {value!r}"
+            )
     else:
         ok = isinstance(value, kind) and (kind is bool or not isinstance(value, bool))
     if not ok:
@@ -113,16 +118,26 @@ class CaseAttempt:
         return out
 
     @classmethod
-    def from_json(cls, raw: object, where: str) -> CaseAttempt:
+    def from_json(cls, raw: object, where: str, simulated: bool | None = None) -> CaseAttempt:
         """Read one entry of a case's ``attempts``.
 
+        Args:
+            raw: The parsed entry.
+            where: Where it is, at the start of every message.
+            simulated: Whether the case is a ``bench sim`` case (its attempts then need
+                ``outcome``, ``reason`` and ``t_sim``; a ``bench real`` case's have none);
+                None: whatever the entry holds.
+
         Raises:
-            CaseRecordError: Not an object, or a field missing or of the wrong type.
+            CaseRecordError: Not an object, or a field missing, of the wrong type or of the
+                other benchmark.
         """
         if not isinstance(raw, dict):
             raise CaseRecordError(f"{where}: expected an object, got {raw!r}")
+        if simulated is False and "outcome" in raw:
+            raise CaseRecordError(f"{where}: field 'outcome': unexpected in a bench real case")
         sim = None
-        if "outcome" in raw:
+        if "outcome" in raw or simulated:
             outcome = _typed(raw, "outcome", str, where)
             if outcome not in Outcome.__members__.values():
                 known = ", ".join(o.value for o in Outcome)
@@ -293,37 +308,56 @@ class CaseRecord:
         return out
 
     @classmethod
-    def from_json(cls, raw: object, where: str) -> CaseRecord:
+    def from_json(cls, raw: object, where: str, simulated: bool | None = None) -> CaseRecord:
         """Read and validate one entry of a results file's ``cases``.
+
+        Every field is checked for presence and type (numbers finite, counts whole and >= 0),
+        a ``bench sim`` case's fields all or none, and a trusted success to be a success.
 
         Args:
             raw: The parsed entry.
             where: Where it is, at the start of every message (``results.json: cases[3]``).
+            simulated: True: a ``bench sim`` case is required (``seed`` and the other simulated
+                fields, ``outcome`` in every attempt); False: a ``bench real`` case; None:
+                whichever it is (a case with ``seed`` is a simulated one).
 
         Raises:
-            CaseRecordError: Not an object, a field missing, or a field of the wrong type.
+            CaseRecordError: Not an object, a field missing, or a field of the wrong type
+                (``results.json: cases[3]: missing field 'success'``).
         """
         if not isinstance(raw, dict):
             raise CaseRecordError(f"{where}: expected an object, got {raw!r}")
+        if simulated is None:
+            simulated = "seed" in raw
+        elif not simulated and "seed" in raw:
+            raise CaseRecordError(f"{where}: field 'seed': unexpected in a bench real case")
         attempts = _get(raw, "attempts", where)
         if not isinstance(attempts, list):
             raise CaseRecordError(f"{where}: field 'attempts': expected a list, got {attempts!r}")
+        tool, domain = _typed(raw, "tool", str, where), _typed(raw, "domain", str, where)
+        case, config = _typed(raw, "case", str, where), _typed(raw, "config", str, where)
+        success = _typed(raw, "success", bool, where)
+        trusted = _typed(raw, "trusted_success", bool, where)
+        if trusted and not success:
+            raise CaseRecordError(f"{where}: field 'trusted_success': true but 'success' is false")
+        sim = _sim_case(raw, where) if simulated else None  # the case's fields before attempts'
         return cls(
-            _typed(raw, "tool", str, where),
-            _typed(raw, "domain", str, where),
-            _typed(raw, "case", str, where),
-            _typed(raw, "config", str, where),
-            _typed(raw, "success", bool, where),
-            _typed(raw, "trusted_success", bool, where),
+            tool,
+            domain,
+            case,
+            config,
+            success,
+            trusted,
             _typed(raw, "failed_attempts", int, where),
             _typed(raw, "status", str, where),
             _typed(raw, "nodes_expanded", int, where),
             _typed(raw, "plan_length", int, where),
             _typed(raw, "search_seconds", float, where),
             tuple(
-                CaseAttempt.from_json(a, f"{where}: attempts[{i}]") for i, a in enumerate(attempts)
+                CaseAttempt.from_json(a, f"{where}: attempts[{i}]", simulated)
+                for i, a in enumerate(attempts)
             ),
-            _sim_case(raw, where) if "seed" in raw else None,
+            sim,
         )
 
 
@@ -341,7 +375,7 @@ def _phases(value: object, where: str) -> dict[str, float]:
 def _sim_case(raw: JSONObject, where: str) -> SimCase:
     """Read the fields ``bench sim`` adds to a case."""
     choice = None
-    if "task" in raw:
+    if "task" in raw or "first_tool" in raw:  # both or neither (older files have neither)
         choice = TaskChoice(
             _typed(raw, "first_tool", str, where, optional=True), _typed(raw, "task", str, where)
         )
@@ -357,9 +391,22 @@ def _sim_case(raw: JSONObject, where: str) -> SimCase:
     )
 
 
-def read_cases(raw: Sequence[object], where: str) -> tuple[CaseRecord, ...]:
-    """Read a results file's ``cases`` list (``where``: the file, for messages)."""
-    return tuple(CaseRecord.from_json(c, f"{where}: cases[{i}]") for i, c in enumerate(raw))
+def read_cases(
+    raw: Sequence[object], where: str, simulated: bool | None = None
+) -> tuple[CaseRecord, ...]:
+    """Read a results file's ``cases`` list.
+
+    Args:
+        raw: The parsed list.
+        where: The file, for messages (``out.json: cases[3]: missing field 'success'``).
+        simulated: Which benchmark's cases are required (see :meth:`CaseRecord.from_json`).
+
+    Raises:
+        CaseRecordError: A malformed case, naming its index and field.
+    """
+    return tuple(
+        CaseRecord.from_json(c, f"{where}: cases[{i}]", simulated) for i, c in enumerate(raw)
+    )
 
 
 def configs_of(cases: Sequence[CaseRecord]) -> tuple[str, ...]:

@@ -87,12 +87,52 @@ def _case(**changes: object) -> dict[str, object]:
             _case(attempts=[{**_case()["attempts"][0], "outcome": "won"}]),  # type: ignore[index]
             r"here: attempts\[0\]: field 'outcome': expected one of success, attach_failed",
         ),
-        (_case(success=False, trusted_success=True), r"a trusted success must succeed"),
+        (
+            _case(success=False, trusted_success=True),
+            r"here: field 'trusted_success': true but 'success' is false",
+        ),
+        (_case(wall_s=float("inf")), r"here: field 'wall_s': expected a finite number, got inf"),
+        (_case(search_seconds="1"), r"here: field 'search_seconds': expected float, got '1'"),
+        (_case(phases_wall_s=[]), r"here: field 'phases_wall_s': expected \{phase: seconds\}"),
+        ({k: v for k, v in _case().items() if k != "task"}, r"here: missing field 'task'"),
+        ({k: v for k, v in _case().items() if k != "sim_s"}, r"here: missing field 'sim_s'"),
+        (
+            _case(attempts=[{k: v for k, v in _case()["attempts"][0].items() if k != "outcome"}]),  # type: ignore[index]
+            r"here: attempts\[0\]: missing field 'outcome'",
+        ),
+        (
+            _case(attempts=[{**_case()["attempts"][0], "phi": "high"}]),  # type: ignore[index]
+            r"here: attempts\[0\]: field 'phi': expected float, got 'high'",
+        ),
     ],
 )
 def test_bad_records_name_the_field(raw: object, message: str) -> None:
     with pytest.raises(CaseRecordError, match=message):
         CaseRecord.from_json(raw, "here")
+
+
+def test_every_field_of_a_case_is_required_and_named_with_the_file_and_index() -> None:
+    raw = _case()
+    for key in raw:
+        broken = [raw, {k: v for k, v in raw.items() if k != key}]
+        with pytest.raises(CaseRecordError) as missing:
+            read_cases(broken, "out.json", simulated=True)
+        assert str(missing.value) == f"out.json: cases[1]: missing field {key!r}"
+
+
+def test_which_benchmark_a_case_belongs_to_is_checked_when_asked() -> None:
+    sim = _case()
+    real_path = ROOT / "benchmarks" / "results" / "real_12_sets_all_configs.json"
+    real = _stored(real_path)[0]
+    assert CaseRecord.from_json(sim, "here", simulated=True).sim is not None
+    assert CaseRecord.from_json(real, "here", simulated=False).sim is None
+    with pytest.raises(CaseRecordError, match=r"here: missing field 'seed'"):
+        CaseRecord.from_json(real, "here", simulated=True)
+    with pytest.raises(CaseRecordError, match=r"here: field 'seed': unexpected in a bench real"):
+        CaseRecord.from_json(sim, "here", simulated=False)
+    attempt = {**real["attempts"][0], "outcome": "success"}  # type: ignore[index]
+    with pytest.raises(CaseRecordError, match=r"attempts\[0\]: field 'outcome': unexpected"):
+        CaseRecord.from_json({**real, "attempts": [attempt]}, "here", simulated=False)
 
 
 def test_table3_counts_trusted_and_all_successes() -> None:
