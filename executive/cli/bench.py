@@ -34,6 +34,11 @@ if TYPE_CHECKING:
 
 CONFIG_HELP = "comma-separated configs (" + ", ".join(CONFIG_NAMES) + ")"
 
+RESTART_HELP = (
+    "start a fresh results file instead of resuming --out (the old file is replaced at the "
+    "first save); without it a file of another run is refused"
+)
+
 BACKENDS = ("local", "ray")
 """Accepted ``--backend`` values: ``local`` (a process pool, the default) or ``ray`` (Ray tasks)."""
 
@@ -110,6 +115,7 @@ def _real_parser(sub: Subcommands) -> None:
         metavar="S",
         help="per-search wall-clock limit in seconds",
     )
+    real.add_argument("--restart", action="store_true", help=RESTART_HELP)
     real.set_defaults(handler=bench_real_command)
 
 
@@ -152,6 +158,7 @@ def _sim_parser(sub: Subcommands) -> None:
         help="local: a process pool; ray: Ray tasks on the cluster at RAY_ADDRESS, else on a "
         "local Ray with --jobs CPUs (needs the extra: pip install 'toolsmith[ray]')",
     )
+    sim.add_argument("--restart", action="store_true", help=RESTART_HELP)
     sim.set_defaults(handler=bench_sim_command)
 
 
@@ -167,7 +174,12 @@ def bench_real_command(args: argparse.Namespace) -> int:
     from rich.console import Console
 
     from toolsmith.executive.cli.tables import stdout_console
-    from toolsmith.executive.lab.real_bench import real_header, run_real_benchmark
+    from toolsmith.executive.lab.real_bench import (
+        real_header,
+        real_identity,
+        real_resumed,
+        run_real_benchmark,
+    )
     from toolsmith.planner.benchmark import BenchmarkOptions
     from toolsmith.planner.scene_sets import find_scene_sets
 
@@ -180,9 +192,16 @@ def bench_real_command(args: argparse.Namespace) -> int:
         time_limit_s=args.time_limit,
     )
     scenes = find_scene_sets(args.sets)
-    header = real_header(options, (args.sets, args.pddl, args.scores), args.budget, args.jobs)
+    identity = real_identity(scenes, options, Path(args.sets))
+    folders = (args.sets, args.pddl, args.scores)
+    header = real_header(options, folders, args.budget, args.jobs, identity)
+    out = Path(args.out)
+    done = () if args.restart else real_resumed(out, identity, scenes, options.configs)
     err = Console(stderr=True)
-    records, summary = run_real_benchmark(scenes, options, args.jobs, Path(args.out), header, err)
+    if done:
+        left = len(scenes) * len(options.configs) - len(done)
+        err.print(f"resuming {out}: {len(done)} cases done, {left} to run")
+    records, summary = run_real_benchmark(scenes, options, args.jobs, out, header, err, done)
     _print_tables(summary, records, options.configs, stdout_console())
     err.print(f"wrote {args.out} ({len(records)} cases, {summary['wall_seconds']:.1f} s)")
     return 0
@@ -238,7 +257,8 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
     models = Path(args.models) if args.models else DEFAULT_MODELS_DIR
     load_components(models)  # fail on missing models before any worker starts
     return SimSweep(listing, configs, models, Path(args.out), args.budget,
-                    not args.no_escalate, args.backend, args.jobs, args.per_tool)  # fmt: skip
+                    not args.no_escalate, args.backend, args.jobs, args.per_tool,
+                    args.restart)  # fmt: skip
 
 
 def check_backend(backend: str) -> None:

@@ -23,18 +23,23 @@ def write_json_atomic(path: Path, data: dict[str, Any]) -> None:
     tmp.replace(path)
 
 
-def run_header(options: dict[str, Any]) -> dict[str, Any]:
+def run_header(options: dict[str, Any], identity: dict[str, Any] | None = None) -> dict[str, Any]:
     """Return a results file's description of the run: when, the command, the machine, options.
 
     Args:
         options: The run's options as stored under ``options``.
+        identity: What the file belongs to (:class:`~toolsmith.executive.lab.results_identity.
+            RunIdentity` as JSON), checked before a resume; None: left out.
 
     Returns:
-        ``created``, ``command``, ``machine`` and ``options``, JSON-ready.
+        ``created``, ``command``, ``machine``, ``options`` and ``identity``, JSON-ready.
     """
-    return {
+    header = {
         "created": datetime.now(UTC).isoformat(timespec="seconds"),
         "command": "toolsmith " + " ".join(sys.argv[1:]),
         "machine": {"python": platform.python_version(), "platform": platform.platform()},
         "options": options,
     }
+    if identity is not None:
+        header["identity"] = identity
+    return header

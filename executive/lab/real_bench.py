@@ -1,18 +1,29 @@
 """The real-data benchmark of ``bench real``, with a progress bar and partial results saved.
 
 Every few seconds the finished cases are written with ``complete: false``, so an interrupted
-run keeps them; at the end the file holds every case and the summary, ``complete: true``.
+run keeps them; at the end the file holds every case and the summary, ``complete: true``. A rerun
+with the same file resumes: it runs only the (scene set, config) cases the file lacks, after
+checking that the file belongs to this run (:func:`real_resumed`); ``--restart`` starts afresh.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from toolsmith.executive.lab.json_files import run_header, write_json_atomic
 from toolsmith.executive.lab.progress import progress_bar
+from toolsmith.executive.lab.results_identity import (
+    OptionValue,
+    RunIdentity,
+    code_version,
+    resume_cases,
+    scene_set_inputs,
+)
 from toolsmith.planner.benchmark import BenchmarkOptions, BenchmarkSummary, run_benchmark, summarize
 
 if TYPE_CHECKING:
@@ -25,8 +36,45 @@ SAVE_EVERY_S = 5.0
 """Seconds between two saves of the partial results."""
 
 
+def real_identity(scenes: Sequence[SceneSet], options: BenchmarkOptions, sets: Path) -> RunIdentity:
+    """Return what a ``bench real`` results file belongs to.
+
+    The scene-set manifests, PDDL task files and score tables by content; the configs, budget,
+    escalation and search time limit; the code version.
+
+    Raises:
+        PlannerError: A task file or score table is missing or malformed.
+        FileAccessError: A file cannot be read.
+    """
+    settings: tuple[tuple[str, OptionValue], ...] = (
+        ("configs", options.configs),
+        ("budget", options.budget),
+        ("escalate", options.escalate),
+        ("time_limit_s", options.time_limit_s),
+    )
+    inputs = scene_set_inputs(scenes, options, sets)
+    return RunIdentity("bench real", inputs, settings, code_version())
+
+
+def real_resumed(
+    out: Path, identity: RunIdentity, scenes: Sequence[SceneSet], configs: Sequence[str]
+) -> tuple[CaseRecord, ...]:
+    """Return the cases a results file already holds for this run (none: no file).
+
+    Raises:
+        ExecutiveError: The file is not a results file, belongs to another run (what differs
+            said), or holds a case that fails the schema or is not in the run.
+    """
+    pairs = [(s.name, c) for c in configs for s in scenes]
+    return resume_cases(out, identity, pairs, simulated=False)
+
+
 def real_header(
-    options: BenchmarkOptions, folders: tuple[str, str, str], budget: int | None, jobs: int
+    options: BenchmarkOptions,
+    folders: tuple[str, str, str],
+    budget: int | None,
+    jobs: int,
+    identity: RunIdentity | None = None,
 ) -> dict[str, Any]:
     """Return the results file's description of a ``bench real`` run.
 
@@ -35,6 +83,7 @@ def real_header(
         folders: The scene-set, PDDL and score folders, as given.
         budget: ``--budget`` as given.
         jobs: Worker processes.
+        identity: What the file belongs to (:func:`real_identity`).
     """
     sets, pddl, scores = folders
     return run_header(
@@ -46,7 +95,8 @@ def real_header(
             "budget": budget,
             "escalate": options.escalate,
             "jobs": jobs,
-        }
+        },
+        identity.to_json() if identity is not None else None,
     )
 
 
@@ -57,6 +107,7 @@ def run_real_benchmark(
     out: Path,
     header: dict[str, Any],
     console: Console,
+    done: Sequence[CaseRecord] = (),
 ) -> tuple[list[CaseRecord], BenchmarkSummary]:
     """Run every scene set under every config, saving partial results, and write the results.
 
@@ -67,31 +118,60 @@ def run_real_benchmark(
         out: The results file.
         header: From :func:`real_header`.
         console: Where the progress bar is drawn (stderr).
+        done: The cases a resumed file holds (from :func:`real_resumed`): not run again.
 
     Returns:
-        The case records and their summary (with ``wall_seconds``).
+        The case records, the resumed ones included, and their summary (with ``wall_seconds``
+        of this run).
 
     Raises:
         PlannerError: Bad inputs.
     """
     started = time.perf_counter()
-    partial: list[CaseRecord] = []
+    total = len(scenes) * len(options.configs)
+    partial: list[CaseRecord] = list(done)
+    records: list[CaseRecord] = list(done)
     saved = [time.perf_counter()]
     with progress_bar(console) as progress:
-        bar = progress.add_task("cases", total=len(scenes) * len(options.configs))
+        bar = progress.add_task("cases", total=total, completed=len(done))
 
-        def finished(done: int, total: int, records: list[CaseRecord]) -> None:
-            progress.update(bar, completed=done)
-            partial.extend(records)
+        def finished(_done: int, _total: int, new: list[CaseRecord]) -> None:
+            partial.extend(new)
+            progress.update(bar, completed=len(partial))
             # Save what is done every few seconds: an interrupted run keeps its finished cases.
-            if time.perf_counter() - saved[0] > SAVE_EVERY_S and done < total:
+            if time.perf_counter() - saved[0] > SAVE_EVERY_S and len(partial) < total:
                 cases = [r.to_json() for r in partial]
                 write_json_atomic(out, {**header, "complete": False, "cases": cases})
                 saved[0] = time.perf_counter()
 
-        records = run_benchmark(scenes, options, jobs=jobs, progress=finished)
+        for configs, group in remaining(scenes, options.configs, done):
+            part = dataclasses.replace(options, configs=configs)
+            records += run_benchmark(group, part, jobs=jobs, progress=finished)
+    order = {name: i for i, name in enumerate(options.configs)}
+    records.sort(key=lambda r: (order[r.config], r.tool, r.case))
     summary = summarize(records)
     summary["wall_seconds"] = round(time.perf_counter() - started, 3)
     cases = [r.to_json() for r in records]
     write_json_atomic(out, {**header, "complete": True, "cases": cases, "summary": summary})
     return records, summary
+
+
+def remaining(
+    scenes: Sequence[SceneSet], configs: Sequence[str], done: Sequence[CaseRecord]
+) -> list[tuple[tuple[str, ...], list[SceneSet]]]:
+    """Return the cases still to run: the scene sets grouped by the configs each lacks.
+
+    A fresh run is one group (every config, every set), so it runs as it always did.
+    """
+    left = Counter((c.case, c.config) for c in done)
+    groups: dict[tuple[str, ...], list[SceneSet]] = {}
+    for scene in scenes:
+        todo = []
+        for config in configs:
+            if left[(scene.name, config)] > 0:
+                left[(scene.name, config)] -= 1
+            else:
+                todo.append(config)
+        if todo:
+            groups.setdefault(tuple(todo), []).append(scene)
+    return list(groups.items())

@@ -3,12 +3,13 @@
 The cases run over a local spawn process pool (``backend="local"``) or as Ray tasks
 (``backend="ray"``). The results file is written (atomically) after every finished case with
 ``complete: false`` until all cases are in; a rerun with the same file skips the (scene, config)
-pairs it already holds, after checking that its suite and configs are the ones asked for.
+pairs it already holds, after checking that the file belongs to this run (its identity: the
+suite's and the models' content, the options, the code version; its cases valid and in the
+suite: :mod:`executive.lab.results_identity`). ``restart`` starts a fresh file instead.
 """
 
 from __future__ import annotations
 
-import json
 import multiprocessing
 import time
 from collections.abc import Iterator
@@ -17,11 +18,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.bench_sim import SuiteListing, SuiteScene, run_case
 from toolsmith.executive.lab.json_files import run_header, write_json_atomic
 from toolsmith.executive.lab.progress import CaseProgress
-from toolsmith.planner.case_record import CaseRecord, CaseRecordError, read_cases
+from toolsmith.executive.lab.results_identity import (
+    OptionValue,
+    RunIdentity,
+    code_version,
+    models_input,
+    resume_cases,
+    suite_input,
+)
+from toolsmith.executive.lab.suite_manifest import MANIFEST_FILE, SuiteManifest
+from toolsmith.planner.case_record import CaseRecord
 
 if TYPE_CHECKING:
     from rich.console import Console
@@ -41,6 +50,7 @@ class SimSweep:
         backend: ``local`` (a process pool) or ``ray``.
         jobs: Worker processes, or Ray CPUs.
         per_tool: Only the first N scenes of each tool were listed (None: all), as recorded.
+        restart: Start a fresh results file, whatever ``out`` holds (replaced at the first save).
     """
 
     listing: SuiteListing
@@ -52,9 +62,28 @@ class SimSweep:
     backend: str
     jobs: int
     per_tool: int | None
+    restart: bool = False
 
-    def header(self) -> dict[str, Any]:
-        """Return the results file's description of the run."""
+    def identity(self) -> RunIdentity:
+        """Return what the results file belongs to.
+
+        Raises:
+            ExecutiveError: The suite's or the models' manifest is not JSON.
+            FileAccessError: A suite or model file cannot be read.
+        """
+        manifest = SuiteManifest.read(self.listing.folder / MANIFEST_FILE)
+        options: tuple[tuple[str, OptionValue], ...] = (
+            ("configs", self.configs),
+            ("budget", self.budget),
+            ("escalate", self.escalate),
+            ("per_tool", self.per_tool),
+            ("seed", manifest.seed),
+        )
+        inputs = (suite_input(self.listing), models_input(self.models))
+        return RunIdentity("bench sim", inputs, options, code_version())
+
+    def header(self, identity: RunIdentity) -> dict[str, Any]:
+        """Return the results file's description of the run, with ``identity`` (see above)."""
         return run_header(
             {
                 "suite": self.listing.suite,
@@ -65,7 +94,8 @@ class SimSweep:
                 "backend": self.backend,
                 "jobs": self.jobs,
                 "per_tool": self.per_tool,
-            }
+            },
+            identity.to_json(),
         )
 
 
@@ -87,11 +117,19 @@ class SweepStart:
 def start_sweep(sweep: SimSweep) -> SweepStart:
     """Read what an existing results file holds and return what is left to run.
 
+    Nothing runs and nothing is written before the results file is checked.
+
     Raises:
-        ExecutiveError: The results file is unreadable or ran other options.
+        ExecutiveError: The results file is not one, belongs to another run (what differs said)
+            or holds a case that fails the schema or is not in the suite; not with ``restart``.
     """
-    header = sweep.header()
-    done = resumed(sweep.out, header)
+    identity = sweep.identity()
+    header = sweep.header(identity)
+    done: dict[tuple[str, str], CaseRecord] = {}
+    if not sweep.restart:
+        pairs = [(s.name, c) for c in sweep.configs for s in sweep.listing.scenes]
+        cases = resume_cases(sweep.out, identity, pairs, simulated=True)
+        done = {(c.case, c.config): c for c in cases}
     todo = [(s, c) for c in sweep.configs for s in sweep.listing.scenes if (s.name, c) not in done]
     return SweepStart(header, done, todo)
 
@@ -121,35 +159,6 @@ def run_sweep(sweep: SimSweep, start: SweepStart, console: Console) -> list[Case
     header["run"] = {"cases": len(start.todo), "seconds": round(time.perf_counter() - started, 1)}
     write_json_atomic(sweep.out, results(header, records, configs, listing, True))
     return records
-
-
-def resumed(out: Path, header: dict[str, Any]) -> dict[tuple[str, str], CaseRecord]:
-    """Return the cases an existing results file already holds, keyed by (case, config).
-
-    Raises:
-        ExecutiveError: The file is unreadable, or ran another suite, configs, budget or
-            escalation.
-    """
-    if not out.exists():
-        return {}
-    try:
-        data = json.loads(out.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ExecutiveError(f"--out: {out}: cannot resume, not a results file: {exc}") from None
-    if not isinstance(data, dict) or not isinstance(data.get("cases"), list):
-        raise ExecutiveError(f"--out: {out}: cannot resume, expected an object with 'cases'")
-    old, new = data.get("options", {}), header["options"]
-    for key in ("suite", "configs", "budget", "escalate"):
-        if old.get(key) != new[key]:
-            raise ExecutiveError(
-                f"--out: {out} holds a run with {key} {old.get(key)!r}, not {new[key]!r}; "
-                "give another --out or the same options"
-            )
-    try:
-        cases = read_cases(data["cases"], f"--out: {out}")
-    except CaseRecordError as exc:
-        raise ExecutiveError(f"cannot resume: {exc}") from None
-    return {(c.case, c.config): c for c in cases}
 
 
 def run_all(

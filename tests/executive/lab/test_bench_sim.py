@@ -159,14 +159,15 @@ def test_missing_models_exit_2(
     assert "toolsmith train --out" in capsys.readouterr().err
 
 
-def test_resuming_a_file_of_another_suite_or_configs_exits_2(
+def test_resuming_a_file_without_identity_or_not_json_exits_2(
     tiny_suite: Path, fast_models: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "r.json"
     out.write_text(json.dumps({"options": {"suite": "tiny", "configs": ["ucs"], "budget": None},
                                "cases": []}))  # fmt: skip
     assert _bench(tiny_suite, fast_models, out, "--config", "fs+h") == 2
-    assert "holds a run with configs ['ucs'], not ['fs+h']" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "was written by an older toolsmith" in err and "give --restart" in err
     out.write_text("{not json")
     assert _bench(tiny_suite, fast_models, out) == 2
     assert "cannot resume, not a results file" in capsys.readouterr().err
@@ -184,7 +185,7 @@ def test_no_escalate_keeps_trust_and_is_part_of_what_a_resume_must_match(
     assert all(a["trust"] for case in data["cases"] for a in case["attempts"])
     capsys.readouterr()
     assert _bench(tiny_suite, fast_models, out, "--budget", "3") == 2
-    assert "holds a run with escalate False, not True" in capsys.readouterr().err
+    assert "belongs to a run with escalate False, not True" in capsys.readouterr().err
 
 
 def test_per_tool_keeps_the_first_scenes_of_each_tool(tmp_path: Path) -> None:
