@@ -154,16 +154,18 @@ def suite_build_command(args: argparse.Namespace) -> int:
         0 when every scene was accepted, 1 when some scene found no accepted draw.
 
     Raises:
-        ExecutiveError: On bad arguments (the option is named).
+        ExecutiveError: On bad arguments, or ``--out`` holds another suite (the option is named).
         ScenarioError: On an unknown suite or tool (the valid names are listed).
     """
     from rich.console import Console
 
     from toolsmith.executive.lab.progress import progress_bar
     from toolsmith.executive.lab.suite_build import build_suite
+    from toolsmith.executive.lab.suite_manifest import check_suite_folder
     from toolsmith.worlds.suites import get_suite
 
     config = _config(args, get_suite(args.suite))
+    check_suite_folder(config.out, config.suite.name, config.seed)  # before the progress bar
     with progress_bar(Console(stderr=True)) as progress:
         bar = progress.add_task("scenes", total=len(config.tools) * config.per_tool)
         on_event = _on_scene_event(progress, bar, ("pair",), ("scene", "skipped", "failed"))
@@ -178,20 +180,23 @@ def suite_faults_command(args: argparse.Namespace) -> int:
         0 when every scene's designated pair was made trusted-rejected, 1 when some was not.
 
     Raises:
-        ExecutiveError: No source manifest, or ``--out`` is a file (the option is named).
+        ExecutiveError: No source manifest, ``--out`` is a file or holds another suite (the
+            option is named).
         PerceptionError: The perception models are missing (the message says how to train).
     """
     from rich.console import Console
 
     from toolsmith.executive.lab.progress import progress_bar
-    from toolsmith.executive.lab.suite_faults import build_fault_suite, read_source
+    from toolsmith.executive.lab.suite_faults import FAULTS_SUITE, build_fault_suite, read_source
+    from toolsmith.executive.lab.suite_manifest import check_suite_folder
     from toolsmith.executive.live_scores import load_components
     from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
 
     source, out = Path(args.source), Path(args.out)
     if out.exists() and not out.is_dir():
         raise ExecutiveError(f"--out: {out} is a file, expected a folder")
-    _, scenes = read_source(source)
+    held, scenes = read_source(source)
+    check_suite_folder(out, FAULTS_SUITE, source_suite=held.name_or(source))
     components = load_components(Path(args.models) if args.models else DEFAULT_MODELS_DIR)
     with progress_bar(Console(stderr=True)) as progress:
         bar = progress.add_task("scenes", total=len(scenes))

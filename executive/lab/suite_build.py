@@ -34,7 +34,12 @@ from toolsmith.executive.lab.scene_verification import (
     rival_distractors,
     verify_scene,
 )
-from toolsmith.executive.lab.suite_manifest import MANIFEST_FILE, SceneEntry, SuiteManifest
+from toolsmith.executive.lab.suite_manifest import (
+    MANIFEST_FILE,
+    SceneEntry,
+    SuiteManifest,
+    check_suite_folder,
+)
 from toolsmith.worlds.catalogue import load_catalogue
 from toolsmith.worlds.errors import ScenarioError
 from toolsmith.worlds.scenario import load_scenario
@@ -101,7 +106,12 @@ def build_suite(config: BuildConfig, on_event: BuildCallback | None = None) -> S
 
     Returns:
         The manifest (also written to ``manifest.json``).
+
+    Raises:
+        ExecutiveError: ``config.out`` holds another suite (or this one with another seed),
+            refused before any work.
     """
+    check_suite_folder(config.out, config.suite.name, config.seed)
     emit = on_event or (lambda event: None)
     config.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()

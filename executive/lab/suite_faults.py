@@ -34,6 +34,7 @@ from toolsmith.executive.lab.suite_manifest import (
     MANIFEST_FILE,
     SceneEntry,
     SuiteManifest,
+    check_suite_folder,
     read_suite_folder,
 )
 from toolsmith.planner.feature_score import TOOLS
@@ -259,7 +260,8 @@ def build_fault_suite(
         The manifest (also written to ``out/manifest.json``), shaped as ``suite build``'s.
 
     Raises:
-        ExecutiveError: A bad source folder (see :func:`read_source`) or ``out`` is a file.
+        ExecutiveError: A bad source folder (see :func:`read_source`), ``out`` is a file or
+            holds another suite than the faulted copy of this source suite.
     """
     from toolsmith.worlds.catalogue import load_catalogue
 
@@ -270,6 +272,7 @@ def build_fault_suite(
     manifest, scenes = read_source(source)
     emit = on_event or (lambda event: None)
     source_suite = manifest.name_or(source)
+    check_suite_folder(out, FAULTS_SUITE, source_suite=source_suite)
     out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     catalogue = load_catalogue()

@@ -323,6 +323,49 @@ def read_suite_folder(
     return manifest, accepted
 
 
+def check_suite_folder(
+    folder: Path,
+    suite: str,
+    seed: int | None = None,
+    source_suite: str | None = None,
+    option: str = "--out",
+) -> None:
+    """Refuse to write suite ``suite`` into a folder whose manifest holds another suite.
+
+    A folder without a manifest, or with the same suite's (the same seed and, for a fault
+    suite, the same source suite), may be written: a build resumes there.
+
+    Args:
+        folder: The folder about to be written.
+        suite: The suite's name (``paper-sim``, ``faults-sim``, ...).
+        seed: The suite seed being built (None: not compared).
+        source_suite: A fault suite's source suite (None: a built suite).
+        option: The option that named the folder, at the start of the message.
+
+    Raises:
+        ExecutiveError: One line naming the suite the folder holds and the one asked for; or
+            the folder's manifest is unreadable or malformed.
+    """
+    manifest_file = folder / MANIFEST_FILE
+    if not manifest_file.is_file():
+        return
+    try:
+        held = SuiteManifest.read(manifest_file)
+    except ExecutiveError as exc:
+        raise ExecutiveError(f"{option}: {exc}; give another {option} folder") from None
+    name = held.name_or(folder)
+    if name != suite or held.source_suite != source_suite:
+        was = f"suite {name}" + (f" (from {held.source_suite})" if held.source_suite else "")
+        asked = suite + (f" (from {source_suite})" if source_suite else "")
+        differs = f"holds {was}, not {asked}"
+    elif seed is not None and held.seed is not None and held.seed != seed:
+        differs = f"holds suite {name} built with seed {held.seed}, not {seed}"
+    else:
+        return
+    raise ExecutiveError(f"{option}: {folder} {differs} (see {manifest_file}); "
+                         f"give another {option} folder")  # fmt: skip
+
+
 def _truth_json(truth: Construction) -> dict[str, str]:
     """Return a designated pair as written (``tool`` left out when None)."""
     out = {"action_part": truth.action_part, "handle": truth.handle}

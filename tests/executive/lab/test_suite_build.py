@@ -13,6 +13,7 @@ from typing import Any
 import pytest
 
 from toolsmith.executive.cli.main import main
+from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.scene_verification import (
     SETTLE_CHECK_S,
     PairOutcome,
@@ -440,3 +441,42 @@ def test_a_designated_part_the_camera_does_not_see_rejects_the_scene_before_phys
     visible = load_scenario(Path(__file__).parents[3] / "worlds/data/suites/paper-sim/"
                             "paper-sim-hit-00.json")  # fmt: skip
     assert unseen_designated(visible) == []
+
+
+def _held_by(folder: Path, suite: str, seed: int = 0) -> bytes:
+    """Make ``folder`` hold suite ``suite``'s manifest (one scene); return the manifest's bytes."""
+    folder.mkdir(parents=True)
+    entry = {"scenario": f"{suite}-hit-00", "tool": "hit", "file": f"{suite}-hit-00.json"}
+    manifest = {"suite": suite, "seed": seed, "scenes": [{**entry, "accepted": True}]}
+    (folder / "manifest.json").write_text(json.dumps(manifest))
+    return (folder / "manifest.json").read_bytes()
+
+
+def test_building_into_another_suites_folder_is_refused_before_any_work(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def no_work(*args: object) -> None:
+        raise AssertionError("a scene was built")
+
+    monkeypatch.setattr("toolsmith.executive.lab.suite_build._build_scene", no_work)
+    out = tmp_path / "paper"
+    before = _held_by(out, "paper-sim")
+    assert main(["suite", "build", "--suite", "adapt-sim", "--out", str(out)]) == 2
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert err[-1] == (
+        f"toolsmith: error: --out: {out} holds suite paper-sim, not adapt-sim "
+        f"(see {out / 'manifest.json'}); give another --out folder"
+    )
+    assert not any(line.startswith("toolsmith") for line in err[:-1])  # one line of ours
+    assert main(["suite", "build", "--seed", "3", "--out", str(out)]) == 2
+    assert "holds suite paper-sim built with seed 0, not 3" in capsys.readouterr().err
+    assert (out / "manifest.json").read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json"]
+    config = BuildConfig(SUITES["adapt-sim"], ("fasten",), 1, seed=0, out=out)
+    with pytest.raises(ExecutiveError, match="holds suite paper-sim, not adapt-sim"):
+        build_suite(config)  # the library refuses as well
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "manifest.json").write_text("{")
+    assert main(["suite", "build", "--out", str(broken)]) == 2
+    assert "manifest.json: not JSON" in capsys.readouterr().err

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import shutil
 from pathlib import Path
 
 import pytest
@@ -249,3 +250,16 @@ def test_the_executive_finds_a_faulted_pair_only_when_it_escalates(
     trusted = json.loads((tmp_path / "t.json").read_text())["cases"]
     assert [c["success"] for c in trusted] == [False, False]
     assert all(a["trust"] for c in trusted for a in c["attempts"])
+
+
+def test_suite_faults_refuses_a_folder_holding_another_suite(
+    tiny_suite: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "built"
+    shutil.copytree(tiny_suite, out)  # a built suite, not its faulted copy
+    before = (out / "manifest.json").read_bytes()
+    argv = ["suite", "faults", "--from", str(tiny_suite), "--out", str(out)]
+    assert main([*argv, "--models", str(tmp_path / "not-needed-before-this")]) == 2
+    err = capsys.readouterr().err
+    assert f"--out: {out} holds suite tiny, not faults-sim (from tiny)" in err
+    assert (out / "manifest.json").read_bytes() == before
