@@ -24,7 +24,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.errors import PerceptionError, PointCloudError
 from toolsmith.perception.io.score_tables import SHAPE_OUTPUTS, ObjectScores, material_fitness
 from toolsmith.perception.material.model import MaterialPrediction
 from toolsmith.perception.model_folder import read_model_folder
@@ -257,7 +257,8 @@ def score_objects(
         One :class:`ObjectScores` per object, sorted by name.
 
     Raises:
-        PerceptionError: The models are missing or unreadable.
+        PerceptionError: The models are missing or unreadable, or an object's cloud is
+            unusable for the shape or grasp model (a PointCloudError naming the object).
     """
     components = load_components(models)
     jaws = widest_jaws()
@@ -266,15 +267,14 @@ def score_objects(
         obj = SceneObject.from_points(name, clouds[name], spectra[name])
         material = components.material(obj)
         assert material is not None  # every object has a spectrum
+        try:
+            shape = components.shape(obj)
+            grasps = components.grasps(obj, jaws, np.zeros(3), None)
+        except PointCloudError as exc:
+            raise PointCloudError(f"{name}: {exc}") from None
+        probabilities, p_pierceable = material.probabilities, material.p_pierceable
         scores.append(
-            ObjectScores(
-                name,
-                components.shape(obj),
-                material.probabilities,
-                material.p_pierceable,
-                components.grasps(obj, jaws, np.zeros(3), None),
-                magnets.get(name, 0),
-            )
+            ObjectScores(name, shape, probabilities, p_pierceable, grasps, magnets.get(name, 0))
         )
     return scores
 

@@ -28,6 +28,8 @@ from rich.markup import escape
 
 from toolsmith.executive.errors import OperatorScriptError
 from toolsmith.planner.construction import Construction
+from toolsmith.worlds.errors import FileAccessError
+from toolsmith.worlds.files import decode_text
 
 logger = logging.getLogger(__name__)
 
@@ -193,9 +195,11 @@ class ScriptedOperator:
                 line named).
         """
         try:
-            text = Path(path).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
+            text = decode_text(Path(path).read_bytes(), str(path))
+        except OSError as exc:
             raise OperatorScriptError(f"{path}: cannot read the operator script: {exc}") from exc
+        except FileAccessError as exc:
+            raise OperatorScriptError(str(exc)) from None
         return cls.from_text(text, str(path))
 
     @classmethod

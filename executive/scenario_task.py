@@ -23,6 +23,7 @@ from toolsmith.planner.grounding import ground
 from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
 from toolsmith.planner.task import Task
 from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.files import read_text
 from toolsmith.worlds.scenario import (
     PDDL_DIR,
     Scenario,
@@ -81,9 +82,9 @@ def problem_text(scenario: Scenario) -> str:
     """
     own = PDDL_DIR / scenario.domain / f"{scenario.name}.pddl"
     if own.is_file():
-        return own.read_text(encoding="utf-8")
+        return read_text(own)
     template = _template(scenario)
-    text = template.read_text(encoding="utf-8")
+    text = read_text(template)
     parts = " ".join(f"obj{i}" for i in range(len(scenario.objects)))
     if not _PARTS.search(text) or not _NAME.search(text):
         raise ScenarioError(f"{template}: expected '(problem NAME)' and 'obj0 ... - cons-part'")

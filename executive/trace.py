@@ -321,20 +321,26 @@ def load_trace(path: Path) -> TraceContents:
         The events with their line numbers.
 
     Raises:
-        TraceError: when the file cannot be read, or a line before the last is not a JSON object
-            with a string ``event`` (file and line named).
+        TraceError: when the file cannot be read, or a line before the last is not UTF-8 (the
+            byte offset in the file named) or not a JSON object with a string ``event`` (file
+            and line named).
     """
     try:
         raw_lines = Path(path).read_bytes().split(b"\n")
     except OSError as exc:
         raise TraceError(f"{path}: cannot read the trace: {_reason(exc)}") from exc
-    numbered = [(i + 1, raw) for i, raw in enumerate(raw_lines) if raw.strip()]
+    numbered: list[tuple[int, int, bytes]] = []
+    offset = 0
+    for i, raw in enumerate(raw_lines):
+        if raw.strip():
+            numbered.append((i + 1, offset, raw))
+        offset += len(raw) + 1
     events: list[dict[str, object]] = []
     lines: list[int] = []
     truncated: int | None = None
-    for position, (number, raw) in enumerate(numbered):
+    for position, (number, start, raw) in enumerate(numbered):
         try:
-            event = _parse_line(raw)
+            event = _parse_line(raw, start)
         except ValueError as exc:
             if position < len(numbered) - 1:
                 raise TraceError(f"{path}:{number}: corrupt trace line: {exc}") from exc
@@ -348,9 +354,21 @@ def load_trace(path: Path) -> TraceContents:
     return TraceContents(Path(path), tuple(events), tuple(lines), truncated)
 
 
-def _parse_line(raw: bytes) -> object:
-    """Decode and parse one line; a bad one raises a ValueError (decode or JSON error)."""
-    result: object = json.loads(raw.decode("utf-8"))
+def _parse_line(raw: bytes, start: int) -> object:
+    """Decode and parse one line that starts at byte ``start`` of the file.
+
+    Raises:
+        ValueError: The line is not UTF-8 (the byte and its offset in the file named) or not
+            JSON.
+    """
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        byte = raw[exc.start : exc.start + 1].hex()
+        raise ValueError(
+            f"not UTF-8 text: byte 0x{byte} at byte offset {start + exc.start} ({exc.reason})"
+        ) from None
+    result: object = json.loads(text)
     return result
 
 

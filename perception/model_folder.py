@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.perception.errors import PerceptionError
+from toolsmith.worlds.errors import FileAccessError
+from toolsmith.worlds.files import read_text
 
 DEFAULT_MODELS_DIR = Path(__file__).resolve().parent / "models"
 """The models shipped with toolsmith (trained by ``toolsmith train``)."""
@@ -339,8 +341,10 @@ def read_manifest(folder: Path) -> ModelManifest:
     if not path.is_file():
         raise PerceptionError(f"{folder}: no {MANIFEST_FILE} of trained perception models")
     try:
-        document = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
+        document = json.loads(read_text(path))
+    except FileAccessError as exc:
+        raise PerceptionError(str(exc)) from None
+    except ValueError as exc:
         raise PerceptionError(f"{path}: not a readable JSON manifest: {exc}") from None
     return ModelManifest.from_json(document, str(path))
 

@@ -13,8 +13,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from toolsmith.planner.errors import ScoreError
+from toolsmith.planner.errors import PlannerError, ScoreError
 from toolsmith.planner.feature_score import TOOLS, is_attachable
+from toolsmith.planner.files import read_text
 from toolsmith.planner.score_table import TableScoreSource
 
 TOOL_DOMAINS = {
@@ -89,14 +90,14 @@ def load_scene_set(path: str | Path) -> SceneSet:
 
     """
     path = Path(path)
+    if not path.exists():
+        raise ScoreError(f"{path}: no such manifest")
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ScoreError(f"{path}: no such manifest") from None
+        data = json.loads(read_text(path))
     except json.JSONDecodeError as exc:
         raise ScoreError(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScoreError(f"{path}: cannot read: {exc}") from None
+    except PlannerError as exc:
+        raise ScoreError(str(exc)) from None
     where = str(path)
     if not isinstance(data, dict):
         raise ScoreError(f"{where}: expected a JSON object")

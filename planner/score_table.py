@@ -3,20 +3,56 @@
 A score folder holds ``shape.csv``, ``material_class.csv``, ``pierce.csv``, ``grasp.csv`` and
 ``magnets.csv`` (format in ``../shared/data/README.md``). Object names may end in ``.ply``,
 which is stripped; header cells may carry spaces; ``inf`` in the material table marks an
-unsuitable material. Errors name the file, the line and the field.
+unsuitable material. Every cell is checked as a value of its table's :class:`CellKind`: shape
+scores are probabilities in [0, 1], material fitness lies in [0, 1] or is ``inf``, ``pierce`` is
+0 or 1, grasp and magnet counts are whole numbers >= 0 (``nan`` passes none of them). Errors
+name the file, the line and the field.
 """
 
 from __future__ import annotations
 
 import csv
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
-from toolsmith.planner.errors import ScoreError
+from toolsmith.planner.errors import PlannerError, ScoreError
 from toolsmith.planner.feature_score import TOOLS, ObjectFeatures
+from toolsmith.planner.files import read_text
 
 TABLES = ("shape.csv", "material_class.csv", "pierce.csv", "grasp.csv", "magnets.csv")
+
+
+@dataclass(frozen=True)
+class CellKind:
+    """What the cells of a score table must hold.
+
+    Attributes:
+        expected: The values in words, for messages (``0 or 1``).
+        accepts: Whether a parsed cell is one of them (``nan`` is never accepted).
+    """
+
+    expected: str
+    accepts: Callable[[float], bool]
+
+
+ANY_NUMBER = CellKind("a number", lambda v: not math.isnan(v))
+"""Any number, ``inf`` included (a table of no declared meaning)."""
+
+PROBABILITY = CellKind("a probability in [0, 1]", lambda v: 0.0 <= v <= 1.0)
+"""A shape score."""
+
+FITNESS = CellKind(
+    "a fitness in [0, 1] or inf (unsuitable)", lambda v: math.isinf(v) or 0.0 <= v <= 1.0
+)
+"""A material fitness; ``inf`` marks an unsuitable material."""
+
+FLAG = CellKind("0 or 1", lambda v: v in (0.0, 1.0))
+"""A yes/no column (pierceable)."""
+
+COUNT = CellKind("a whole count >= 0", lambda v: math.isfinite(v) and v >= 0 and v == int(v))
+"""A number of grasps or magnets."""
 
 
 def object_name(cell: str) -> str:
@@ -25,33 +61,38 @@ def object_name(cell: str) -> str:
     return name[:-4] if name.lower().endswith(".ply") else name
 
 
-def _number(value: str, where: str) -> float:
-    """Parse a table cell as a float (``inf`` allowed), or raise naming the cell."""
+def _number(value: str, where: str, kind: CellKind = ANY_NUMBER) -> float:
+    """Parse a table cell as a value of ``kind``, or raise naming the cell."""
     try:
-        return float(value.strip())
+        number = float(value.strip())
     except ValueError:
-        raise ScoreError(f"{where}: expected a number, got {value.strip()!r}") from None
+        number = math.nan
+    if not kind.accepts(number):
+        raise ScoreError(f"{where}: expected {kind.expected}, got {value.strip()!r}")
+    return number
 
 
-def read_table(path: Path, columns: tuple[str, ...]) -> dict[str, dict[str, float]]:
+def read_table(
+    path: Path, columns: tuple[str, ...], kind: CellKind = ANY_NUMBER
+) -> dict[str, dict[str, float]]:
     """Read one score table: object -> column -> value.
 
     Args:
-        path: The CSV file; its first column names the object.
+        path: The CSV file (UTF-8, a byte-order mark allowed); its first column names the object.
         columns: Columns that must be present (compared without spaces, case-insensitively).
+        kind: What every cell of those columns must hold.
 
     Raises:
-        ScoreError: The file is missing, lacks a column, or has a bad cell.
+        ScoreError: The file is missing or not UTF-8, lacks a column, or has a bad cell (file,
+            line and column named).
 
     """
+    if not path.exists():
+        raise ScoreError(f"{path}: no such file (a score folder needs {', '.join(TABLES)})")
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise ScoreError(
-            f"{path}: no such file (a score folder needs {', '.join(TABLES)})"
-        ) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScoreError(f"{path}: cannot read: {exc}") from None
+        text = read_text(path)
+    except PlannerError as exc:
+        raise ScoreError(str(exc)) from None
     rows = list(csv.reader(text.splitlines()))
     if not rows:
         raise ScoreError(f"{path}: empty file, expected a header row")
@@ -70,7 +111,9 @@ def read_table(path: Path, columns: tuple[str, ...]) -> dict[str, dict[str, floa
         name = object_name(row[0])
         if name in table:
             raise ScoreError(f"{path}:{line}: object {name!r} appears twice")
-        table[name] = {c: _number(row[i], f"{path}:{line}: {header[i]}") for c, i in index.items()}
+        table[name] = {
+            c: _number(row[i], f"{path}:{line}: {header[i]}", kind) for c, i in index.items()
+        }
     return table
 
 
@@ -89,11 +132,11 @@ class TableScoreSource:
         self.folder = Path(folder)
         if not self.folder.is_dir():
             raise ScoreError(f"{self.folder}: no such score folder")
-        self._shape = read_table(self.folder / "shape.csv", (*TOOLS, "handle"))
-        self._material = read_table(self.folder / "material_class.csv", TOOLS)
-        self._pierce = read_table(self.folder / "pierce.csv", ("pierce",))
-        self._grasp = read_table(self.folder / "grasp.csv", ("grasp",))
-        self._magnets = read_table(self.folder / "magnets.csv", ("magnets",))
+        self._shape = read_table(self.folder / "shape.csv", (*TOOLS, "handle"), PROBABILITY)
+        self._material = read_table(self.folder / "material_class.csv", TOOLS, FITNESS)
+        self._pierce = read_table(self.folder / "pierce.csv", ("pierce",), FLAG)
+        self._grasp = read_table(self.folder / "grasp.csv", ("grasp",), COUNT)
+        self._magnets = read_table(self.folder / "magnets.csv", ("magnets",), COUNT)
         self._cache: dict[str, ObjectFeatures] = {}
 
     @property

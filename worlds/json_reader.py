@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import TypeGuard
 
 from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.files import decode_text
 
 _FIELD_PREFIX = re.compile(r"[A-Za-z_][\w\[\].]*: ")
 
@@ -24,12 +25,14 @@ def read_json(path: Path) -> object:
         The parsed document.
 
     Raises:
-        ScenarioError: If the file cannot be read or is not valid JSON (file, line and column).
+        ScenarioError: If the file cannot be read, is not UTF-8 (the byte offset named) or is
+            not valid JSON (file, line and column).
     """
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except OSError as exc:
         raise ScenarioError(f"{path.name}: cannot read: {exc.strerror}") from exc
+    text = decode_text(data, path.name)
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:

@@ -10,6 +10,7 @@ An export starts with ``key, value`` metadata lines, then a header line (``Objec
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from pathlib import Path
@@ -18,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.files import decode_text
 
 SCIO_WAVELENGTHS_NM: NDArray[np.float64] = np.arange(740.0, 1071.0, 1.0)
 """The (331,) SCiO wavelengths in nm: 740 to 1070 at 1 nm."""
@@ -89,10 +91,14 @@ def _parse_values(row: list[str], columns: list[int], name: str, line: int) -> N
 def _read_rows(path: Path) -> list[list[str]]:
     """Return the CSV rows of ``path``."""
     try:
-        with path.open(newline="", encoding="utf-8") as handle:
-            return list(csv.reader(handle))
+        data = path.read_bytes()
     except OSError as exc:
         raise ScenarioError(f"{path.name}: cannot read: {exc.strerror}") from exc
+    text = decode_text(data, path.name)
+    try:
+        return list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
+        raise ScenarioError(f"{path.name}: not a CSV file: {exc}") from None
 
 
 def load_scio_scans(path: Path) -> ScanLibrary:

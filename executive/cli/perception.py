@@ -198,7 +198,7 @@ def _split(text: str | None) -> list[str]:
 def _read_clouds(folder: Path) -> dict[str, NDArray[np.float64]]:
     """Object name (file stem) -> (N, 3) points of every ``.ply`` in ``folder``."""
     from toolsmith.perception.errors import PerceptionError
-    from toolsmith.perception.io.ply import read_ply
+    from toolsmith.perception.io.scan import read_scan
 
     if not folder.is_dir():
         raise PerceptionError(f"--clouds: {folder}: not a folder")
@@ -207,7 +207,7 @@ def _read_clouds(folder: Path) -> dict[str, NDArray[np.float64]]:
         raise PerceptionError(f"--clouds: {folder}: no .ply files")
     import numpy as np
 
-    return {path.stem: np.asarray(read_ply(path).points) for path in files}
+    return {path.stem: np.asarray(read_scan(path).points) for path in files}
 
 
 def _check_coverage(clouds: list[str], spectra: list[str], cloud_dir: str, csv: str) -> None:

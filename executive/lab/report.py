@@ -25,6 +25,8 @@ from toolsmith.planner.case_record import (
     read_cases,
     table3,
 )
+from toolsmith.worlds.errors import FileAccessError
+from toolsmith.worlds.files import decode_text
 
 TABLE2_CONFIGS = ("wastar+ff", "ehc+ff")
 """The paper's Table 2 configs (weighted A* and enforced hill climbing with FF)."""
@@ -83,9 +85,11 @@ def load_results(path: Path) -> Results:
 
     """
     try:
-        text = path.read_text(encoding="utf-8")
+        text = decode_text(path.read_bytes(), str(path))
     except OSError as exc:
         raise ReportError(f"{path}: cannot read results file ({exc.strerror or exc})") from None
+    except FileAccessError as exc:
+        raise ReportError(str(exc)) from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:

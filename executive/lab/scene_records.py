@@ -20,6 +20,8 @@ from typing import Any
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.executive.lab.scene_verification import PairOutcome, SceneVerification
+from toolsmith.worlds.errors import FileAccessError
+from toolsmith.worlds.files import decode_text
 from toolsmith.worlds.scenario import Construction
 
 _MISSING = object()
@@ -262,11 +264,13 @@ def _read_json(path: Path) -> object:
         ExecutiveError: No such file or not JSON (``FILE: why``).
     """
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except OSError as exc:
         raise ExecutiveError(f"{path}: cannot read: {exc.strerror}") from None
     try:
-        return json.loads(text)
+        return json.loads(decode_text(data, str(path)))
+    except FileAccessError as exc:
+        raise ExecutiveError(str(exc)) from None
     except json.JSONDecodeError as exc:
         raise ExecutiveError(f"{path}: not JSON: {exc}") from None
 

@@ -20,6 +20,8 @@ from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.json_files import write_json_atomic
+from toolsmith.worlds.errors import FileAccessError
+from toolsmith.worlds.files import decode_text
 from toolsmith.worlds.scenario import Construction, SensorFaults
 
 MANIFEST_FILE = "manifest.json"
@@ -275,9 +277,11 @@ class SuiteManifest:
             ExecutiveError: No such file, not JSON, or a bad field (``FILE: FIELD: why``).
         """
         try:
-            text = path.read_text(encoding="utf-8")
+            text = decode_text(path.read_bytes(), str(path))
         except OSError as exc:
             raise ExecutiveError(f"{path}: cannot read: {exc.strerror}") from None
+        except FileAccessError as exc:
+            raise ExecutiveError(str(exc)) from None
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:

@@ -17,9 +17,11 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from toolsmith.perception.errors import FeatureTableError
+from toolsmith.perception.errors import FeatureTableError, PointCloudError
 from toolsmith.perception.esf import ESF_LENGTH, esf_descriptor
-from toolsmith.perception.io.ply import read_ply
+from toolsmith.perception.io.scan import read_scan
+from toolsmith.worlds.errors import FileAccessError
+from toolsmith.worlds.files import read_text
 
 NAME_COLUMN = "Name"
 """Header of the first column, the cloud's file name."""
@@ -70,7 +72,8 @@ def write_features_csv(clouds_dir: Path | str, out: Path | str, seed: int = 0) -
     Raises:
         FeatureTableError: The folder is missing or holds no ``.ply`` file.
         PlyFormatError: A cloud file is malformed.
-        PointCloudError: A cloud is too small or degenerate for the descriptor.
+        PointCloudError: A cloud is not a plausible object scan in metres, or is degenerate for
+            the descriptor (the file named).
     """
     folder = Path(clouds_dir)
     if not folder.is_dir():
@@ -78,10 +81,13 @@ def write_features_csv(clouds_dir: Path | str, out: Path | str, seed: int = 0) -
     files = sorted(p for p in folder.glob("*.ply") if p.is_file())
     if not files:
         raise FeatureTableError(f"{folder}: no .ply files")
-    rows = [
-        FeatureRow(path.name, esf_descriptor(read_ply(path).points, cloud_seed(seed, path.name)))
-        for path in files
-    ]
+    rows = []
+    for path in files:
+        points = read_scan(path).points
+        try:
+            rows.append(FeatureRow(path.name, esf_descriptor(points, cloud_seed(seed, path.name))))
+        except PointCloudError as exc:
+            raise PointCloudError(f"{path.name}: {exc}") from None
     write_feature_rows(rows, out)
     return rows
 
@@ -125,9 +131,9 @@ def read_features_csv(path: Path | str) -> list[FeatureRow]:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as error:
-        raise FeatureTableError(f"{path.name}: cannot read: {error}") from error
+        text = read_text(path, path.name)
+    except FileAccessError as error:
+        raise FeatureTableError(str(error)) from None
     reader = csv.reader(text.splitlines())
     header = next(reader, None)
     if header is None:

@@ -79,8 +79,8 @@ class PointCloud:
 def read_ply(path: Path | str) -> PointCloud:
     """Read the vertices (and colours, where present) of a ``.ply`` file.
 
-    Vertices with a non-finite coordinate (PCL writes ``nan`` for invalid depth pixels) are
-    dropped, with a warning logged.
+    Vertices with a ``nan`` coordinate (PCL writes ``nan`` for invalid depth pixels) are
+    dropped, with a warning logged; an infinite coordinate is refused.
 
     Args:
         path: The ``.ply`` file.
@@ -90,7 +90,7 @@ def read_ply(path: Path | str) -> PointCloud:
 
     Raises:
         PlyFormatError: The file cannot be read, or is not a well-formed PLY file with a
-            ``vertex`` element holding scalar ``x, y, z`` properties.
+            ``vertex`` element holding scalar ``x, y, z`` properties of finite or ``nan`` values.
     """
     path = Path(path)
     try:
@@ -134,8 +134,12 @@ def _read_ascii_body(data: bytes, header: PlyHeader, name: str) -> dict[str, Col
     try:
         text = data[header.body_offset :].decode("ascii")
     except UnicodeDecodeError as error:
-        line = header.body_line + data[header.body_offset :][: error.start].count(b"\n")
-        raise PlyFormatError(f"{name}:{line}: body is not ASCII text") from error
+        at = header.body_offset + error.start
+        line = header.body_line + data[header.body_offset : at].count(b"\n")
+        raise PlyFormatError(
+            f"{name}:{line}: body is not ASCII text: byte 0x{data[at : at + 1].hex()} at byte "
+            f"offset {at}"
+        ) from None
     rows = [(n, s.split()) for n, s in enumerate(text.split("\n"), header.body_line) if s.strip()]
     result: dict[str, Columns] = {}
     start = 0
@@ -299,8 +303,19 @@ def _binary_list_rows(
 
 
 def _cloud_from_columns(columns: Columns, vertex: PlyElement, name: str) -> PointCloud:
-    """Build the cloud from the vertex columns, dropping non-finite points."""
+    """Build the cloud from the vertex columns, dropping points with a ``nan`` coordinate.
+
+    Raises:
+        PlyFormatError: A vertex has an infinite coordinate (its index named).
+    """
     points = np.column_stack([columns[axis] for axis in AXES]).reshape(-1, 3)
+    infinite = np.flatnonzero(np.isinf(points).any(axis=1))
+    if len(infinite):
+        first = int(infinite[0])
+        raise PlyFormatError(
+            f"{name}: vertex {first} of {len(points)}: coordinates {points[first].tolist()}; "
+            f"expected finite numbers ({len(infinite)} vertices have an infinite one)"
+        )
     colours = None
     if all(vertex.find(c) is not None for c in COLOUR_NAMES):
         colours = _colours(np.column_stack([columns[c] for c in COLOUR_NAMES]), vertex)

@@ -111,7 +111,10 @@ def parse_ply_header(data: bytes, name: str) -> PlyHeader:
         text = data[:end].decode("ascii")
     except UnicodeDecodeError as error:
         line = data[: error.start].count(b"\n") + 1
-        raise PlyFormatError(f"{name}:{line}: header is not ASCII text") from error
+        byte = data[error.start : error.start + 1].hex()
+        raise PlyFormatError(
+            f"{name}:{line}: header is not ASCII text: byte 0x{byte} at byte offset {error.start}"
+        ) from None
     lines = text.split("\n")
     if lines[0].strip() != "ply":
         raise PlyFormatError(f"{name}:1: expected 'ply', got {lines[0].strip()!r}")

@@ -22,6 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from toolsmith.perception.errors import PerceptionError
+from toolsmith.worlds.errors import FileAccessError
+from toolsmith.worlds.files import read_text
 
 ACTIONS = ("hit", "scoop", "rake", "screw", "squeegee", "flip")
 """The tool-use actions, in the authors' column order."""
@@ -125,10 +127,12 @@ def _rows(table: str, objects: Sequence[ObjectScores]) -> list[list[str]]:
 
 def _kept_names(path: Path) -> set[str]:
     """The object names (without ``.ply``) in the first column of a kept table."""
+    if not path.is_file():
+        raise ScoreTableError(f"--from: {path}: no such file")
     try:
-        rows = list(csv.reader(path.read_text(encoding="utf-8-sig").splitlines()))
-    except FileNotFoundError:
-        raise ScoreTableError(f"--from: {path}: no such file") from None
+        rows = list(csv.reader(read_text(path).splitlines()))
+    except FileAccessError as exc:
+        raise ScoreTableError(f"--from: {exc}") from None
     names = {row[0].strip() for row in rows[1:] if row}
     return {n[:-4] if n.lower().endswith(".ply") else n for n in names}
 
@@ -197,9 +201,9 @@ def read_magnets(path: Path, names: Sequence[str]) -> dict[str, int]:
             or misses an object of ``names`` (file and line named).
     """
     try:
-        rows = list(csv.reader(path.read_text(encoding="utf-8-sig").splitlines()))
-    except OSError as exc:
-        raise PerceptionError(f"{path}: cannot read: {exc.strerror}") from None
+        rows = list(csv.reader(read_text(path).splitlines()))
+    except FileAccessError as exc:
+        raise PerceptionError(str(exc)) from None
     if not rows or [c.strip().lower() for c in rows[0][:2]] != ["name", "magnets"]:
         raise PerceptionError(f"{path}:1: expected the header Name,magnets")
     counts: dict[str, int] = {}
@@ -209,8 +213,13 @@ def read_magnets(path: Path, names: Sequence[str]) -> dict[str, int]:
         name = row[0].strip().removesuffix(".ply")
         try:
             counts[name] = int(row[1])
-        except (IndexError, ValueError):
+        except IndexError:
             raise PerceptionError(f"{path}:{line}: expected a magnet count for {name}") from None
+        except ValueError:
+            raise PerceptionError(
+                f"{path}:{line}: magnets: expected a magnet count for {name} (a whole number "
+                f">= 0), got {row[1].strip()!r}"
+            ) from None
         if counts[name] < 0:
             raise PerceptionError(f"{path}:{line}: negative magnet count for {name}")
     missing = [n for n in names if n not in counts]

@@ -16,6 +16,7 @@ offset already vanishes in the derivative).
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -27,6 +28,8 @@ from numpy.typing import NDArray
 from scipy.signal import savgol_filter
 
 from toolsmith.perception.errors import SpectrumError
+from toolsmith.worlds.errors import FileAccessError
+from toolsmith.worlds.files import decode_text
 
 NAME_COLUMNS: tuple[str, ...] = ("Object Name", "Object")
 """Header cells that may hold the object name, in order of preference."""
@@ -217,11 +220,14 @@ def read_scio_csv(path: Path) -> ScioTable:
     """
     source = path.name
     try:
-        with path.open(newline="", encoding="utf-8") as handle:
-            rows = list(csv.reader(handle))
+        data = path.read_bytes()
     except OSError as exc:
         raise SpectrumError(f"{source}: cannot read: {exc.strerror}") from exc
-    except (UnicodeDecodeError, csv.Error) as exc:
+    try:
+        rows = list(csv.reader(io.StringIO(decode_text(data, source), newline="")))
+    except FileAccessError as exc:
+        raise SpectrumError(str(exc)) from None
+    except csv.Error as exc:
         raise SpectrumError(f"{source}: not a text CSV file: {exc}") from exc
     head, name_column = _locate_header(rows, source)
     header = [cell.strip() for cell in rows[head]]

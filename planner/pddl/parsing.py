@@ -13,7 +13,8 @@ from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from toolsmith.planner.errors import PDDLSemanticError, PDDLSyntaxError
+from toolsmith.planner.errors import PDDLSemanticError, PDDLSyntaxError, PlannerError
+from toolsmith.planner.files import read_text
 from toolsmith.planner.pddl.locate import locate
 from toolsmith.planner.pddl.model import OBJECT, Atom, Domain, Literal, Problem
 from toolsmith.planner.pddl.validation import (
@@ -38,7 +39,7 @@ def _lark() -> Lark:
     from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY  # type: ignore[import-untyped]
 
     return Lark(
-        GRAMMAR_FILE.read_text(),
+        GRAMMAR_FILE.read_text(encoding="utf-8"),
         parser="lalr",
         import_paths=[PARSERS_DIRECTORY],
         start=["domain", "problem"],
@@ -48,15 +49,15 @@ def _lark() -> Lark:
 
 
 def _read(path: Path) -> str:
-    """Return the text of a PDDL file, or raise a one-line error naming it."""
+    """Return the text of a PDDL file (UTF-8), or raise a one-line error naming it."""
+    if path.is_dir():
+        raise PDDLSyntaxError(f"{path}: is a directory, expected a PDDL file")
+    if not path.exists():
+        raise PDDLSyntaxError(f"{path}: no such file")
     try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PDDLSyntaxError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise PDDLSyntaxError(f"{path}: is a directory, expected a PDDL file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PDDLSyntaxError(f"{path}: cannot read: {exc}") from None
+        return read_text(path)
+    except PlannerError as exc:
+        raise PDDLSyntaxError(str(exc)) from None
 
 
 def _where(source: str, text: str, token: str | None) -> str:

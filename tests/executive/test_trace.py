@@ -282,3 +282,22 @@ def test_two_runs_compare_without_their_wall_clock_fields(tmp_path: Path) -> Non
             {"event": "summary", "complete": True, "success": True},
         ]
     )
+
+
+def test_a_bad_byte_in_a_middle_line_names_the_line_and_byte_offset(tmp_path: Path) -> None:
+    path = tmp_path / "run.jsonl"
+    first = b'{"event": "tick", "tick": 0}\n'
+    path.write_bytes(first + b'{"event": "t\xffck"}\n{"event": "summary"}\n')
+    at = len(first) + 12
+    expected = rf"run\.jsonl:2: corrupt trace line: not UTF-8 text: byte 0xff at byte offset {at} "
+    with pytest.raises(TraceError, match=expected) as info:
+        read_trace(path)
+    assert "\n" not in str(info.value)
+
+
+def test_a_bad_byte_in_the_last_line_is_a_damaged_last_line(tmp_path: Path) -> None:
+    path = tmp_path / "run.jsonl"
+    path.write_bytes(b'{"event": "tick", "tick": 0}\n{"event": "t\xffck"}\n')
+    contents = load_trace(path)
+    assert [e["event"] for e in contents.events] == ["tick"]
+    assert contents.truncated_line == 2

@@ -120,7 +120,7 @@ def test_bad_number_names_file_line_and_column(tables: Path) -> None:
     lines[2] = f"{name},lots"
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     header = lines[0].split(",")[1].strip().lower()
-    expected = re.escape(f"{path}:3: {header}: expected a number, got 'lots'")
+    expected = re.escape(f"{path}:3: {header}: expected a whole count >= 0, got 'lots'")
     with pytest.raises(ScoreError, match=expected):
         TableScoreSource(tables)
 
@@ -161,7 +161,69 @@ def test_out_of_range_shape_score(tables: Path) -> None:
     cells[1] = "1.5"
     lines[1] = ",".join(cells)
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    name = object_name(cells[0])
-    source = TableScoreSource(tables)
-    with pytest.raises(ScoreError, match=re.escape(f"{name}: shape score for hit is 1.5")):
-        source.features(name)
+    expected = f"{path}:2: hit: expected a probability in [0, 1], got '1.5'"
+    with pytest.raises(ScoreError, match=re.escape(expected)):
+        TableScoreSource(tables)
+
+
+def _set_cell(path: Path, line: int, column: int, value: str) -> None:
+    """Replace one cell (0-based column) of a CSV line (1-based) in place."""
+    lines = path.read_text(encoding="utf-8").splitlines()
+    cells = lines[line - 1].split(",")
+    cells[column] = value
+    lines[line - 1] = ",".join(cells)
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+@pytest.mark.parametrize(
+    ("table", "column", "value", "expected"),
+    [
+        ("pierce.csv", "pierce", "nan", "expected 0 or 1, got 'nan'"),
+        ("pierce.csv", "pierce", "0.5", "expected 0 or 1, got '0.5'"),
+        ("pierce.csv", "pierce", "2", "expected 0 or 1, got '2'"),
+        ("magnets.csv", "magnets", "0.5", "expected a whole count >= 0, got '0.5'"),
+        ("magnets.csv", "magnets", "-1", "expected a whole count >= 0, got '-1'"),
+        ("magnets.csv", "magnets", "inf", "expected a whole count >= 0, got 'inf'"),
+        ("grasp.csv", "grasp", "nan", "expected a whole count >= 0, got 'nan'"),
+        ("grasp.csv", "grasp", "1.25", "expected a whole count >= 0, got '1.25'"),
+        ("shape.csv", "handle", "nan", "expected a probability in [0, 1], got 'nan'"),
+        ("shape.csv", "handle", "-0.1", "expected a probability in [0, 1], got '-0.1'"),
+        ("shape.csv", "flip", "inf", "expected a probability in [0, 1], got 'inf'"),
+        ("material_class.csv", "flip", "nan", "expected a fitness in [0, 1] or inf"),
+        (
+            "material_class.csv",
+            "hit",
+            "1.2",
+            "expected a fitness in [0, 1] or inf (unsuitable), got '1.2'",
+        ),
+    ],
+)
+def test_a_cell_outside_its_tables_values_names_file_line_and_column(
+    tables: Path, table: str, column: str, value: str, expected: str
+) -> None:
+    path = tables / table
+    header = [
+        c.strip().lower() for c in path.read_text(encoding="utf-8").splitlines()[0].split(",")
+    ]
+    _set_cell(path, 3, header.index(column), value)
+    with pytest.raises(ScoreError, match=re.escape(f"{path}:3: {column}: {expected}")):
+        TableScoreSource(tables)
+
+
+def test_whole_counts_and_inf_fitness_are_accepted(tables: Path) -> None:
+    header = (tables / "grasp.csv").read_text(encoding="utf-8").splitlines()
+    name = object_name(header[2].split(",")[0])
+    _set_cell(tables / "grasp.csv", 3, 1, "3")
+    _set_cell(tables / "magnets.csv", 3, 1, "2.0")
+    features = TableScoreSource(tables).features(name)
+    assert (features.grasps, features.magnets) == (3, 2)
+
+
+def test_a_table_with_a_bad_byte_names_the_file_and_byte_offset(tables: Path) -> None:
+    path = tables / "pierce.csv"
+    data = path.read_bytes()
+    at = data.index(b"\n") + 1
+    path.write_bytes(data[:at] + b"\x80" + data[at:])
+    expected = f"{path}: not UTF-8 text: byte 0x80 at byte offset {at}"
+    with pytest.raises(ScoreError, match=re.escape(expected)):
+        TableScoreSource(tables)

@@ -101,7 +101,7 @@ def test_score_names_objects_without_a_spectrum_or_a_cloud(
     clouds.mkdir()
     for name in ("donut", "popcorn"):
         (clouds / f"{name}.ply").write_bytes((scans / f"{name}.ply").read_bytes())
-    write_ply(clouds / "teapot.ply", np.random.default_rng(0).normal(size=(50, 3)))
+    write_ply(clouds / "teapot.ply", 0.03 * np.random.default_rng(0).normal(size=(50, 3)))
     assert _score(tmp_path, clouds, scans / "scio_sample.csv", fast_models) == 2
     err = capsys.readouterr().err
     assert "no spectrum in" in err and "for teapot" in err

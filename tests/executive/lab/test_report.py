@@ -292,3 +292,25 @@ def test_a_trusted_only_run_is_titled_apart_from_the_escalated_one(tmp_path: Pat
     headings = [line for line in text.splitlines() if line.startswith("## ")]
     assert headings == ["## Headline", "## faults-sim", "## faults-sim-no-escalate"]
     assert (tmp_path / "r_faults-sim-no-escalate_nodes_expanded.png").exists()
+
+
+def test_a_results_file_with_a_bad_byte_is_one_line_exit_2(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    text = json.dumps({"cases": CASES}).encode()
+    at = text.index(b'"cases"') + 2
+    path = tmp_path / "results.json"
+    path.write_bytes(text[:at] + b"\xfe" + text[at:])
+    message = f"{path}: not UTF-8 text: byte 0xfe at byte offset {at}"
+    with pytest.raises(ReportError, match=re.escape(message)):
+        load_results(path)
+    assert main(["report", str(path), "--out", str(tmp_path / "r.md")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
+    assert not (tmp_path / "r.md").exists()
+
+
+def test_a_results_file_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
+    path = tmp_path / "results.json"
+    path.write_bytes(b"\xef\xbb\xbf" + json.dumps({"cases": CASES}).encode())
+    assert len(load_results(path).cases) == len(CASES)

@@ -154,3 +154,18 @@ def test_a_folder_reader_checks_the_accepted_entries_fields(tmp_path: Path) -> N
     (tmp_path / "manifest.json").write_text('{"scenes": [{"scenario": 1}]}', encoding="utf-8")
     with pytest.raises(ExecutiveError, match=r"^--from: .*scenes\[0\]\.scenario: expected"):
         read_suite_folder(tmp_path, "--from")
+
+
+def test_a_manifest_with_a_bad_byte_names_the_file_and_byte_offset(tmp_path: Path) -> None:
+    path = tmp_path / "manifest.json"
+    path.write_bytes(b'{"suite": "caf\xe9", "scenes": []}')
+    expected = f"{path}: not UTF-8 text: byte 0xe9 at byte offset 14"
+    with pytest.raises(ExecutiveError, match=re.escape(expected)) as info:
+        SuiteManifest.read(path)
+    assert "\n" not in str(info.value)
+
+
+def test_a_manifest_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
+    path = tmp_path / "manifest.json"
+    path.write_bytes(b"\xef\xbb\xbf" + json.dumps({"scenes": [_entry()]}).encode())
+    assert [entry.scenario for _, entry in SuiteManifest.read(path).accepted_scenes()] == ["s-00"]

@@ -269,3 +269,25 @@ def test_real_scans_load(shared_data: Path) -> None:
     assert gelatin.colours is None
     purple = read_ply(scans / "purple_block.ply")
     np.testing.assert_allclose(purple.points[0], [0.059597149, -0.057260003, 1.2270001], rtol=1e-7)
+
+
+def test_a_bad_byte_in_the_header_names_the_line_and_byte_offset(tmp_path: Path) -> None:
+    data = (
+        b"ply\nformat ascii 1.0\ncomment caf\xe9\nelement vertex 0\nproperty float x\nend_header\n"
+    )
+    path = tmp_path / "scan.ply"
+    path.write_bytes(data)
+    at = data.index(b"\xe9")
+    expected = rf"^scan\.ply:3: header is not ASCII text: byte 0xe9 at byte offset {at}$"
+    with pytest.raises(PlyFormatError, match=expected):
+        read_ply(path)
+
+
+def test_a_bad_byte_in_an_ascii_body_names_the_line_and_byte_offset(tmp_path: Path) -> None:
+    head = (ASCII_HEADER + "property float z\nend_header\n").encode("ascii")
+    path = tmp_path / "scan.ply"
+    path.write_bytes(head + b"1 2 3\n4 \xff 6\n")
+    at = len(head) + 8
+    expected = rf"^scan\.ply:9: body is not ASCII text: byte 0xff at byte offset {at}$"
+    with pytest.raises(PlyFormatError, match=expected):
+        read_ply(path)

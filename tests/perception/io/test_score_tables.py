@@ -87,8 +87,10 @@ def test_read_magnets_reads_what_write_score_tables_writes(tmp_path: Path) -> No
     ("text", "pattern"),
     [
         ("Object,count\n", r":1: expected the header Name,magnets"),
-        ("Name,magnets\ncoin.ply,x\n", r":2: expected a magnet count for coin"),
+        ("Name,magnets\ncoin.ply,x\n", r":2: magnets: expected a magnet count for coin .*'x'"),
         ("Name,magnets\ncoin.ply,-1\n", r":2: negative magnet count for coin"),
+        ("Name,magnets\ncoin.ply,0.5\n", r":2: magnets: expected a magnet count for coin .*'0\.5'"),
+        ("Name,magnets\ncoin.ply,nan\n", r":2: magnets: expected a magnet count for coin .*'nan'"),
         ("Name,magnets\ncoin.ply,1\n", r"no magnet count for cup"),
     ],
 )
@@ -97,3 +99,19 @@ def test_read_magnets_names_the_bad_line(tmp_path: Path, text: str, pattern: str
     path.write_text(text, encoding="utf-8")
     with pytest.raises(PerceptionError, match=pattern):
         read_magnets(path, ["coin", "cup"])
+
+
+def test_read_magnets_names_a_bad_byte_and_accepts_a_byte_order_mark(tmp_path: Path) -> None:
+    path = tmp_path / "magnets.csv"
+    path.write_bytes(b"Name,magnets\ncoin.ply,1\ncup\xff.ply,0\n")
+    with pytest.raises(
+        PerceptionError, match=r"magnets\.csv: not UTF-8 text: byte 0xff at byte offset 27"
+    ):
+        read_magnets(path, ["coin"])
+    path.write_bytes(b"\xef\xbb\xbfName,magnets\ncoin.ply,1\n")
+    assert read_magnets(path, ["coin"]) == {"coin": 1}
+
+
+def test_a_nan_probability_is_refused() -> None:
+    with pytest.raises(PerceptionError, match=r"coin: probabilities must lie in \[0, 1\]"):
+        _scores("coin", "metal", math.nan, 0)

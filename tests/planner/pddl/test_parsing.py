@@ -133,8 +133,23 @@ def test_directory_instead_of_file(tmp_path: Path) -> None:
 def test_undecodable_file(tmp_path: Path) -> None:
     path = tmp_path / "binary.pddl"
     path.write_bytes(b"\xff\xfe(define")
-    with pytest.raises(PDDLSyntaxError, match=re.escape(f"{path}: cannot read")):
+    expected = f"{path}: not UTF-8 text: byte 0xff at byte offset 0"
+    with pytest.raises(PDDLSyntaxError, match=re.escape(expected)):
         parse_domain(path)
+
+
+def test_a_bad_byte_inside_a_problem_names_its_offset(tmp_path: Path) -> None:
+    path = tmp_path / "task.pddl"
+    path.write_bytes(b"(define (problem p)\n; caf\xe9\n)")
+    expected = r"task\.pddl: not UTF-8 text: byte 0xe9 at byte offset 25"
+    with pytest.raises(PDDLSyntaxError, match=expected):
+        parse_domain(path)
+
+
+def test_a_byte_order_mark_is_accepted(tmp_path: Path) -> None:
+    path = tmp_path / "domain.pddl"
+    path.write_bytes(b"\xef\xbb\xbf" + domain_text().encode("utf-8"))
+    assert parse_domain(path).name == "blocks"
 
 
 def test_errors_are_planner_errors() -> None:
