@@ -16,10 +16,41 @@ from dataclasses import dataclass
 from toolsmith.planner.errors import GroundingError
 from toolsmith.planner.pddl.model import EQUALITY, ActionSchema, Atom, Domain, Literal, Problem
 from toolsmith.planner.task import Operator, Task
+from toolsmith.planner.time_limit import TimeLimit
 
 logger = logging.getLogger(__name__)
 
 GroundAtom = tuple[str, tuple[str, ...]]
+
+POLL_EVERY = 1024
+"""Grounding steps between two looks at the clock."""
+
+
+class _Progress:
+    """Counts grounding's work and looks at the time limit every :data:`POLL_EVERY` steps.
+
+    Attributes:
+        bindings: Parameter bindings tried while instantiating the schemas.
+        operators: Operators instantiated.
+    """
+
+    def __init__(self, limit: TimeLimit | None) -> None:
+        self.limit = limit
+        self.bindings = 0
+        self.operators = 0
+        self._steps = 0
+
+    def step(self) -> None:
+        """Count one step of work; past the limit, raise TimeLimitReached."""
+        self._steps += 1
+        if self.limit is not None and self._steps % POLL_EVERY == 0:
+            self.check()
+
+    def check(self) -> None:
+        """Raise TimeLimitReached if the limit has passed, with what was done."""
+        if self.limit is not None:
+            counts = {"bindings tried": self.bindings, "operators instantiated": self.operators}
+            self.limit.check("grounding", counts)
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,6 +103,7 @@ def _assignments(
     objects: Mapping[str, Sequence[str]],
     checks: list[list[Literal]],
     init: frozenset[GroundAtom],
+    progress: _Progress,
 ) -> Iterator[dict[str, str]]:
     """Yield every parameter binding that satisfies the static preconditions."""
     params = schema.parameters
@@ -85,6 +117,8 @@ def _assignments(
             return
         var, type_name = params[i]
         for obj in objects.get(type_name, ()):
+            progress.bindings += 1
+            progress.step()
             binding[var] = obj
             if all(_holds(lit, binding, init) for lit in checks[i + 1]):
                 yield from extend(i + 1)
@@ -94,7 +128,11 @@ def _assignments(
 
 
 def _instantiate(
-    domain: Domain, problem: Problem, static: frozenset[str], init: frozenset[GroundAtom]
+    domain: Domain,
+    problem: Problem,
+    static: frozenset[str],
+    init: frozenset[GroundAtom],
+    progress: _Progress,
 ) -> list[_LiftedOperator]:
     """Ground every action schema, evaluating static preconditions on the fly."""
     objects = _objects_by_type(domain, problem)
@@ -106,7 +144,8 @@ def _instantiate(
             for lit in schema.precondition
             if lit.atom.predicate not in static and lit.atom.predicate != EQUALITY
         ]
-        for binding in _assignments(schema, objects, checks, init):
+        for binding in _assignments(schema, objects, checks, init, progress):
+            progress.operators += 1
             operators.append(
                 _LiftedOperator(
                     name=schema.name,
@@ -121,7 +160,7 @@ def _instantiate(
 
 
 def _reachable(
-    operators: list[_LiftedOperator], init: frozenset[GroundAtom]
+    operators: list[_LiftedOperator], init: frozenset[GroundAtom], progress: _Progress
 ) -> tuple[list[_LiftedOperator], set[GroundAtom]]:
     """Return the operators applicable in the delete relaxation and the facts they reach."""
     reached: set[GroundAtom] = set(init)
@@ -129,6 +168,7 @@ def _reachable(
     missing = [0] * len(operators)
     queue: list[int] = []
     for i, op in enumerate(operators):
+        progress.step()
         needed = {a for a in op.pre if a not in reached}
         missing[i] = len(needed)
         for atom in needed:
@@ -137,6 +177,7 @@ def _reachable(
             queue.append(i)
     done = [False] * len(operators)
     while queue:
+        progress.step()
         i = queue.pop()
         if done[i]:
             continue
@@ -151,7 +192,9 @@ def _reachable(
     return [op for i, op in enumerate(operators) if done[i]], reached
 
 
-def _relevant(operators: list[_LiftedOperator], goals: list[GroundAtom]) -> list[_LiftedOperator]:
+def _relevant(
+    operators: list[_LiftedOperator], goals: list[GroundAtom], progress: _Progress
+) -> list[_LiftedOperator]:
     """Restrict effects to facts a goal depends on; drop operators with no effect left.
 
     A fact is relevant if it is a goal or a precondition of an operator with a relevant effect.
@@ -161,6 +204,7 @@ def _relevant(operators: list[_LiftedOperator], goals: list[GroundAtom]) -> list
     while changed:
         changed = False
         for op in operators:
+            progress.step()
             if any(a in relevant for a in op.add) or any(a in relevant for a in op.delete):
                 needed = [a for a in (*op.pre, *op.neg) if a not in relevant]
                 if needed:
@@ -175,7 +219,9 @@ def _relevant(operators: list[_LiftedOperator], goals: list[GroundAtom]) -> list
     return kept
 
 
-def ground(domain: Domain, problem: Problem, relevance: bool = True) -> Task:
+def ground(
+    domain: Domain, problem: Problem, relevance: bool = True, limit: TimeLimit | None = None
+) -> Task:
     """Ground ``problem`` over ``domain`` into a pruned STRIPS task.
 
     Args:
@@ -183,12 +229,15 @@ def ground(domain: Domain, problem: Problem, relevance: bool = True) -> Task:
         problem: The parsed problem of that domain.
         relevance: Apply backward relevance analysis (removes facts and operators that cannot
             matter for the goal; plans stay valid for the unpruned task).
+        limit: A time limit, looked at every :data:`POLL_EVERY` steps of every loop.
 
     Returns:
         The grounded task; its facts are the ones some reachable operator changes, plus goals.
 
     Raises:
         GroundingError: The problem belongs to another domain.
+        TimeLimitReached: ``limit`` passed before grounding finished (with the bindings tried
+            and operators instantiated so far).
 
     """
     if problem.domain_name != domain.name:
@@ -197,11 +246,16 @@ def ground(domain: Domain, problem: Problem, relevance: bool = True) -> Task:
         a.predicate for s in domain.actions for a in (*s.add_effects, *s.del_effects)
     }
     init = frozenset((a.predicate, a.terms) for a in problem.init)
-    operators, reached = _reachable(_instantiate(domain, problem, static, init), init)
+    progress = _Progress(limit)
+    progress.check()
+    operators, reached = _reachable(
+        _instantiate(domain, problem, static, init, progress), init, progress
+    )
     goal_true = [(lit.atom.predicate, lit.atom.terms) for lit in problem.goal if lit.positive]
     goal_false = [(lit.atom.predicate, lit.atom.terms) for lit in problem.goal if not lit.positive]
     if relevance:
-        operators = _relevant(operators, goal_true + goal_false)
+        operators = _relevant(operators, goal_true + goal_false, progress)
+    progress.check()
     changed = {a for op in operators for a in (*op.add, *op.delete)}
     return _number(problem.name, operators, init, changed, reached, goal_true, goal_false)
 

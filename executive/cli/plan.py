@@ -13,6 +13,7 @@ from toolsmith.executive.cli.options import HEURISTIC_NAMES, SEARCH_NAMES, Subco
 if TYPE_CHECKING:
     from toolsmith.planner.planning import SearchConfig
     from toolsmith.planner.replanning import FeatureGuidedPlanner
+    from toolsmith.planner.time_limit import TimeLimit, TimeLimitReached
 
 
 def register(commands: Subcommands) -> None:
@@ -72,7 +73,8 @@ def _guidance_options(p: argparse.ArgumentParser) -> None:
         type=float,
         default=None,
         metavar="S",
-        help="wall-clock limit of the search in seconds (default: none)",
+        help="wall-clock limit in seconds of parsing, grounding and search together "
+        "(default: none)",
     )
 
 
@@ -99,8 +101,17 @@ def _plan_inputs(args: argparse.Namespace) -> tuple[Path, Path, Path | None, Pat
 
 
 def plan_command(args: argparse.Namespace) -> int:
-    """Plan one task and print the validated plan; exit 0 when solved, 1 when not."""
-    report = _plan_report(args)
+    """Plan one task and print the validated plan; exit 0 when solved, 1 when not.
+
+    A time limit that passes while parsing or grounding is a timeout, as one in the search.
+    """
+    from toolsmith.planner.time_limit import TimeLimit, TimeLimitReached
+
+    limit = TimeLimit(args.time_limit)
+    try:
+        report = _plan_report(args, limit)
+    except TimeLimitReached as reached:
+        report = _timeout_report(args, reached)
     if args.json:
         print(json.dumps(finite_json(report), indent=1, allow_nan=False, default=str))
     else:
@@ -109,12 +120,15 @@ def plan_command(args: argparse.Namespace) -> int:
 
 
 def _planner(
-    args: argparse.Namespace,
+    args: argparse.Namespace, limit: TimeLimit
 ) -> tuple[FeatureGuidedPlanner, SearchConfig, Path, Path, bool]:
     """Parse and ground the task and return the planner, its config, the paths and whether phi.
 
+    The search gets the time ``limit`` leaves after parsing and grounding.
+
     Raises:
         PlannerError: Bad inputs or options (the CLI exits 2).
+        TimeLimitReached: The limit passed while parsing or grounding.
     """
     from toolsmith.planner.grounding import ground
     from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
@@ -122,10 +136,11 @@ def _planner(
     from toolsmith.planner.replanning import FeatureGuidedPlanner
 
     domain_path, problem_path, scores_path, set_path = _plan_inputs(args)
-    domain = parse_domain(domain_path)
-    task = ground(domain, parse_problem(problem_path, domain))
+    SearchConfig(args.search, args.heuristic, args.weight)  # bad options fail before parsing
+    domain = parse_domain(domain_path, limit)
+    task = ground(domain, parse_problem(problem_path, domain, limit), limit=limit)
     use_phi = scores_path is not None and not args.no_phi
-    config = SearchConfig(args.search, args.heuristic, args.weight, use_phi, args.time_limit)
+    config = SearchConfig(args.search, args.heuristic, args.weight, use_phi, limit.remaining())
     scores = binding = None
     if use_phi and scores_path is not None:
         from toolsmith.planner.score_table import TableScoreSource
@@ -139,9 +154,34 @@ def _planner(
     return planner, config, domain_path, problem_path, use_phi
 
 
-def _plan_report(args: argparse.Namespace) -> dict[str, Any]:
+def _timeout_report(args: argparse.Namespace, reached: TimeLimitReached) -> dict[str, Any]:
+    """Return the report of a plan call whose time ran out before the search began."""
+    domain_path, problem_path, scores_path, _ = _plan_inputs(args)
+    search = args.search
+    return {
+        "status": "timeout",
+        "domain": str(domain_path),
+        "problem": str(problem_path),
+        "search": search,
+        "heuristic": "blind" if search == "ucs" else args.heuristic,
+        "feature_score": scores_path is not None and not args.no_phi,
+        "trust": True,
+        "plan": None,
+        "cost": None,
+        "phi": None,
+        "construction": None,
+        "expanded": 0,
+        "generated": 0,
+        "evaluated": 0,
+        "seconds": round(reached.seconds, 6),
+        "stopped": {"stage": reached.stage, "limit_s": reached.limit_s, **reached.counts},
+        "message": str(reached),
+    }
+
+
+def _plan_report(args: argparse.Namespace, limit: TimeLimit) -> dict[str, Any]:
     """Plan once and return the report that ``plan`` prints (as text or JSON)."""
-    planner, config, domain_path, problem_path, use_phi = _planner(args)
+    planner, config, domain_path, problem_path, use_phi = _planner(args, limit)
     attempt = planner.next_plan()
     result = attempt.result
     name = planner.real_name
@@ -204,6 +244,9 @@ def finite_json(value: Any) -> Any:
 def _print_plan(report: dict[str, Any]) -> None:
     """Print a plan report as plain text."""
     if report["plan"] is None:
+        if "message" in report:
+            print(f"no plan ({report['status']}): {report['message']}")
+            return
         print(
             f"no plan ({report['status']}): {report['expanded']} nodes expanded, "
             f"{report['seconds']:.3f} s"

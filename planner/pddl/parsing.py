@@ -25,6 +25,7 @@ from toolsmith.planner.pddl.validation import (
     validate_domain,
     validate_problem,
 )
+from toolsmith.planner.time_limit import TimeLimit
 
 if TYPE_CHECKING:
     from lark import Lark
@@ -118,11 +119,12 @@ def _library_message(exc: BaseException) -> str:
     return message[:300]
 
 
-def parse_domain(path: str | Path) -> Domain:
+def parse_domain(path: str | Path, limit: TimeLimit | None = None) -> Domain:
     """Parse and validate a PDDL domain file.
 
     Args:
         path: The domain file.
+        limit: A time limit, checked right after the parse (which cannot be interrupted).
 
     Returns:
         The validated domain.
@@ -130,11 +132,14 @@ def parse_domain(path: str | Path) -> Domain:
     Raises:
         PDDLSyntaxError: The file is missing or does not parse.
         PDDLSemanticError: The domain is inconsistent or needs an unsupported requirement.
+        TimeLimitReached: ``limit`` passed while parsing.
 
     """
     source = str(path)
     text = _read(Path(path))
     lib = _transform(text, "domain", source)
+    if limit is not None:
+        limit.check("parsing")
     requirements = frozenset(str(r).lstrip(":") for r in lib.requirements)
     unsupported = sorted(requirements - SUPPORTED_REQUIREMENTS)
     if unsupported:
@@ -181,12 +186,14 @@ def _single_type(tags: frozenset[str], source: str, text: str, name: str) -> str
     return str(next(iter(tags)))
 
 
-def parse_problem(path: str | Path, domain: Domain) -> Problem:
+def parse_problem(path: str | Path, domain: Domain, limit: TimeLimit | None = None) -> Problem:
     """Parse a PDDL problem file and validate it against its domain.
 
     Args:
         path: The problem file.
         domain: The parsed domain it must belong to.
+        limit: A time limit, checked right after the parse (which cannot be interrupted) and
+            after the validation.
 
     Returns:
         The validated problem.
@@ -194,11 +201,14 @@ def parse_problem(path: str | Path, domain: Domain) -> Problem:
     Raises:
         PDDLSyntaxError: The file is missing or does not parse.
         PDDLSemanticError: The problem is inconsistent with the domain or has an empty goal.
+        TimeLimitReached: ``limit`` passed while parsing.
 
     """
     source = str(path)
     text = _read(Path(path))
     lib = _transform(text, "problem", source)
+    if limit is not None:
+        limit.check("parsing")
     if str(lib.domain_name) != domain.name:
         raise PDDLSemanticError(
             f"{_where(source, text, lib.domain_name)}: problem is for domain "
@@ -220,4 +230,6 @@ def parse_problem(path: str | Path, domain: Domain) -> Problem:
         raise PDDLSemanticError(f"{where}: the goal is empty (expected (:goal (and ...)))")
     problem = Problem(str(lib.name), domain.name, objects, frozenset(init), goal, source)
     validate_problem(domain, problem, text)
+    if limit is not None:
+        limit.check("parsing")
     return problem

@@ -25,8 +25,8 @@ def test_plan_json_with_an_infinite_score_is_valid_json(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     report = {"plan": None, "phi": -math.inf, "construction": {"breakdown": {"s": math.inf}}}
-    monkeypatch.setattr(plan, "_plan_report", lambda args: report)
-    code = plan.plan_command(argparse.Namespace(json=True))
+    monkeypatch.setattr(plan, "_plan_report", lambda args, limit: report)
+    code = plan.plan_command(argparse.Namespace(json=True, time_limit=None))
     out = capsys.readouterr().out
     assert code == 1
     assert "Infinity" not in out
