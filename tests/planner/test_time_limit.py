@@ -71,7 +71,7 @@ def test_grounding_stops_at_the_limit_before_it_completes(tmp_path: Path) -> Non
 
 
 def test_parsing_time_counts_against_the_limit(tmp_path: Path) -> None:
-    domain_file, problem_file = _parsed(tmp_path, 3)
+    domain_file, _ = _parsed(tmp_path, 3)
     limit = TimeLimit(0.5, clock=_CountedClock(1.0))
     with pytest.raises(TimeLimitReached) as caught:
         parse_domain(domain_file, limit)
