@@ -22,7 +22,7 @@ from toolsmith.planner.heuristics.base import Heuristic
 from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
 from toolsmith.planner.planning import SearchConfig
 from toolsmith.planner.replanning import FeatureGuidedPlanner
-from toolsmith.planner.scene_sets import SceneSet
+from toolsmith.planner.scene_sets import SceneSet, check_scene_for_task, check_scene_scores
 from toolsmith.planner.score_table import TableScoreSource
 from toolsmith.planner.search.space import OperatorGroups
 from toolsmith.planner.task import Task
@@ -215,12 +215,15 @@ def run_benchmark(
     for name in options.configs:
         config_named(name)
     scenes = list(scenes)
-    # Check the inputs up front, so a bad path fails before any worker starts.
+    # Check the inputs up front, so a bad path or a manifest that does not fit its task fails
+    # before any worker starts (the tasks grounded here serve the cases run in this process).
     scores = TableScoreSource(options.scores)
+    cache = TaskCache(options.pddl_root)
     for scene in scenes:
         task_files(options.pddl_root, scene.domain, scene.tool)
-        for name in scene.objects:
-            scores.features(name)
+        name = f"the {scene.tool} task ({scene.domain}/{scene.tool}/task01.pddl)"
+        check_scene_for_task(scene, cache.task(scene.domain, scene.tool), name)
+        check_scene_scores(scene, scores)
     units: dict[tuple[str, str, str], list[SceneSet]] = {}
     for config_name in options.configs:
         for scene in scenes:
@@ -231,7 +234,6 @@ def run_benchmark(
         (key[0], group[i : i + 4]) for key, group in units.items() for i in range(0, len(group), 4)
     ]
     if jobs <= 1:
-        cache = TaskCache(options.pddl_root)
         for config_name, chunk in chunks:
             for scene in chunk:
                 records.append(run_case(scene, config_name, options, cache, scores))

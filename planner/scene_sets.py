@@ -17,6 +17,7 @@ from toolsmith.planner.errors import PlannerError, ScoreError
 from toolsmith.planner.feature_score import TOOLS, is_attachable
 from toolsmith.planner.files import read_text
 from toolsmith.planner.score_table import TableScoreSource
+from toolsmith.planner.task import Task
 
 TOOL_DOMAINS = {
     "hit": "assembly",
@@ -119,6 +120,62 @@ def load_scene_set(path: str | Path) -> SceneSet:
         clouds={str(k): str(v) for k, v in clouds.items()},
         source=where,
     )
+
+
+def task_parts(task: Task) -> tuple[str, ...]:
+    """Return the part symbols a task's constructions join (``obj0``, ``obj1``, ...), in order."""
+    symbols = {s for op in task.operators if op.construction_tool for s in op.args[:2]}
+    return tuple(sorted(symbols, key=lambda s: (len(s), s)))
+
+
+def check_scene_for_task(scene: SceneSet, task: Task, task_name: str | None = None) -> None:
+    """Refuse a manifest that does not fit the task it is planned with.
+
+    The manifest's tool must be one the task can build, and it must bind exactly the task's
+    parts: as many objects as the task has part symbols, bound to ``obj0 .. objN-1``.
+
+    Args:
+        scene: The manifest.
+        task: The grounded task it is used with.
+        task_name: How messages name the task (default: ``the <tool> task``).
+
+    Raises:
+        ScoreError: Another tool, or another number of objects (the file and field named, e.g.
+            ``flip_03.json: objects: 11 objects, the flip task takes 10 (obj0 .. obj9)``).
+    """
+    where = scene.source
+    tools = sorted({op.construction_tool for op in task.operators if op.construction_tool})
+    shown = task_name or f"the {scene.tool} task"
+    if scene.tool not in tools:
+        raise ScoreError(
+            f"{where}: tool: {scene.tool!r}, but {shown} builds {', '.join(tools) or 'no tool'}"
+        )
+    parts = task_parts(task)
+    if len(scene.objects) != len(parts):
+        span = f" ({parts[0]} .. {parts[-1]})" if parts else ""
+        raise ScoreError(
+            f"{where}: objects: {len(scene.objects)} objects, {shown} takes {len(parts)}{span}"
+        )
+    unbound = [p for p in parts if p not in scene.binding]
+    if unbound:
+        raise ScoreError(
+            f"{where}: objects: binds obj0 .. obj{len(parts) - 1}, but {shown}'s parts are "
+            f"{', '.join(parts)}"
+        )
+
+
+def check_scene_scores(scene: SceneSet, scores: TableScoreSource) -> None:
+    """Refuse a manifest naming an object the score tables lack.
+
+    Raises:
+        ScoreError: ``objects[i]`` has no row in a table (the manifest, the field and the table
+            named).
+    """
+    for i, name in enumerate(scene.objects):
+        try:
+            scores.features(name)
+        except ScoreError as exc:
+            raise ScoreError(f"{scene.source}: objects[{i}]: {exc}") from None
 
 
 def find_scene_sets(folder: str | Path) -> list[SceneSet]:

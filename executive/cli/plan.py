@@ -147,9 +147,17 @@ def _planner(
 
         scores = TableScoreSource(scores_path)
     if set_path is not None:
-        from toolsmith.planner.scene_sets import load_scene_set
+        from toolsmith.planner.scene_sets import (
+            check_scene_for_task,
+            check_scene_scores,
+            load_scene_set,
+        )
 
-        binding = load_scene_set(set_path).binding
+        scene = load_scene_set(set_path)
+        check_scene_for_task(scene, task, f"the task {problem_path.name}")
+        if scores is not None:
+            check_scene_scores(scene, scores)
+        binding = scene.binding
     planner = FeatureGuidedPlanner(task, config, scores, binding, escalate=not args.no_escalate)
     return planner, config, domain_path, problem_path, use_phi
 

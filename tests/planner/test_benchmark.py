@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -125,3 +126,37 @@ def test_run_benchmark_parallel_equals_serial_and_summarizes(tmp_path: Path) -> 
 def test_unknown_config_and_missing_pddl_are_reported(tmp_path: Path) -> None:
     with pytest.raises(PlannerError, match=r"unknown config 'fast'.*fs\+h"):
         run_benchmark([], BenchmarkOptions(tmp_path, tmp_path, ("fast",)))
+
+
+def _example(tmp_path: Path, name: str, **changes: object) -> Path:
+    data = json.loads((DATA / "examples" / "flip_example.json").read_text(encoding="utf-8"))
+    data.update(changes)
+    path = tmp_path / name
+    path.write_text(json.dumps(data), encoding="utf-8")
+    return path
+
+
+@needs_data
+def test_a_manifest_with_more_objects_than_the_task_is_refused_before_any_case(
+    tmp_path: Path,
+) -> None:
+    base = json.loads((DATA / "examples" / "flip_example.json").read_text(encoding="utf-8"))
+    path = _example(tmp_path, "flip_03.json", objects=[*base["objects"], "pliers"])
+    scene = load_scene_set(path)
+    expected = (
+        f"{path}: objects: 11 objects, the flip task (cooking/flip/task01.pddl) takes 10 "
+        "(obj0 .. obj9)"
+    )
+    with pytest.raises(PlannerError, match=re.escape(expected)):
+        run_benchmark([scene], _options())
+
+
+@needs_data
+def test_a_manifest_naming_an_object_without_scores_names_its_field(tmp_path: Path) -> None:
+    base = json.loads((DATA / "examples" / "flip_example.json").read_text(encoding="utf-8"))
+    objects = [("unicorn" if o == "coin" else o) for o in base["objects"]]
+    scene = load_scene_set(_example(tmp_path, "flip_04.json", objects=objects))
+    index = objects.index("unicorn")
+    expected = rf"flip_04\.json: objects\[{index}\]: .*shape\.csv: no row for object 'unicorn'"
+    with pytest.raises(PlannerError, match=expected):
+        run_benchmark([scene], _options())

@@ -11,15 +11,20 @@ import pytest
 from toolsmith.planner.data import DEFAULT_SCORES, DEFAULT_SET
 from toolsmith.planner.errors import ScoreError
 from toolsmith.planner.feature_score import TOOLS, is_attachable
+from toolsmith.planner.grounding import ground
+from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
 from toolsmith.planner.scene_sets import (
     TOOL_DOMAINS,
     SceneSet,
+    check_scene_for_task,
+    check_scene_scores,
     find_scene_sets,
     generate_scene_sets,
     load_scene_set,
     write_scene_set,
 )
 from toolsmith.planner.score_table import TableScoreSource
+from toolsmith.planner.task import Task
 
 VALID = {
     "tool": "flip",
@@ -220,3 +225,56 @@ def test_write_and_find_round_trip(tmp_path: Path) -> None:
     assert (found.name, found.tool, found.domain) == ("flip_00", "flip", "cooking")
     assert (found.objects, found.truth) == (scene.objects, scene.truth)
     assert found.source == str(path)
+
+
+def _task(real_task_files: dict[str, tuple[Path, Path]], tool: str) -> Task:
+    domain_file, problem_file = real_task_files[tool]
+    domain = parse_domain(domain_file)
+    return ground(domain, parse_problem(problem_file, domain))
+
+
+def test_a_manifest_for_another_tool_is_refused(
+    shared_data: Path, real_task_files: dict[str, tuple[Path, Path]]
+) -> None:
+    scene = load_scene_set(shared_data / "examples" / "flip_example.json")
+    task = _task(real_task_files, "screw")
+    expected = f"{scene.source}: tool: 'flip', but the task t.pddl builds hit, screw"
+    with pytest.raises(ScoreError, match=re.escape(expected)):
+        check_scene_for_task(scene, task, "the task t.pddl")
+    check_scene_for_task(scene, _task(real_task_files, "flip"))
+
+
+@pytest.mark.parametrize("count", [9, 11])
+def test_a_manifest_with_another_object_count_is_refused(
+    tmp_path: Path, real_task_files: dict[str, tuple[Path, Path]], count: int
+) -> None:
+    names = [f"thing{i}" for i in range(count)]
+    data = {**VALID, "objects": names, "truth": {"action_part": names[0], "handle": names[1]}}
+    scene = load_scene_set(write_json(tmp_path, data, "sets.json"))
+    expected = f"sets.json: objects: {count} objects, the flip task takes 10 (obj0 .. obj9)"
+    with pytest.raises(ScoreError, match=re.escape(expected)):
+        check_scene_for_task(scene, _task(real_task_files, "flip"))
+
+
+def test_a_manifest_naming_an_object_the_tables_lack_names_the_field(tmp_path: Path) -> None:
+    scores = TableScoreSource(DEFAULT_SCORES)
+    names = [*scores.names[:3], "unicorn"]
+    data = {**VALID, "objects": names, "truth": {"action_part": names[0], "handle": names[1]}}
+    scene = load_scene_set(write_json(tmp_path, data))
+    with pytest.raises(
+        ScoreError, match=r"case\.json: objects\[3\]: .*no row for object 'unicorn'"
+    ):
+        check_scene_scores(scene, scores)
+
+
+def test_a_manifest_with_a_bad_byte_names_the_file_and_byte_offset(tmp_path: Path) -> None:
+    path = tmp_path / "case.json"
+    text = json.dumps(VALID).encode()
+    at = text.index(b"flip")
+    path.write_bytes(text[:at] + b"\xc0" + text[at:])
+    with pytest.raises(
+        ScoreError, match=rf"case\.json: not UTF-8 text: byte 0xc0 at byte offset {at}"
+    ):
+        load_scene_set(path)
+    path.write_bytes(b"\xef\xbb\xbf" + text)
+    assert load_scene_set(path).tool == "flip"
