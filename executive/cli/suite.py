@@ -213,12 +213,14 @@ def suite_verify_command(args: argparse.Namespace) -> int:
 
     from toolsmith.executive.lab.json_files import write_json_atomic
     from toolsmith.executive.lab.progress import progress_bar
+    from toolsmith.executive.lab.suite_manifest import read_suite_folder
     from toolsmith.executive.lab.suite_verify import reverify_suite
 
     folder = Path(args.suite)
     out = Path(args.out) if args.out else folder / "reverification.json"
     if not out.parent.is_dir():
         raise ExecutiveError(f"--out: {out.parent}: no such folder")
+    read_suite_folder(folder, "SUITE", ())  # a bad manifest is one line, before the progress bar
     with progress_bar(Console(stderr=True)) as progress:
         bar = progress.add_task("scenes", total=None)
         on_event = _on_scene_event(progress, bar, ("pair",), None)
