@@ -204,3 +204,12 @@ def test_ctrl_c_between_prompts_requests_an_abort_and_a_second_interrupts() -> N
         with pytest.raises(KeyboardInterrupt):
             signal.raise_signal(signal.SIGINT)
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_script_with_a_bad_byte_names_the_file_and_byte_offset(tmp_path: Path) -> None:
+    path = tmp_path / "script.txt"
+    path.write_bytes(b"accept\n\xffreject\n")
+    with pytest.raises(
+        OperatorScriptError, match=r"script\.txt: not UTF-8 text: byte 0xff at byte offset 7"
+    ):
+        ScriptedOperator.from_file(path)

@@ -183,3 +183,12 @@ def test_folder_errors(tmp_path: Path) -> None:
 def test_write_rejects_bad_rows(tmp_path: Path) -> None:
     with pytest.raises(FeatureTableError, match=r"row 'x\.ply': expected 640 finite values"):
         write_feature_rows([FeatureRow("x.ply", np.zeros(639))], tmp_path / "o.csv")
+
+
+def test_a_table_with_a_bad_byte_names_the_file_and_byte_offset(tmp_path: Path) -> None:
+    path = tmp_path / "esf.csv"
+    path.write_bytes(b"Name,Feature1\n\x81")
+    with pytest.raises(
+        FeatureTableError, match=r"^esf\.csv: not UTF-8 text: byte 0x81 at byte offset 14"
+    ):
+        read_features_csv(path)

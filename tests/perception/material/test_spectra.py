@@ -210,3 +210,12 @@ def test_table_rejects_values_that_do_not_match_names_and_wavelengths() -> None:
         ScioTable("t.csv", np.arange(3.0), ("a", "b"), (None, None), np.ones((1, 3)), (1, 2))
     with pytest.raises(SpectrumError, match="one name, material and line per scan of 1"):
         ScioTable("t.csv", np.arange(3.0), ("a",), (None, None), np.ones((1, 3)), (1,))
+
+
+def test_a_scio_export_with_a_bad_byte_names_the_file_and_byte_offset(tmp_path: Path) -> None:
+    path = tmp_path / "scans.csv"
+    path.write_bytes(b"Object,Material\ncup\xe9,plastic\n")
+    with pytest.raises(
+        SpectrumError, match=r"^scans\.csv: not UTF-8 text: byte 0xe9 at byte offset 19"
+    ):
+        read_scio_csv(path)
