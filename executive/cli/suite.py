@@ -219,6 +219,7 @@ def suite_verify_command(args: argparse.Namespace) -> int:
 
     from toolsmith.executive.lab.json_files import write_json_atomic
     from toolsmith.executive.lab.progress import progress_bar
+    from toolsmith.executive.lab.suite_manifest import read_suite_folder
     from toolsmith.executive.lab.suite_verify import reverify_suite
     from toolsmith.worlds.files import check_output_file, check_output_folder
 
@@ -229,6 +230,7 @@ def suite_verify_command(args: argparse.Namespace) -> int:
         check_output_folder(folder, "--update: SUITE")  # kept scenes rewritten, rejected moved
     if not out.parent.is_dir():
         raise ExecutiveError(f"--out: {out.parent}: no such folder")
+    read_suite_folder(folder, "SUITE", ())  # a bad manifest is one line, before the progress bar
     with progress_bar(Console(stderr=True)) as progress:
         bar = progress.add_task("scenes", total=None)
         on_event = _on_scene_event(progress, bar, ("pair",), None)

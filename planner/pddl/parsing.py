@@ -13,7 +13,8 @@ from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from toolsmith.planner.errors import PDDLSemanticError, PDDLSyntaxError
+from toolsmith.planner.errors import PDDLSemanticError, PDDLSyntaxError, PlannerError
+from toolsmith.planner.files import read_text
 from toolsmith.planner.pddl.locate import locate
 from toolsmith.planner.pddl.model import OBJECT, Atom, Domain, Literal, Problem
 from toolsmith.planner.pddl.validation import (
@@ -24,6 +25,7 @@ from toolsmith.planner.pddl.validation import (
     validate_domain,
     validate_problem,
 )
+from toolsmith.planner.time_limit import TimeLimit
 
 if TYPE_CHECKING:
     from lark import Lark
@@ -38,7 +40,7 @@ def _lark() -> Lark:
     from pddl.parser import GRAMMAR_FILE, PARSERS_DIRECTORY  # type: ignore[import-untyped]
 
     return Lark(
-        GRAMMAR_FILE.read_text(),
+        GRAMMAR_FILE.read_text(encoding="utf-8"),
         parser="lalr",
         import_paths=[PARSERS_DIRECTORY],
         start=["domain", "problem"],
@@ -48,15 +50,15 @@ def _lark() -> Lark:
 
 
 def _read(path: Path) -> str:
-    """Return the text of a PDDL file, or raise a one-line error naming it."""
+    """Return the text of a PDDL file (UTF-8), or raise a one-line error naming it."""
+    if path.is_dir():
+        raise PDDLSyntaxError(f"{path}: is a directory, expected a PDDL file")
+    if not path.exists():
+        raise PDDLSyntaxError(f"{path}: no such file")
     try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise PDDLSyntaxError(f"{path}: no such file") from None
-    except IsADirectoryError:
-        raise PDDLSyntaxError(f"{path}: is a directory, expected a PDDL file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise PDDLSyntaxError(f"{path}: cannot read: {exc}") from None
+        return read_text(path)
+    except PlannerError as exc:
+        raise PDDLSyntaxError(str(exc)) from None
 
 
 def _where(source: str, text: str, token: str | None) -> str:
@@ -117,11 +119,12 @@ def _library_message(exc: BaseException) -> str:
     return message[:300]
 
 
-def parse_domain(path: str | Path) -> Domain:
+def parse_domain(path: str | Path, limit: TimeLimit | None = None) -> Domain:
     """Parse and validate a PDDL domain file.
 
     Args:
         path: The domain file.
+        limit: A time limit, checked right after the parse (which cannot be interrupted).
 
     Returns:
         The validated domain.
@@ -129,11 +132,14 @@ def parse_domain(path: str | Path) -> Domain:
     Raises:
         PDDLSyntaxError: The file is missing or does not parse.
         PDDLSemanticError: The domain is inconsistent or needs an unsupported requirement.
+        TimeLimitReached: ``limit`` passed while parsing.
 
     """
     source = str(path)
     text = _read(Path(path))
     lib = _transform(text, "domain", source)
+    if limit is not None:
+        limit.check("parsing")
     requirements = frozenset(str(r).lstrip(":") for r in lib.requirements)
     unsupported = sorted(requirements - SUPPORTED_REQUIREMENTS)
     if unsupported:
@@ -180,12 +186,14 @@ def _single_type(tags: frozenset[str], source: str, text: str, name: str) -> str
     return str(next(iter(tags)))
 
 
-def parse_problem(path: str | Path, domain: Domain) -> Problem:
+def parse_problem(path: str | Path, domain: Domain, limit: TimeLimit | None = None) -> Problem:
     """Parse a PDDL problem file and validate it against its domain.
 
     Args:
         path: The problem file.
         domain: The parsed domain it must belong to.
+        limit: A time limit, checked right after the parse (which cannot be interrupted) and
+            after the validation.
 
     Returns:
         The validated problem.
@@ -193,11 +201,14 @@ def parse_problem(path: str | Path, domain: Domain) -> Problem:
     Raises:
         PDDLSyntaxError: The file is missing or does not parse.
         PDDLSemanticError: The problem is inconsistent with the domain or has an empty goal.
+        TimeLimitReached: ``limit`` passed while parsing.
 
     """
     source = str(path)
     text = _read(Path(path))
     lib = _transform(text, "problem", source)
+    if limit is not None:
+        limit.check("parsing")
     if str(lib.domain_name) != domain.name:
         raise PDDLSemanticError(
             f"{_where(source, text, lib.domain_name)}: problem is for domain "
@@ -219,4 +230,6 @@ def parse_problem(path: str | Path, domain: Domain) -> Problem:
         raise PDDLSemanticError(f"{where}: the goal is empty (expected (:goal (and ...)))")
     problem = Problem(str(lib.name), domain.name, objects, frozenset(init), goal, source)
     validate_problem(domain, problem, text)
+    if limit is not None:
+        limit.check("parsing")
     return problem

@@ -204,3 +204,12 @@ def test_a_full_disk_leaves_the_previous_table_whole_and_no_temporary(
         write_feature_rows([*rows, FeatureRow("b.ply", np.zeros(640))], out)
     assert out.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["esf.csv"]
+
+
+def test_a_table_with_a_bad_byte_names_the_file_and_byte_offset(tmp_path: Path) -> None:
+    path = tmp_path / "esf.csv"
+    path.write_bytes(b"Name,Feature1\n\x81")
+    with pytest.raises(
+        FeatureTableError, match=r"^esf\.csv: not UTF-8 text: byte 0x81 at byte offset 14"
+    ):
+        read_features_csv(path)
