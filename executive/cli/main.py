@@ -12,6 +12,7 @@ import argparse
 import os
 import sys
 from collections.abc import Callable, Sequence
+from concurrent.futures.process import BrokenProcessPool
 
 from toolsmith.executive.cli import bench, perception, plan, replay, report, run, suite, world
 from toolsmith.executive.cli.options import (
@@ -48,6 +49,8 @@ COMMAND_GROUPS: tuple[Callable[[Subcommands], None], ...] = (
 )
 """Each group's ``register(commands)``, in the order of the help's command list."""
 
+EXIT_NOT_DONE = 1
+"""The task or the run could not be done (also: a worker process died mid-case)."""
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 """128 + SIGINT: the shell's code for a command stopped by Ctrl-C."""
@@ -104,6 +107,15 @@ def dispatch(args: argparse.Namespace) -> int:
     except errors as exc:
         print(f"toolsmith: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenProcessPool:
+        # A worker killed from outside (out of memory, a signal to it alone) or crashed: the
+        # sweeps save after every case, so what finished is kept; the rest did not run.
+        print(
+            "toolsmith: error: a worker process died before its case finished (killed from "
+            "outside or out of memory); the cases finished so far are kept in --out",
+            file=sys.stderr,
+        )
+        return EXIT_NOT_DONE
     except UnicodeDecodeError as exc:
         # A last net: every reader goes through worlds.files, which names the file.
         print(

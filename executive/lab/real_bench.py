@@ -13,6 +13,7 @@ import dataclasses
 import time
 from collections import Counter
 from collections.abc import Sequence
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -153,8 +154,8 @@ def run_real_benchmark(
             for configs, group in remaining(scenes, options.configs, done):
                 part = dataclasses.replace(options, configs=configs)
                 records += run_benchmark(group, part, jobs, finished, worker_pool)
-        except KeyboardInterrupt:
-            save_partial()  # Ctrl-C or a stop signal: keep every case finished so far
+        except (KeyboardInterrupt, BrokenProcessPool):
+            save_partial()  # Ctrl-C, a stop signal or a dead worker: keep the finished cases
             raise
     order = {name: i for i, name in enumerate(options.configs)}
     records.sort(key=lambda r: (order[r.config], r.tool, r.case))

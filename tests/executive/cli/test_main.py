@@ -204,3 +204,22 @@ def test_an_os_error_no_command_checked_is_one_line(capsys: pytest.CaptureFixtur
     assert capsys.readouterr().err == (
         "toolsmith: error: out.csv: the disk is full (no space left on the device)\n"
     )
+
+
+def test_a_dead_worker_is_one_line_and_exit_1(capsys: pytest.CaptureFixture[str]) -> None:
+    import signal
+    from concurrent.futures import ProcessPoolExecutor
+
+    def handler(args: argparse.Namespace) -> int:
+        with ProcessPoolExecutor(max_workers=1) as pool:
+            # The worker kills itself: what the kernel's out-of-memory killer does to one.
+            pool.submit(abs, 1).result()  # the worker is up
+            pid = next(iter(pool._processes))
+            os.kill(pid, signal.SIGKILL)
+            pool.submit(abs, -1).result()
+        return 0
+
+    assert dispatch(argparse.Namespace(handler=handler)) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith("toolsmith: error: a worker process died before its case finished")
