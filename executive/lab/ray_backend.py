@@ -2,26 +2,169 @@
 
 With ``RAY_ADDRESS`` set the cases run on that existing cluster (Ray's own default for
 ``ray.init``); otherwise a local Ray starts with ``--jobs`` CPUs and is shut down at the end.
-A case runs :func:`executive.lab.bench_sim.run_case` with the same arguments as the local process
-pool, so the records are the same (minus the wall-clock fields).
+
+Nothing on a worker reads a path of the driver, so the nodes need no shared disk (only
+toolsmith installed, the same version): the perception models (the files the model folder's
+manifest names, plus the manifest) go into Ray's object store once, as a dict of file name to
+bytes, and each scene's scenario file once as bytes. A task writes the scene into a fresh
+:class:`tempfile.TemporaryDirectory` on its worker and runs
+:func:`executive.lab.bench_sim.run_case` on it, so the records are the local pool's (minus the
+wall-clock fields): a record names its scene by the suite's name for it, never by a file. The
+models are written once per worker process (keyed by a digest of their bytes), so the
+per-process model cache of ``run_case`` keeps working.
+
+The object store rather than a ``runtime_env`` ``working_dir``: a working directory is packed,
+uploaded and unpacked per job by Ray's agents (size-limited and with ``.gitignore`` rules of its
+own), and ships whole folders; the object store ships exactly the bytes each task needs, works
+the same on a local Ray as on a cluster, and needs nothing beyond ``ray.put``.
+
+On an abort (Ctrl-C, or SIGTERM, which the CLI turns into one) the tasks still running or
+waiting are cancelled (``ray.cancel(..., force=True)``) and a Ray started here is shut down.
 """
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
+import signal
 import socket
-from collections.abc import Iterator
-from pathlib import Path
+import tempfile
+import threading
+from collections.abc import Generator, Iterator, Mapping, Sequence
+from contextlib import closing, contextmanager
+from pathlib import Path, PurePosixPath
 from types import ModuleType
-from typing import Any
+from typing import Any, NamedTuple
 
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.bench_sim import SuiteScene, run_case
+from toolsmith.perception.model_folder import MANIFEST_FILE, read_model_folder
 from toolsmith.planner.case_record import CaseRecord
+
+logger = logging.getLogger(__name__)
 
 CONNECT_TIMEOUT_S = 3.0
 """How long to wait for the ``RAY_ADDRESS`` host to accept a connection before giving up."""
+
+WAIT_POLL_S = 1.0
+"""Longest single ``ray.wait``, s, so that a signal is handled between waits."""
+
+
+class ShippedFiles(NamedTuple):
+    """Files sent to the workers as bytes.
+
+    Attributes:
+        digest: SHA-256 of the names and contents (which copy a worker already holds).
+        files: File name (relative, ``/``-separated) to its bytes.
+    """
+
+    digest: str
+    files: dict[str, bytes]
+
+
+class ShippedScene(NamedTuple):
+    """A suite scene as a worker gets it: the manifest's data, the file name, no driver path.
+
+    Attributes:
+        name: The scenario's name (the case name).
+        tool: The tool its task needs.
+        truth: The physics-verified construction ``(action_part, handle)``, or None.
+        file_name: The scenario file's name (messages about the file name it as locally).
+    """
+
+    name: str
+    tool: str
+    truth: tuple[str, str] | None
+    file_name: str
+
+
+class WorkerRun(NamedTuple):
+    """A case's record with where it ran.
+
+    Attributes:
+        record: The case record.
+        node: The Ray node's id.
+        folder: The temporary working folder the scene was written to (gone by now).
+    """
+
+    record: CaseRecord
+    node: str
+    folder: str
+
+
+def shipped(files: Mapping[str, bytes]) -> ShippedFiles:
+    """Return ``files`` with the digest of their names and contents."""
+    digest = hashlib.sha256()
+    for name in sorted(files):
+        digest.update(name.encode() + b"\0" + hashlib.sha256(files[name]).digest())
+    return ShippedFiles(digest.hexdigest(), dict(files))
+
+
+def model_files(models: Path) -> ShippedFiles:
+    """Return the files of a ``toolsmith train`` folder that loading it reads.
+
+    Those are the manifest and the shape and material models it names.
+
+    Raises:
+        PerceptionError: The folder, its manifest or a named model is missing.
+    """
+    found = read_model_folder(models)
+    paths = (models / MANIFEST_FILE, found.shape_file, found.material_file)
+    return shipped({path.relative_to(models).as_posix(): path.read_bytes() for path in paths})
+
+
+def materialise(folder: Path, files: Mapping[str, bytes]) -> None:
+    """Write ``files`` (relative names) under ``folder``.
+
+    Raises:
+        ValueError: A name is absolute or leaves the folder.
+    """
+    for name, data in files.items():
+        relative = PurePosixPath(name)
+        if relative.is_absolute() or ".." in relative.parts or not relative.parts:
+            raise ValueError(f"shipped file {name!r}: expected a relative name inside the folder")
+        path = folder.joinpath(*relative.parts)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+
+
+_worker_models: dict[str, tempfile.TemporaryDirectory[str]] = {}
+"""Per worker process: the models written from the shipped bytes, by digest (kept one)."""
+
+
+def _models_folder(models: ShippedFiles) -> Path:
+    """Return this worker's folder holding ``models``, writing it the first time."""
+    if models.digest not in _worker_models:
+        for old in _worker_models.values():
+            old.cleanup()
+        _worker_models.clear()
+        held = tempfile.TemporaryDirectory(prefix="toolsmith-models-")
+        materialise(Path(held.name), models.files)
+        _worker_models[models.digest] = held
+    return Path(_worker_models[models.digest].name)
+
+
+def run_shipped_case(
+    scene: ShippedScene,
+    scene_bytes: bytes,
+    config_name: str,
+    models: ShippedFiles,
+    budget: int | None,
+    escalate: bool,
+) -> WorkerRun:
+    """Run one case on a worker from shipped bytes (the body of the Ray task).
+
+    The scene is written into a fresh temporary folder, removed when the case is done.
+    """
+    import ray
+
+    with tempfile.TemporaryDirectory(prefix="toolsmith-case-") as work:
+        file = Path(work) / scene.file_name
+        file.write_bytes(scene_bytes)
+        suite_scene = SuiteScene(scene.name, scene.tool, file, scene.truth)
+        record = run_case(suite_scene, config_name, _models_folder(models), budget, escalate)
+    return WorkerRun(record, ray.get_runtime_context().get_node_id(), work)
 
 
 def run_all_ray(
@@ -30,7 +173,7 @@ def run_all_ray(
     budget: int | None,
     jobs: int,
     escalate: bool = True,
-) -> Iterator[CaseRecord]:
+) -> Generator[CaseRecord, None, None]:
     """Yield each case's record as its Ray task finishes.
 
     Args:
@@ -45,19 +188,68 @@ def run_all_ray(
 
     Raises:
         ExecutiveError: Ray is not installed, or ``RAY_ADDRESS`` cannot be reached.
+        PerceptionError: The model folder is incomplete.
     """
     if not todo:
         return
+    shipped_models = model_files(models)
+    with ray_session(jobs) as ray:
+        models_ref = ray.put(shipped_models)
+        scene_refs = {s.file: ray.put(s.file.read_bytes()) for s in {s for s, _ in todo}}
+        remote_case = ray.remote(run_shipped_case).options(scheduling_strategy="SPREAD")
+        pending = []
+        for scene, config in todo:
+            shipped_scene = ShippedScene(scene.name, scene.tool, scene.truth, scene.file.name)
+            pending.append(remote_case.remote(shipped_scene, scene_refs[scene.file], config,
+                                              models_ref, budget, escalate))  # fmt: skip
+        with closing(as_finished(ray, pending)) as runs:
+            for run in runs:
+                logger.debug("%s %s ran on node %s in %s", run.record.case, run.record.config,
+                             run.node, run.folder)  # fmt: skip
+                yield run.record
+
+
+def as_finished(ray: ModuleType, pending: Sequence[Any]) -> Generator[Any, None, None]:
+    """Yield the values of the Ray ``pending`` refs as they finish; cancel the rest on exit.
+
+    Whatever ends the iteration early (an exception here, KeyboardInterrupt in a wait, or the
+    caller closing the generator) cancels, with force, every task not yet finished.
+    """
+    left = list(pending)
+    try:
+        while left:
+            ready, left = ray.wait(left, num_returns=1, timeout=WAIT_POLL_S)
+            if ready:
+                yield ray.get(ready[0])
+    finally:
+        cancel(ray, left)
+
+
+def cancel(ray: ModuleType, refs: Sequence[Any]) -> None:
+    """Cancel the tasks of ``refs`` (force: a running one's worker is killed)."""
+    if refs:
+        logger.info("cancelling %d Ray tasks", len(refs))
+    for ref in refs:
+        ray.cancel(ref, force=True)
+
+
+@contextmanager
+def ray_session(jobs: int) -> Iterator[ModuleType]:
+    """Connect to ``RAY_ADDRESS`` (or start a local Ray with ``jobs`` CPUs) for the block.
+
+    A Ray initialised here is shut down at the end (for ``RAY_ADDRESS`` that only disconnects;
+    the cluster keeps running); one already initialised in this process is left as it is.
+
+    Yields:
+        The ``ray`` module.
+
+    Raises:
+        ExecutiveError: Ray is not installed, or ``RAY_ADDRESS`` cannot be reached.
+    """
     ray = _import_ray()
     started_here = _init_ray(ray, jobs)
     try:
-        remote_case = ray.remote(run_case)
-        pending = [
-            remote_case.remote(scene, config, models, budget, escalate) for scene, config in todo
-        ]
-        while pending:
-            ready, pending = ray.wait(pending, num_returns=1)
-            yield ray.get(ready[0])
+        yield ray
     finally:
         if started_here:
             ray.shutdown()
@@ -83,9 +275,8 @@ def _init_ray(ray: ModuleType, jobs: int) -> bool:
     """Connect to ``RAY_ADDRESS`` or start a local Ray with ``jobs`` CPUs.
 
     Returns:
-        Whether this call initialised Ray in this process, so the caller shuts it down at the
-        end (for ``RAY_ADDRESS`` that only disconnects; the cluster keeps running); False when
-        Ray was already initialised here.
+        Whether this call initialised Ray in this process; False when Ray was already
+        initialised here.
 
     Raises:
         ExecutiveError: ``RAY_ADDRESS`` is set but nothing answers there.
@@ -99,17 +290,36 @@ def _init_ray(ray: ModuleType, jobs: int) -> bool:
     }
     address = os.environ.get("RAY_ADDRESS", "").strip()
     if not address:
-        ray.init(num_cpus=jobs, **quiet)
+        with _sigterm_kept():
+            ray.init(num_cpus=jobs, **quiet)
         return True
     _check_reachable(address)
     try:
-        ray.init(address=address, **quiet)
+        with _sigterm_kept():
+            ray.init(address=address, **quiet)
     except (ConnectionError, RuntimeError, ValueError, TimeoutError) as exc:
         raise ExecutiveError(
             f"--backend ray: cannot connect to the Ray cluster at RAY_ADDRESS={address!r}: {exc}; "
             "start one (`ray start --head`) or unset RAY_ADDRESS for a local Ray"
         ) from None
     return True
+
+
+@contextmanager
+def _sigterm_kept() -> Iterator[None]:
+    """Put back the SIGTERM handler that ``ray.init`` replaces.
+
+    ``ray.init`` sets one that calls ``sys.exit(15)``, which would skip the CLI's stop (a
+    SIGTERM is a Ctrl-C there: the tasks cancelled, exit 143 with one line). Only the main
+    thread has handlers to keep.
+    """
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.getsignal(signal.SIGTERM) if main else None
+    try:
+        yield
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _check_reachable(address: str) -> None:

@@ -11,8 +11,9 @@ from __future__ import annotations
 import json
 import multiprocessing
 import time
-from collections.abc import Iterator
+from collections.abc import Generator
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -113,10 +114,12 @@ def run_sweep(sweep: SimSweep, start: SweepStart, console: Console) -> list[Case
     with CaseProgress(console, len(configs) * len(listing.scenes), len(start.done)) as advance:
         cases = run_all(start.todo, sweep.models, sweep.budget, sweep.jobs, sweep.escalate,
                         sweep.backend)  # fmt: skip
-        for record in cases:
-            records.append(record)
-            advance(f"{record.case} {record.config}")
-            write_json_atomic(sweep.out, results(header, records, configs, listing, False))
+        # Closed at once on an abort, so the workers (or Ray tasks) stop now, not at exit.
+        with closing(cases):
+            for record in cases:
+                records.append(record)
+                advance(f"{record.case} {record.config}")
+                write_json_atomic(sweep.out, results(header, records, configs, listing, False))
     # The sweep's own wall time (this invocation: a resumed run counts only the cases it ran).
     header["run"] = {"cases": len(start.todo), "seconds": round(time.perf_counter() - started, 1)}
     write_json_atomic(sweep.out, results(header, records, configs, listing, True))
@@ -159,7 +162,7 @@ def run_all(
     jobs: int,
     escalate: bool = True,
     backend: str = "local",
-) -> Iterator[CaseRecord]:
+) -> Generator[CaseRecord, None, None]:
     """Yield each case's record as it finishes (locally: in this process with one job)."""
     if backend == "ray":
         from toolsmith.executive.lab.ray_backend import run_all_ray
