@@ -12,6 +12,7 @@ from collections.abc import Callable, Collection
 from pathlib import Path
 from typing import TYPE_CHECKING, Protocol
 
+from toolsmith.executive.cli.bench import BACKENDS, check_backend
 from toolsmith.executive.cli.options import (
     Subcommands,
     add_command,
@@ -92,6 +93,14 @@ def _build_parser(sub: Subcommands) -> None:
                        help="tools, or adapt-sim's tasks (default: all)")  # fmt: skip
     build.add_argument("--max-attempts", type=int, default=8, metavar="N",
                        help="draws per scene before giving it up")  # fmt: skip
+    build.add_argument(
+        "--backend",
+        default="local",
+        choices=BACKENDS,
+        help="local: a process pool for the pairs; ray: each pair a Ray task on the cluster at "
+        "RAY_ADDRESS, else on a local Ray with --jobs CPUs (needs the extra: pip install "
+        "'toolsmith[ray]')",
+    )
     build.set_defaults(handler=suite_build_command)
 
 
@@ -286,10 +295,12 @@ def _config(args: argparse.Namespace, suite: SuiteSpec) -> BuildConfig:
     """Check the arguments and return the build's configuration.
 
     Raises:
-        ExecutiveError: An unknown tool, a count below 1, a negative seed or a file as --out.
+        ExecutiveError: An unknown tool, a count below 1, a negative seed, a file as --out, or
+            ``--backend ray`` without ray installed.
     """
     from toolsmith.executive.lab.suite_build import BuildConfig
 
+    check_backend(args.backend)
     tools = tuple(t.strip() for t in args.tools.split(",")) if args.tools else suite.tools
     unknown = [t for t in tools if t not in suite.tools]
     if unknown:
@@ -305,4 +316,5 @@ def _config(args: argparse.Namespace, suite: SuiteSpec) -> BuildConfig:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise ExecutiveError(f"--out: {out} is a file, expected a folder")
-    return BuildConfig(suite, tools, per_tool, args.seed, out, args.jobs, args.max_attempts)
+    return BuildConfig(suite, tools, per_tool, args.seed, out, args.jobs, args.max_attempts,
+                       args.backend)  # fmt: skip

@@ -11,8 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import Executor
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,6 +56,9 @@ redrawn), ``scene`` (a scene accepted and written), ``skipped`` (already written
 
 BuildCallback = Callable[[BuildEvent], None]
 
+BACKENDS = ("local", "ray")
+"""Where the pairs run: ``local`` (a process pool) or ``ray`` (Ray tasks)."""
+
 
 @dataclass(frozen=True)
 class BuildConfig:
@@ -66,8 +70,10 @@ class BuildConfig:
         per_tool: Scenes per tool.
         seed: The suite seed.
         out: The folder the scene, verification and manifest files go to.
-        jobs: Worker processes for the pairs.
+        jobs: Worker processes for the pairs (or the CPUs of a local Ray).
         max_attempts: Draws per scene before it is given up.
+        backend: ``local`` (a process pool for the pairs) or ``ray`` (each pair a Ray task,
+            :mod:`executive.lab.ray_pairs`).
     """
 
     suite: SuiteSpec
@@ -77,6 +83,7 @@ class BuildConfig:
     out: Path
     jobs: int = 1
     max_attempts: int = 8
+    backend: str = "local"
 
     def __post_init__(self) -> None:
         """Check counts and tools.
@@ -91,6 +98,8 @@ class BuildConfig:
         for name in ("per_tool", "jobs", "max_attempts"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name}: expected >= 1, got {getattr(self, name)}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend: expected one of {BACKENDS}, got {self.backend!r}")
 
 
 def build_suite(config: BuildConfig, on_event: BuildCallback | None = None) -> SuiteManifest:
@@ -106,7 +115,7 @@ def build_suite(config: BuildConfig, on_event: BuildCallback | None = None) -> S
     config.out.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     entries: list[SceneEntry] = []
-    with pair_pool(config.jobs) as pool:
+    with _pool(config) as pool:
         for tool in config.tools:
             for index in range(config.per_tool):
                 entries.append(_build_scene(config, tool, index, pool, emit))
@@ -124,6 +133,19 @@ def build_suite(config: BuildConfig, on_event: BuildCallback | None = None) -> S
     if work.is_dir() and not any(work.iterdir()):
         work.rmdir()
     return manifest
+
+
+@contextmanager
+def _pool(config: BuildConfig) -> Iterator[Executor | None]:
+    """The build's pair pool: local processes, or Ray tasks (the ray extra) for ``ray``."""
+    if config.backend == "ray":
+        from toolsmith.executive.lab.ray_pairs import ray_pair_pool
+
+        with ray_pair_pool(config.jobs) as ray_pool:
+            yield ray_pool
+        return
+    with pair_pool(config.jobs) as pool:
+        yield pool
 
 
 def _build_scene(

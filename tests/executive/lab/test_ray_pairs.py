@@ -1,0 +1,92 @@
+"""Tests of ``suite build --backend ray``: pairs verified as Ray tasks from shipped bytes."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+from toolsmith.executive.cli.main import main
+from toolsmith.executive.lab.ray_pairs import RayPairPool, ray_pair_pool
+from toolsmith.executive.lab.scene_verification import PairOutcome, verify_pair, verify_scene
+from toolsmith.worlds.pose import Pose
+from toolsmith.worlds.scenario import Construction, PlacedObject, Scenario, load_scenario
+from toolsmith.worlds.suites import scenario_json
+
+ray = pytest.importorskip("ray")
+
+HIT = load_scenario("woodworking-hit-nail")
+
+
+def tiny_hit_file(folder: Path) -> tuple[Scenario, Path]:
+    """A hit scene of four parts (three attachable pairs), written to ``folder``."""
+    objects = {"metal_square": (0.5, 0.24), "wood_long_endPoint": (0.5, 0.42),
+               "yellow_foam": (0.32, 0.08), "screwdriver_small": (0.55, 0.06)}  # fmt: skip
+    placed = tuple(
+        PlacedObject(name, Pose.from_xyz_yaw(x, y, 0.6, math.radians(0.0)))
+        for name, (x, y) in objects.items()
+    )
+    truth = Construction("metal_square", "wood_long_endPoint")
+    scene = Scenario("tiny-hit", HIT.domain, HIT.task, placed, HIT.props, HIT.seed, truth=truth)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / "tiny-hit.json"
+    path.write_text(json.dumps(scenario_json(scene)), encoding="utf-8")
+    return scene, path
+
+
+def without_seconds(outcome: PairOutcome) -> PairOutcome:
+    """The outcome without its wall-clock time."""
+    return dataclasses.replace(outcome, seconds=0.0)
+
+
+def test_the_ray_pair_pool_gives_the_local_verification(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    scene, file = tiny_hit_file(tmp_path)
+    local = verify_scene(scene, file)
+    with ray_pair_pool(2) as pool:
+        assert isinstance(pool, RayPairPool)
+        shipped = verify_scene(scene, file, pool)
+        assert len(shipped.pairs) == 3
+        # A pair task reads the bytes put at submission, not the driver's file.
+        late = pool.submit(verify_pair, str(file), "yellow_foam", "screwdriver_small", "hit")
+        file.unlink()
+        assert without_seconds(late.result()) == without_seconds(shipped.pairs[2])
+    assert not ray.is_initialized()
+    assert shipped.accepted and shipped.reason == local.reason
+    assert [without_seconds(p) for p in shipped.pairs] == [without_seconds(p) for p in local.pairs]
+
+
+def test_cancelling_a_pair_cancels_its_ray_task(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    _, file = tiny_hit_file(tmp_path)
+    with ray_pair_pool(1) as pool:
+        first = pool.submit(verify_pair, str(file), "metal_square", "wood_long_endPoint", "hit")
+        queued = pool.submit(verify_pair, str(file), "yellow_foam", "screwdriver_small", "hit")
+        assert queued.cancel()  # one CPU: still waiting behind the first
+        with pytest.raises(ray.exceptions.TaskCancelledError):
+            ray.get(queued.ref)  # type: ignore[attr-defined]
+        assert queued.cancelled()
+        assert first.result().outcome == "success"
+        with pytest.raises(TypeError, match="verify_pair only"):
+            pool.submit(print, str(file))  # type: ignore[arg-type]
+
+
+def test_suite_build_backend_ray_without_ray_is_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray fails
+    code = main(["suite", "build", "--tools", "hit", "--per-tool", "1", "--backend", "ray",
+                 "--out", str(tmp_path / "o")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "--backend ray needs ray, an optional extra: pip install 'toolsmith[ray]'" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists()
