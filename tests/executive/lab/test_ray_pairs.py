@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import signal
 import sys
 from pathlib import Path
 
@@ -62,14 +63,15 @@ def test_the_ray_pair_pool_gives_the_local_verification(
     assert [without_seconds(p) for p in shipped.pairs] == [without_seconds(p) for p in local.pairs]
 
 
-def test_cancelling_a_pair_cancels_its_ray_task(
+def test_cancelling_a_pair_cancels_its_ray_task_and_an_abort_cancels_the_rest(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.delenv("RAY_ADDRESS", raising=False)
     _, file = tiny_hit_file(tmp_path)
-    with ray_pair_pool(1) as pool:
+    pair = (str(file), "yellow_foam", "screwdriver_small", "hit")
+    with pytest.raises(KeyboardInterrupt), ray_pair_pool(1) as pool:
         first = pool.submit(verify_pair, str(file), "metal_square", "wood_long_endPoint", "hit")
-        queued = pool.submit(verify_pair, str(file), "yellow_foam", "screwdriver_small", "hit")
+        queued = pool.submit(verify_pair, *pair)
         assert queued.cancel()  # one CPU: still waiting behind the first
         with pytest.raises(ray.exceptions.TaskCancelledError):
             ray.get(queued.ref)  # type: ignore[attr-defined]
@@ -77,6 +79,10 @@ def test_cancelling_a_pair_cancels_its_ray_task(
         assert first.result().outcome == "success"
         with pytest.raises(TypeError, match="verify_pair only"):
             pool.submit(print, str(file))  # type: ignore[arg-type]
+        running, waiting = pool.submit(verify_pair, *pair), pool.submit(verify_pair, *pair)
+        signal.raise_signal(signal.SIGINT)  # Ctrl-C while they run
+    assert waiting.cancelled() and (running.cancelled() or running.done())
+    assert not ray.is_initialized()
 
 
 def test_suite_build_backend_ray_without_ray_is_one_line(
