@@ -153,7 +153,7 @@ def run_sweep(sweep: SimSweep, start: SweepStart, console: Console) -> list[Case
     with CaseProgress(console, len(configs) * len(listing.scenes), len(start.done)) as advance:
         cases = run_all(start.todo, sweep.models, sweep.budget, sweep.jobs, sweep.escalate,
                         sweep.backend)  # fmt: skip
-        # closing: an interrupt between two cases still stops the workers before it goes on.
+        # Closed at once on an abort, so the workers (or Ray tasks) stop now, not at exit.
         with closing(cases):
             for record in cases:
                 records.append(record)
