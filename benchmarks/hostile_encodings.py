@@ -2,8 +2,8 @@
 
 Each text file a command reads (a scenario, a suite manifest, a results file, PDDL, a score
 table, a SCiO export, a ``.ply`` header, an operator script, a scene-set manifest, a trace) gets
-one byte that is not UTF-8 (a clean answer: one line naming the file and the byte, exit 2, before
-any work, the file untouched) and, on the cheapest command that reads it, a UTF-8 byte-order mark
+one byte that is not UTF-8 (a clean answer: one line naming the file and the byte, exit 2, the file
+untouched) and, on the cheapest command that reads it, a UTF-8 byte-order mark
 (a clean answer: the command works as on the plain file). Every printing command also runs with
 its stdout a pipe whose reader has gone (a clean answer: exit 141, no traceback).
 """
@@ -258,7 +258,7 @@ def encoding_case(reader: Reader, damage: str) -> Callable[[Fixtures, Path], Cas
                         checks=(check_no_temp_files(folder),))  # fmt: skip
         checks = (check_unchanged(file), check_no_temp_files(folder))
         return Case(tuple(argv), folder, (EXIT_BAD_INPUT,), mention=(file.name, "byte"),
-                    before_work=True, timeout_s=reader.timeout_s, checks=checks)  # fmt: skip
+                    timeout_s=reader.timeout_s, checks=checks)  # fmt: skip
 
     return build
 

@@ -180,7 +180,7 @@ def _worked_first(lines: list[str], stdout: str) -> str | None:
         for line in lines[:-1]
         if not line.startswith(IMPORT_NOISE) and not line.startswith(ERROR_PREFIX)
     ]
-    return f"refused only after working: {printed[0][:140]}" if printed else None
+    return f"refused only after starting work: {printed[0][:130]}" if printed else None
 
 
 def judge(
