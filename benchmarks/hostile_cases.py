@@ -125,8 +125,9 @@ Ready = Callable[[int], bool]
 
 
 def _trace_ticked(trace: Path) -> Ready:
-    """Return a readiness test: the run's trace has its first tick."""
-    return lambda pid: trace.is_file() and '"tick"' in trace.read_text(errors="replace")
+    """Return a readiness test: the run's trace (``.partial`` until it closes) has a tick."""
+    live = trace.with_name(trace.name + ".partial")
+    return lambda pid: live.is_file() and '"tick"' in live.read_text(errors="replace")
 
 
 def _saved(results: Path) -> Ready:

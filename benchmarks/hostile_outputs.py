@@ -231,7 +231,11 @@ def _under_a_file(writer: Writer, fx: Fixtures, folder: Path) -> Case:
 
 
 def _full_disk(writer: Writer, fx: Fixtures, folder: Path) -> Case:
-    """A full disk holding the previous output: it must be kept, no temporary file left."""
+    """A full disk holding the previous output: it must be kept, no temporary file left.
+
+    The error must name a path on the full disk: the output itself, or a file the command
+    writes beside it first (``report`` writes its plots before the report).
+    """
     full = folder / "fulldisk"
     out = full / writer.out_name
     argv = writer.argv(fx, out)  # fixtures first, before anything is mounted
@@ -244,7 +248,7 @@ def _full_disk(writer: Writer, fx: Fixtures, folder: Path) -> Case:
 
     _mounted(full, prepare)
     checks = (kept[0], check_no_temp_files(full))
-    return _case(writer, folder, argv, out.name, checks, (lambda: unmount(full),), False)
+    return _case(writer, folder, argv, f"{full.name}/", checks, (lambda: unmount(full),), False)
 
 
 SITUATIONS: dict[str, Callable[[Writer, Fixtures, Path], Case]] = {

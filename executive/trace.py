@@ -15,12 +15,19 @@ so another process (or a crash) sees them at once. :meth:`TraceWriter.close` wri
 ``<trace>.summary.json`` atomically (:func:`toolsmith.worlds.files.write_atomic`). A trace or
 summary that cannot be written is one :class:`~toolsmith.worlds.errors.FileAccessError` naming the
 file and the reason (a full disk, a folder in the way).
+
+While the run goes on, the lines go to ``<trace>.partial`` (:func:`partial_path`), which is renamed
+over the trace when it closes (also when the run is stopped, with ``complete: false``), so the
+previous run's trace stays whole until this one is, and a trace that cannot be written (a full
+disk) is removed, leaving the previous one. A process killed outright leaves the ``.partial``
+file: ``replay`` reads it as it reads a trace cut short.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import enum
+import errno
 import json
 import logging
 import math
@@ -64,9 +71,18 @@ WALL_CLOCK_FIELDS = ("t_wall", "seconds", "wall_s", "phases_wall_s")
 JSONValue = None | bool | int | float | str | list["JSONValue"] | dict[str, "JSONValue"]
 
 
+BOM = b"\xef\xbb\xbf"
+"""The UTF-8 byte-order mark an editor may put first; allowed, and skipped."""
+
+
 def summary_path(trace_path: Path) -> Path:
     """Return the summary file of a trace: ``run.jsonl`` -> ``run.summary.json``."""
     return trace_path.with_suffix(".summary.json")
+
+
+def partial_path(trace_path: Path) -> Path:
+    """Return where a trace is written until it closes: ``run.jsonl`` -> ``run.jsonl.partial``."""
+    return trace_path.with_name(trace_path.name + ".partial")
 
 
 def to_json(value: object, where: str = "value") -> JSONValue:
@@ -150,13 +166,16 @@ class TraceWriter:
     def __init__(self, path: Path, clock: Callable[[], float] = time.monotonic) -> None:
         self.path = Path(path)
         self.summary_path = summary_path(self.path)
+        self.partial_path = partial_path(self.path)
         self._clock = clock
         self._start = clock()
         self._lock = threading.Lock()
         self._closed = False
+        if self.path.is_dir():
+            raise _cannot_write(self.path, IsADirectoryError(errno.EISDIR, "Is a directory"))
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._file = self.path.open("w", encoding="utf-8")
+            self._file = self.partial_path.open("w", encoding="utf-8")
         except OSError as exc:
             raise _cannot_write(self.path, exc) from None
 
@@ -210,7 +229,12 @@ class TraceWriter:
         with self._lock:
             self._write(record, sync=True)
             self._closed = True
-            self._file.close()
+            try:
+                self._file.close()
+                os.replace(self.partial_path, self.path)
+            except OSError as exc:
+                self._discard()
+                raise _cannot_write(self.path, exc) from None
         body = {k: v for k, v in record.items() if k != "event"}
         write_atomic(self.summary_path, json.dumps(body, indent=1, allow_nan=False) + "\n")
 
@@ -256,7 +280,18 @@ class TraceWriter:
             if sync:
                 os.fsync(self._file.fileno())
         except OSError as exc:
+            # A trace that cannot be written whole is dropped; the previous one stays.
+            self._closed = True
+            self._discard()
             raise _cannot_write(self.path, exc) from None
+
+    def _discard(self) -> None:
+        """Close and remove the partial trace (after a failed write), keeping the previous one."""
+        try:
+            self._file.close()
+        except OSError:
+            logger.debug("%s: the partial trace could not be flushed", self.partial_path)
+        self.partial_path.unlink(missing_ok=True)
 
 
 def _reason(exc: OSError) -> str:
@@ -312,6 +347,10 @@ class TraceContents:
 def load_trace(path: Path) -> TraceContents:
     """Read a trace, skipping (and logging) a last line cut short by a crash.
 
+    A trace still being written (or left by a process killed outright) is its ``.partial``
+    file (:func:`partial_path`), read when ``path`` itself is not there; a leading byte-order
+    mark is allowed.
+
     Args:
         path: the trace file.
 
@@ -323,12 +362,17 @@ def load_trace(path: Path) -> TraceContents:
             byte offset in the file named) or not a JSON object with a string ``event`` (file
             and line named).
     """
+    path = Path(path)
+    if not path.exists() and partial_path(path).is_file():
+        path = partial_path(path)
     try:
-        raw_lines = Path(path).read_bytes().split(b"\n")
+        data = path.read_bytes()
     except OSError as exc:
         raise TraceError(f"{path}: cannot read the trace: {_reason(exc)}") from exc
+    bom = len(BOM) if data.startswith(BOM) else 0
+    raw_lines = data[bom:].split(b"\n")
     numbered: list[tuple[int, int, bytes]] = []
-    offset = 0
+    offset = bom
     for i, raw in enumerate(raw_lines):
         if raw.strip():
             numbered.append((i + 1, offset, raw))
@@ -349,7 +393,7 @@ def load_trace(path: Path) -> TraceContents:
             raise TraceError(f'{path}:{number}: expected an object with an "event" string')
         events.append(event)
         lines.append(number)
-    return TraceContents(Path(path), tuple(events), tuple(lines), truncated)
+    return TraceContents(path, tuple(events), tuple(lines), truncated)
 
 
 def _parse_line(raw: bytes, start: int) -> object:

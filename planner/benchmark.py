@@ -198,6 +198,34 @@ def _run_unit(
     return [run_case(s, config_name, options, cache, scores) for s in scenes]
 
 
+def check_benchmark_inputs(
+    scenes: Sequence[SceneSet], options: BenchmarkOptions
+) -> tuple[TaskCache, TableScoreSource]:
+    """Check every input of a benchmark run before any case starts.
+
+    Args:
+        scenes: The cases.
+        options: Configurations, budget, paths.
+
+    Returns:
+        The grounded tasks (cached) and the score tables, for the cases run in this process.
+
+    Raises:
+        PlannerError: An unknown config, a missing task file, a manifest that does not fit its
+            task (tool, object count) or names an object the tables lack (file and field named).
+    """
+    for name in options.configs:
+        config_named(name)
+    scores = TableScoreSource(options.scores)
+    cache = TaskCache(options.pddl_root)
+    for scene in scenes:
+        task_files(options.pddl_root, scene.domain, scene.tool)
+        name = f"the {scene.tool} task ({scene.domain}/{scene.tool}/task01.pddl)"
+        check_scene_for_task(scene, cache.task(scene.domain, scene.tool), name)
+        check_scene_scores(scene, scores)
+    return cache, scores
+
+
 def run_benchmark(
     scenes: Iterable[SceneSet],
     options: BenchmarkOptions,
@@ -221,18 +249,10 @@ def run_benchmark(
         Case records ordered by configuration, tool and case name.
 
     """
-    for name in options.configs:
-        config_named(name)
     scenes = list(scenes)
     # Check the inputs up front, so a bad path or a manifest that does not fit its task fails
     # before any worker starts (the tasks grounded here serve the cases run in this process).
-    scores = TableScoreSource(options.scores)
-    cache = TaskCache(options.pddl_root)
-    for scene in scenes:
-        task_files(options.pddl_root, scene.domain, scene.tool)
-        name = f"the {scene.tool} task ({scene.domain}/{scene.tool}/task01.pddl)"
-        check_scene_for_task(scene, cache.task(scene.domain, scene.tool), name)
-        check_scene_scores(scene, scores)
+    cache, scores = check_benchmark_inputs(scenes, options)
     units: dict[tuple[str, str, str], list[SceneSet]] = {}
     for config_name in options.configs:
         for scene in scenes:

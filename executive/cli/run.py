@@ -248,12 +248,11 @@ def run_command(args: argparse.Namespace) -> int:
     Raises:
         ScenarioError, PerceptionError, ExecutiveError: Bad input (the CLI exits 2).
     """
-    from rich.console import Console
-
     from toolsmith.executive.cli.run_view import print_summary
+    from toolsmith.executive.cli.tables import stdout_console
 
     setup = _prepare(args)
-    console = Console()
+    console = stdout_console()
     with StopSignals() as stop:
         try:
             result = _run(setup, args.gui, console, stop)

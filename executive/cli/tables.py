@@ -118,6 +118,19 @@ def print_table(console: Console, data: TableData) -> None:
         console.print(table)
 
 
+class OutputConsole(Console):
+    """The command's output console: a closed stdout is a ``BrokenPipeError``, not an exit.
+
+    rich answers a closed stdout with ``SystemExit(1)``; the entry answers a ``BrokenPipeError``
+    with exit 141, the code of a command killed by the closed pipe, which ``pipefail`` sees.
+    """
+
+    def on_broken_pipe(self) -> None:
+        """Stop printing and raise the ``BrokenPipeError`` the entry turns into exit 141."""
+        self.quiet = True
+        raise BrokenPipeError("the output was closed")
+
+
 def stdout_console() -> Console:
     """Return the console of the command's output: the terminal's width, ``COLUMNS``, or 80."""
-    return Console()
+    return OutputConsole()

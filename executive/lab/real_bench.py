@@ -26,7 +26,13 @@ from toolsmith.executive.lab.results_identity import (
     resume_cases,
     scene_set_inputs,
 )
-from toolsmith.planner.benchmark import BenchmarkOptions, BenchmarkSummary, run_benchmark, summarize
+from toolsmith.planner.benchmark import (
+    BenchmarkOptions,
+    BenchmarkSummary,
+    check_benchmark_inputs,
+    run_benchmark,
+    summarize,
+)
 from toolsmith.worlds.worker_pool import worker_pool
 
 if TYPE_CHECKING:
@@ -131,6 +137,7 @@ def run_real_benchmark(
         PlannerError: Bad inputs.
     """
     started = time.perf_counter()
+    check_benchmark_inputs(scenes, options)  # bad inputs fail before the progress bar shows
     total = len(scenes) * len(options.configs)
     partial: list[CaseRecord] = list(done)
     records: list[CaseRecord] = list(done)

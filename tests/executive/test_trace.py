@@ -89,9 +89,36 @@ def test_lines_can_be_read_while_the_writer_is_open(
     assert synced == []  # ticks are flushed, not fsync'ed
     writer.emit("attempt", n=1, outcome="attach_failed")
     assert len(synced) == 1
+    # While open, the lines are in the .partial file, which a reader of the trace finds.
+    assert not path.exists()
     assert [e["event"] for e in read_trace(path)] == ["tick", "attempt"]
     writer.close({"success": False})
     assert len(synced) == 3  # the summary line and the summary file
+    assert path.is_file() and not writer.partial_path.exists()
+
+
+def test_a_full_disk_keeps_the_previous_trace(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    path = tmp_path / "run.jsonl"
+    path.write_text('{"event": "previous"}\n', encoding="utf-8")
+    writer = TraceWriter(path)
+    writer.emit("tick", tick=1, changes={})
+
+    def full(fd: int) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(trace_module.os, "fsync", full)
+    with pytest.raises(FileAccessError, match="cannot write the trace: the disk is full"):
+        writer.emit("attempt", n=1, outcome="attach_failed")
+    assert path.read_text(encoding="utf-8") == '{"event": "previous"}\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.jsonl"]
+
+
+def test_a_bom_before_the_first_line_is_skipped(tmp_path: Path) -> None:
+    path = tmp_path / "run.jsonl"
+    path.write_bytes(b'\xef\xbb\xbf{"event": "a"}\n{"event": "b"}\n')
+    assert [e["event"] for e in read_trace(path)] == ["a", "b"]
 
 
 def test_a_crash_inside_the_block_leaves_an_incomplete_summary(tmp_path: Path) -> None:
@@ -174,7 +201,7 @@ def test_numpy_non_finite_and_other_values_become_strict_json(tmp_path: Path) ->
         pair=Pair("spoon", float("-inf")),
         table={Colour.RED: 1, 2: np.float64(0.25)},
     )
-    text = path.read_text()
+    text = writer.partial_path.read_text()
     assert "NaN" not in text and "Infinity" not in text
     event = read_trace(path)[0]
     assert event["phi"] == 0.5 and event["count"] == 3 and event["ok"] is True

@@ -170,11 +170,15 @@ def test_the_attempts_table_names_each_attempts_tool() -> None:
 
 
 def _wait_for_event(trace: Path, event: str, process: subprocess.Popen[str]) -> None:
-    """Wait until the trace holds ``event`` (the run is under way), or fail if the run ends."""
+    """Wait until the trace holds ``event`` (the run is under way), or fail if the run ends.
+
+    While the run goes on its trace is ``<trace>.partial``; it becomes ``trace`` at the end.
+    """
+    live = trace.with_name(trace.name + ".partial")
     deadline = time.monotonic() + 240
     while time.monotonic() < deadline:
         assert process.poll() is None, "the run ended before it could be stopped"
-        if trace.exists() and f'"event": "{event}"' in trace.read_text():
+        if live.exists() and f'"event": "{event}"' in live.read_text():
             return
         time.sleep(0.05)
     pytest.fail(f"no {event} event in {trace} within 240 s")

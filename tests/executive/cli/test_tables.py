@@ -117,3 +117,20 @@ def test_table_data_checks_its_rows() -> None:
         TableData("t", ("a", "b")).add_row("x")
     with pytest.raises(ValueError, match=r"rows\[0\]: expected 2 cells"):
         TableData("t", ("a", "b"), [("x",)])
+
+
+def test_a_closed_output_is_a_broken_pipe_not_rich_s_exit() -> None:
+    import contextlib
+    import os
+
+    from toolsmith.executive.cli.tables import OutputConsole
+
+    reader, writer = os.pipe()
+    os.close(reader)
+    stream = open(writer, "w", encoding="utf-8")  # noqa: SIM115  (closed below, pipe broken)
+    console = OutputConsole(file=stream)
+    with pytest.raises(BrokenPipeError):  # rich's own answer would be SystemExit(1)
+        console.print("x" * 100_000)
+    assert console.quiet
+    with contextlib.suppress(BrokenPipeError):
+        stream.close()

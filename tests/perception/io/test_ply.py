@@ -291,3 +291,13 @@ def test_a_bad_byte_in_an_ascii_body_names_the_line_and_byte_offset(tmp_path: Pa
     expected = rf"^scan\.ply:9: body is not ASCII text: byte 0xff at byte offset {at}$"
     with pytest.raises(PlyFormatError, match=expected):
         read_ply(path)
+
+
+def test_a_byte_order_mark_before_the_magic_line_is_skipped(tmp_path: Path) -> None:
+    path = tmp_path / "bom.ply"
+    rows = "\n".join(f"{i} {i * 2} {i * 3}" for i in range(3))
+    header = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+    path.write_bytes(b"\xef\xbb\xbf" + f"{header}property float z\nend_header\n{rows}\n".encode())
+    cloud = read_ply(path)
+    assert cloud.points.shape == (3, 3)
+    assert cloud.points[2].tolist() == [2.0, 4.0, 6.0]
