@@ -187,18 +187,27 @@ class FeatureGuidedPlanner:
             self._heuristics[key] = make_heuristic(self.config.heuristic_name, self.task, key)
         return self._heuristics[key]
 
-    def _search(self, trust: bool, start: int | None = None) -> PlanResult:
-        """Run one search with the current exclusions, from ``start`` or the initial state."""
+    def _search(self, trust: bool, start: int | None = None, spent_s: float = 0.0) -> PlanResult:
+        """Run one search with the current exclusions, from ``start`` or the initial state.
+
+        ``spent_s`` is the time an earlier search of the same call took: the config's time limit
+        covers the whole call, so this search gets what is left of it.
+        """
         excluded = frozenset(self.failed) | self._never
+        config = self.config
+        if config.time_limit_s is not None and spent_s > 0:
+            config = dataclasses.replace(
+                config, time_limit_s=max(config.time_limit_s - spent_s, 1e-6)
+            )
         if start is None or start == self.task.initial_state:
             space = SearchSpace(self.task, self._phi(trust), excluded, self.groups)
-            return run_search(space, self._heuristic(space), self.config)
+            return run_search(space, self._heuristic(space), config)
         restart = self._restart(start)
         space = SearchSpace(restart.task, self._phi(trust), excluded, restart.groups)
         key = frozenset(space.disabled)
         if key not in restart.heuristics:
             restart.heuristics[key] = make_heuristic(self.config.heuristic_name, restart.task, key)
-        return run_search(space, restart.heuristics[key], self.config)
+        return run_search(space, restart.heuristics[key], config)
 
     def _restart(self, start: int) -> _Restart:
         """Return the task that starts in ``start`` (same operators and indices), built once."""
@@ -230,7 +239,8 @@ class FeatureGuidedPlanner:
         ):
             logger.info("trusted candidates used up; searching %d rejected ones", len(untried))
             self.trust = False
-            result = _combine(result, self._search(False, start))
+            # One time limit over the call: the escalated search gets what the first one left.
+            result = _combine(result, self._search(False, start, spent_s=result.seconds))
         return self._attempt(result)
 
     def _attempt(self, result: PlanResult) -> Attempt:

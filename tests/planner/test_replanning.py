@@ -251,3 +251,27 @@ def test_without_scores_the_construction_has_no_phi(task) -> None:  # type: igno
     non_join = next(i for i, op in enumerate(task.operators) if op.construction_tool is None)
     with pytest.raises(ValueError, match="is not a construction"):
         planner.construction_of(non_join, True)
+
+
+def test_the_escalated_search_gets_what_the_trusted_one_left_of_the_limit(  # type: ignore[no-untyped-def]
+    task, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import toolsmith.planner.replanning as replanning
+    from toolsmith.planner.planning import PlanResult
+
+    binding = {"obj0": "foam", "obj1": "good_blade", "obj2": "stick", "obj3": "poor_blade"}
+    planner = FeatureGuidedPlanner(task, SearchConfig(time_limit_s=10.0), _scores(), binding)
+    while planner.trust:  # use up the trusted candidates
+        attempt = planner.next_plan()
+        if attempt.trust and attempt.op is not None:
+            planner.record_failure(attempt.op)
+    planner.trust = True  # back to the moment the trusted search finds nothing left
+    limits: list[float | None] = []
+
+    def search(space: SearchSpace, heuristic: object, config: SearchConfig) -> PlanResult:
+        limits.append(config.time_limit_s)
+        return PlanResult(PlanStatus.UNSOLVABLE, None, 0, 0, 0, 3.5)
+
+    monkeypatch.setattr(replanning, "run_search", search)
+    planner.next_plan()
+    assert limits == [10.0, pytest.approx(6.5)]
