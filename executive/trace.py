@@ -226,17 +226,26 @@ class TraceWriter:
             FileAccessError: when a write fails (the trace or the summary file named).
         """
         record = self._record("summary", {"complete": True, **summary})
+        body = {k: v for k, v in record.items() if k != "event"}
         with self._lock:
             self._write(record, sync=True)
             self._closed = True
             try:
                 self._file.close()
+            except OSError as exc:
+                self._discard()
+                raise _cannot_write(self.path, exc) from None
+            # The summary first, then the trace: a failure leaves the previous pair together.
+            try:
+                write_atomic(self.summary_path, json.dumps(body, indent=1, allow_nan=False) + "\n")
+            except FileAccessError:
+                self._discard()
+                raise
+            try:
                 os.replace(self.partial_path, self.path)
             except OSError as exc:
                 self._discard()
                 raise _cannot_write(self.path, exc) from None
-        body = {k: v for k, v in record.items() if k != "event"}
-        write_atomic(self.summary_path, json.dumps(body, indent=1, allow_nan=False) + "\n")
 
     def __enter__(self) -> TraceWriter:
         return self
@@ -410,7 +419,10 @@ def _parse_line(raw: bytes, start: int) -> object:
         raise ValueError(
             f"not UTF-8 text: byte 0x{byte} at byte offset {start + exc.start} ({exc.reason})"
         ) from None
-    result: object = json.loads(text)
+    try:
+        result: object = json.loads(text)
+    except RecursionError:
+        raise ValueError("nested too deeply to read as JSON") from None
     return result
 
 

@@ -347,7 +347,7 @@ def read_manifest(folder: Path) -> ModelManifest:
         document = json.loads(read_text(path))
     except FileAccessError as exc:
         raise PerceptionError(str(exc)) from None
-    except ValueError as exc:
+    except (ValueError, RecursionError) as exc:
         raise PerceptionError(f"{path}: not a readable JSON manifest: {exc}") from None
     return ModelManifest.from_json(document, str(path))
 

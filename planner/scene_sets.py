@@ -95,6 +95,8 @@ def load_scene_set(path: str | Path) -> SceneSet:
         raise ScoreError(f"{path}: no such manifest")
     try:
         data = json.loads(read_text(path))
+    except RecursionError:
+        raise ScoreError(f"{path}: nested too deeply to read as JSON") from None
     except json.JSONDecodeError as exc:
         raise ScoreError(f"{path}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}") from None
     except PlannerError as exc:

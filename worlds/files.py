@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import errno
 import os
+import stat
 import tempfile
 from pathlib import Path
 
@@ -94,11 +95,26 @@ def read_text(path: Path, name: str | None = None) -> str:
     return decode_text(data, shown)
 
 
-def _file_mode() -> int:
-    """Return the mode a new file gets from this process's umask (``0o644`` for umask 022)."""
-    umask = os.umask(0)
+def _file_mode(path: Path) -> int:
+    """Return the mode the new file gets: the replaced file's, else ``0o666`` less the umask."""
+    try:
+        return stat.S_IMODE(path.stat().st_mode)
+    except OSError:
+        pass  # no file yet: a new one's mode
+    return 0o666 & ~_umask()
+
+
+def _umask() -> int:
+    """Return this process's umask, read without changing it where Linux allows."""
+    try:
+        for line in Path("/proc/self/status").read_text(encoding="ascii").splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass  # not Linux: set and restore it (a moment's race with other threads' files)
+    umask = os.umask(0o022)
     os.umask(umask)
-    return 0o666 & ~umask
+    return umask
 
 
 def _write_all(fd: int, payload: bytes) -> None:
@@ -123,15 +139,18 @@ def write_atomic(path: Path, data: str | bytes) -> None:
     Raises:
         FileAccessError: The file cannot be written (the path and the reason named).
     """
-    path = Path(path)
+    # A link is followed, so that its target is replaced and the link stays a link.
+    path = Path(os.path.realpath(path)) if Path(path).is_symlink() else Path(path)
     payload = data.encode("utf-8") if isinstance(data, str) else data
+    if path.exists() and not path.is_file() and not path.is_dir():
+        raise FileAccessError(f"cannot write {path}: it is not a regular file (a device or a pipe)")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     except OSError as exc:
         raise FileAccessError(f"cannot write {path}: {reason(exc)}") from None
     try:
-        os.fchmod(fd, _file_mode())
+        os.fchmod(fd, _file_mode(path))
         _write_all(fd, payload)
         os.close(fd)
         fd = -1
@@ -183,7 +202,10 @@ def check_output_file(path: Path, option: str = "--out") -> None:
     path = Path(path)
     if path.is_dir():
         raise FileAccessError(f"{option} {path}: is a folder; expected a file name")
-    _check_writable_folder(path.parent, option, path)
+    if path.exists() and not path.is_file():
+        raise FileAccessError(f"{option} {path}: is not a regular file (a device or a pipe)")
+    target = Path(os.path.realpath(path)) if path.is_symlink() else path
+    _check_writable_folder(target.parent, option, path)
 
 
 def check_output_folder(path: Path, option: str = "--out") -> None:

@@ -35,6 +35,8 @@ def read_json(path: Path) -> object:
     text = decode_text(data, path.name)
     try:
         return json.loads(text)
+    except RecursionError:
+        raise ScenarioError(f"{path.name}: nested too deeply to read as JSON") from None
     except json.JSONDecodeError as exc:
         raise ScenarioError(
             f"{path.name}:{exc.lineno}:{exc.colno}: invalid JSON: {exc.msg}"

@@ -116,6 +116,10 @@ def dispatch(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return EXIT_NOT_DONE
+    except RecursionError:
+        # A last net: the JSON readers name the file; this is one nested deeper than Python goes.
+        print("toolsmith: error: an input is nested too deeply to read", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except UnicodeDecodeError as exc:
         # A last net: every reader goes through worlds.files, which names the file.
         print(
@@ -165,7 +169,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         code = dispatch(args)
-        sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
+        if sys.stdout is not None:  # None: started with stdout closed (``>&-``)
+            sys.stdout.flush()  # a closed pipe shows here, not in the interpreter's exit
     except BrokenPipeError:
         _quiet_stdout()
         return EXIT_BROKEN_PIPE

@@ -1,7 +1,8 @@
 """The real-data benchmark of ``bench real``, with a progress bar and partial results saved.
 
-Every few seconds, and when Ctrl-C or a stop signal interrupts the run, the finished cases are
-written with ``complete: false``, so an interrupted run keeps them; at the end the file holds
+After every finished case the finished cases are written with ``complete: false`` (atomically),
+so an interrupted or killed run keeps them and a stop before the first case leaves the previous
+file as it was (``--restart`` replaces it only then); at the end the file holds
 every case and the summary, ``complete: true``. A rerun with the same file resumes: it runs only
 the (scene set, config) cases the file lacks, after checking that the file belongs to this run
 (:func:`real_resumed`); ``--restart`` starts afresh.
@@ -13,7 +14,6 @@ import dataclasses
 import time
 from collections import Counter
 from collections.abc import Sequence
-from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -40,9 +40,6 @@ if TYPE_CHECKING:
 
     from toolsmith.planner.case_record import CaseRecord
     from toolsmith.planner.scene_sets import SceneSet
-
-SAVE_EVERY_S = 5.0
-"""Seconds between two saves of the partial results."""
 
 
 def real_identity(scenes: Sequence[SceneSet], options: BenchmarkOptions, sets: Path) -> RunIdentity:
@@ -141,36 +138,32 @@ def run_real_benchmark(
     total = len(scenes) * len(options.configs)
     partial: list[CaseRecord] = list(done)
     records: list[CaseRecord] = list(done)
-    saved = [time.perf_counter()]
+
+    def finished(_done: int, _total: int, new: list[CaseRecord]) -> None:
+        # Saved after every finished case: an interrupted or killed run keeps them all.
+        partial.extend(new)
+        progress.update(bar, completed=len(partial))
+        if len(partial) < total:
+            write_json_atomic(out, {**header, "complete": False, "cases": _json(partial)})
+
     with progress_bar(console) as progress:
         bar = progress.add_task("cases", total=total, completed=len(done))
-
-        def finished(_done: int, _total: int, new: list[CaseRecord]) -> None:
-            partial.extend(new)
-            progress.update(bar, completed=len(partial))
-            # Save what is done every few seconds: an interrupted run keeps its finished cases.
-            if time.perf_counter() - saved[0] > SAVE_EVERY_S and len(partial) < total:
-                save_partial()
-
-        def save_partial() -> None:
-            cases = [r.to_json() for r in partial]
-            write_json_atomic(out, {**header, "complete": False, "cases": cases})
-            saved[0] = time.perf_counter()
-
-        try:
-            for configs, group in remaining(scenes, options.configs, done):
-                part = dataclasses.replace(options, configs=configs)
-                records += run_benchmark(group, part, jobs, finished, worker_pool)
-        except (KeyboardInterrupt, BrokenProcessPool):
-            save_partial()  # Ctrl-C, a stop signal or a dead worker: keep the finished cases
-            raise
+        for configs, group in remaining(scenes, options.configs, done):
+            part = dataclasses.replace(options, configs=configs)
+            records += run_benchmark(group, part, jobs, finished, worker_pool)
     order = {name: i for i, name in enumerate(options.configs)}
     records.sort(key=lambda r: (order[r.config], r.tool, r.case))
     summary = summarize(records)
     summary["wall_seconds"] = round(time.perf_counter() - started, 3)
-    cases = [r.to_json() for r in records]
-    write_json_atomic(out, {**header, "complete": True, "cases": cases, "summary": summary})
+    write_json_atomic(
+        out, {**header, "complete": True, "cases": _json(records), "summary": summary}
+    )
     return records, summary
+
+
+def _json(records: Sequence[CaseRecord]) -> list[dict[str, Any]]:
+    """Return the records as the results file stores them."""
+    return [r.to_json() for r in records]
 
 
 def remaining(

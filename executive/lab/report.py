@@ -92,6 +92,8 @@ def load_results(path: Path) -> Results:
         raise ReportError(str(exc)) from None
     try:
         data = json.loads(text)
+    except RecursionError:
+        raise ReportError(f"{path}: nested too deeply to read as JSON") from None
     except json.JSONDecodeError as exc:
         raise ReportError(f"{path}:{exc.lineno}:{exc.colno}: not valid JSON: {exc.msg}") from None
     if not isinstance(data, dict) or not isinstance(data.get("cases"), list):

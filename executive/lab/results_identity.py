@@ -222,6 +222,8 @@ def resume_cases(
     where = f"--out {out}"
     try:
         data = json.loads(read_text(out, where))
+    except RecursionError:
+        raise ExecutiveError(f"{out}: nested too deeply to read as JSON") from None
     except json.JSONDecodeError as exc:
         raise ExecutiveError(
             f"{where}: cannot resume, not a results file "
@@ -288,6 +290,8 @@ def json_sha256(path: Path) -> str:
     """
     try:
         data = json.loads(read_text(path))
+    except RecursionError:
+        raise ExecutiveError(f"{path}: nested too deeply to read as JSON") from None
     except json.JSONDecodeError as exc:
         raise ExecutiveError(f"{path}: not JSON: {exc}") from None
     canonical = json.dumps(data, sort_keys=True, separators=(",", ":"), ensure_ascii=False)

@@ -271,6 +271,8 @@ def _read_json(path: Path) -> object:
         return json.loads(decode_text(data, str(path)))
     except FileAccessError as exc:
         raise ExecutiveError(str(exc)) from None
+    except RecursionError:
+        raise ExecutiveError(f"{path}: nested too deeply to read as JSON") from None
     except json.JSONDecodeError as exc:
         raise ExecutiveError(f"{path}: not JSON: {exc}") from None
 

@@ -36,10 +36,12 @@ from toolsmith.executive.lab.scene_verification import (
     verify_scene,
 )
 from toolsmith.executive.lab.suite_manifest import (
+    BUILD_STAMP,
     MANIFEST_FILE,
     SceneEntry,
     SuiteManifest,
     check_suite_folder,
+    write_build_stamp,
 )
 from toolsmith.worlds.catalogue import load_catalogue
 from toolsmith.worlds.errors import ScenarioError
@@ -123,6 +125,7 @@ def build_suite(config: BuildConfig, on_event: BuildCallback | None = None) -> S
     check_suite_folder(config.out, config.suite.name, config.seed)
     emit = on_event or (lambda event: None)
     config.out.mkdir(parents=True, exist_ok=True)
+    write_build_stamp(config.out, config.suite.name, config.seed)
     started = time.perf_counter()
     entries: list[SceneEntry] = []
     with _pool(config) as pool:
@@ -139,6 +142,7 @@ def build_suite(config: BuildConfig, on_event: BuildCallback | None = None) -> S
         seconds=round(time.perf_counter() - started, 3),
     ).counted()
     manifest.write(config.out / MANIFEST_FILE)
+    (config.out / BUILD_STAMP).unlink(missing_ok=True)  # the manifest says it all now
     work = config.out / ".work"
     if work.is_dir() and not any(work.iterdir()):
         work.rmdir()

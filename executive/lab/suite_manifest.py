@@ -21,7 +21,7 @@ from typing import Any
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.worlds.errors import FileAccessError
-from toolsmith.worlds.files import decode_text
+from toolsmith.worlds.files import decode_text, read_text
 from toolsmith.worlds.scenario import Construction, SensorFaults
 
 MANIFEST_FILE = "manifest.json"
@@ -284,6 +284,8 @@ class SuiteManifest:
             raise ExecutiveError(str(exc)) from None
         try:
             data = json.loads(text)
+        except RecursionError:
+            raise ExecutiveError(f"{path}: nested too deeply to read as JSON") from None
         except json.JSONDecodeError as exc:
             raise ExecutiveError(f"{path}: not JSON: {exc}") from None
         return cls.from_json(data, str(path))
@@ -352,6 +354,7 @@ def check_suite_folder(
     """
     manifest_file = folder / MANIFEST_FILE
     if not manifest_file.is_file():
+        _check_build_stamp(folder, suite, seed, option)
         return
     try:
         held = SuiteManifest.read(manifest_file)
@@ -368,6 +371,38 @@ def check_suite_folder(
         return
     raise ExecutiveError(f"{option}: {folder} {differs} (see {manifest_file}); "
                          f"give another {option} folder")  # fmt: skip
+
+
+BUILD_STAMP = ".build.json"
+"""What an unfinished build is building (suite, seed), until its manifest is written."""
+
+
+def write_build_stamp(folder: Path, suite: str, seed: int) -> None:
+    """Record in ``folder`` that suite ``suite`` with ``seed`` is being built there.
+
+    A build stopped before its manifest leaves scenes of that seed only; the stamp lets
+    :func:`check_suite_folder` refuse a resume with another suite or seed.
+    """
+    write_json_atomic(folder / BUILD_STAMP, {"suite": suite, "seed": seed})
+
+
+def _check_build_stamp(folder: Path, suite: str, seed: int | None, option: str) -> None:
+    """Refuse an unfinished build's folder when its stamp names another suite or seed."""
+    stamp = folder / BUILD_STAMP
+    if not stamp.is_file():
+        return
+    try:
+        data = json.loads(read_text(stamp))
+    except (FileAccessError, ValueError, RecursionError) as exc:
+        raise ExecutiveError(f"{option}: {stamp}: unreadable ({exc})") from None
+    held_suite = data.get("suite") if isinstance(data, dict) else None
+    held_seed = data.get("seed") if isinstance(data, dict) else None
+    if held_suite != suite or (seed is not None and held_seed != seed):
+        raise ExecutiveError(
+            f"{option}: {folder} holds an unfinished build of suite {held_suite} with seed "
+            f"{held_seed}, not {suite} with seed {seed} (see {stamp}); resume it with those, "
+            f"or give another {option} folder"
+        )
 
 
 def _truth_json(truth: Construction) -> dict[str, str]:

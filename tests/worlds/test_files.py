@@ -118,3 +118,35 @@ def test_check_output_accepts_new_paths_and_creates_nothing(tmp_path: Path) -> N
     files.check_output_file(tmp_path / "a" / "b" / "out.json")
     files.check_output_folder(tmp_path / "c")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_link_is_followed_and_stays_a_link(tmp_path: Path) -> None:
+    (tmp_path / "real").mkdir()
+    target = tmp_path / "real" / "t.txt"
+    target.write_text("old\n", encoding="utf-8")
+    link = tmp_path / "link.txt"
+    link.symlink_to(target)
+    files.check_output_file(link)
+    files.write_atomic(link, "new\n")
+    assert link.is_symlink()
+    assert target.read_text(encoding="utf-8") == "new\n"
+
+
+def test_a_pipe_or_device_is_refused_not_replaced(tmp_path: Path) -> None:
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    with pytest.raises(FileAccessError, match="is not a regular file"):
+        files.check_output_file(fifo)
+    with pytest.raises(FileAccessError, match="is not a regular file"):
+        files.write_atomic(fifo, "x")
+    assert fifo.is_fifo()
+    with pytest.raises(FileAccessError, match="is not a regular file"):
+        files.check_output_file(Path("/dev/null"))
+
+
+def test_a_replaced_file_keeps_its_mode(tmp_path: Path) -> None:
+    path = tmp_path / "private.json"
+    path.write_text("{}", encoding="utf-8")
+    path.chmod(0o600)
+    files.write_atomic(path, "{}\n")
+    assert path.stat().st_mode & 0o777 == 0o600

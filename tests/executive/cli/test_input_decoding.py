@@ -164,3 +164,14 @@ def test_plan_time_limit_covers_grounding(
     out, err = capsys.readouterr()
     assert out.startswith("no plan (timeout): ran out of time while grounding (")
     assert len(out.splitlines()) == 1 and err == ""
+
+
+@pytest.mark.parametrize("command", ["tree", "report", "replay"])
+def test_json_nested_deeper_than_python_reads_is_one_line(
+    command: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    path = tmp_path / ("deep.jsonl" if command == "replay" else "deep.json")
+    deep = "[" * 100_000 + "]" * 100_000
+    path.write_text(deep + "\n" + ('{"event": "x"}\n' if command == "replay" else ""))
+    argv = [command, str(path)] + (["--out", str(tmp_path / "r.md")] if command == "report" else [])
+    _one_line_error(capsys, main(argv), r"deep\.json.*: .*nested too deeply")

@@ -39,3 +39,22 @@ def test_a_ctrl_c_in_the_second_case_keeps_the_first(
     saved = json.loads(out.read_text())
     assert saved["complete"] is False
     assert len(saved["cases"]) == 1 and saved["cases"][0]["config"] == "fs+h"
+
+
+def test_a_stop_before_any_case_finished_leaves_the_previous_file(
+    shared_data: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def interrupted(*args: object, **kwargs: object) -> object:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(benchmark, "run_case", interrupted)
+    options = BenchmarkOptions(
+        shared_data / "robogyver" / "pddl", shared_data / "robogyver" / "scores", ("fs+h",)
+    )
+    out = tmp_path / "results.json"
+    out.write_text('{"previous": true}\n', encoding="utf-8")  # what --restart would replace
+    header = real_bench.real_header(options, ("sets", "pddl", "scores"), None, 1)
+    scenes = find_scene_sets(shared_data / "examples")
+    with pytest.raises(KeyboardInterrupt):
+        real_bench.run_real_benchmark(scenes, options, 1, out, header, Console(quiet=True))
+    assert out.read_text(encoding="utf-8") == '{"previous": true}\n'

@@ -480,3 +480,27 @@ def test_building_into_another_suites_folder_is_refused_before_any_work(
     (broken / "manifest.json").write_text("{")
     assert main(["suite", "build", "--out", str(broken)]) == 2
     assert "manifest.json: not JSON" in capsys.readouterr().err
+
+
+def test_an_unfinished_build_is_resumed_only_with_its_own_suite_and_seed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    built: list[tuple[str, int]] = []
+
+    def stopped(config: BuildConfig, tool: str, index: int, *args: object) -> None:
+        built.append((tool, index))
+        raise KeyboardInterrupt  # stopped before the manifest is written
+
+    monkeypatch.setattr("toolsmith.executive.lab.suite_build._build_scene", stopped)
+    out = tmp_path / "half"
+    config = BuildConfig(SUITES["paper-sim"], ("hit",), 1, seed=0, out=out)
+    with pytest.raises(KeyboardInterrupt):
+        build_suite(config)
+    assert not (out / "manifest.json").exists()
+    with pytest.raises(ExecutiveError, match="unfinished build of suite paper-sim with seed 0"):
+        build_suite(dataclasses.replace(config, seed=1))
+    with pytest.raises(ExecutiveError, match="not adapt-sim with seed 0"):
+        build_suite(BuildConfig(SUITES["adapt-sim"], ("fasten",), 1, seed=0, out=out))
+    with pytest.raises(KeyboardInterrupt):
+        build_suite(config)  # the same suite and seed resume
+    assert built == [("hit", 0), ("hit", 0)]
