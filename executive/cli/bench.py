@@ -113,7 +113,8 @@ def _real_parser(sub: Subcommands) -> None:
         type=float,
         default=120.0,
         metavar="S",
-        help="per-search wall-clock limit in seconds",
+        help="wall-clock limit in seconds of each planning call (its searches, the escalated "
+        "one included; the tasks are grounded once before, unbounded)",
     )
     real.add_argument("--restart", action="store_true", help=RESTART_HELP)
     real.set_defaults(handler=bench_real_command)
