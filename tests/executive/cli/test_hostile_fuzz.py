@@ -1,6 +1,7 @@
 """Fuzzing fast commands with hostile inputs and outputs: one line, the right code, no leftovers.
 
-Each example draws a command (``plan``, ``tree``, ``report``, ``bench sets``, ``features``) on
+Each example draws a command (``plan``, ``tree``, ``report``, ``bench sets``, ``bench real``,
+``features``) on
 copies of real inputs, and one hostile change: a byte that is not UTF-8 at a random offset of an
 input file, a UTF-8 byte-order mark (which must be accepted), the file cut at a random offset,
 the output path a folder (or a file where a folder is meant) or under a file, or a NaN, 0.5 or
@@ -83,6 +84,13 @@ COMMANDS: dict[str, Command] = {
         out_is_folder=True,
         scored=True,
     ),
+    "bench real": Command(
+        "bench real --sets {d}/sets --pddl {d}/pddl --scores {d}/scores --budget 1 "
+        "--out {d}/real.json",
+        ("pddl/cooking/domain.pddl", "pddl/cooking/flip/task01.pddl", "sets/flip.json", *SCORES),
+        out="real.json",
+        scored=True,
+    ),
     "features": Command(
         "features --clouds {d}/clouds --out {d}/esf.csv",
         ("clouds/donut.ply",),
@@ -97,6 +105,9 @@ def _copy_inputs(shared: Path, folder: Path) -> None:
     shutil.copy2(cooking / "domain.pddl", folder / "domain.pddl")
     shutil.copy2(cooking / "flip" / "task01.pddl", folder / "task01.pddl")
     shutil.copy2(shared / "examples" / "flip_example.json", folder / "flip_example.json")
+    shutil.copytree(shared / "robogyver" / "pddl", folder / "pddl")  # bench real wants all six
+    (folder / "sets").mkdir()
+    shutil.copy2(shared / "examples" / "flip_example.json", folder / "sets" / "flip.json")
     shutil.copytree(shared / "robogyver" / "scores", folder / "scores")
     (folder / "clouds").mkdir()
     shutil.copy2(shared / "real_scans" / "donut.ply", folder / "clouds" / "donut.ply")
@@ -187,7 +198,7 @@ def _temp_files(folder: Path) -> list[str]:
 
 
 @settings(
-    max_examples=36,
+    max_examples=40,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
