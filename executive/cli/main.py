@@ -143,6 +143,32 @@ def dispatch(args: argparse.Namespace) -> int:
         return EXIT_INTERRUPTED
 
 
+def import_simulator_quietly() -> None:
+    """Import pybullet with stderr on the null device, so its build-time banner is not printed.
+
+    pybullet prints ``pybullet build time: ...`` on stderr when first imported; a command's
+    stderr should hold only its progress and its one-line error. Commands that never touch the
+    simulator (``plan``) set ``simulator=False`` and skip the import.
+    """
+    if "pybullet" in sys.modules:
+        return
+    try:
+        sys.stderr.flush()
+        fd = sys.stderr.fileno()
+    except (AttributeError, OSError, ValueError):
+        fd = -1  # not a real file (a test's capture): the banner goes to the process's fd 2
+    target = fd if fd >= 0 else 2
+    saved = os.dup(target)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, target)
+        import pybullet  # noqa: F401  (imported for its side effect: the banner, silenced)
+    finally:
+        os.dup2(saved, target)
+        os.close(saved)
+        os.close(devnull)
+
+
 def _quiet_stdout() -> None:
     """Point stdout at the null device, so that the interpreter's last flush fails no more."""
     try:
@@ -167,6 +193,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     # The process set-up, once, before anything imports numpy (see worlds.numerics).
     pin_blas_kernels()
     args = build_parser().parse_args(argv)
+    if getattr(args, "simulator", True):
+        import_simulator_quietly()
     try:
         code = dispatch(args)
         if sys.stdout is not None:  # None: started with stdout closed (``>&-``)

@@ -43,7 +43,7 @@ def register(commands: Subcommands) -> None:
     p.add_argument("--weight", type=float, default=5.0, help="weight w of wastar")
     _guidance_options(p)
     p.add_argument("--json", action="store_true", help="print the result as JSON")
-    p.set_defaults(handler=plan_command)
+    p.set_defaults(handler=plan_command, simulator=False)
 
 
 def _guidance_options(p: argparse.ArgumentParser) -> None:

@@ -223,3 +223,18 @@ def test_a_dead_worker_is_one_line_and_exit_1(capsys: pytest.CaptureFixture[str]
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert err.startswith("toolsmith: error: a worker process died before its case finished")
+
+
+def test_a_simulator_commands_error_is_its_only_line_on_stderr(tmp_path: Path) -> None:
+    # pybullet prints a build-time banner on stderr when imported; the entry silences it.
+    (tmp_path / "view.png").mkdir()
+    done = subprocess.run(
+        [sys.executable, "-m", "toolsmith", "snapshot", "cooking-flip-eggs", "--out", "view.png"],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 2
+    assert done.stderr == "toolsmith: error: --out view.png: is a folder; expected a file name\n"
