@@ -372,8 +372,16 @@ def load_trace(path: Path) -> TraceContents:
             and line named).
     """
     path = Path(path)
-    if not path.exists() and partial_path(path).is_file():
-        path = partial_path(path)
+    live = partial_path(path)
+    if not path.exists() and live.is_file():
+        path = live
+    elif live.is_file() and path.is_file() and live.stat().st_mtime > path.stat().st_mtime:
+        logger.warning(
+            "%s: a newer unfinished trace lies beside it, %s (a run still going, or one "
+            "killed outright); this is the earlier run's",
+            path,
+            live,
+        )
     try:
         data = path.read_bytes()
     except OSError as exc:

@@ -77,10 +77,6 @@ class PointCloud:
         return int(self.points.shape[0])
 
 
-UTF8_BOM = b"\xef\xbb\xbf"
-"""A UTF-8 byte-order mark, allowed (and skipped) before a PLY file's ``ply`` line."""
-
-
 def read_ply(path: Path | str) -> PointCloud:
     """Read the vertices (and colours, where present) of a ``.ply`` file.
 
@@ -102,8 +98,6 @@ def read_ply(path: Path | str) -> PointCloud:
         data = path.read_bytes()
     except OSError as error:
         raise PlyFormatError(f"{path}: cannot read: {error.strerror or error}") from error
-    if data.startswith(UTF8_BOM):  # an editor's byte-order mark before the magic line
-        data = data[len(UTF8_BOM) :]
     header = parse_ply_header(data, path.name)
     vertex = _vertex_element(header, path.name)
     if header.format == "ascii":

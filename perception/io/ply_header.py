@@ -87,6 +87,10 @@ class PlyHeader:
     body_line: int
 
 
+UTF8_BOM = b"\xef\xbb\xbf"
+"""A UTF-8 byte-order mark, allowed (and skipped) before a PLY file's ``ply`` line."""
+
+
 def parse_ply_header(data: bytes, name: str) -> PlyHeader:
     """Parse the header at the start of a PLY file's bytes.
 
@@ -101,19 +105,21 @@ def parse_ply_header(data: bytes, name: str) -> PlyHeader:
         PlyFormatError: A line is not ``ply``/``format``/``comment``/``obj_info``/``element``/
             ``property``, or names an unknown type, a bad count or a duplicate property.
     """
+    start = len(UTF8_BOM) if data.startswith(UTF8_BOM) else 0  # an editor's mark, skipped
     end = _end_header(data)
-    if not data.startswith(b"ply") or end < 0:
-        what = "'end_header' line" if data.startswith(b"ply") else "'ply' magic line"
+    if not data.startswith(b"ply", start) or end < 0:
+        what = "'end_header' line" if data.startswith(b"ply", start) else "'ply' magic line"
         raise PlyFormatError(f"{name}:1: not a PLY file: no {what}")
     newline = data.find(b"\n", end)
     body_offset = len(data) if newline < 0 else newline + 1
     try:
-        text = data[:end].decode("ascii")
+        text = data[start:end].decode("ascii")
     except UnicodeDecodeError as error:
-        line = data[: error.start].count(b"\n") + 1
-        byte = data[error.start : error.start + 1].hex()
+        at = start + error.start  # the offset in the file, the mark counted
+        line = data[:at].count(b"\n") + 1
+        byte = data[at : at + 1].hex()
         raise PlyFormatError(
-            f"{name}:{line}: header is not ASCII text: byte 0x{byte} at byte offset {error.start}"
+            f"{name}:{line}: header is not ASCII text: byte 0x{byte} at byte offset {at}"
         ) from None
     lines = text.split("\n")
     if lines[0].strip() != "ply":

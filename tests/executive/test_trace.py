@@ -362,3 +362,16 @@ def test_a_bad_byte_in_the_last_line_is_a_damaged_last_line(tmp_path: Path) -> N
     contents = load_trace(path)
     assert [e["event"] for e in contents.events] == ["tick"]
     assert contents.truncated_line == 2
+
+
+def test_a_newer_partial_beside_the_trace_is_pointed_out(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    path = tmp_path / "run.jsonl"
+    path.write_text('{"event": "earlier"}\n', encoding="utf-8")
+    live = tmp_path / "run.jsonl.partial"
+    live.write_text('{"event": "killed"}\n', encoding="utf-8")
+    os.utime(path, (1_000_000, 1_000_000))
+    with caplog.at_level(logging.WARNING):
+        assert [e["event"] for e in read_trace(path)] == ["earlier"]
+    assert "a newer unfinished trace lies beside it" in caplog.text

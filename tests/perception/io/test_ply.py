@@ -301,3 +301,12 @@ def test_a_byte_order_mark_before_the_magic_line_is_skipped(tmp_path: Path) -> N
     cloud = read_ply(path)
     assert cloud.points.shape == (3, 3)
     assert cloud.points[2].tolist() == [2.0, 4.0, 6.0]
+
+
+def test_a_bad_header_byte_after_a_mark_is_named_at_its_file_offset(tmp_path: Path) -> None:
+    path = tmp_path / "bom.ply"
+    header = b"ply\nformat ascii 1.0\ncomment \xff\nelement vertex 0\nproperty float x\n"
+    path.write_bytes(b"\xef\xbb\xbf" + header + b"end_header\n")
+    at = 3 + header.index(b"\xff")
+    with pytest.raises(PlyFormatError, match=f"bom.ply:3: .*byte 0xff at byte offset {at}$"):
+        read_ply(path)
