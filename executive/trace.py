@@ -45,7 +45,7 @@ import numpy as np
 from toolsmith.executive.errors import TraceError
 from toolsmith.planner.construction import Outcome
 from toolsmith.worlds.errors import FileAccessError
-from toolsmith.worlds.files import reason, write_atomic
+from toolsmith.worlds.files import UTF8_BOM, reason, write_atomic
 
 logger = logging.getLogger(__name__)
 
@@ -69,10 +69,6 @@ WALL_CLOCK_FIELDS = ("t_wall", "seconds", "wall_s", "phases_wall_s")
 """Fields that measure wall-clock time and so differ between two runs of the same seed."""
 
 JSONValue = None | bool | int | float | str | list["JSONValue"] | dict[str, "JSONValue"]
-
-
-BOM = b"\xef\xbb\xbf"
-"""The UTF-8 byte-order mark an editor may put first; allowed, and skipped."""
 
 
 def summary_path(trace_path: Path) -> Path:
@@ -386,7 +382,7 @@ def load_trace(path: Path) -> TraceContents:
         data = path.read_bytes()
     except OSError as exc:
         raise TraceError(f"{path}: cannot read the trace: {_reason(exc)}") from exc
-    bom = len(BOM) if data.startswith(BOM) else 0
+    bom = len(UTF8_BOM) if data.startswith(UTF8_BOM) else 0
     raw_lines = data[bom:].split(b"\n")
     numbered: list[tuple[int, int, bytes]] = []
     offset = bom

@@ -23,6 +23,7 @@ from pathlib import Path
 from toolsmith.worlds.errors import FileAccessError
 
 __all__ = [
+    "UTF8_BOM",
     "check_output_file",
     "check_output_folder",
     "decode_text",
@@ -30,6 +31,9 @@ __all__ = [
     "reason",
     "write_atomic",
 ]
+
+UTF8_BOM = b"\xef\xbb\xbf"
+"""The UTF-8 byte-order mark an editor may put first: allowed in every text input, and skipped."""
 
 _REASONS = {
     errno.ENOSPC: "the disk is full (no space left on the device)",
@@ -66,7 +70,7 @@ def decode_text(data: bytes, name: str) -> str:
     try:
         return data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        offset = exc.start + (3 if data.startswith(b"\xef\xbb\xbf") else 0)
+        offset = exc.start + (len(UTF8_BOM) if data.startswith(UTF8_BOM) else 0)
         byte = data[offset : offset + 1].hex()
         raise FileAccessError(
             f"{name}: not UTF-8 text: byte 0x{byte} at byte offset {offset} ({exc.reason}); "

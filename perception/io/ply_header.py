@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from toolsmith.perception.errors import PlyFormatError
+from toolsmith.worlds.files import UTF8_BOM
 
 FORMATS: tuple[str, ...] = ("ascii", "binary_little_endian", "binary_big_endian")
 """The body formats a header may declare."""
@@ -85,10 +86,6 @@ class PlyHeader:
     elements: tuple[PlyElement, ...]
     body_offset: int
     body_line: int
-
-
-UTF8_BOM = b"\xef\xbb\xbf"
-"""A UTF-8 byte-order mark, allowed (and skipped) before a PLY file's ``ply`` line."""
 
 
 def parse_ply_header(data: bytes, name: str) -> PlyHeader:
