@@ -232,6 +232,7 @@ def run_benchmark(
     jobs: int = 1,
     progress: Callable[[int, int, list[CaseRecord]], None] | None = None,
     pool: PoolFactory | None = None,
+    checked: tuple[TaskCache, TableScoreSource] | None = None,
 ) -> list[CaseRecord]:
     """Run every scene set under every configuration.
 
@@ -244,6 +245,8 @@ def run_benchmark(
         pool: Makes the process pool for ``jobs`` > 1 (given the worker count); the command
             passes ``worlds.worker_pool.worker_pool``, whose workers die with it and stop at
             once on Ctrl-C. Default: a plain ``ProcessPoolExecutor``.
+        checked: What :func:`check_benchmark_inputs` returned for these scenes, when the caller
+            checked them already (the tasks are then not grounded again); None: check here.
 
     Returns:
         Case records ordered by configuration, tool and case name.
@@ -252,7 +255,7 @@ def run_benchmark(
     scenes = list(scenes)
     # Check the inputs up front, so a bad path or a manifest that does not fit its task fails
     # before any worker starts (the tasks grounded here serve the cases run in this process).
-    cache, scores = check_benchmark_inputs(scenes, options)
+    cache, scores = checked or check_benchmark_inputs(scenes, options)
     units: dict[tuple[str, str, str], list[SceneSet]] = {}
     for config_name in options.configs:
         for scene in scenes:

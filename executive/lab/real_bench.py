@@ -134,7 +134,7 @@ def run_real_benchmark(
         PlannerError: Bad inputs.
     """
     started = time.perf_counter()
-    check_benchmark_inputs(scenes, options)  # bad inputs fail before the progress bar shows
+    checked = check_benchmark_inputs(scenes, options)  # bad inputs fail before the progress bar
     total = len(scenes) * len(options.configs)
     partial: list[CaseRecord] = list(done)
     records: list[CaseRecord] = list(done)
@@ -150,7 +150,7 @@ def run_real_benchmark(
         bar = progress.add_task("cases", total=total, completed=len(done))
         for configs, group in remaining(scenes, options.configs, done):
             part = dataclasses.replace(options, configs=configs)
-            records += run_benchmark(group, part, jobs, finished, worker_pool)
+            records += run_benchmark(group, part, jobs, finished, worker_pool, checked)
     order = {name: i for i, name in enumerate(options.configs)}
     records.sort(key=lambda r: (order[r.config], r.tool, r.case))
     summary = summarize(records)

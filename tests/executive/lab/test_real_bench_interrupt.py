@@ -58,3 +58,26 @@ def test_a_stop_before_any_case_finished_leaves_the_previous_file(
     with pytest.raises(KeyboardInterrupt):
         real_bench.run_real_benchmark(scenes, options, 1, out, header, Console(quiet=True))
     assert out.read_text(encoding="utf-8") == '{"previous": true}\n'
+
+
+def test_the_inputs_are_checked_and_grounded_once(
+    shared_data: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    real_check = benchmark.check_benchmark_inputs
+    checks: list[int] = []
+
+    def counted(*args: object, **kwargs: object) -> object:
+        checks.append(1)
+        return real_check(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(benchmark, "check_benchmark_inputs", counted)
+    monkeypatch.setattr(real_bench, "check_benchmark_inputs", counted)
+    options = BenchmarkOptions(
+        shared_data / "robogyver" / "pddl", shared_data / "robogyver" / "scores", ("fs+h",)
+    )
+    header = real_bench.real_header(options, ("sets", "pddl", "scores"), None, 1)
+    scenes = find_scene_sets(shared_data / "examples")
+    out = tmp_path / "results.json"
+    records, _ = real_bench.run_real_benchmark(scenes, options, 1, out, header, Console(quiet=True))
+    assert len(records) == len(scenes)
+    assert checks == [1]  # before the progress bar, and not again inside run_benchmark
