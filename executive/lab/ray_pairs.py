@@ -61,7 +61,9 @@ class RayPairFuture(Future[PairOutcome]):
     def _copy(self, done: Future[PairOutcome]) -> None:
         """Take the Ray task's result (or error) unless this future was cancelled first."""
         try:
-            if done.cancelled():
+            if done.cancelled() or isinstance(
+                done.exception(), self._ray.exceptions.TaskCancelledError
+            ):
                 super().cancel()
             elif done.exception() is not None:
                 self.set_exception(done.exception())
@@ -72,10 +74,12 @@ class RayPairFuture(Future[PairOutcome]):
 
     def cancel(self) -> bool:
         """Cancel the task (force: a running one's worker is killed) and this future."""
-        if self.done():
+        # This future is marked cancelled before the task is: Ray reports the cancellation on
+        # its own thread, and that report must find the cancellation already standing.
+        if not super().cancel():
             return False
         self._ray.cancel(self._ref, force=True)
-        return super().cancel()
+        return True
 
 
 class RayPairPool(Executor):
