@@ -10,6 +10,7 @@ bounding box's, far off for bowls and tools).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -17,6 +18,7 @@ from numpy.typing import NDArray
 
 from toolsmith.worlds.errors import ScenarioError
 from toolsmith.worlds.materials import get_material
+from toolsmith.worlds.meshes import read_obj_triangles
 from toolsmith.worlds.object_spec import ObjectSpec
 from toolsmith.worlds.parts import Box, Cylinder, Part, Sphere, inertia_tensor
 from toolsmith.worlds.pose import Pose
@@ -42,8 +44,37 @@ def _shape_arrays(parts: Sequence[Part]) -> dict[str, list[object]]:
     return arrays
 
 
+def _create_mesh_shapes(client_id: int, spec: ObjectSpec) -> tuple[int, int]:
+    """Create a foreign object's collision and visual shapes from its meshes; return their ids."""
+    assert spec.mesh is not None
+    mesh = spec.mesh
+    collision = p.createCollisionShape(
+        p.GEOM_MESH,
+        fileName=mesh.collision_file,
+        meshScale=list(mesh.scale),
+        collisionFramePosition=list(mesh.origin),
+        collisionFrameOrientation=list(mesh.orientation),
+        physicsClientId=client_id,
+    )
+    vertices, triangles = read_obj_triangles(Path(mesh.visual_file))
+    visual = p.createVisualShape(
+        p.GEOM_MESH,
+        vertices=vertices.tolist(),
+        indices=triangles.reshape(-1).tolist(),
+        meshScale=list(mesh.scale),
+        visualFramePosition=list(mesh.origin),
+        visualFrameOrientation=list(mesh.orientation),
+        physicsClientId=client_id,
+    )
+    if collision < 0 or visual < 0:
+        raise ScenarioError(f"{spec.name}: PyBullet could not load its meshes")
+    return collision, visual
+
+
 def _create_shapes(client_id: int, spec: ObjectSpec) -> tuple[int, int]:
     """Create the compound collision and visual shapes of ``spec``; return their ids."""
+    if spec.mesh is not None:
+        return _create_mesh_shapes(client_id, spec)
     arrays = _shape_arrays(spec.parts)
     positions = [list(part.position) for part in spec.parts]
     orientations = [list(part.quaternion) for part in spec.parts]

@@ -17,6 +17,7 @@ from pathlib import Path
 from types import MappingProxyType
 
 from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.foreign import FOREIGN_FILE, load_foreign, training_may_see
 from toolsmith.worlds.json_reader import JsonObject, read_json
 from toolsmith.worlds.materials import MATERIALS
 from toolsmith.worlds.object_spec import KINDS, GraspTool, ObjectSpec, make_object_spec
@@ -80,6 +81,11 @@ class Catalogue(Mapping[str, ObjectSpec]):
         """Return the specs grouped by kind."""
         return self._group(lambda spec: spec.kind)
 
+    def trainable(self) -> Catalogue:
+        """Return the sub-catalogue a model's training data may hold (no test-only object)."""
+        return Catalogue({name: spec for name, spec in self._specs.items()
+                          if training_may_see(spec.family, spec.source)})  # fmt: skip
+
     def core(self) -> Catalogue:
         """Return the sub-catalogue of the paper's 58 dataset objects."""
         return Catalogue({name: spec for name, spec in self._specs.items() if spec.core})
@@ -92,11 +98,13 @@ class Catalogue(Mapping[str, ObjectSpec]):
         return MappingProxyType({k: tuple(v) for k, v in sorted(groups.items())})
 
 
-def load_catalogue(folder: Path | None = None) -> Catalogue:
-    """Load and validate every ``*.json`` catalogue file in ``folder``.
+def load_catalogue(folder: Path | None = None, foreign: bool = True) -> Catalogue:
+    """Load and validate every ``*.json`` catalogue file in ``folder``, and the foreign objects.
 
     Args:
         folder: Folder of catalogue files; default the built-in ``worlds/data/objects``.
+        foreign: Whether the foreign mesh objects (:func:`worlds.foreign.load_foreign`) join
+            the built-in catalogue (never a catalogue from another folder).
 
     Returns:
         The catalogue.
@@ -121,6 +129,12 @@ def load_catalogue(folder: Path | None = None) -> Catalogue:
                 )
             specs[spec.name] = spec
             origin[spec.name] = f"{path.name} {where}"
+    if foreign and folder is None:
+        for name, spec in load_foreign().items():
+            if name in specs:
+                raise ScenarioError(f"{FOREIGN_FILE.name}: duplicate name {name!r} "
+                                    f"(first in {origin[name]})")  # fmt: skip
+            specs[name] = spec
     return Catalogue(specs)
 
 

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from toolsmith.worlds.errors import ScenarioError
 from toolsmith.worlds.materials import MATERIALS, get_material
+from toolsmith.worlds.meshes import MeshGeometry
 from toolsmith.worlds.parts import (
     Part,
     Vector3,
@@ -31,6 +32,13 @@ KINDS: tuple[str, ...] = (
     "can",
 )  # fmt: skip
 """Every object kind of the catalogue."""
+
+FOREIGN_KINDS: tuple[str, ...] = ("tool_like", "everyday", "blob")
+"""Kinds of the foreign mesh objects (:mod:`worlds.foreign`): a real tool, an everyday object,
+a procedurally generated blob."""
+
+FAMILIES: tuple[str, ...] = ("catalogue", "ycb", "pybullet_data")
+"""Who made an object: this project's catalogue builders, the YCB set, the pybullet wheel."""
 
 NAME_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 MIN_SIZE_M = 0.002
@@ -79,6 +87,10 @@ class ObjectSpec:
         piercing_tool: True for screwdrivers.
         color_rgba: Display colour, four numbers in [0, 1].
         core: True for the 58 objects of the paper's dataset, False for extra distractors.
+        family: Who made it, one of :data:`FAMILIES`.
+        mesh: For a foreign object, the meshes its body is built from (``parts`` are then
+            stand-in boxes for its pieces); None for a catalogue object.
+        source: For a foreign object, its URDF relative to its family's folder.
     """
 
     name: str
@@ -94,6 +106,9 @@ class ObjectSpec:
     piercing_tool: bool = False
     color_rgba: tuple[float, float, float, float] = (0.6, 0.6, 0.6, 1.0)
     core: bool = True
+    family: str = "catalogue"
+    mesh: MeshGeometry | None = None
+    source: str = ""
 
     def __post_init__(self) -> None:
         """Validate every field.
@@ -105,8 +120,13 @@ class ObjectSpec:
             raise ScenarioError(
                 f"name: expected letters, digits and underscores, got {self.name!r}"
             )
-        if self.kind not in KINDS:
-            raise ScenarioError(f"kind: unknown kind {self.kind!r} (valid: {', '.join(KINDS)})")
+        if self.kind not in KINDS + FOREIGN_KINDS:
+            valid = ", ".join(KINDS + FOREIGN_KINDS)
+            raise ScenarioError(f"kind: unknown kind {self.kind!r} (valid: {valid})")
+        if self.family not in FAMILIES:
+            raise ScenarioError(f"family: expected one of {FAMILIES}, got {self.family!r}")
+        if (self.mesh is None) != (self.family == "catalogue"):
+            raise ScenarioError("mesh: a foreign object has meshes, a catalogue object none")
         if self.material not in MATERIALS:
             valid = ", ".join(sorted(MATERIALS))
             raise ScenarioError(f"material: unknown material {self.material!r} (valid: {valid})")
@@ -180,6 +200,9 @@ def make_object_spec(
     piercing_tool: bool = False,
     color_rgba: tuple[float, float, float, float] = (0.6, 0.6, 0.6, 1.0),
     core: bool = True,
+    family: str = "catalogue",
+    mesh: MeshGeometry | None = None,
+    source: str = "",
 ) -> ObjectSpec:
     """Build an ObjectSpec: centre the parts and fill unset constants from the material.
 
@@ -198,6 +221,10 @@ def make_object_spec(
         piercing_tool: True for screwdrivers.
         color_rgba: Display colour.
         core: Whether the object is one of the paper's 58.
+        family: Who made it (:data:`FAMILIES`).
+        mesh: A foreign object's meshes, their origin in the authoring frame; moved with the
+            parts.
+        source: A foreign object's URDF, relative to its family's folder.
 
     Returns:
         The validated spec.
@@ -225,4 +252,14 @@ def make_object_spec(
         piercing_tool=piercing_tool,
         color_rgba=color_rgba,
         core=core,
+        family=family,
+        mesh=None if mesh is None else _moved(mesh, shift),
+        source=source,
     )
+
+
+def _moved(mesh: MeshGeometry, shift: Vector3) -> MeshGeometry:
+    """Return ``mesh`` with its origin moved by ``shift`` (m)."""
+    x, y, z = mesh.origin
+    origin = (x + shift[0], y + shift[1], z + shift[2])
+    return MeshGeometry(mesh.collision_file, mesh.visual_file, mesh.scale, origin, mesh.orientation)

@@ -134,7 +134,7 @@ class SpectrumDataset:
 @lru_cache(maxsize=1)
 def _catalogue_names() -> Mapping[str, tuple[str, ...]]:
     """Return material -> the catalogue's object names of that material."""
-    grouped = load_catalogue().by_material()
+    grouped = load_catalogue().trainable().by_material()
     return MappingProxyType({m: tuple(s.name for s in specs) for m, specs in grouped.items()})
 
 

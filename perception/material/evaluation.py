@@ -281,7 +281,7 @@ def catalogue_accuracy(
     Returns:
         Material -> ``{"objects", "readings", "material_accuracy", "pierce_accuracy"}``.
     """
-    catalogue = load_catalogue()
+    catalogue = load_catalogue(foreign=False)  # the catalogue's own objects, as measured before
     totals: dict[str, list[int]] = {}
     for name, spec in catalogue.items():
         readings = np.stack(

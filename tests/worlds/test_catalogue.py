@@ -25,7 +25,9 @@ GOOD_OBJECT = {
 
 @pytest.fixture(scope="module")
 def catalogue() -> Catalogue:
-    return load_catalogue()
+    return load_catalogue(
+        foreign=False
+    )  # the built-in catalogue as designed; foreign: test_foreign
 
 
 def write_catalogue(folder: Path, objects: list[object], name: str = "objects.json") -> Path:
