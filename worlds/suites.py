@@ -1,21 +1,24 @@
-"""Scenario suites: seeded scenes of candidate objects for each tool, written as scenario JSON.
+"""Scenario suites: seeded scenes drawn, not chosen, written as scenario JSON.
 
-A suite scene is one tool's task (its props from the tool's built-in scenario) with ten
-candidate objects from the catalogue, placed on the table without overlap, and a designated
-construction (action part, handle) meant to be the only one that works. Physics decides whether
-it is: the executive's ``suite build`` joins and uses every ordered pair that can attach at all
-(:func:`attachable_pairs`, the paper's static rules) and keeps a scene only when the designated
-pair alone succeeds. Generation is a pure function of (seed, tool, scene index, attempt).
+A suite scene is one tool's task (its props from the tool's built-in scenario, each drawn within
+:data:`PROP_DRAW_M` of its built-in place) with ten objects: :data:`FOREIGN_PER_SCENE` of them
+drawn uniformly from the test-only foreign objects (:mod:`worlds.foreign`: YCB scans and meshes
+from the pybullet wheel), the rest uniformly from the catalogue's 58 objects. Every object's
+position is drawn uniformly over the reachable table top and its yaw uniformly over a full turn,
+clear of everything already placed (:data:`PROP_CLEARANCE_M` from the props). Nothing about the
+scene is chosen to make some construction work or fail: the executive's ``suite build`` finds
+its truth by physics, every ordered pair the static rules allow (:func:`attachable_pairs`) joined
+and used in :data:`COPIES` perturbed copies (:func:`perturbed_copy`). Generation is a pure
+function of (seed, tool, scene index, attempt).
 
 An adaptability suite (``adapt-sim``) has scenes of the three adaptability tasks
 (:data:`worlds.scenario.ADAPT_TASKS`: fasten, cook, clean), each with the props of both its tools
-(:data:`ADAPT_PROPS`); the designated pair is the built-in scenario's of the tool in
-:data:`ADAPT_DESIGNATED`, and verification keeps a scene only when no pair works as the other
-tool either.
+(:data:`ADAPT_PROPS`); its pairs are tried as either tool.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -26,7 +29,8 @@ import pybullet as p
 
 from toolsmith.worlds.catalogue import Catalogue, load_catalogue
 from toolsmith.worlds.errors import ScenarioError
-from toolsmith.worlds.layout import TABLE_TOP_Z_M, is_on_table, is_reachable
+from toolsmith.worlds.foreign import held_out_names
+from toolsmith.worlds.layout import TABLE_TOP_Z_M, is_on_table, is_reachable, table_top_bounds_m
 from toolsmith.worlds.object_spec import ObjectSpec
 from toolsmith.worlds.placement import (
     MIN_CLEARANCE_M,
@@ -57,9 +61,30 @@ TOOL_SCENARIOS: Mapping[str, str] = MappingProxyType(
 )
 """Each tool -> the built-in scenario whose task, props and truth its suite scenes reuse."""
 
-OBJECT_AREA_M: tuple[float, float, float, float] = (0.28, 0.72, -0.12, 0.5)
-"""Where candidate objects are drawn: ``(x_min, x_max, y_min, y_max)`` in m, clear of the
-props on the -y side and within the arm's comfortable reach, as in the built-in scenarios."""
+OBJECT_MARGIN_M = 0.03
+"""Objects are drawn at least this far inside the table's edges (m)."""
+
+OBJECT_MIN_X_M = 0.22
+"""Objects are drawn at least this far in front of the robot's base (m): nearer, the hand
+cannot come down on them from above."""
+
+PROP_CLEARANCE_M = 0.04
+"""Objects are drawn at least this far from the props (m), so that a prop stays usable."""
+
+PROP_DRAW_M: tuple[float, float] = (0.06, 0.04)
+"""Each prop is drawn uniformly within this many metres (x, y) of its built-in place."""
+
+FOREIGN_PER_SCENE = 3
+"""Objects of each scene drawn from the test-only foreign objects (the rest: the catalogue)."""
+
+COPIES = 3
+"""Perturbed copies of a scene its truth is decided over, and runs a benchmark repeats."""
+
+COPY_JITTER_M = 0.01
+"""A copy moves every object by up to this much in x and y (m, uniform)."""
+
+COPY_JITTER_DEG = 10.0
+"""A copy turns every object by up to this much about z (degrees, uniform)."""
 
 ADAPT_DESCRIPTIONS: Mapping[str, str] = MappingProxyType(
     {
@@ -85,26 +110,6 @@ ADAPT_PROPS: Mapping[str, tuple[tuple[str, float, float, Mapping[str, float]], .
 """Each adaptability task's two props: kind, x, y (m) and parameters. Placed so that each tool's
 built-in pair does its use with the other prop on the table (checked by the suite tests)."""
 
-PAIR_KEEP_OUT_M: Mapping[str, float] = MappingProxyType(
-    {"rake": 0.06, "squeegee": 0.06, "fasten": 0.06, "cook": 0.06, "clean": 0.06}
-)
-"""Per tool (or adaptability task): distractors are kept at least this far from the designated
-pair (m), clear of the hand's approach. Drawn with none, 15 of 20 draws of the first rake scene
-failed their own designated pair (the hand could not descend onto the tongs past a neighbour);
-the hit, screw, flip and scoop scenes of paper-sim were drawn with none and keep it, so that the
-suite rebuilds as it was written."""
-
-EXCLUDE_RIVALS = frozenset({"rake", "squeegee", "clean"})
-"""Tools whose redraws leave out the distractors of the rival constructions that rejected the
-scene's earlier draws. Raking and wiping hold in physics with many parts in the tongs or on a
-screwdriver (a card, a wooden square, most foams): drawn afresh, 8 of the first 8 rake draws and
-5 of the first 6 squeegee draws had a second working construction, as did the first 5 draws
-of the first clean (rake or squeegee) scene. The other tools' and tasks' scenes were
-accepted without this and keep being drawn without it, so that the suite rebuilds as written."""
-
-PAIR_JITTER_M = 0.02
-"""Seeded jitter of the designated pair around its built-in scenario's poses (m)."""
-
 
 @dataclass(frozen=True)
 class SuiteSpec:
@@ -114,18 +119,17 @@ class SuiteSpec:
         name: The suite's name, e.g. ``paper-sim``.
         tools: The tools it has scenes for (keys of :data:`TOOL_SCENARIOS`).
         per_tool: Scenes per tool.
-        objects: Candidate objects per scene (the designated pair included).
-        max_magnetic_distractors: At most this many distractors carry magnets; magnet pairs
-            are the easiest accidental second construction.
+        objects: Objects per scene.
+        foreign: How many of them are drawn from the test-only foreign objects.
         adapt: Whether ``tools`` are adaptability tasks (fasten, cook, clean), each scene
-            allowing either of two tools by its domain and only one by its objects.
+            allowing either of two tools.
     """
 
     name: str
     tools: tuple[str, ...]
     per_tool: int
     objects: int = 10
-    max_magnetic_distractors: int = 2
+    foreign: int = FOREIGN_PER_SCENE
     adapt: bool = False
 
     def __post_init__(self) -> None:
@@ -141,8 +145,9 @@ class SuiteSpec:
                 f"suite {self.name!r}: tools: unknown {', '.join(unknown)} "
                 f"(valid: {', '.join(valid)})"
             )
-        if self.per_tool < 1 or self.objects < 2:
-            raise ScenarioError(f"suite {self.name!r}: expected per_tool >= 1 and objects >= 2")
+        if self.per_tool < 1 or self.objects < 2 or not 0 <= self.foreign <= self.objects:
+            raise ScenarioError(f"suite {self.name!r}: expected per_tool >= 1, objects >= 2 "
+                                "and 0 <= foreign <= objects")  # fmt: skip
 
 
 SUITES: Mapping[str, SuiteSpec] = MappingProxyType(
@@ -197,36 +202,17 @@ def adapt_uses(task: str) -> tuple[str, str]:
     raise ScenarioError(f"unknown adaptability task {task!r} (valid: {', '.join(ADAPT_PROPS)})")
 
 
-ADAPT_DESIGNATED: Mapping[str, str] = MappingProxyType(
-    {"fasten": "screw", "cook": "scoop", "clean": "squeegee"}
-)
-"""The tool whose built-in pair each adaptability task's scenes designate. The other tool's
-built-in pairs cannot be the one construction of a scene (``toolsmith try`` on the two-prop
-layout): metal_square on wood_long_endPoint also turns the screw, plastic_claw in the tongs also
-wipes the pane, and metal_square in the tongs did not flip the egg beside the pot."""
-
-
-def designated_tool(suite: SuiteSpec, tool: str, index: int) -> str:
-    """Return the tool whose built-in pair scene ``index`` of ``tool`` designates."""
+def _task_base(suite: SuiteSpec, tool: str) -> tuple[str, ScenarioTask, tuple[PropSpec, ...]]:
+    """Return the domain, task and built-in props of one of the suite's tools (or tasks)."""
     if not suite.adapt:
-        return tool
-    if ADAPT_DESIGNATED[tool] not in adapt_uses(tool):
-        raise ScenarioError(f"{tool}: designated tool {ADAPT_DESIGNATED[tool]!r} is not its tool")
-    return ADAPT_DESIGNATED[tool]
-
-
-def _adapt_base(task: str, tool: str) -> Scenario:
-    """Return ``tool``'s built-in scenario turned into adaptability task ``task`` (both props)."""
-    base = load_scenario(TOOL_SCENARIOS[tool])
+        base = load_scenario(TOOL_SCENARIOS[tool])
+        return base.domain, base.task, base.props
     props = tuple(
         PropSpec(kind, Pose.from_xyz_yaw(x, y, TABLE_TOP_Z_M, 0.0), MappingProxyType(dict(prm)))
-        for kind, x, y, prm in ADAPT_PROPS[task]
+        for kind, x, y, prm in ADAPT_PROPS[tool]
     )
-    assert base.truth is not None
-    truth = Construction(base.truth.action_part, base.truth.handle, tool)
-    adapt_task = ScenarioTask(task, ADAPT_DESCRIPTIONS[task])
-    return Scenario(f"{base.name}-{task}", base.domain, adapt_task, base.objects, props, base.seed,
-                    truth=truth)  # fmt: skip
+    domain = load_scenario(TOOL_SCENARIOS[adapt_uses(tool)[0]]).domain
+    return domain, ScenarioTask(tool, ADAPT_DESCRIPTIONS[tool]), props
 
 
 def scene_name(suite: str, tool: str, index: int) -> str:
@@ -241,9 +227,8 @@ def generate_scene(
     seed: int,
     attempt: int = 0,
     catalogue: Catalogue | None = None,
-    exclude: frozenset[str] = frozenset(),
 ) -> Scenario:
-    """Draw one scene: the tool's props, its designated pair and distractors, without overlap.
+    """Draw one scene: the tool's props, then ten objects placed uniformly, without overlap.
 
     Args:
         suite: The suite.
@@ -251,105 +236,84 @@ def generate_scene(
         index: The scene's index within the tool, from 0.
         seed: The suite seed.
         attempt: The redraw number; each gives a different, reproducible scene.
-        catalogue: The object catalogue; default the built-in one.
-        exclude: Objects not to draw as distractors (the rivals of earlier draws).
+        catalogue: The object catalogue (foreign objects included); default the built-in one.
 
     Returns:
-        The scene, with ``truth`` the designated pair and a seed of its own.
+        The scene, without ``truth`` (physics decides it), with a seed of its own.
 
     Raises:
-        ScenarioError: An unknown tool, or no placement found after many draws.
+        ScenarioError: An unknown tool, too few foreign objects, or no placement found after
+            many draws.
     """
     if tool not in suite.tools:
         raise ScenarioError(f"unknown tool {tool!r} for suite {suite.name!r} "
                             f"(valid: {', '.join(suite.tools)})")  # fmt: skip
     catalogue = catalogue or load_catalogue()
-    if suite.adapt:
-        base = _adapt_base(tool, designated_tool(suite, tool, index))
-    else:
-        base = load_scenario(TOOL_SCENARIOS[tool])
-    if base.truth is None:
-        raise ScenarioError(f"{base.origin}: truth: needed as the designated pair")
+    domain, task, built_in = _task_base(suite, tool)
     rng = np.random.default_rng([seed, suite.tools.index(tool), index, attempt])
+    name = scene_name(suite.name, tool, index)
     for _ in range(20):
-        distractors = _draw_distractors(suite, base.truth, catalogue, rng, exclude)
-        placed = _place(base, distractors, rng, PAIR_KEEP_OUT_M.get(tool, 0.0))
+        props = tuple(_drawn_prop(prop, rng) for prop in built_in)
+        names = draw_objects(suite, catalogue, rng)
+        placed = _place(props, names, rng, name)
         if placed is not None:
-            order = rng.permutation(len(placed))
-            return Scenario(
-                scene_name(suite.name, tool, index),
-                base.domain,
-                base.task,
-                tuple(placed[i] for i in order),
-                base.props,
-                int(rng.integers(0, 2**31 - 1)),
-                truth=base.truth,
-            )
-    raise ScenarioError(f"{scene_name(suite.name, tool, index)}: found no placement")
+            return Scenario(name, domain, task, tuple(placed), props,
+                            int(rng.integers(0, 2**31 - 1)))  # fmt: skip
+    raise ScenarioError(f"{name}: found no placement")
 
 
-def _draw_distractors(
-    suite: SuiteSpec,
-    truth: Construction,
-    catalogue: Catalogue,
-    rng: np.random.Generator,
-    exclude: frozenset[str] = frozenset(),
-) -> list[str]:
-    """Draw the distractor names from the core catalogue, capping the magnetic ones."""
-    left_out = {truth.action_part, truth.handle, *exclude}
-    pool = [n for n in catalogue.core().names() if n not in left_out]
-    chosen: list[str] = []
-    magnetic = 0
-    for i in rng.permutation(len(pool)):
-        name = pool[int(i)]
-        has_magnets = bool(catalogue.spec(name).magnets)
-        if has_magnets and magnetic >= suite.max_magnetic_distractors:
-            continue
-        magnetic += has_magnets
-        chosen.append(name)
-        if len(chosen) == suite.objects - 2:
-            break
-    return chosen
+def draw_objects(suite: SuiteSpec, catalogue: Catalogue, rng: np.random.Generator) -> list[str]:
+    """Draw a scene's object names: ``suite.foreign`` test-only foreign ones, the rest core.
+
+    Raises:
+        ScenarioError: When the catalogue has too few of either (the foreign meshes absent).
+    """
+    foreign = held_out_names({n: s for n, s in catalogue.items() if s.family != "catalogue"})
+    core = catalogue.core().names()
+    if len(foreign) < suite.foreign or len(core) < suite.objects - suite.foreign:
+        raise ScenarioError(f"suite {suite.name!r}: needs {suite.foreign} test-only foreign "
+                            f"objects, the catalogue has {len(foreign)} (is ../shared/data "
+                            "beside the project?)")  # fmt: skip
+    drawn = [foreign[int(i)] for i in rng.choice(len(foreign), suite.foreign, replace=False)]
+    rest = suite.objects - suite.foreign
+    drawn += [core[int(i)] for i in rng.choice(len(core), rest, replace=False)]
+    return [drawn[int(i)] for i in rng.permutation(len(drawn))]
+
+
+def _drawn_prop(prop: PropSpec, rng: np.random.Generator) -> PropSpec:
+    """Return ``prop`` moved uniformly within :data:`PROP_DRAW_M` of its built-in place."""
+    x, y, z = prop.pose.position
+    dx, dy = (float(rng.uniform(-d, d)) for d in PROP_DRAW_M)
+    return PropSpec(prop.kind, Pose((x + dx, y + dy, z), prop.pose.quaternion), prop.parameters)
 
 
 def _place(
-    base: Scenario, distractors: Sequence[str], rng: np.random.Generator, keep_out_m: float = 0.0
+    props: Sequence[PropSpec], names: Sequence[str], rng: np.random.Generator, where: str
 ) -> list[PlacedObject] | None:
-    """Place the jittered designated pair, then each distractor clear of everything spawned.
-
-    Distractors also keep at least ``keep_out_m`` from the pair.
+    """Place each object uniformly, clear of everything spawned before it.
 
     Returns:
-        The placed objects (pair first), or None when some distractor found no free spot.
+        The placed objects, or None when the props overlap or some object found no free spot.
     """
-    from toolsmith.worlds.world import World
+    from toolsmith.worlds.world import table_with_props
 
-    assert base.truth is not None
-    pair_names = (base.truth.action_part, base.truth.handle)
-    pair = tuple(_jitter(o, rng) for o in base.objects if o.name in pair_names)
-    start = Scenario(f"{base.name}-pair", base.domain, base.task, pair, base.props, base.seed)
     try:
-        world_context = World.create(start)
-    except ScenarioError:  # the jittered pair overlaps a prop: redraw
+        context = table_with_props(props, 0, where)
+        client_id, (plane, table, _), built = context.__enter__()
+    except ScenarioError:  # the drawn props overlap: redraw
         return None
-    with world_context as world:
+    try:
         spawn = catalogue_spawner()
-        placed = list(pair)
-        pair_ids = tuple(world.bodies[name] for name in pair_names)
-        for name in distractors:
-            floor = (world.plane_id, world.table_id)
-            spot = _free_spot(world.client_id, spawn, name, rng, floor, pair_ids, keep_out_m)
+        prop_ids = tuple(int(b) for prop in built for b in prop.body_ids)
+        placed = []
+        for name in names:
+            spot = _free_spot(client_id, spawn, name, rng, (plane, table), prop_ids)
             if spot is None:
                 return None
             placed.append(spot)
-    return placed
-
-
-def _jitter(placed: PlacedObject, rng: np.random.Generator) -> PlacedObject:
-    """Return ``placed`` moved by a seeded uniform jitter in x and y."""
-    x, y, z = placed.pose.position
-    dx, dy = rng.uniform(-PAIR_JITTER_M, PAIR_JITTER_M, size=2)
-    return PlacedObject(placed.name, Pose((x + dx, y + dy, z), placed.pose.quaternion))
+        return placed
+    finally:
+        context.__exit__(None, None, None)
 
 
 def _free_spot(
@@ -358,34 +322,71 @@ def _free_spot(
     name: str,
     rng: np.random.Generator,
     floor: tuple[int, int],
-    pair_ids: tuple[int, ...] = (),
-    keep_out_m: float = 0.0,
-    tries: int = 60,
+    props: tuple[int, ...],
+    tries: int = 80,
 ) -> PlacedObject | None:
-    """Spawn ``name`` at random spots until one is clear of every body but ``floor``.
+    """Spawn ``name`` at uniform spots and yaws until one is clear of every body but ``floor``.
 
-    A spot must also be at least ``keep_out_m`` from each of the bodies ``pair_ids``.
+    A spot is on the table (:data:`OBJECT_MARGIN_M` inside), within reach, at least
+    :data:`OBJECT_MIN_X_M` in front of the robot and :data:`PROP_CLEARANCE_M` from the props.
     """
-    x_min, x_max, y_min, y_max = OBJECT_AREA_M
+    x_min, x_max, y_min, y_max = table_top_bounds_m()
     count = p.getNumBodies(physicsClientId=client_id)
     bodies = [p.getBodyUniqueId(i, physicsClientId=client_id) for i in range(count)]
     others = [b for b in bodies if b not in floor]
     for _ in range(tries):
         x, y = float(rng.uniform(x_min, x_max)), float(rng.uniform(y_min, y_max))
-        yaw_deg = float(rng.choice(np.arange(0.0, 180.0, 15.0)))
-        if not (is_on_table(x, y, 0.03) and is_reachable(x, y)):
+        yaw = float(rng.uniform(0.0, 2.0 * math.pi))
+        if not (is_on_table(x, y, OBJECT_MARGIN_M) and is_reachable(x, y) and x >= OBJECT_MIN_X_M):
             continue
-        pose = Pose.from_xyz_yaw(x, y, TABLE_TOP_Z_M, math.radians(yaw_deg))
+        pose = Pose.from_xyz_yaw(x, y, TABLE_TOP_Z_M, yaw)
         body = int(spawn(client_id, name, pose))
         rest_on_table(client_id, body)
         if all(_clear(client_id, body, other) for other in others) and not any(
-            p.getClosestPoints(body, pair, keep_out_m, physicsClientId=client_id)
-            for pair in pair_ids
-            if keep_out_m > 0.0
+            p.getClosestPoints(body, prop, PROP_CLEARANCE_M, physicsClientId=client_id)
+            for prop in props
         ):
             return PlacedObject(name, pose)
         p.removeBody(body, physicsClientId=client_id)
     return None
+
+
+def perturbed_copy(scene: Scenario, copy: int, tries: int = 20) -> Scenario:
+    """Return copy ``copy`` of a scene: every object jittered, another world seed.
+
+    Each object moves uniformly by up to :data:`COPY_JITTER_M` in x and y and turns by up to
+    :data:`COPY_JITTER_DEG`; the props stay. A draw that makes two bodies overlap is drawn
+    again. The copy is a pure function of the scene and ``copy``.
+
+    Raises:
+        ScenarioError: When no draw in ``tries`` is clear.
+    """
+    from toolsmith.worlds.world import World
+
+    rng = np.random.default_rng([scene.seed, 7919, copy])
+    for _ in range(tries):
+        moved = []
+        for placed in scene.objects:
+            x, y, z = placed.pose.position
+            dx, dy = rng.uniform(-COPY_JITTER_M, COPY_JITTER_M, size=2)
+            turn = math.radians(float(rng.uniform(-COPY_JITTER_DEG, COPY_JITTER_DEG)))
+            pose = Pose.from_xyz_yaw(x + dx, y + dy, z, _yaw(placed.pose) + turn)
+            moved.append(PlacedObject(placed.name, pose, placed.on_table))
+        candidate = dataclasses.replace(scene, name=f"{scene.name}-copy{copy}",
+                                        objects=tuple(moved),
+                                        seed=int(rng.integers(0, 2**31 - 1)))  # fmt: skip
+        try:
+            with World.create(candidate):
+                return candidate
+        except ScenarioError:
+            continue
+    raise ScenarioError(f"{scene.name}: no clear copy {copy} in {tries} draws")
+
+
+def _yaw(pose: Pose) -> float:
+    """Return the yaw (rad) of an upright pose."""
+    qx, qy, qz, qw = pose.quaternion
+    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def _clear(client_id: int, body: int, other: int) -> bool:
@@ -423,10 +424,8 @@ def scenario_json(scenario: Scenario) -> dict[str, object]:
 
 def _planar(pose: Pose) -> dict[str, float]:
     """Return x, y (m, rounded to 0.1 mm) and yaw (deg, 0.01) of an upright pose."""
-    qx, qy, qz, qw = pose.quaternion
-    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
     x, y, _ = pose.position
-    return {"x": round(x, 4), "y": round(y, 4), "yaw_deg": round(math.degrees(yaw), 2)}
+    return {"x": round(x, 4), "y": round(y, 4), "yaw_deg": round(math.degrees(_yaw(pose)), 2)}
 
 
 def _thaw(value: object) -> object:

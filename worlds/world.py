@@ -19,7 +19,8 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType, TracebackType
@@ -42,7 +43,7 @@ from toolsmith.worlds.placement import (
 )
 from toolsmith.worlds.pose import Pose
 from toolsmith.worlds.props import Prop, spawn_props
-from toolsmith.worlds.scenario import Scenario, load_scenario
+from toolsmith.worlds.scenario import PropSpec, Scenario, load_scenario
 
 TIME_STEP_S = 1.0 / 240.0
 """Physics step (s), PyBullet's default and the rate the arm is controlled at."""
@@ -293,15 +294,51 @@ def _spawn_objects(
     return bodies
 
 
+@contextmanager
+def table_with_props(
+    props: Sequence[PropSpec], seed: int, where: str
+) -> Iterator[tuple[int, tuple[int, int, int], tuple[Prop, ...]]]:
+    """A DIRECT client with the fixed scene and the props only (no objects).
+
+    Args:
+        props: The props.
+        seed: The props' seed (their random placements).
+        where: How messages name the props' source.
+
+    Yields:
+        The client id, the plane, table and robot ids, and the props.
+
+    Raises:
+        ScenarioError: A prop that does not build or that overlaps another prop or the robot.
+    """
+    client_id = _connect(False)
+    try:
+        static_ids = layout.build_fixed_scene(client_id)
+        built = _build_props(client_id, props, seed, where)
+        p.performCollisionDetection(physicsClientId=client_id)
+        solids = [(i, b) for i, prop in enumerate(built) for b in prop.body_ids]
+        for i, body in solids:
+            others = [b for j, b in solids if j > i] + [static_ids[2]]
+            if any(p.getClosestPoints(body, o, 0.0, physicsClientId=client_id) for o in others):
+                raise ScenarioError(f"{where}: props[{i}] overlaps another body")
+        yield client_id, static_ids, built
+    finally:
+        p.disconnect(physicsClientId=client_id)
+
+
 def _spawn_props(client_id: int, scenario: Scenario, seed: int) -> tuple[Prop, ...]:
     """Build the scenario's props with :func:`worlds.props.spawn_props`."""
-    if not scenario.props:
+    return _build_props(client_id, scenario.props, seed, scenario.origin)
+
+
+def _build_props(
+    client_id: int, props: Sequence[PropSpec], seed: int, where: str
+) -> tuple[Prop, ...]:
+    """Build props with :func:`worlds.props.spawn_props`."""
+    if not props:
         return ()
-    where = scenario.origin
-    specs = [
-        {"kind": spec.kind, "pose": _upright_pose(spec.pose), **spec.parameters}
-        for spec in scenario.props
-    ]
+    specs = [{"kind": spec.kind, "pose": _upright_pose(spec.pose), **spec.parameters}
+             for spec in props]  # fmt: skip
     return tuple(spawn_props(client_id, specs, seed, source=f"{where}: props"))
 
 

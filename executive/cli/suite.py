@@ -67,15 +67,20 @@ def _build_parser(sub: Subcommands) -> None:
     build = add_command(
         sub,
         "build",
-        help="draw scenes and verify them by physics",
-        description="Draw seeded scenes of candidate objects for each tool (paper-sim) or "
-        "adaptability task (adapt-sim: fasten, cook, clean, each allowing two tools) and keep a "
-        "scene only when physics says exactly its designated pair joins and works (every other "
-        "attachable ordered pair is joined and used too, as every tool the task allows). Writes "
-        "one scenario JSON and one verification JSON per scene, a .rejected.json for a scene no "
-        "draw was accepted for, and a manifest; scenes already written (or given up with as "
-        "many attempts) are skipped. Exit code 0 when every scene was accepted, 1 when some was "
-        "not, 2 on bad input.",
+        help="draw scenes and find their truth by physics",
+        description="Draw seeded scenes for each tool (paper-sim) or adaptability task "
+        "(adapt-sim: fasten, cook, clean, each allowing two tools): ten objects, three of them "
+        "test-only foreign meshes (YCB, pybullet_data), placed uniformly over the reachable "
+        "table, the props drawn near their places. Every ordered pair the attachment rules "
+        "allow is joined and used, as every tool the task allows, in 3 perturbed copies of the "
+        "scene (1 cm, 10 degrees); a pair works when it succeeds in 2 of 3. A scene is kept "
+        "when some pair works (its truth is every working pair) and redrawn only when none "
+        "does. Records the code version, the props' thresholds and the skills' parameters in "
+        "parameters.json first and refuses to resume when they changed. Writes per scene its "
+        "scenario, its copies, a verification JSON (every trial, its outcome and cause), a "
+        ".rejected.json of the draws rejected, and a manifest; scenes already written are "
+        "skipped. Exit code 0 when every scene was accepted, 1 when some was not, 2 on bad "
+        "input.",
         epilog="example: toolsmith suite build --suite paper-sim --per-tool 1 --tools hit,flip "
         "--jobs 2 --out suites/paper-sim; toolsmith suite build --suite adapt-sim --tools fasten "
         "--jobs 2 --out suites/adapt-sim",
@@ -91,7 +96,7 @@ def _build_parser(sub: Subcommands) -> None:
                        help="scenes per tool (default: the suite's)")  # fmt: skip
     build.add_argument("--tools", default=None, metavar="T,T",
                        help="tools, or adapt-sim's tasks (default: all)")  # fmt: skip
-    build.add_argument("--max-attempts", type=int, default=8, metavar="N",
+    build.add_argument("--max-attempts", type=int, default=30, metavar="N",
                        help="draws per scene before giving it up")  # fmt: skip
     build.add_argument(
         "--backend",

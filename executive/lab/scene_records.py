@@ -19,7 +19,7 @@ from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.json_files import write_json_atomic
-from toolsmith.executive.lab.scene_verification import PairOutcome, SceneVerification
+from toolsmith.executive.lab.scene_verification import PairOutcome, PairTruth, SceneVerification
 from toolsmith.worlds.errors import FileAccessError
 from toolsmith.worlds.files import decode_text
 from toolsmith.worlds.scenario import Construction
@@ -125,8 +125,6 @@ class VerificationFile:
     def to_json(self) -> dict[str, Any]:
         """Return the file's document (absent fields left out)."""
         document = self.verification.to_json()
-        if "settled" in document and self.settle_s is not None:
-            document["settled"]["settle_s"] = self.settle_s
         extra = {
             "attempt": self.attempt,
             "scene_seconds": self.scene_seconds,
@@ -146,19 +144,14 @@ class VerificationFile:
             ExecutiveError: On a missing or mistyped field (``where: FIELD: why``).
         """
         fields = _Fields(data, where)
-        designated = _Fields(fields.get("designated"), f"{where}: designated")
-        tool = designated.string("tool")
-        truth = Construction(designated.string("action_part"), designated.string("handle"), tool)
+        copies = fields.strings("copies")
         raw_pairs = fields.objects("pairs")
-        pairs = tuple(_pair(raw, f"{where}: pairs[{i}]", tool) for i, raw in enumerate(raw_pairs))
-        settled, settle_s = None, None
-        if fields.get("settled", required=False) is not _MISSING:
-            settled = _pair(fields.data["settled"], f"{where}: settled", tool)
-            settle_s = _Fields(fields.data["settled"], f"{where}: settled").number("settle_s")
+        pairs = tuple(_pair_truth(raw, f"{where}: pairs[{i}]") for i, raw in enumerate(raw_pairs))
         verification = SceneVerification(
-            fields.string("scenario"), truth, pairs, fields.boolean("accepted"),
-            fields.string("reason"), fields.number("seconds"), settled,
+            fields.string("scenario"), copies, pairs, fields.boolean("accepted"),
+            fields.string("reason"), fields.number("seconds"),
         )  # fmt: skip
+        settle_s = None
         attempt = fields.number("attempt", required=False)
         if attempt is not _MISSING and not isinstance(attempt, int):
             raise fields.error("attempt", f"expected an integer, got {attempt!r}")
@@ -183,27 +176,42 @@ def _absent(value: Any) -> Any:
     return None if value is _MISSING else value
 
 
-def _pair(data: object, where: str, default_tool: str) -> PairOutcome:
-    """Return one pair's outcome (a file written before adaptability scenes names no tool)."""
+def _pair_truth(data: object, where: str) -> PairTruth:
+    """Return one pair's record: the construction and its trials."""
     fields = _Fields(data, where)
-    tool = fields.string("tool", required=False)
+    construction = Construction(fields.string("action_part"), fields.string("handle"),
+                                fields.string("tool"))  # fmt: skip
+    trials = tuple(
+        _trial(raw, f"{where}: trials[{i}]", construction)
+        for i, raw in enumerate(fields.objects("trials"))
+    )
+    return PairTruth(construction, trials)
+
+
+def _trial(data: object, where: str, construction: Construction) -> PairOutcome:
+    """Return one trial's outcome."""
+    fields = _Fields(data, where)
     measured = fields.get("measured")
     if not isinstance(measured, dict) or not all(
         isinstance(v, int | float) and not isinstance(v, bool) for v in measured.values()
     ):
         raise fields.error("measured", f"expected an object of name -> number, got {measured!r}")
+    copy = fields.number("copy")
+    if not isinstance(copy, int) or copy < 0:
+        raise fields.error("copy", f"expected an integer >= 0, got {copy!r}")
     try:
         return PairOutcome(
-            fields.string("action_part"),
-            fields.string("handle"),
+            construction.action_part,
+            construction.handle,
             fields.string("kind"),
             fields.string("outcome"),
-            default_tool if tool is _MISSING else tool,
+            str(construction.tool),
             fields.string("join_reason"),
             fields.string("use_reason", none=True),
             measured,
             fields.number("seconds"),
             fields.number("sim_seconds"),
+            copy,
         )
     except ValueError as exc:
         raise ExecutiveError(f"{where}: {exc}") from None

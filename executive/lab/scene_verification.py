@@ -1,25 +1,24 @@
-"""Physics verification of a suite scene: join and use every attachable pair, one tool must work.
+"""Truth by physics: every attachable pair of a scene joined and used in perturbed copies of it.
 
-A drawn scene (:func:`worlds.suites.generate_scene`) is verified by running, each in a fresh
-DIRECT world, the join and (when the join holds) the use of its designated pair and of every
-other ordered pair the static rules let attach (:func:`worlds.suites.attachable_pairs`). The
-scene is accepted when exactly one pair succeeds, the designated one, the camera sees the
-designated parts (the executive plans only with what it perceives; a part hidden behind a taller
-one could never be chosen on its score), and the designated pair also succeeds in a world left
-to settle :data:`SETTLE_CHECK_S` first (a run's later attempt starts from a world that has
-settled longer, and a construction on the edge of working must not be designated). For an
-adaptability scene (a task either of two tools achieves) every attachable pair is also tried as
-the other tool, and the scene is kept only when the designated pair, as the designated tool, is
-the one construction that works. Pairs run over a process pool; the pool's workers read the
-scene from its JSON file, so nothing unpicklable crosses processes.
+A drawn scene (:func:`worlds.suites.generate_scene`) has no designated answer. Its truth is found
+by running, each in a fresh DIRECT world, the join and (when the join holds) the use of every
+ordered pair the static rules let attach (:func:`worlds.suites.attachable_pairs`), as every tool
+the task allows, in :data:`worlds.suites.COPIES` perturbed copies of the scene
+(:func:`worlds.suites.perturbed_copy`). A pair *works* when it succeeds in at least
+:data:`WORKS_MIN` of the copies; its success rate is recorded. The scene's truth is the set of
+its working pairs, any number of them; a scene is kept when at least one pair works and is never
+redrawn to remove rivals. Every failed trial records why (:func:`failure_cause`). Pairs run over
+a process pool; the workers read each copy from its JSON file, so nothing unpicklable crosses
+processes.
 """
 
 from __future__ import annotations
 
 import logging
 import multiprocessing
+import re
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -36,6 +35,39 @@ logger = logging.getLogger(__name__)
 
 OUTCOMES = (Outcome.ATTACH_FAILED, Outcome.USE_FAILED, Outcome.SUCCESS)
 """A pair's outcome: its join did not hold, its use failed, or the tool worked."""
+
+CAUSES = ("precheck", "reach", "grasp", "use_short")
+"""Why a trial failed: an instant check before any motion (no magnet, no jaws, a part that does
+not fit them), the arm (no reach, no inverse kinematics, a collision, a move that did not
+settle), the grasp (the part slipped, the join did not hold or broke), or the use measurement
+falling short of its threshold."""
+
+WORKS_MIN = 2
+"""A pair works when it succeeds in at least this many of the scene's copies."""
+
+_REACH = re.compile(r"collides|unreachable|cannot descend|cannot reach|did not settle|"
+                    r"no collision-free|inverse kinematics|no ik\b|out of reach|"
+                    r"execution failed", re.IGNORECASE)  # fmt: skip
+_BROKE = re.compile(r"came apart|slid|slipped|broke|dropped|lost", re.IGNORECASE)
+
+
+def failure_cause(outcome: Outcome, reason: str, sim_seconds: float) -> str | None:
+    """Return why a trial failed, one of :data:`CAUSES`, or None when it succeeded.
+
+    Args:
+        outcome: The trial's outcome.
+        reason: The failing skill's reason (the join's, or the use's after a join held).
+        sim_seconds: Simulated time the trial ran: none means a check before any motion.
+    """
+    if outcome is Outcome.SUCCESS:
+        return None
+    if outcome is Outcome.ATTACH_FAILED and sim_seconds <= 0.0:
+        return "precheck"
+    if _REACH.search(reason):
+        return "reach"
+    if outcome is Outcome.ATTACH_FAILED or _BROKE.search(reason):
+        return "grasp"
+    return "use_short"
 
 
 @dataclass(frozen=True)
@@ -54,6 +86,7 @@ class PairOutcome:
             ``use.nail_depth_mm``, ...).
         seconds: Wall-clock time of the world build, join and use (s).
         sim_seconds: Simulated time of the join and use (s).
+        copy: Which perturbed copy of the scene it ran in.
     """
 
     action_part: str
@@ -66,6 +99,7 @@ class PairOutcome:
     measured: dict[str, float] = field(default_factory=dict)
     seconds: float = 0.0
     sim_seconds: float = 0.0
+    copy: int = 0
 
     def __post_init__(self) -> None:
         """Check the outcome and store it as an :class:`Outcome` (a name is accepted).
@@ -83,15 +117,19 @@ class PairOutcome:
         """The pair as a construction for its tool."""
         return Construction(self.action_part, self.handle, self.tool)
 
-    def to_json(self, designated: bool) -> dict[str, Any]:
-        """Return the record written to the verification file."""
+    @property
+    def cause(self) -> str | None:
+        """Why it failed (:func:`failure_cause`), None when it succeeded."""
+        reason = self.use_reason if self.outcome is Outcome.USE_FAILED else self.join_reason
+        return failure_cause(self.outcome, reason or "", self.sim_seconds)
+
+    def to_json(self) -> dict[str, Any]:
+        """Return the trial as the verification file records it."""
         return {
-            "action_part": self.action_part,
-            "handle": self.handle,
-            "tool": self.tool,
-            "designated": designated,
-            "kind": self.kind,
+            "copy": self.copy,
             "outcome": self.outcome.value,
+            "cause": self.cause,
+            "kind": self.kind,
             "join_reason": self.join_reason,
             "use_reason": self.use_reason,
             "measured": self.measured,
@@ -101,47 +139,87 @@ class PairOutcome:
 
 
 @dataclass(frozen=True)
+class PairTruth:
+    """One ordered pair, as one tool, tried in every copy of a scene.
+
+    Attributes:
+        construction: The pair and its tool.
+        trials: Its trials, one per copy, in copy order.
+    """
+
+    construction: Construction
+    trials: tuple[PairOutcome, ...]
+
+    @property
+    def successes(self) -> int:
+        """How many trials succeeded."""
+        return sum(t.outcome is Outcome.SUCCESS for t in self.trials)
+
+    @property
+    def success_rate(self) -> float:
+        """Successes over trials."""
+        return self.successes / len(self.trials) if self.trials else 0.0
+
+    @property
+    def works(self) -> bool:
+        """Whether it succeeded in at least :data:`WORKS_MIN` copies."""
+        return self.successes >= WORKS_MIN
+
+    def to_json(self) -> dict[str, Any]:
+        """Return the pair's record in the verification file."""
+        return {
+            "tool": self.construction.tool,
+            "action_part": self.construction.action_part,
+            "handle": self.construction.handle,
+            "works": self.works,
+            "success_rate": round(self.success_rate, 4),
+            "trials": [t.to_json() for t in self.trials],
+        }
+
+
+@dataclass(frozen=True)
 class SceneVerification:
-    """The verification of one scene.
+    """The truth of one scene.
 
     Attributes:
         scenario: The scene's name.
-        designated: The designated pair, with its tool.
-        pairs: The outcome of every pair tried, designated first, then in
-            :func:`attachable_pairs` order.
-        accepted: Whether exactly the designated pair succeeded (and every pair was tried),
-            also after the world settled.
+        copies: The copies' scenario files (names in the suite folder), in copy order.
+        pairs: Every attachable pair as every tool the task allows, in
+            :func:`attachable_pairs` order, tool by tool.
+        accepted: Whether at least one pair works (every pair tried in every copy).
         reason: Why it was accepted or rejected, for people.
         seconds: Wall-clock time of the verification (s).
-        settled: The designated pair's outcome in a world left idle :data:`SETTLE_CHECK_S`
-            first (None when the designated pair failed in the fresh world).
     """
 
     scenario: str
-    designated: Construction
-    pairs: tuple[PairOutcome, ...]
+    copies: tuple[str, ...]
+    pairs: tuple[PairTruth, ...]
     accepted: bool
     reason: str
     seconds: float
-    settled: PairOutcome | None = None
+
+    @property
+    def working(self) -> tuple[PairTruth, ...]:
+        """The pairs that work, best success rate first (ties in pair order)."""
+        kept = [pair for pair in self.pairs if pair.works]
+        return tuple(sorted(kept, key=lambda pair: -pair.success_rate))
+
+    @property
+    def trials(self) -> int:
+        """How many trials ran."""
+        return sum(len(pair.trials) for pair in self.pairs)
 
     def to_json(self) -> dict[str, Any]:
-        """Return the verification file's document (``settled``: the settled-world check)."""
-        document: dict[str, Any] = {
+        """Return the verification file's document."""
+        return {
             "scenario": self.scenario,
-            "designated": {
-                "action_part": self.designated.action_part,
-                "handle": self.designated.handle,
-                "tool": self.designated.tool,
-            },
+            "copies": list(self.copies),
+            "works_min": WORKS_MIN,
             "accepted": self.accepted,
             "reason": self.reason,
             "seconds": round(self.seconds, 3),
-            "pairs": [o.to_json(o.construction == self.designated) for o in self.pairs],
+            "pairs": [pair.to_json() for pair in self.pairs],
         }
-        if self.settled is not None:
-            document["settled"] = {**self.settled.to_json(True), "settle_s": SETTLE_CHECK_S}
-        return document
 
 
 def verify_pair(
@@ -150,6 +228,7 @@ def verify_pair(
     handle: str,
     tool: str | None = None,
     settle_s: float = 0.0,
+    copy: int = 0,
 ) -> PairOutcome:
     """Join ``action_part`` to ``handle`` in a fresh DIRECT world and use it when it holds.
 
@@ -159,6 +238,7 @@ def verify_pair(
         handle: The handle's name.
         tool: The tool-use action to build and use it for; default the scenario's task.
         settle_s: Simulated seconds the world is left idle (the arm holding home) first.
+        copy: Which copy of its scene the file is, recorded with the outcome.
 
     Returns:
         The pair's outcome with the join's and the use's measurements.
@@ -198,129 +278,89 @@ def verify_pair(
         measured,
         time.perf_counter() - started,
         joined.sim_time_s + (used.sim_time_s if used is not None else 0.0),
+        copy,
     )
 
 
-SETTLE_CHECK_S = 10.0
-"""The designated pair is verified again in a fresh world left idle this long first, s."""
-
 PairCallback = Callable[[PairOutcome], None]
-"""Called after each pair's outcome is known."""
+"""Called after each trial's outcome is known."""
 
 
 def verify_scene(
     scenario: Scenario,
-    scenario_file: Path,
+    copy_files: Sequence[Path],
     pool: Executor | None = None,
     on_pair: PairCallback | None = None,
 ) -> SceneVerification:
-    """Verify a scene written to ``scenario_file``: the designated pair first, then the others.
+    """Find a scene's truth: every attachable pair, as every tool of its task, in every copy.
 
-    A scene whose designated parts the camera does not see (:func:`unseen_designated`) is
-    rejected before any physics. The designated pair runs alone, then again in a world left
-    idle :data:`SETTLE_CHECK_S` first; when either fails the scene is rejected at once. The other
-    attachable pairs then run over ``pool`` (in this process when None), as every tool the task
-    allows; the first of them that succeeds rejects the scene and the pairs not yet started are
-    cancelled.
+    Copies run in order. After each, the scene is rejected at once when no pair can still
+    reach :data:`WORKS_MIN` successes; otherwise every pair runs in every copy, so that each
+    working pair's success rate is known.
 
     Args:
-        scenario: The scene, with ``truth`` its designated pair.
-        scenario_file: The same scene as a scenario JSON file.
-        pool: Runs :func:`verify_pair`; None runs pairs here, one after another.
+        scenario: The scene (its objects name the pairs).
+        copy_files: The scene's perturbed copies as scenario JSON files, in copy order.
+        pool: Runs :func:`verify_pair`; None runs trials here, one after another.
         on_pair: Progress callback.
 
     Returns:
-        The verification, accepted when exactly the designated pair succeeds.
-
-    Raises:
-        ValueError: When the scene has no designated pair.
+        The verification, accepted when at least one pair works.
     """
-    if scenario.truth is None:
-        raise ValueError(f"{scenario.name}: no designated pair (truth)")
     started = time.perf_counter()
-    truth = scenario.truth
-    designated = Construction(truth.action_part, truth.handle, truth.tool or scenario.task.tool)
-    hidden = unseen_designated(scenario)
-    if hidden:
-        reason = f"designated {' and '.join(hidden)} not seen by the camera"
-        return SceneVerification(scenario.name, designated, (), False, reason,
-                                 time.perf_counter() - started)  # fmt: skip
-    first = verify_pair(str(scenario_file), truth.action_part, truth.handle, designated.tool)
-    outcomes = [first]
-    if on_pair is not None:
-        on_pair(first)
-    if first.outcome is not Outcome.SUCCESS:
-        reason = f"designated pair {first.outcome}: {first.use_reason or first.join_reason}"
-        return SceneVerification(scenario.name, designated, (first,), False, reason,
-                                 time.perf_counter() - started)  # fmt: skip
-    settled = verify_pair(str(scenario_file), truth.action_part, truth.handle, designated.tool,
-                          SETTLE_CHECK_S)  # fmt: skip
-    if settled.outcome is not Outcome.SUCCESS:
-        why = settled.use_reason or settled.join_reason
-        reason = f"designated pair {settled.outcome} after the world settled {SETTLE_CHECK_S:g} s"
-        return SceneVerification(scenario.name, designated, (first,), False, f"{reason}: {why}",
-                                 time.perf_counter() - started, settled)  # fmt: skip
     pairs = attachable_pairs(scenario.object_names, load_catalogue())
-    others = [Construction(c.action_part, c.handle, tool) for tool in scenario.task.uses
-              for c in pairs]  # fmt: skip
-    others = [c for c in others if c != designated]
-    outcomes.extend(_run_others(scenario_file, others, pool, on_pair))
-    rivals = [o for o in outcomes[1:] if o.outcome is Outcome.SUCCESS]
-    accepted = not rivals and len(outcomes) == len(others) + 1
-    if rivals:
-        reason = f"{rivals[0].action_part} on {rivals[0].handle} works too"
-        if scenario.task.adaptive:
-            reason += f" (as the {rivals[0].tool} tool)"
+    constructions = [Construction(c.action_part, c.handle, tool) for tool in scenario.task.uses
+                     for c in pairs]  # fmt: skip
+    trials: dict[Construction, list[PairOutcome]] = {c: [] for c in constructions}
+    copies = tuple(path.name for path in copy_files)
+    for index, path in enumerate(copy_files):
+        for outcome in _run_copy(path, index, constructions, pool, on_pair):
+            trials[outcome.construction].append(outcome)
+        left = len(copy_files) - index - 1
+        if not any(sum(t.outcome is Outcome.SUCCESS for t in done) + left >= WORKS_MIN
+                   for done in trials.values()):  # fmt: skip
+            break
+    truths = tuple(PairTruth(c, tuple(trials[c])) for c in constructions)
+    done = all(len(t.trials) == len(copy_files) for t in truths)
+    working = [t for t in truths if t.works]
+    accepted = bool(working) and done
+    if not constructions:
+        reason = "no pair the rules let attach"
+    elif accepted:
+        best = max(working, key=lambda t: t.success_rate)
+        reason = (f"{len(working)} of {len(truths)} pairs work; best "
+                  f"{best.construction.action_part} on {best.construction.handle} "
+                  f"({best.construction.tool}, {best.successes}/{len(best.trials)})")  # fmt: skip
     else:
-        reason = f"only the designated pair works ({len(outcomes)} pairs tried)"
-    return SceneVerification(scenario.name, designated, tuple(outcomes), accepted, reason,
-                             time.perf_counter() - started, settled)  # fmt: skip
+        reason = f"no pair works in {WORKS_MIN} of {len(copy_files)} copies ({len(truths)} tried)"
+    return SceneVerification(scenario.name, copies, truths, accepted, reason,
+                             time.perf_counter() - started)  # fmt: skip
 
 
-def unseen_designated(scenario: Scenario) -> list[str]:
-    """Return the designated parts that the camera's segmentation does not find, in order.
-
-    The scene is built in a DIRECT world and segmented as ``toolsmith run`` perceives it (one
-    frame of the fixed camera, the declared objects).
-    """
-    from toolsmith.perception.segmentation import declared_objects, segment_scene
-    from toolsmith.worlds.world import World
-
-    if scenario.truth is None:
-        return []
-    with World.create(scenario) as world:
-        segmentation = segment_scene(world.camera.capture(), declared_objects(scenario))
-    seen = {obj.name for obj in segmentation.scene_objects()}
-    parts = (scenario.truth.action_part, scenario.truth.handle)
-    return [name for name in parts if name not in seen]
-
-
-def _run_others(
-    scenario_file: Path,
-    pairs: list[Construction],
+def _run_copy(
+    path: Path,
+    index: int,
+    constructions: Sequence[Construction],
     pool: Executor | None,
     on_pair: PairCallback | None,
 ) -> list[PairOutcome]:
-    """Run the pairs, in order of ``pairs``, stopping at the first success."""
+    """Run every construction in one copy, in order."""
     done: list[PairOutcome] = []
     if pool is None:
-        for pair in pairs:
-            done.append(verify_pair(str(scenario_file), pair.action_part, pair.handle, pair.tool))
+        for c in constructions:
+            done.append(verify_pair(str(path), c.action_part, c.handle, c.tool, 0.0, index))
             if on_pair is not None:
                 on_pair(done[-1])
-            if done[-1].outcome is Outcome.SUCCESS:
-                break
         return done
     futures: list[Future[PairOutcome]] = [
-        pool.submit(verify_pair, str(scenario_file), c.action_part, c.handle, c.tool) for c in pairs
+        pool.submit(verify_pair, str(path), c.action_part, c.handle, c.tool, 0.0, index)
+        for c in constructions
     ]
     try:
         for future in futures:
             done.append(future.result())
             if on_pair is not None:
                 on_pair(done[-1])
-            if done[-1].outcome is Outcome.SUCCESS:
-                break
     finally:
         for future in futures:
             future.cancel()
@@ -338,21 +378,3 @@ def pair_pool(jobs: int) -> Iterator[Executor | None]:
     context = multiprocessing.get_context("spawn")
     with worker_pool(jobs, context) as pool:
         yield pool
-
-
-def rival_distractors(verification: SceneVerification) -> set[str]:
-    """Return the distractors of the rival constructions that worked besides the designated one.
-
-    A rival's action part is left out, or its handle when the part is the designated one.
-    """
-    designated = {verification.designated.action_part, verification.designated.handle}
-    out = set()
-    for outcome in verification.pairs:
-        if (
-            outcome.outcome is not Outcome.SUCCESS
-            or outcome.construction == verification.designated
-        ):
-            continue
-        part = outcome.action_part
-        out.add(part if part not in designated else outcome.handle)
-    return out - designated

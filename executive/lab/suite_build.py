@@ -1,8 +1,14 @@
-"""Suite builds: draw scenes, keep those physics verifies with one tool, write the manifest.
+"""Suite builds: draw scenes, find each one's truth by physics, write the manifest.
 
-Each scene of a suite is drawn (:func:`worlds.suites.generate_scene`) and verified
-(:func:`~toolsmith.executive.lab.scene_verification.verify_scene`); a rejected draw is redrawn,
-a bounded number of seeded attempts. The accepted scene's scenario and verification files and
+Each scene of a suite is drawn (:func:`worlds.suites.generate_scene`), copied
+:data:`worlds.suites.COPIES` times with every object perturbed
+(:func:`worlds.suites.perturbed_copy`), and verified
+(:func:`~toolsmith.executive.lab.scene_verification.verify_scene`): every attachable pair as every
+tool of the task, in every copy. A scene is kept when at least one pair works; a draw where
+none does is redrawn (a bounded number of seeded attempts, every rejection recorded), never one
+because a rival works. Before the first scene, the build records what its truth depends on
+(:func:`~toolsmith.executive.lab.frozen_parameters.frozen_parameters`) and a resumed build refuses
+to go on when any of it changed. The accepted scene's scenario, copies and verification files and
 the suite's :class:`~toolsmith.executive.lab.suite_manifest.SuiteManifest` go to the output
 folder; a build that finds a scene already written skips it, so an interrupted build resumes.
 """
@@ -17,6 +23,11 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from toolsmith.executive.lab.frozen_parameters import (
+    check_parameters,
+    frozen_parameters,
+    write_parameters,
+)
 from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.executive.lab.progress import SceneEvent
 from toolsmith.executive.lab.scene_records import (
@@ -28,37 +39,38 @@ from toolsmith.executive.lab.scene_records import (
     write_verification,
 )
 from toolsmith.executive.lab.scene_verification import (
-    SETTLE_CHECK_S,
     PairCallback,
     PairOutcome,
     pair_pool,
-    rival_distractors,
     verify_scene,
 )
 from toolsmith.executive.lab.suite_manifest import (
     BUILD_STAMP,
     MANIFEST_FILE,
     SceneEntry,
+    SceneObject,
     SuiteManifest,
+    WorkingPair,
     check_suite_folder,
     write_build_stamp,
 )
-from toolsmith.worlds.catalogue import load_catalogue
+from toolsmith.worlds.catalogue import Catalogue, load_catalogue
 from toolsmith.worlds.errors import ScenarioError
-from toolsmith.worlds.scenario import load_scenario
+from toolsmith.worlds.scenario import Scenario, load_scenario
 from toolsmith.worlds.suites import (
-    EXCLUDE_RIVALS,
+    COPIES,
     SuiteSpec,
-    designated_tool,
+    attachable_pairs,
     generate_scene,
+    perturbed_copy,
     scenario_json,
     scene_name,
 )
 
 BuildEvent = SceneEvent
-"""Progress of a suite build; kinds: ``pair`` (a pair verified), ``rejected`` (a drawn scene was
-redrawn), ``scene`` (a scene accepted and written), ``skipped`` (already written or given up),
-``failed`` (no draw accepted within the attempts)."""
+"""Progress of a suite build; kinds: ``pair`` (a trial ran), ``rejected`` (a drawn scene was
+redrawn: no pair works), ``scene`` (a scene accepted and written), ``skipped`` (already written
+or given up), ``failed`` (no draw accepted within the attempts)."""
 
 
 BuildCallback = Callable[[BuildEvent], None]
@@ -89,7 +101,7 @@ class BuildConfig:
     seed: int
     out: Path
     jobs: int = 1
-    max_attempts: int = 8
+    max_attempts: int = 30
     backend: str = "local"
 
     def __post_init__(self) -> None:
@@ -123,9 +135,13 @@ def build_suite(config: BuildConfig, on_event: BuildCallback | None = None) -> S
             refused before any work.
     """
     check_suite_folder(config.out, config.suite.name, config.seed)
+    parameters = frozen_parameters()
+    check_parameters(config.out, parameters)
     emit = on_event or (lambda event: None)
     config.out.mkdir(parents=True, exist_ok=True)
     write_build_stamp(config.out, config.suite.name, config.seed)
+    if not (config.out / "parameters.json").is_file():
+        write_parameters(config.out, parameters)
     started = time.perf_counter()
     entries: list[SceneEntry] = []
     with _pool(config) as pool:
@@ -162,6 +178,11 @@ def _pool(config: BuildConfig) -> Iterator[Executor | None]:
         yield pool
 
 
+def copy_names(name: str, copies: int = COPIES) -> tuple[str, ...]:
+    """Return the file names of a scene's perturbed copies."""
+    return tuple(f"{name}.copy{k}.json" for k in range(copies))
+
+
 def _build_scene(
     config: BuildConfig, tool: str, index: int, pool: Executor | None, emit: BuildCallback
 ) -> SceneEntry:
@@ -174,64 +195,87 @@ def _build_scene(
     scene_file = config.out / f"{name}.json"
     check_file = config.out / f"{name}.verification.json"
     rejected_file = config.out / f"{name}.rejected.json"
-    entry = SceneEntry(name, designated_tool(config.suite, tool, index), scene_file.name,
-                       check_file.name, tool if config.suite.adapt else None)  # fmt: skip
+    copies = copy_names(name)
+    entry = SceneEntry(name, tool, scene_file.name, check_file.name,
+                       tool if config.suite.adapt else None)  # fmt: skip
+    catalogue = load_catalogue()
     if scene_file.is_file() and check_file.is_file():
         previous = read_verification(check_file)
         emit(BuildEvent("skipped", name, "already written"))
-        return _verified(entry, previous, resumed=True)
+        return _verified(entry, previous, _objects(catalogue, scene_file), True)
     rejections: list[str] = []
-    excluded: set[str] = set()
     if rejected_file.is_file():
-        earlier = read_rejected(rejected_file)
-        rejections, excluded = list(earlier.rejections), set(earlier.excluded)
+        rejections = list(read_rejected(rejected_file).rejections)
         if len(rejections) >= config.max_attempts:
             emit(BuildEvent("skipped", name, f"no draw accepted in {len(rejections)} attempts"))
             return dataclasses.replace(entry, attempts=len(rejections), resumed=True)
     started = time.perf_counter()
     work = config.out / ".work"
     work.mkdir(exist_ok=True)
-    catalogue = load_catalogue()
     for attempt in range(config.max_attempts):
         if attempt < len(rejections):
             continue  # drawn and rejected by an earlier build
-        scene = generate_scene(config.suite, tool, index, config.seed, attempt, catalogue,
-                               frozenset(excluded))  # fmt: skip
-        draft = work / f"{name}.json"
-        write_json_atomic(draft, scenario_json(scene))
         try:
-            verification = verify_scene(load_scenario(draft), draft, pool, _pair_events(name, emit))
+            scene = generate_scene(config.suite, tool, index, config.seed, attempt, catalogue)
+            drafts = _write_drafts(work, name, scene, copies)
         except ScenarioError as exc:
-            # The props' seeded items (rake blocks, say) can land on a distractor placed clear
-            # of them under the placement world's seed: a draw that does not build is redrawn.
             rejections.append(f"attempt {attempt}: does not build: {exc}")
             emit(BuildEvent("rejected", name, rejections[-1]))
+            _save_rejections(rejected_file, name, rejections)
             continue
-        if verification.accepted:
-            document = VerificationFile(
-                verification,
-                SETTLE_CHECK_S if verification.settled is not None else None,
-                attempt,
-                round(time.perf_counter() - started, 3),
-                tuple(sorted(excluded)) if excluded else None,
-            )
+        if not attachable_pairs(scene.object_names, catalogue):
+            verification = None
+            rejections.append(f"attempt {attempt}: no pair the rules let attach")
+        else:
+            verification = verify_scene(scene, drafts[1:], pool, _pair_events(name, emit))
+            if not verification.accepted:
+                rejections.append(f"attempt {attempt}: {verification.reason}")
+        if verification is not None and verification.accepted:
+            document = VerificationFile(verification, None, attempt,
+                                        round(time.perf_counter() - started, 3))  # fmt: skip
             write_verification(check_file, document)
-            draft.replace(scene_file)
+            for draft in drafts[1:]:
+                draft.replace(config.out / draft.name)
+            drafts[0].replace(scene_file)
             rejected_file.unlink(missing_ok=True)  # an earlier build's record of its draws
             for stale in stale_files(config.out, name):
                 stale.unlink(missing_ok=True)  # moved aside by `suite verify`
             emit(BuildEvent("scene", name, verification.reason))
-            return _verified(entry, document, resumed=False)
-        rejections.append(f"attempt {attempt}: {verification.reason}")
+            return _verified(entry, document, _objects(catalogue, scene_file), False)
         emit(BuildEvent("rejected", name, rejections[-1]))
-        if tool in EXCLUDE_RIVALS:
-            excluded |= rival_distractors(verification)
+        _save_rejections(rejected_file, name, rejections)
     emit(BuildEvent("failed", name, f"no draw accepted in {config.max_attempts} attempts"))
     seconds = round(time.perf_counter() - started, 3)
-    write_rejected(rejected_file, RejectedDraws(name, tuple(rejections), tuple(sorted(excluded))))
-    (work / f"{name}.json").unlink(missing_ok=True)  # the last rejected draft
+    for leftover in (work / f"{name}.json", *(work / c for c in copies)):
+        leftover.unlink(missing_ok=True)  # the last rejected draft
     return dataclasses.replace(entry, attempts=config.max_attempts, resumed=False,
                                scene_seconds=seconds)  # fmt: skip
+
+
+def _write_drafts(work: Path, name: str, scene: Scenario, copies: tuple[str, ...]) -> list[Path]:
+    """Write the drawn scene and its perturbed copies into ``work``; return their paths.
+
+    Raises:
+        ScenarioError: A copy that finds no clear draw.
+    """
+    paths = [work / f"{name}.json"]
+    write_json_atomic(paths[0], scenario_json(scene))
+    for k, copy_name in enumerate(copies):
+        path = work / copy_name
+        write_json_atomic(path, scenario_json(perturbed_copy(scene, k)))
+        paths.append(path)
+    return paths
+
+
+def _save_rejections(path: Path, name: str, rejections: list[str]) -> None:
+    """Record the draws rejected so far, so that a resumed build draws the next one."""
+    write_rejected(path, RejectedDraws(name, tuple(rejections)))
+
+
+def _objects(catalogue: Catalogue, scene_file: Path) -> tuple[SceneObject, ...]:
+    """Return the scene's objects with their families, in scenario order."""
+    names = load_scenario(scene_file).object_names
+    return tuple(SceneObject(n, catalogue.spec(n).family) for n in names)
 
 
 def stale_files(folder: Path, name: str) -> tuple[Path, Path]:
@@ -249,14 +293,23 @@ def _pair_events(name: str, emit: BuildCallback) -> PairCallback:
     return on_pair
 
 
-def _verified(entry: SceneEntry, document: VerificationFile, resumed: bool) -> SceneEntry:
+def _verified(
+    entry: SceneEntry, document: VerificationFile, objects: tuple[SceneObject, ...], resumed: bool
+) -> SceneEntry:
     """Return ``entry`` with the manifest's view of its verification file."""
     verification = document.verification
     seconds = round(verification.seconds, 3)
+    working = tuple(
+        WorkingPair(str(c.tool), c.action_part, c.handle, round(p.success_rate, 4))
+        for p in verification.working
+        for c in (p.construction,)
+    )
     return dataclasses.replace(
         entry,
         accepted=verification.accepted,
-        truth=verification.designated,
+        objects=objects,
+        working_pairs=working,
+        copies=verification.copies,
         pairs_tried=len(verification.pairs),
         attempts=(document.attempt or 0) + 1,
         seconds=seconds,

@@ -29,12 +29,67 @@ MANIFEST_FILE = "manifest.json"
 
 
 @dataclass(frozen=True)
+class SceneObject:
+    """One object of a scene and who made it.
+
+    Attributes:
+        name: Its catalogue name.
+        family: ``catalogue``, ``ycb`` or ``pybullet_data``.
+    """
+
+    name: str
+    family: str
+
+    def to_json(self) -> dict[str, str]:
+        """Return ``{"name", "family"}``."""
+        return {"name": self.name, "family": self.family}
+
+
+@dataclass(frozen=True)
+class WorkingPair:
+    """A construction physics found working in a scene.
+
+    Attributes:
+        tool: The tool it was built and used as.
+        action_part: The part that does the work.
+        handle: The part the arm holds.
+        success_rate: Successes over the scene's perturbed copies.
+    """
+
+    tool: str
+    action_part: str
+    handle: str
+    success_rate: float
+
+    def __post_init__(self) -> None:
+        """Check the rate.
+
+        Raises:
+            ValueError: A rate outside [0, 1].
+        """
+        if not (math.isfinite(self.success_rate) and 0.0 <= self.success_rate <= 1.0):
+            raise ValueError(f"success_rate: expected a number in [0, 1], got {self.success_rate}")
+
+    @property
+    def construction(self) -> Construction:
+        """The pair as a construction for its tool."""
+        return Construction(self.action_part, self.handle, self.tool)
+
+    def to_json(self) -> dict[str, Any]:
+        """Return ``{"tool", "action_part", "handle", "success_rate"}``."""
+        return {"tool": self.tool, "action_part": self.action_part, "handle": self.handle,
+                "success_rate": self.success_rate}  # fmt: skip
+
+
+@dataclass(frozen=True)
 class SceneEntry:
     """One scene of a suite manifest.
 
-    Three kinds are written: a *verified* scene (``suite build``, with ``truth``), a scene no
-    draw was accepted for (no ``truth``), and a *faulted* scene (``suite faults``, with
-    ``source_scenario`` and ``faults``). Optional fields are None (or False) when absent.
+    Kinds written: a scene whose truth physics found (``suite build``, with ``objects``,
+    ``working_pairs`` and ``copies``), a scene no draw was accepted for, a *faulted* scene
+    (``suite faults``, with ``source_scenario`` and ``faults``), and in manifests of the retired
+    fixed-pair suites a *designated* scene (with ``truth``). Optional fields are None (or False)
+    when absent.
 
     Attributes:
         scenario: The scenario's name.
@@ -46,7 +101,10 @@ class SceneEntry:
         reason: Why a faulted scene was accepted or not, for people.
         source_scenario: The scene a faulted scene copies.
         faults: The faults injected into a faulted scene.
-        truth: The physics-verified designated pair, with its tool.
+        truth: A retired fixed-pair suite's designated pair, with its tool.
+        objects: The scene's objects and their families.
+        working_pairs: Every construction that works (truth by physics), best rate first.
+        copies: The scene's perturbed copies (scenario files relative to the folder).
         pairs_tried: Pairs the verification ran.
         candidates_tried: Fault candidates checked (faulted scenes).
         attempts: Draws made until the scene was accepted or given up.
@@ -66,6 +124,9 @@ class SceneEntry:
     source_scenario: str | None = None
     faults: SensorFaults | None = None
     truth: Construction | None = None
+    objects: tuple[SceneObject, ...] | None = None
+    working_pairs: tuple[WorkingPair, ...] | None = None
+    copies: tuple[str, ...] | None = None
     pairs_tried: int | None = None
     candidates_tried: int | None = None
     attempts: int | None = None
@@ -97,6 +158,9 @@ class SceneEntry:
         if self.source_scenario is not None:
             tail: tuple[str, ...] = ("reason", "source_scenario", "faults", "truth",
                                      "pairs_tried", "candidates_tried", "seconds")  # fmt: skip
+        elif self.working_pairs is not None:
+            tail = ("objects", "working_pairs", "copies", "pairs_tried", "attempts", "seconds",
+                    "scene_seconds", "resumed")  # fmt: skip
         elif self.truth is not None:
             tail = ("truth", "pairs_tried", "attempts", "seconds", "scene_seconds", "resumed")
         else:
@@ -115,6 +179,10 @@ class SceneEntry:
                 value = value.to_json()
             elif isinstance(value, Construction):
                 value = _truth_json(value)
+            elif name in ("objects", "working_pairs"):
+                value = [item.to_json() for item in value]
+            elif name == "copies":
+                value = list(value)
             out[name] = value
         return out
 
@@ -138,6 +206,9 @@ class SceneEntry:
                 source_scenario=fields.string("source_scenario"),
                 faults=fields.faults("faults"),
                 truth=fields.truth("truth"),
+                objects=fields.scene_objects("objects"),
+                working_pairs=fields.working_pairs("working_pairs"),
+                copies=fields.names("copies"),
                 pairs_tried=fields.integer("pairs_tried"),
                 candidates_tried=fields.integer("candidates_tried"),
                 attempts=fields.integer("attempts"),
@@ -480,6 +551,47 @@ class _Fields:
         pair = _Fields(value, f"{self._where}.{key}", {"action_part", "handle", "tool"})
         action_part, handle = pair.string("action_part", True), pair.string("handle", True)
         return Construction(action_part or "", handle or "", pair.string("tool"))
+
+    def names(self, key: str) -> tuple[str, ...] | None:
+        """Return a list-of-strings field as a tuple, or None when absent."""
+        value = self._data.get(key)
+        if value is None:
+            return None
+        if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+            raise self._error(key, f"expected a list of names, got {_short(value)}")
+        return tuple(value)
+
+    def _items(self, key: str, allowed: set[str]) -> list[_Fields] | None:
+        """Return a list-of-objects field as checked fields, or None when absent."""
+        value = self._data.get(key)
+        if value is None:
+            return None
+        if not isinstance(value, list):
+            raise self._error(key, f"expected a list, got {_short(value)}")
+        return [_Fields(v, f"{self._where}.{key}[{i}]", allowed) for i, v in enumerate(value)]
+
+    def scene_objects(self, key: str) -> tuple[SceneObject, ...] | None:
+        """Return ``[{"name", "family"}]``, or None when absent."""
+        items = self._items(key, {"name", "family"})
+        if items is None:
+            return None
+        return tuple(SceneObject(i.string("name", True) or "", i.string("family", True) or "")
+                     for i in items)  # fmt: skip
+
+    def working_pairs(self, key: str) -> tuple[WorkingPair, ...] | None:
+        """Return ``[{"tool", "action_part", "handle", "success_rate"}]``, or None when absent."""
+        items = self._items(key, {"tool", "action_part", "handle", "success_rate"})
+        if items is None:
+            return None
+        pairs = []
+        for item in items:
+            rate = item.number("success_rate")
+            if rate is None:
+                raise item._error("success_rate", "missing required field")
+            pairs.append(WorkingPair(item.string("tool", True) or "",
+                                     item.string("action_part", True) or "",
+                                     item.string("handle", True) or "", float(rate)))  # fmt: skip
+        return tuple(pairs)
 
     def faults(self, key: str) -> SensorFaults | None:
         """Return injected faults ``{spectra, undeclared_magnets}``, or None when absent."""

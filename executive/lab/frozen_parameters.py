@@ -1,0 +1,126 @@
+"""What a suite's truth depends on, recorded before its build starts: code, thresholds, skills.
+
+A suite's truth is what the skills and the props' thresholds did in physics, so a suite is only
+meaningful with the code and the numbers it was built with. :func:`frozen_parameters` gathers
+them: the code version, every prop kind's default parameters (the use thresholds among them),
+every numeric constant of the skill modules (``manipulation/skills``) and of the suite draw
+(``worlds/suites``). ``suite build`` writes them to ``parameters.json`` before the first scene and
+refuses to resume a build whose recorded parameters differ from the code's: nothing is tuned
+after a build starts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib
+import math
+import pkgutil
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.json_files import write_json_atomic
+from toolsmith.executive.lab.results_identity import code_version
+from toolsmith.worlds.files import read_text
+
+PARAMETERS_FILE = "parameters.json"
+"""The frozen parameters' file inside a suite folder."""
+
+_MODULES = ("toolsmith.worlds.suites", "toolsmith.executive.lab.scene_verification")
+"""Modules whose constants decide how scenes are drawn and judged, besides the skills."""
+
+
+def _constants(module_name: str) -> dict[str, Any]:
+    """Return a module's UPPER_CASE numeric constants (numbers, and tuples of numbers)."""
+    module = importlib.import_module(module_name)
+    out: dict[str, Any] = {}
+    for name, value in sorted(vars(module).items()):
+        if not name.isupper() or name.startswith("_"):
+            continue
+        if isinstance(value, bool) or (isinstance(value, int | float) and math.isfinite(value)):
+            out[name] = value
+        elif (
+            isinstance(value, tuple)
+            and value
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+        ):
+            out[name] = list(value)
+    return out
+
+
+def _skill_modules() -> list[str]:
+    """Return the names of every module of ``manipulation.skills``."""
+    package = importlib.import_module("toolsmith.manipulation.skills")
+    return sorted(f"{package.__name__}.{m.name}" for m in pkgutil.iter_modules(package.__path__))
+
+
+def _prop_defaults() -> dict[str, dict[str, Any]]:
+    """Return every prop kind's default parameters (thresholds among them)."""
+    from toolsmith.worlds.props.registry import PROP_KINDS
+
+    out = {}
+    for kind, prop in sorted(PROP_KINDS.items()):
+        defaults = prop.params_type()
+        out[kind] = {f.name: getattr(defaults, f.name) for f in dataclasses.fields(defaults)}
+    return out
+
+
+def frozen_parameters() -> dict[str, Any]:
+    """Return what a suite build depends on: code version, prop defaults, skill constants.
+
+    The code version's commit is left out of the comparison of :func:`check_parameters`
+    (a commit that changes none of these numbers does not change the truth), but recorded.
+    """
+    version = code_version()
+    modules = [*_skill_modules(), *_MODULES]
+    return {
+        "code": {"version": version.version, "commit": version.commit},
+        "props": _prop_defaults(),
+        "constants": {name: _constants(name) for name in modules},
+    }
+
+
+def write_parameters(folder: Path, parameters: Mapping[str, Any]) -> None:
+    """Write ``parameters.json`` into a suite folder."""
+    write_json_atomic(folder / PARAMETERS_FILE, dict(parameters))
+
+
+def check_parameters(folder: Path, parameters: Mapping[str, Any], option: str = "--out") -> None:
+    """Refuse to resume a build whose recorded parameters differ from ``parameters``.
+
+    Raises:
+        ExecutiveError: One line naming the first differing parameter; or an unreadable file.
+    """
+    import json
+
+    path = folder / PARAMETERS_FILE
+    if not path.is_file():
+        return
+    try:
+        held = json.loads(read_text(path))
+    except (OSError, ValueError, RecursionError) as exc:
+        raise ExecutiveError(f"{option}: {path}: unreadable ({exc})") from None
+    now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
+    for section in ("props", "constants"):
+        differs = _first_difference(held.get(section), now.get(section), section)
+        if differs is not None:
+            raise ExecutiveError(
+                f"{option}: {folder} was built with other parameters ({differs}; see {path}): "
+                f"nothing may change during a build; give another {option} folder"
+            )
+
+
+def _first_difference(held: Any, now: Any, where: str) -> str | None:
+    """Return the path of the first difference between two JSON-like values, or None."""
+    if isinstance(held, dict) and isinstance(now, dict):
+        for key in sorted(set(held) | set(now)):
+            if key not in held or key not in now:
+                return f"{where}.{key} only in {'the code' if key in now else 'the folder'}"
+            found = _first_difference(held[key], now[key], f"{where}.{key}")
+            if found is not None:
+                return found
+        return None
+    if held != now:
+        return f"{where} was {held!r}, is {now!r}"
+    return None
