@@ -126,7 +126,8 @@ class ToolCandidate:
         handle: Real name of the grasp part y.
         score: phi when trusted (``-inf`` when rejected).
         shape_score: lambda1 * shape, the score used without trust.
-        breakdown: shape, material, attachable (1/0) and attachment kind as a number index.
+        breakdown: shape, material (``-inf`` below the threshold), attachable (1/0) and the
+            material fitness before the threshold.
 
     """
 
@@ -169,5 +170,6 @@ def score_candidate(
         material = -math.inf
     attachable = is_attachable(part, handle)
     trusted = weights.shape * shape + weights.material * material if attachable else -math.inf
-    breakdown = {"shape": shape, "material": material, "attachable": float(attachable)}
+    breakdown = {"shape": shape, "material": material, "attachable": float(attachable),
+                 "material_fitness": part.material[tool]}  # fmt: skip
     return ToolCandidate(tool, part.name, handle.name, trusted, weights.shape * shape, breakdown)

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, ClassVar, Protocol
 
 import py_trees
 
+from toolsmith.executive.baselines import Ranking
 from toolsmith.executive.behaviours.records import AttemptRecord, CurrentPlan
 from toolsmith.executive.blackboard_keys import ATTEMPTS, register
 from toolsmith.planner.construction import Outcome
@@ -52,6 +53,8 @@ class ExecutiveSettings:
         budget: Failed attempts (vetoes included) after which the run stops; None: no cap.
         search: The planner's search configuration.
         escalate: Search the rejected constructions without trust when the trusted ones run out.
+        ranking: A baseline ranking that replaces the feature score (:mod:`executive.baselines`);
+            None for FGS's own.
     """
 
     steps_per_tick: int = 24
@@ -60,6 +63,7 @@ class ExecutiveSettings:
     budget: int | None = None
     search: SearchConfig = field(default_factory=SearchConfig)
     escalate: bool = True
+    ranking: Ranking | None = None
 
     def __post_init__(self) -> None:
         """Check the limits."""

@@ -18,6 +18,7 @@ import dataclasses
 from typing import TYPE_CHECKING
 
 from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.baselines import rerank
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
 from toolsmith.executive.behaviours.records import CurrentPlan, SearchRecord
 from toolsmith.executive.behaviours.stepping import SkillRunner
@@ -96,6 +97,8 @@ class PlanOrRepair(ExecutiveBehaviour):
         planner = FeatureGuidedPlanner(
             grounded.task, settings.search, scores, grounded.binding, escalate=settings.escalate
         )
+        if settings.ranking is not None:
+            planner.candidates = rerank(planner.candidates, settings.ranking)
         ranked = sorted(
             planner.candidates.values(),
             key=lambda c: (-c.score, -c.shape_score, c.action_part, c.handle),

@@ -139,7 +139,16 @@ def _sim_parser(sub: Subcommands) -> None:
         ],
     )
     sim.add_argument("--suite", required=True, metavar="DIR", help="suite folder (manifest.json)")
-    sim.add_argument("--config", default="fs+h", metavar="CONFIGS", help=CONFIG_HELP)
+    sim.add_argument("--config", default="fs+h", metavar="CONFIGS",
+                     help=CONFIG_HELP[:-1] + "; baselines with FS+H's search: random, shape, "
+                     "material, memo (needs --memo-from), oracle)")  # fmt: skip
+    sim.add_argument("--seeds", type=int, default=3, metavar="N",
+                     help="run every scene as its first N perturbed copies, the copies its "
+                     "truth was decided over (scenes of a hand-written manifest without copies "
+                     "run once)")  # fmt: skip
+    sim.add_argument("--memo-from", default=None, metavar="DIR",
+                     help="the memo baseline's other suite: constructions ranked by how often "
+                     "they worked there")  # fmt: skip
     sim.add_argument(
         "--per-tool",
         type=int,
@@ -248,15 +257,22 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
         ExecutiveError: A bad ``--backend`` or ``--per-tool``.
         PerceptionError: The models are missing (checked before any worker starts).
     """
+    from toolsmith.executive.baselines import RANKINGS
     from toolsmith.executive.errors import ExecutiveError
-    from toolsmith.executive.lab.bench_sim import first_per_tool, list_scenes
+    from toolsmith.executive.lab.bench_sim import first_per_tool, list_scenes, memo_table, with_memo
     from toolsmith.executive.lab.sim_sweep import SimSweep
     from toolsmith.executive.live_scores import load_components
     from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
 
     check_backend(args.backend)
-    configs = config_names(args.config)
-    listing = list_scenes(Path(args.suite))
+    configs = config_names(args.config, RANKINGS)
+    listing = list_scenes(Path(args.suite), args.seeds)
+    if "memo" in configs:
+        if args.memo_from is None:
+            raise ExecutiveError("--config memo needs --memo-from DIR (another suite's folder)")
+        if Path(args.memo_from).resolve() == Path(args.suite).resolve():
+            raise ExecutiveError("--memo-from: the suite itself; give another suite's folder")
+        listing = with_memo(listing, memo_table(Path(args.memo_from)))
     if args.per_tool is not None:
         if args.per_tool < 1:
             raise ExecutiveError(f"--per-tool must be >= 1, got {args.per_tool}")

@@ -192,18 +192,24 @@ def seconds(text: str) -> float:
     return value
 
 
-def config_names(text: str) -> tuple[str, ...]:
+def config_names(text: str, extra: tuple[str, ...] = ()) -> tuple[str, ...]:
     """Split and check a comma-separated list of configuration names.
+
+    Args:
+        text: The option's value.
+        extra: Names accepted besides the planner's configurations (``bench sim``'s baselines).
 
     Raises:
         PlannerError: No name, or a name that is no configuration (the valid ones listed).
     """
-    from toolsmith.planner.benchmark import config_named
+    from toolsmith.planner.benchmark import CONFIGS
     from toolsmith.planner.errors import PlannerError
 
     names = tuple(dict.fromkeys(part.strip() for part in text.split(",") if part.strip()))
     if not names:
         raise PlannerError("--config: give at least one configuration")
+    known = (*CONFIGS, *extra)
     for name in names:
-        config_named(name)
+        if name not in known:
+            raise PlannerError(f"unknown config {name!r} (known: {', '.join(known)})")
     return names

@@ -3,9 +3,13 @@
 A case is one (scene, config) pair: :func:`run_case` runs the scene's scenario end to end with
 :func:`executive.runner.run_scenario` (perceive, score, plan, join, use, replan), the search
 configured exactly as the same name in :data:`planner.benchmark.CONFIGS`, so FS+H, H, FS, UCS,
-wA*+FF and eHC+FF mean what they mean in ``bench real``. The record has ``bench real``'s fields
-plus wall and simulated seconds and the tool built. Physics decides every attempt; runs are
-seeded, so a case gives the same record (minus :data:`WALL_CLOCK_FIELDS`) in any process.
+wA*+FF and eHC+FF mean what they mean in ``bench real``; the baselines of
+:data:`executive.baselines.RANKINGS` (random, shape, material, memo, oracle) run FS+H's search
+with their ranking in place of the feature score. With ``seeds`` N, every scene runs as its
+first N perturbed copies (the copies its truth was decided over), each a case of its own.
+The record has ``bench real``'s fields plus wall and simulated seconds and the tool built.
+Physics decides every attempt; runs are seeded, so a case gives the same record (minus
+:data:`WALL_CLOCK_FIELDS`) in any process.
 """
 
 from __future__ import annotations
@@ -17,9 +21,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from toolsmith.executive.baselines import RANKINGS, Key, Ranking
 from toolsmith.executive.behaviours.base import ExecutiveSettings
 from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.lab.suite_manifest import MANIFEST_FILE, read_suite_folder
+from toolsmith.executive.lab.suite_manifest import (
+    MANIFEST_FILE,
+    SuiteManifest,
+    read_suite_folder,
+)
 from toolsmith.planner.benchmark import config_named
 from toolsmith.planner.case_record import CaseAttempt, CaseRecord, SimAttempt, SimCase, TaskChoice
 
@@ -42,13 +51,25 @@ class SuiteScene:
         name: The scenario's name (the case name).
         tool: The tool its task needs.
         file: Its scenario JSON.
-        truth: The physics-verified construction ``(action_part, handle)``, or None.
+        truth: The best working construction ``(action_part, handle)``, or None.
+        working: Every working construction ``(tool, action_part, handle, success_rate)``.
+        memo: ``memo``'s table: (tool, action_part, handle) -> how often it worked in another
+            suite, as pairs; empty unless a memo baseline runs.
+        base: The suite scene a copy's case copies ("" when the case is the scene itself).
     """
 
     name: str
     tool: str
     file: Path
     truth: tuple[str, str] | None
+    working: tuple[tuple[str, str, str, float], ...] = ()
+    memo: tuple[tuple[Key, float], ...] = ()
+    base: str = ""
+
+    @property
+    def scene(self) -> str:
+        """The suite scene's name (a copy's case counts as its scene)."""
+        return self.base or self.name
 
 
 @dataclass(frozen=True)
@@ -67,46 +88,113 @@ class SuiteListing:
 
 
 def first_per_tool(listing: SuiteListing, per_tool: int) -> SuiteListing:
-    """Return ``listing`` with only the first ``per_tool`` scenes of each tool."""
+    """Return ``listing`` with the first ``per_tool`` scenes of each tool (all their copies)."""
     kept: list[SuiteScene] = []
     for scene in listing.scenes:
-        if sum(s.tool == scene.tool for s in kept) < per_tool:
+        scenes = {s.scene for s in kept if s.tool == scene.tool}
+        if scene.scene in scenes or len(scenes) < per_tool:
             kept.append(scene)
     return SuiteListing(listing.suite, listing.folder, tuple(kept))
 
 
-def list_scenes(folder: Path) -> SuiteListing:
+def list_scenes(folder: Path, seeds: int = 1) -> SuiteListing:
     """Read a ``toolsmith suite build`` folder's manifest and return its accepted scenes.
 
+    Args:
+        folder: The suite folder.
+        seeds: Run each scene as its first ``seeds`` perturbed copies (case names
+            ``<scene>-copy<k>``); a scene without copies (a hand-written manifest) runs once.
+
     Raises:
-        ExecutiveError: No folder, no or malformed manifest, a missing scene file, no scenes.
+        ExecutiveError: No folder, no or malformed manifest, a missing scene file, no scenes,
+            fewer copies than ``seeds``.
     """
+    if seeds < 1:
+        raise ExecutiveError(f"--seeds must be >= 1, got {seeds}")
     manifest, accepted = read_suite_folder(folder, "--suite")
     scenes = []
     for where, entry in accepted:
-        file = folder / str(entry.file)
-        if not file.is_file():
-            raise ExecutiveError(f"{where}: scenario file {file} is missing")
+        working = tuple((w.tool, w.action_part, w.handle, w.success_rate)
+                        for w in entry.working_pairs or ())  # fmt: skip
         truth = entry.truth
         pair = (truth.action_part, truth.handle) if truth is not None else None
-        scenes.append(SuiteScene(entry.scenario, str(entry.tool), file, pair))
+        if working:
+            pair = (working[0][1], working[0][2])
+        files = [(entry.scenario, folder / str(entry.file))]
+        if entry.copies:
+            if len(entry.copies) < seeds:
+                raise ExecutiveError(f"{where}: copies: {len(entry.copies)}, fewer than --seeds "
+                                     f"{seeds}")  # fmt: skip
+            files = [(f"{entry.scenario}-copy{k}", folder / c)
+                     for k, c in enumerate(entry.copies[:seeds])]  # fmt: skip
+        for name, file in files:
+            if not file.is_file():
+                raise ExecutiveError(f"{where}: scenario file {file} is missing")
+            scenes.append(SuiteScene(name, str(entry.tool), file, pair, working, (),
+                                     entry.scenario if entry.copies else ""))  # fmt: skip
     if not scenes:
         raise ExecutiveError(f"--suite: {folder / MANIFEST_FILE}: no accepted scenes")
     return SuiteListing(manifest.name_or(folder), folder, tuple(scenes))
 
 
+def memo_table(folder: Path) -> tuple[tuple[Key, float], ...]:
+    """Return ``memo``'s table from another suite: how often each construction worked there.
+
+    The value is the share of that suite's accepted scenes in which the construction
+    (tool, action part, handle) is a working pair.
+
+    Raises:
+        ExecutiveError: No or a malformed manifest.
+    """
+    manifest = SuiteManifest.read(folder / MANIFEST_FILE) if folder.is_dir() else None
+    if manifest is None:
+        raise ExecutiveError(f"--memo-from: {folder}: no {MANIFEST_FILE}")
+    scenes = [e for _, e in manifest.accepted_scenes()]
+    counts: dict[Key, int] = {}
+    for entry in scenes:
+        for pair in entry.working_pairs or ():
+            key = (pair.tool, pair.action_part, pair.handle)
+            counts[key] = counts.get(key, 0) + 1
+    return tuple(sorted((k, v / max(len(scenes), 1)) for k, v in counts.items()))
+
+
+def with_memo(listing: SuiteListing, table: tuple[tuple[Key, float], ...]) -> SuiteListing:
+    """Return ``listing`` with every scene carrying ``memo``'s table."""
+    scenes = tuple(dataclasses.replace(s, memo=table) for s in listing.scenes)
+    return SuiteListing(listing.suite, listing.folder, scenes)
+
+
+def scene_ranking(scene: SuiteScene, name: str, seed: int) -> Ranking:
+    """Return the baseline ranking ``name`` of one scene, seeded by its world seed."""
+    if name == "oracle":
+        return Ranking(name, seed, {(t, a, h): r for t, a, h, r in scene.working})
+    if name == "memo":
+        return Ranking(name, seed, dict(scene.memo))
+    return Ranking(name, seed)
+
+
+def config_search(name: str) -> str:
+    """Return the planner config a bench config searches with (FS+H for the baselines)."""
+    return "fs+h" if name in RANKINGS else name
+
+
 def executive_settings(
-    config_name: str, budget: int | None, escalate: bool = True
+    config_name: str,
+    budget: int | None,
+    escalate: bool = True,
+    ranking: Ranking | None = None,
 ) -> ExecutiveSettings:
     """Return the executive's settings for a benchmark config (its search from ``CONFIGS``).
 
-    ``escalate=False`` keeps trusting the sensors (the paper's trusted columns).
+    ``escalate=False`` keeps trusting the sensors (the paper's trusted columns); a baseline's
+    ``ranking`` replaces the feature score, with FS+H's search.
 
     Raises:
         PlannerError: Unknown config name (the known ones listed).
     """
-    search = dataclasses.replace(config_named(config_name), time_limit_s=SEARCH_TIME_LIMIT_S)
-    return ExecutiveSettings(budget=budget, search=search, escalate=escalate)
+    search = dataclasses.replace(config_named(config_search(config_name)),
+                                 time_limit_s=SEARCH_TIME_LIMIT_S)  # fmt: skip
+    return ExecutiveSettings(budget=budget, search=search, escalate=escalate, ranking=ranking)
 
 
 @functools.lru_cache(maxsize=2)
@@ -128,7 +216,8 @@ def run_case(
 
     Args:
         scene: The scene.
-        config_name: A name in :data:`planner.benchmark.CONFIGS`.
+        config_name: A name in :data:`planner.benchmark.CONFIGS` or
+            :data:`executive.baselines.RANKINGS`.
         models: The ``toolsmith train`` folder of the perception models.
         budget: Failed attempts after which the case stops; None: no cap.
         escalate: Search the sensor-rejected pairs by shape once the trusted ones run out.
@@ -143,10 +232,11 @@ def run_case(
     from toolsmith.worlds.scenario import load_scenario
 
     scenario = load_scenario(str(scene.file))
+    ranking = scene_ranking(scene, config_name, scenario.seed) if config_name in RANKINGS else None
     result = run_scenario(
         scenario,
         _components(models),
-        executive_settings(config_name, budget, escalate),
+        executive_settings(config_name, budget, escalate, ranking),
         handle_interrupts=False,
     )
     return case_record(scene, config_name, scenario.domain, result, scenario.task.tool)

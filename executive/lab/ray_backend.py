@@ -71,12 +71,18 @@ class ShippedScene(NamedTuple):
         tool: The tool its task needs.
         truth: The physics-verified construction ``(action_part, handle)``, or None.
         file_name: The scenario file's name (messages about the file name it as locally).
+        working: The scene's working constructions (the oracle's table).
+        memo: The memo baseline's table.
+        base: The suite scene a copy's case copies.
     """
 
     name: str
     tool: str
     truth: tuple[str, str] | None
     file_name: str
+    working: tuple[tuple[str, str, str, float], ...] = ()
+    memo: tuple[tuple[tuple[str, str, str], float], ...] = ()
+    base: str = ""
 
 
 class WorkerRun(NamedTuple):
@@ -162,7 +168,8 @@ def run_shipped_case(
     with tempfile.TemporaryDirectory(prefix="toolsmith-case-") as work:
         file = Path(work) / scene.file_name
         file.write_bytes(scene_bytes)
-        suite_scene = SuiteScene(scene.name, scene.tool, file, scene.truth)
+        suite_scene = SuiteScene(scene.name, scene.tool, file, scene.truth, scene.working,
+                                 scene.memo, scene.base)  # fmt: skip
         record = run_case(suite_scene, config_name, _models_folder(models), budget, escalate)
     return WorkerRun(record, ray.get_runtime_context().get_node_id(), work)
 
@@ -199,7 +206,8 @@ def run_all_ray(
         remote_case = ray.remote(run_shipped_case).options(scheduling_strategy="SPREAD")
         pending = []
         for scene, config in todo:
-            shipped_scene = ShippedScene(scene.name, scene.tool, scene.truth, scene.file.name)
+            shipped_scene = ShippedScene(scene.name, scene.tool, scene.truth, scene.file.name,
+                                         scene.working, scene.memo, scene.base)  # fmt: skip
             pending.append(remote_case.remote(shipped_scene, scene_refs[scene.file], config,
                                               models_ref, budget, escalate))  # fmt: skip
         with closing(as_finished(ray, pending)) as runs:

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.sim_metrics import BUDGET, config_metrics, interval
 from toolsmith.planner.case_record import (
     TABLE3_TITLE,
     CaseRecord,
@@ -237,6 +238,49 @@ def overall_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str:
     return _table(head, rows)
 
 
+def framed(configs: Sequence[str]) -> list[str]:
+    """Return the configs with ``oracle`` first and ``random`` last: each result between them."""
+    middle = [c for c in configs if c not in ("oracle", "random")]
+    return (
+        [c for c in ("oracle",) if c in configs] + middle + [c for c in ("random",) if c in configs]
+    )
+
+
+def metrics_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | None:
+    """Return the honest metrics per config, between the oracle and random (None without sims).
+
+    Means are over cases with 95 % bootstrap intervals over scenes; physical failures leave out
+    the instant rule checks; ``vs random`` is the physical-failure mean over random's.
+    """
+    if not any(a.sim is not None for c in cases for a in c.attempts) and not any(
+        c.sim is not None for c in cases
+    ):
+        return None
+    ordered = framed(configs)
+    metrics = {name: config_metrics(cases, name) for name in ordered}
+    random_physical = (
+        interval(metrics["random"], "physical_failures") if "random" in metrics else None
+    )
+    head = [
+        "config", "solved", f"solved within {BUDGET}", "failed attempts [95% CI]",
+        "physical failures [95% CI]", "rule checks", "vs random", "causes (reach/grasp/use)",
+    ]  # fmt: skip
+    rows = []
+    for name in ordered:
+        m = metrics[name]
+        physical = interval(m, "physical_failures")
+        ratio = "-"
+        if random_physical is not None and random_physical.mean > 0:
+            ratio = f"{physical.mean / random_physical.mean:.2f}"
+        causes = m["causes"]
+        n = m["cases"]
+        rows.append([name, f"{m['solved']}/{n}", f"{m['solved_within_budget']}/{n}",
+                     interval(m, "failed_attempts").describe(), physical.describe(),
+                     f"{interval(m, 'prechecks').mean:.2f}", ratio,
+                     f"{causes['reach']}/{causes['grasp']}/{causes['use_short']}"])  # fmt: skip
+    return _table(head, rows)
+
+
 def adapt_counts(cases: Sequence[CaseRecord]) -> tuple[int, int | None, int] | None:
     """Return (right tool built, right first tool, cases); a case that built nothing is wrong.
 
@@ -327,6 +371,13 @@ def render_body(
             parts.extend(["", notes[key]])
 
     section("overall", "Overall", overall_table(cases, configs))
+    metrics = metrics_table(cases, configs)
+    if metrics is not None:
+        key = (
+            "Means over cases, 95 % bootstrap intervals over scenes (every copy of a scene "
+            "resampled with it); rule checks are the instant prechecks, not physics."
+        )
+        section("metrics", "Metrics beside the oracle and random", key, "", metrics)
     if table1:
         table = means_table([c for c in cases if c.config in table1], table1)
         section("table1", "Table 1: mean failed attempts and nodes expanded", table)

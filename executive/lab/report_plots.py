@@ -11,7 +11,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from toolsmith.executive.lab.report import PLOTS, configs_of, mean_of, success_by_budget
+from toolsmith.executive.lab.report import PLOTS, configs_of, success_by_budget
+from toolsmith.executive.lab.sim_metrics import bootstrap_mean, scene_of
 from toolsmith.planner.case_record import CaseRecord
 from toolsmith.worlds.files import write_atomic
 
@@ -36,11 +37,22 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
     fig, ax = plt.subplots(figsize=(8, 4.5))
     width = 0.8 / len(configs)
     for i, name in enumerate(configs):
-        means = [mean_of([c for c in cases if c.tool == t], name, "failed_attempts") for t in tools]
+        means, low, high = [], [], []
+        for tool in tools:
+            group = [c for c in cases if c.tool == tool and c.config == name]
+            if not group:
+                means.append(0.0)
+                low.append(0.0)
+                high.append(0.0)
+                continue
+            ci = bootstrap_mean(_by_scene(group))
+            means.append(ci.mean)
+            low.append(ci.mean - ci.low)
+            high.append(ci.high - ci.mean)
         xs = [j + (i - (len(configs) - 1) / 2) * width for j in range(len(tools))]
-        ax.bar(xs, [m or 0.0 for m in means], width, label=name)
+        ax.bar(xs, means, width, yerr=[low, high], capsize=2, label=name)
     ax.set_xticks(range(len(tools)), tools)
-    ax.set(ylabel="mean failed attempts", title=PLOTS["failed_attempts"])
+    ax.set(ylabel="mean failed attempts (95% CI over scenes)", title=PLOTS["failed_attempts"])
     ax.legend()
     _save(fig, plots["failed_attempts"])
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -67,6 +79,14 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
     ax.set_yscale("log")
     ax.set(ylabel="nodes expanded", title=PLOTS["nodes_expanded"])
     _save(fig, plots["nodes_expanded"])
+
+
+def _by_scene(cases: Sequence[CaseRecord]) -> dict[str, list[float]]:
+    """Return scene -> the failed attempts of each of its cases."""
+    out: dict[str, list[float]] = {}
+    for case in cases:
+        out.setdefault(scene_of(case.case), []).append(float(case.failed_attempts))
+    return out
 
 
 def _save(fig: Any, path: Path) -> None:

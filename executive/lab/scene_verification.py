@@ -36,11 +36,11 @@ logger = logging.getLogger(__name__)
 OUTCOMES = (Outcome.ATTACH_FAILED, Outcome.USE_FAILED, Outcome.SUCCESS)
 """A pair's outcome: its join did not hold, its use failed, or the tool worked."""
 
-CAUSES = ("precheck", "reach", "grasp", "use_short")
+CAUSES = ("precheck", "reach", "grasp", "use_short", "vetoed")
 """Why a trial failed: an instant check before any motion (no magnet, no jaws, a part that does
 not fit them), the arm (no reach, no inverse kinematics, a collision, a move that did not
 settle), the grasp (the part slipped, the join did not hold or broke), or the use measurement
-falling short of its threshold."""
+falling short of its threshold; or the operator's veto."""
 
 WORKS_MIN = 2
 """A pair works when it succeeds in at least this many of the scene's copies."""
@@ -48,6 +48,11 @@ WORKS_MIN = 2
 _REACH = re.compile(r"collides|unreachable|cannot descend|cannot reach|did not settle|"
                     r"no collision-free|inverse kinematics|no ik\b|out of reach|"
                     r"execution failed", re.IGNORECASE)  # fmt: skip
+_PRECHECK = re.compile(
+    r"no magnet on|has no tip|has no jaws|does not fit the jaws|too small for the jaws|"
+    r"not pierceable|cannot pierce",
+    re.IGNORECASE,
+)
 _BROKE = re.compile(r"came apart|slid|slipped|broke|dropped|lost", re.IGNORECASE)
 
 
@@ -57,11 +62,14 @@ def failure_cause(outcome: Outcome, reason: str, sim_seconds: float) -> str | No
     Args:
         outcome: The trial's outcome.
         reason: The failing skill's reason (the join's, or the use's after a join held).
-        sim_seconds: Simulated time the trial ran: none means a check before any motion.
+        sim_seconds: Simulated time the trial ran: none means a check before any motion
+            (the executive's attempts give their reason only; its wording tells a check).
     """
     if outcome is Outcome.SUCCESS:
         return None
-    if outcome is Outcome.ATTACH_FAILED and sim_seconds <= 0.0:
+    if outcome is Outcome.VETOED:
+        return "vetoed"
+    if outcome is Outcome.ATTACH_FAILED and (sim_seconds <= 0.0 or _PRECHECK.search(reason)):
         return "precheck"
     if _REACH.search(reason):
         return "reach"

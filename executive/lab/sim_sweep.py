@@ -30,6 +30,7 @@ from toolsmith.executive.lab.results_identity import (
     resume_cases,
     suite_input,
 )
+from toolsmith.executive.lab.sim_metrics import summary
 from toolsmith.executive.lab.suite_manifest import MANIFEST_FILE, SuiteManifest
 from toolsmith.planner.case_record import CaseRecord
 from toolsmith.worlds.worker_pool import worker_pool
@@ -208,4 +209,7 @@ def results(
         records,
         key=lambda r: (config_order[r.config], scene_order.get(r.case, len(scene_order))),
     )
-    return {**header, "complete": complete, "cases": [r.to_json() for r in cases]}
+    document = {**header, "complete": complete, "cases": [r.to_json() for r in cases]}
+    if complete and cases:
+        document["summary"] = summary(cases, configs)
+    return document

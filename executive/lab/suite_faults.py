@@ -1,7 +1,8 @@
-"""Failure-injection suites: copies of a built suite whose sensors lie about the designated pair.
+"""Failure-injection suites: copies of a built suite whose sensors lie about a working pair.
 
 For every accepted scene of a ``toolsmith suite build`` folder, :func:`build_fault_suite`
-writes a copy whose scenario ``faults`` make the designated pair rejected while the sensors are
+writes a copy whose scenario ``faults`` make the scene's best working pair (the highest success
+rate over its perturbed copies; :attr:`SourceScene.truth`) rejected while the sensors are
 trusted, so that only a planner that escalates to trust = false (shape-only scores) finds it,
 as in the paper's Table 3. A pair that attaches magnetically gets its handle's magnets
 undeclared; any other gets a lying spectrum on its action part, of a material the tool cannot
@@ -12,8 +13,9 @@ data branch (perceive, scan, score; :func:`executive.trees.run_tree.create_gathe
 on the faulted scene, and :func:`planner.feature_score.score_candidate` scores the designated
 pair from the live scores, as the planner does. The fault is kept when the trusted score is
 ``-inf`` and the trust = false score is finite; otherwise the next candidate is tried. The
-physics ground truth is the source scene's: the verification file is the source's, plus a
-``faults`` record.
+physics truth is the source scene's: the verification file is the source's, plus a ``faults``
+record, and the scene's perturbed copies are the source's with the same faults. Other working
+pairs of the scene keep their sensors' word.
 """
 
 from __future__ import annotations
@@ -206,7 +208,7 @@ class SourceScene:
         entry: Its manifest entry.
         scenario_file: Its scenario JSON.
         verification_file: Its verification JSON.
-        truth: Its designated pair.
+        truth: The pair the faults target: its best working pair, with its tool.
     """
 
     entry: SceneEntry
@@ -227,12 +229,12 @@ def read_source(folder: Path) -> tuple[SuiteManifest, list[SourceScene]]:
     scenes = []
     for where, entry in accepted:
         files = (folder / str(entry.file), folder / str(entry.verification))
-        if entry.truth is None:
-            raise ExecutiveError(f"{where}: truth: missing required field")
-        for file in files:
+        if not entry.working_pairs:
+            raise ExecutiveError(f"{where}: working_pairs: missing required field")
+        for file in (*files, *(folder / c for c in entry.copies or ())):
             if not file.is_file():
                 raise ExecutiveError(f"{where}: {file} is missing")
-        scenes.append(SourceScene(entry, *files, entry.truth))
+        scenes.append(SourceScene(entry, *files, entry.working_pairs[0].construction))
     return manifest, scenes
 
 
@@ -315,9 +317,13 @@ def _fault_scene(
     else:
         reason = f"no fault rejects {truth.action_part} on {truth.handle} ({len(tried)} tried)"
     source = read_verification(scene.verification_file)
+    faults = tried[-1].faults if tried else SensorFaults()
+    copies = _faulted_copies(scene, name, out, source.verification.copies, faults)
     record = _faults_record(scene, tried, accepted, reason)
     seconds = round(time.perf_counter() - started, 3)
-    verification = dataclasses.replace(source, faults={**record, "seconds": seconds})
+    moved = dataclasses.replace(source.verification, copies=copies)
+    verification = dataclasses.replace(source, verification=moved,
+                                       faults={**record, "seconds": seconds})  # fmt: skip
     write_verification(check_file, verification)
     emit(FaultEvent("scene" if accepted else "failed", name, reason))
     return SceneEntry(
@@ -328,12 +334,28 @@ def _fault_scene(
         accepted=accepted,
         reason=reason,
         source_scenario=scene.entry.scenario,
-        faults=tried[-1].faults if tried else SensorFaults(),
+        faults=faults,
+        objects=scene.entry.objects,
+        working_pairs=scene.entry.working_pairs,
+        copies=copies,
         pairs_tried=len(verification.verification.pairs),
-        truth=scene.truth,
         candidates_tried=len(tried),
         seconds=seconds,
     )
+
+
+def _faulted_copies(
+    scene: SourceScene, name: str, out: Path, copies: Sequence[str], faults: SensorFaults
+) -> tuple[str, ...]:
+    """Write the source scene's perturbed copies with the faults; return their file names."""
+    folder = scene.scenario_file.parent
+    written = []
+    for k, copy_name in enumerate(copies):
+        source = load_scenario(folder / copy_name)
+        faulted = dataclasses.replace(source, name=f"{name}-copy{k}", source=None, faults=faults)
+        written.append(f"{name}.copy{k}.json")
+        write_json_atomic(out / written[-1], scenario_json(faulted))
+    return tuple(written)
 
 
 def _try_faults(

@@ -156,8 +156,9 @@ class SceneEntry:
         """The keys in the order the entry's builder writes them."""
         head = ("scenario", "tool", "file", "verification", "task", "accepted")
         if self.source_scenario is not None:
-            tail: tuple[str, ...] = ("reason", "source_scenario", "faults", "truth",
-                                     "pairs_tried", "candidates_tried", "seconds")  # fmt: skip
+            tail: tuple[str, ...] = ("reason", "source_scenario", "faults", "truth", "objects",
+                                     "working_pairs", "copies", "pairs_tried",
+                                     "candidates_tried", "seconds")  # fmt: skip
         elif self.working_pairs is not None:
             tail = ("objects", "working_pairs", "copies", "pairs_tried", "attempts", "seconds",
                     "scene_seconds", "resumed")  # fmt: skip

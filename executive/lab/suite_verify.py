@@ -1,16 +1,15 @@
-"""Re-verify a built suite by physics: does each scene's stored ground truth still hold?
+"""Re-verify a built suite by physics: does each scene's stored truth still hold?
 
-A suite's ground truth (which pairs attach and work) was decided by the skills and physics of
-the code that built it. After a change to either, :func:`reverify_suite` runs every accepted
-scene's verification again (:func:`~toolsmith.executive.lab.suite_build.verify_scene`, the
-same pairs in the same order) and compares each pair's outcome with the stored one. A scene is
-*kept* when it is still accepted and *rejected* when its designated pair fails now or a rival
-works. With ``update``, a kept scene's verification file is rewritten with the new outcomes, and a
-rejected scene's scenario and verification files are moved aside to ``<name>.stale.json`` and
-``<name>.verification.stale.json``, its manifest entry is marked not accepted (``stale``) and
-a ``<name>.rejected.json`` records its draws up to the stored one as rejected, so that
-``toolsmith bench sim`` leaves it out and ``toolsmith suite build`` draws it again from the next
-attempt.
+A suite's truth (which pairs work, in which copies) was decided by the skills and physics of the
+code that built it. :func:`reverify_suite` runs every accepted scene's trials again
+(:func:`~toolsmith.executive.lab.scene_verification.verify_scene`, the same pairs in the same
+copies) and compares each trial's outcome with the stored one. A scene is *kept* when some pair
+still works and *rejected* otherwise. With ``update``, a kept scene's verification file is
+rewritten with the new outcomes, and a rejected scene's scenario and verification files are
+moved aside to ``<name>.stale.json`` and ``<name>.verification.stale.json``, its manifest entry is
+marked not accepted (``stale``) and a ``<name>.rejected.json`` records its draws up to the stored
+one as rejected, so that ``toolsmith bench sim`` leaves it out and ``toolsmith suite build`` draws
+it again from the next attempt.
 """
 
 from __future__ import annotations
@@ -34,13 +33,11 @@ from toolsmith.executive.lab.scene_verification import (
     PairOutcome,
     SceneVerification,
     pair_pool,
-    rival_distractors,
     verify_scene,
 )
 from toolsmith.executive.lab.suite_build import stale_files
 from toolsmith.executive.lab.suite_manifest import MANIFEST_FILE, SceneEntry, read_suite_folder
 from toolsmith.worlds.scenario import load_scenario
-from toolsmith.worlds.suites import EXCLUDE_RIVALS
 
 VerifyEvent = SceneEvent
 """Progress of a re-verification; kinds: ``pair`` (a pair verified), ``scene`` (a scene kept),
@@ -49,13 +46,13 @@ VerifyEvent = SceneEvent
 VerifyCallback = Callable[[VerifyEvent], None]
 
 
-def stored_outcomes(stored: VerificationFile) -> dict[tuple[str, str, str], str]:
-    """Return (action part, handle, tool) -> outcome of a verification file's pairs.
-
-    Files written before adaptability scenes name no tool: their pairs are the designated
-    pair's tool (:func:`~toolsmith.executive.lab.scene_records.read_verification`).
-    """
-    return {(o.action_part, o.handle, o.tool): o.outcome.value for o in stored.verification.pairs}
+def stored_outcomes(stored: VerificationFile) -> dict[tuple[str, str, str, int], str]:
+    """Return (action part, handle, tool, copy) -> outcome of a verification file's trials."""
+    return {
+        (t.action_part, t.handle, t.tool, t.copy): t.outcome.value
+        for pair in stored.verification.pairs
+        for t in pair.trials
+    }
 
 
 def reverify_suite(
@@ -139,52 +136,50 @@ def _reverify_scene(
     stored = read_verification(check_file)
     scenario = load_scenario(scene_file)
     before = stored_outcomes(stored)
+    copies = [folder / name for name in stored.verification.copies]
+    for path in copies:
+        if not path.is_file():
+            raise ExecutiveError(f"{where}: {path}: no such file (a copy of the scene)")
 
     def on_pair(outcome: PairOutcome) -> None:
         emit(VerifyEvent("pair", name, f"{outcome.action_part} on {outcome.handle}: "
                                        f"{outcome.outcome}"))  # fmt: skip
 
-    verification = verify_scene(scenario, scene_file, pool, on_pair)
+    verification = verify_scene(scenario, copies, pool, on_pair)
     changed = []
-    for outcome in verification.pairs:
-        key = (outcome.action_part, outcome.handle, outcome.tool)
-        was = before.get(key)
-        if was != outcome.outcome:
-            changed.append({"action_part": key[0], "handle": key[1], "tool": key[2],
-                            "before": was, "now": outcome.outcome.value,
-                            "reason": outcome.use_reason or outcome.join_reason})  # fmt: skip
+    for pair in verification.pairs:
+        for trial in pair.trials:
+            key = (trial.action_part, trial.handle, trial.tool, trial.copy)
+            was = before.get(key)
+            if was != trial.outcome:
+                changed.append({"action_part": key[0], "handle": key[1], "tool": key[2],
+                                "copy": key[3], "before": was, "now": trial.outcome.value,
+                                "reason": trial.use_reason or trial.join_reason})  # fmt: skip
     if update:
         _update_files(scene_file, check_file, stored, verification, stale_files(folder, name))
         if not verification.accepted:
-            tool = entry.task or entry.tool or scenario.task.tool
-            record = rejected_record(name, stored, verification.reason,
-                                     rival_distractors(verification) if tool in EXCLUDE_RIVALS
-                                     else set())  # fmt: skip
+            record = rejected_record(name, stored, verification.reason)
             write_rejected(folder / f"{name}.rejected.json", record)
     kind = "scene" if verification.accepted else "failed"
     detail = verification.reason + (f"; {len(changed)} pairs changed" if changed else "")
     emit(VerifyEvent(kind, name, detail))
     return {"scenario": name, "kept": verification.accepted, "reason": verification.reason,
-            "pairs_tried": len(verification.pairs), "changed": changed,
+            "pairs_tried": len(verification.pairs), "trials": verification.trials,
+            "working": len(verification.working), "changed": changed,
             "seconds": round(verification.seconds, 3)}  # fmt: skip
 
 
-def rejected_record(
-    name: str, stored: VerificationFile, reason: str, rivals: set[str]
-) -> RejectedDraws:
+def rejected_record(name: str, stored: VerificationFile, reason: str) -> RejectedDraws:
     """Return the ``.rejected.json`` of a scene no longer accepted, for the build to go on.
 
     The draws before the stored one were rejected by the build that accepted it, and the stored
-    one is rejected now: a later ``suite build`` draws from the next attempt on, leaving out the
-    distractors the stored draw left out and those of the rivals found now (as it does after
-    any rejected draw of a rake, squeegee or clean scene).
+    one is rejected now: a later ``suite build`` draws from the next attempt on.
     """
     attempt = stored.attempt or 0
     rejections = [f"attempt {i}: rejected by the build that accepted attempt {attempt}"
                   for i in range(attempt)]  # fmt: skip
     rejections.append(f"attempt {attempt}: no longer accepted by suite verify: {reason}")
-    excluded = set(stored.excluded_distractors or ()) | rivals
-    return RejectedDraws(name, tuple(rejections), tuple(sorted(excluded)))
+    return RejectedDraws(name, tuple(rejections))
 
 
 def _update_files(
@@ -196,8 +191,8 @@ def _update_files(
 ) -> None:
     """Rewrite a kept scene's verification (keeping its build fields), or move both aside."""
     if verification.accepted:
-        # The settled check's idle time is today's; the build's fields are the stored ones.
-        kept = dataclasses.replace(stored, verification=verification, settle_s=None, faults=None)
+        # The build's fields are the stored ones.
+        kept = dataclasses.replace(stored, verification=verification, faults=None)
         write_verification(check_file, kept)
         return
     scene_file.replace(stale[0])

@@ -1,0 +1,164 @@
+"""Honest metrics of a simulated sweep: confidence intervals over scenes, checks apart from physics.
+
+A suite scene runs as several perturbed copies (``bench sim --seeds``), so its cases are not
+independent: :func:`bootstrap_mean` resamples *scenes* (every copy of a drawn scene goes with
+it) to give a 95 % percentile interval of a mean over cases. A failed attempt is either an
+instant rule check before any motion (``no magnet on X``; no physics spent) or a physical
+failure, and a physical failure has a cause (:data:`executive.lab.scene_verification.CAUSES`);
+:func:`config_metrics` keeps them apart.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from toolsmith.executive.lab.scene_verification import CAUSES, failure_cause
+from toolsmith.planner.case_record import CaseAttempt, CaseRecord
+from toolsmith.planner.construction import Outcome
+
+BUDGET = 10
+"""The budget of failed attempts a case counts as solved within (the issue's target)."""
+
+RESAMPLES = 2000
+"""Bootstrap resamples of the scenes."""
+
+_COPY = re.compile(r"-copy\d+$")
+
+
+def scene_of(case: str) -> str:
+    """Return the suite scene a case runs: ``paper-sim-hit-03-copy1`` -> ``paper-sim-hit-03``."""
+    return _COPY.sub("", case)
+
+
+def attempt_cause(attempt: CaseAttempt) -> str:
+    """Return why a failed attempt failed, one of :data:`CAUSES` (``precheck`` for a check)."""
+    if attempt.sim is None:
+        return "precheck"
+    cause = failure_cause(attempt.sim.outcome, attempt.sim.reason, math.inf)
+    return cause or "use_short"
+
+
+def failed_attempts(case: CaseRecord) -> list[CaseAttempt]:
+    """Return the case's failed attempts."""
+    return [a for a in case.attempts if a.sim is None or a.sim.outcome is not Outcome.SUCCESS]
+
+
+def physical_failures(case: CaseRecord) -> int:
+    """Return the case's failed attempts that were not instant checks (nor vetoes)."""
+    return sum(attempt_cause(a) not in ("precheck", "vetoed") for a in failed_attempts(case))
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A mean and its 95 % bootstrap interval.
+
+    Attributes:
+        mean: The mean over cases.
+        low: The 2.5th percentile of the resampled means.
+        high: The 97.5th percentile.
+    """
+
+    mean: float
+    low: float
+    high: float
+
+    def to_json(self) -> dict[str, Any]:
+        """Return ``{"mean", "ci95": [low, high]}``, rounded."""
+        return {"mean": round(self.mean, 4), "ci95": [round(self.low, 4), round(self.high, 4)]}
+
+    def describe(self) -> str:
+        """Return ``2.31 [1.80, 2.90]``."""
+        return f"{self.mean:.2f} [{self.low:.2f}, {self.high:.2f}]"
+
+    def overlaps(self, other: Interval) -> bool:
+        """Whether the two intervals share a point."""
+        return self.low <= other.high and other.low <= self.high
+
+
+def bootstrap_mean(
+    values: Mapping[str, Sequence[float]], resamples: int = RESAMPLES, seed: int = 0
+) -> Interval:
+    """Return the mean over cases and its 95 % interval, resampling scenes with replacement.
+
+    Args:
+        values: Scene -> the values of its cases (one per copy).
+        resamples: Bootstrap resamples.
+        seed: The resampling seed (fixed: the same results give the same interval).
+
+    Raises:
+        ValueError: No values.
+    """
+    groups = [np.asarray(v, dtype=np.float64) for v in values.values() if len(v)]
+    if not groups:
+        raise ValueError("bootstrap_mean: no values")
+    sums = np.array([g.sum() for g in groups])
+    counts = np.array([g.size for g in groups], dtype=np.float64)
+    mean = float(sums.sum() / counts.sum())
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, len(groups), size=(resamples, len(groups)))
+    means = sums[picks].sum(axis=1) / counts[picks].sum(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    return Interval(mean, float(low), float(high))
+
+
+def _by_scene(cases: Sequence[CaseRecord], value: Any) -> dict[str, list[float]]:
+    """Return scene -> ``value(case)`` of each of its cases."""
+    out: dict[str, list[float]] = {}
+    for case in cases:
+        out.setdefault(scene_of(case.case), []).append(float(value(case)))
+    return out
+
+
+def config_metrics(
+    cases: Sequence[CaseRecord], config: str, budget: int = BUDGET
+) -> dict[str, Any]:
+    """Return one config's metrics over its cases.
+
+    Returns:
+        ``cases``, ``scenes``, ``solved``, ``solved_within_budget`` (with ``budget``),
+        ``failed_attempts``, ``physical_failures``, ``prechecks`` (each a mean with its 95 %
+        interval over scenes), ``solved_fraction`` likewise, and ``causes`` (failed attempts by
+        cause, summed over cases).
+    """
+    group = [c for c in cases if c.config == config]
+    if not group:
+        raise ValueError(f"no cases of config {config!r}")
+    causes = dict.fromkeys(CAUSES, 0)
+    for case in group:
+        for attempt in failed_attempts(case):
+            causes[attempt_cause(attempt)] += 1
+    within = [c.success and c.failed_attempts <= budget for c in group]
+    return {
+        "cases": len(group),
+        "scenes": len({scene_of(c.case) for c in group}),
+        "solved": sum(c.success for c in group),
+        "budget": budget,
+        "solved_within_budget": sum(within),
+        "solved_fraction": bootstrap_mean(_by_scene(group, lambda c: c.success)).to_json(),
+        "failed_attempts": bootstrap_mean(_by_scene(group, lambda c: c.failed_attempts)).to_json(),
+        "physical_failures": bootstrap_mean(_by_scene(group, physical_failures)).to_json(),
+        "prechecks": bootstrap_mean(
+            _by_scene(
+                group, lambda c: sum(attempt_cause(a) == "precheck" for a in failed_attempts(c))
+            )
+        ).to_json(),
+        "causes": causes,
+    }
+
+
+def summary(cases: Sequence[CaseRecord], configs: Sequence[str]) -> dict[str, Any]:
+    """Return every config's metrics (configs without cases left out)."""
+    present = {c.config for c in cases}
+    return {name: config_metrics(cases, name) for name in configs if name in present}
+
+
+def interval(metrics: Mapping[str, Any], key: str) -> Interval:
+    """Return a metric of :func:`config_metrics` as an :class:`Interval`."""
+    value = metrics[key]
+    return Interval(float(value["mean"]), float(value["ci95"][0]), float(value["ci95"][1]))
