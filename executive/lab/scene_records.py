@@ -144,9 +144,13 @@ class VerificationFile:
             ExecutiveError: On a missing or mistyped field (``where: FIELD: why``).
         """
         fields = _Fields(data, where)
-        copies = fields.strings("copies")
-        raw_pairs = fields.objects("pairs")
-        pairs = tuple(_pair_truth(raw, f"{where}: pairs[{i}]") for i, raw in enumerate(raw_pairs))
+        if "designated" in fields.data:
+            copies, pairs = _legacy_pairs(fields, where)
+        else:
+            copies = fields.strings("copies")
+            raw_pairs = fields.objects("pairs")
+            pairs = tuple(_pair_truth(raw, f"{where}: pairs[{i}]")
+                          for i, raw in enumerate(raw_pairs))  # fmt: skip
         verification = SceneVerification(
             fields.string("scenario"), copies, pairs, fields.boolean("accepted"),
             fields.string("reason"), fields.number("seconds"),
@@ -174,6 +178,30 @@ class VerificationFile:
 def _absent(value: Any) -> Any:
     """Return None for :data:`_MISSING`, else ``value``."""
     return None if value is _MISSING else value
+
+
+def _legacy_pairs(fields: _Fields, where: str) -> tuple[tuple[str, ...], tuple[PairTruth, ...]]:
+    """Read a retired fixed-pair suite's file: each pair tried once, in the scene itself.
+
+    Its ``designated`` pair and settled-world check are not part of the truth any more: the
+    truth is every pair that worked (the designated one, in an accepted scene).
+    """
+    designated = _Fields(fields.get("designated"), f"{where}: designated")
+    tool = designated.string("tool")
+    pairs = []
+    for i, raw in enumerate(fields.objects("pairs")):
+        trial = _legacy_trial(raw, f"{where}: pairs[{i}]", tool)
+        pairs.append(PairTruth(trial.construction, (trial,)))
+    return (), tuple(pairs)
+
+
+def _legacy_trial(data: object, where: str, default_tool: str) -> PairOutcome:
+    """Return one pair of a retired suite's file (files before adaptability name no tool)."""
+    fields = _Fields(data, where)
+    tool = fields.string("tool", required=False)
+    construction = Construction(fields.string("action_part"), fields.string("handle"),
+                                default_tool if tool is _MISSING else tool)  # fmt: skip
+    return _trial({**fields.data, "copy": 0}, where, construction)
 
 
 def _pair_truth(data: object, where: str) -> PairTruth:

@@ -5,16 +5,17 @@ by running, each in a fresh DIRECT world, the join and (when the join holds) the
 ordered pair the static rules let attach (:func:`worlds.suites.attachable_pairs`), as every tool
 the task allows, in :data:`worlds.suites.COPIES` perturbed copies of the scene
 (:func:`worlds.suites.perturbed_copy`). A pair *works* when it succeeds in at least
-:data:`WORKS_MIN` of the copies; its success rate is recorded. The scene's truth is the set of
-its working pairs, any number of them; a scene is kept when at least one pair works and is never
-redrawn to remove rivals. Every failed trial records why (:func:`failure_cause`). Pairs run over
-a process pool; the workers read each copy from its JSON file, so nothing unpicklable crosses
-processes.
+:data:`WORKS_MIN` of the 3 copies (:func:`works_needed`); its success rate is recorded. The
+scene's truth is the set of its working pairs, any number of them; a scene is kept when at
+least one pair works and is never redrawn to remove rivals. Every failed trial records why
+(:func:`failure_cause`). Pairs run over a process pool; the workers read each copy from its
+JSON file, so nothing unpicklable crosses processes.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import multiprocessing
 import re
 import time
@@ -26,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.planner.construction import Outcome
+from toolsmith.worlds import suites
 from toolsmith.worlds.catalogue import load_catalogue
 from toolsmith.worlds.scenario import Construction, Scenario, load_scenario
 from toolsmith.worlds.suites import attachable_pairs
@@ -43,7 +45,16 @@ settle), the grasp (the part slipped, the join did not hold or broke), or the us
 falling short of its threshold; or the operator's veto."""
 
 WORKS_MIN = 2
-"""A pair works when it succeeds in at least this many of the scene's copies."""
+"""Successes a pair needs in a scene's :data:`worlds.suites.COPIES` = 3 copies."""
+
+
+def works_needed(trials: int) -> int:
+    """Return the successes a pair needs out of ``trials`` to work, in proportion.
+
+    2 of 3; 1 of 1 for a scene of a retired fixed-pair suite, tried once in the scene itself.
+    """
+    return max(1, math.ceil(WORKS_MIN * trials / suites.COPIES - 1e-9))
+
 
 _REACH = re.compile(r"collides|unreachable|cannot descend|cannot reach|did not settle|"
                     r"no collision-free|inverse kinematics|no ik\b|out of reach|"
@@ -170,8 +181,8 @@ class PairTruth:
 
     @property
     def works(self) -> bool:
-        """Whether it succeeded in at least :data:`WORKS_MIN` copies."""
-        return self.successes >= WORKS_MIN
+        """Whether it succeeded in enough of its copies (:func:`works_needed`)."""
+        return bool(self.trials) and self.successes >= works_needed(len(self.trials))
 
     def to_json(self) -> dict[str, Any]:
         """Return the pair's record in the verification file."""
@@ -222,7 +233,7 @@ class SceneVerification:
         return {
             "scenario": self.scenario,
             "copies": list(self.copies),
-            "works_min": WORKS_MIN,
+            "works_min": works_needed(len(self.copies)) if self.copies else 1,
             "accepted": self.accepted,
             "reason": self.reason,
             "seconds": round(self.seconds, 3),
@@ -321,11 +332,12 @@ def verify_scene(
                      for c in pairs]  # fmt: skip
     trials: dict[Construction, list[PairOutcome]] = {c: [] for c in constructions}
     copies = tuple(path.name for path in copy_files)
+    needed = works_needed(len(copy_files))
     for index, path in enumerate(copy_files):
         for outcome in _run_copy(path, index, constructions, pool, on_pair):
             trials[outcome.construction].append(outcome)
         left = len(copy_files) - index - 1
-        if not any(sum(t.outcome is Outcome.SUCCESS for t in done) + left >= WORKS_MIN
+        if not any(sum(t.outcome is Outcome.SUCCESS for t in done) + left >= needed
                    for done in trials.values()):  # fmt: skip
             break
     truths = tuple(PairTruth(c, tuple(trials[c])) for c in constructions)
@@ -340,7 +352,7 @@ def verify_scene(
                   f"{best.construction.action_part} on {best.construction.handle} "
                   f"({best.construction.tool}, {best.successes}/{len(best.trials)})")  # fmt: skip
     else:
-        reason = f"no pair works in {WORKS_MIN} of {len(copy_files)} copies ({len(truths)} tried)"
+        reason = f"no pair works in {needed} of {len(copy_files)} copies ({len(truths)} tried)"
     return SceneVerification(scenario.name, copies, truths, accepted, reason,
                              time.perf_counter() - started)  # fmt: skip
 

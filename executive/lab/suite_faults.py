@@ -229,12 +229,14 @@ def read_source(folder: Path) -> tuple[SuiteManifest, list[SourceScene]]:
     scenes = []
     for where, entry in accepted:
         files = (folder / str(entry.file), folder / str(entry.verification))
-        if not entry.working_pairs:
+        # A retired fixed-pair suite names its designated pair instead of working pairs.
+        target = entry.working_pairs[0].construction if entry.working_pairs else entry.truth
+        if target is None:
             raise ExecutiveError(f"{where}: working_pairs: missing required field")
         for file in (*files, *(folder / c for c in entry.copies or ())):
             if not file.is_file():
                 raise ExecutiveError(f"{where}: {file} is missing")
-        scenes.append(SourceScene(entry, *files, entry.working_pairs[0].construction))
+        scenes.append(SourceScene(entry, *files, target))
     return manifest, scenes
 
 
@@ -335,9 +337,10 @@ def _fault_scene(
         reason=reason,
         source_scenario=scene.entry.scenario,
         faults=faults,
+        truth=scene.entry.truth,
         objects=scene.entry.objects,
         working_pairs=scene.entry.working_pairs,
-        copies=copies,
+        copies=copies or None,
         pairs_tried=len(verification.verification.pairs),
         candidates_tried=len(tried),
         seconds=seconds,
