@@ -1,0 +1,77 @@
+"""Tests of the sweep metrics: bootstrap intervals over scenes and failure causes."""
+
+from __future__ import annotations
+
+import pytest
+
+from toolsmith.executive.lab.scene_verification import failure_cause
+from toolsmith.executive.lab.sim_metrics import (
+    attempt_cause,
+    bootstrap_mean,
+    config_metrics,
+    physical_failures,
+    scene_of,
+)
+from toolsmith.planner.case_record import CaseAttempt, CaseRecord, SimAttempt
+from toolsmith.planner.construction import Outcome
+
+
+def attempt(outcome: Outcome, reason: str) -> CaseAttempt:
+    """One simulated attempt."""
+    return CaseAttempt("coin", "tongs", True, 0.5, 3, 0.0, SimAttempt(outcome, reason, 1.0))
+
+
+def case(name: str, config: str, failures: list[str], success: bool = True) -> CaseRecord:
+    """A case whose failed attempts have the given reasons (then a success when ``success``)."""
+    attempts = [attempt(Outcome.ATTACH_FAILED if "no magnet" in r or "collides" in r
+                        else Outcome.USE_FAILED, r) for r in failures]  # fmt: skip
+    if success:
+        attempts.append(attempt(Outcome.SUCCESS, "nail_depth_mm 6"))
+    return CaseRecord(tool="hit", domain="woodworking", case=name, config=config,
+                      success=success, trusted_success=success, failed_attempts=len(failures),
+                      status="success" if success else "budget", nodes_expanded=3,
+                      plan_length=2, search_seconds=0.0, attempts=tuple(attempts))  # fmt: skip
+
+
+def test_causes_split_checks_from_the_arm_the_grasp_and_the_use() -> None:
+    assert failure_cause(Outcome.ATTACH_FAILED, "no magnet on coin", 5.0) == "precheck"
+    assert (
+        failure_cause(Outcome.ATTACH_FAILED, "grasping x: arm collides at (1, 2, 3) m", 2.0)
+        == "reach"
+    )
+    assert failure_cause(Outcome.ATTACH_FAILED, "no grip on bowl: fingers feel 0 0", 2.0) == "grasp"
+    assert failure_cause(Outcome.ATTACH_FAILED, "anything", 0.0) == "precheck"
+    assert (
+        failure_cause(Outcome.USE_FAILED, "came apart: grasp join of coin loaded", 3.0) == "grasp"
+    )
+    assert failure_cause(Outcome.USE_FAILED, "nail_depth_mm 2.5 (needs >= 5)", 3.0) == "use_short"
+    assert failure_cause(Outcome.SUCCESS, "", 3.0) is None
+    assert attempt_cause(attempt(Outcome.ATTACH_FAILED, "no magnet on coin")) == "precheck"
+
+
+def test_the_bootstrap_resamples_scenes_not_cases() -> None:
+    same = bootstrap_mean({"a": [2.0, 2.0], "b": [2.0]})
+    assert (same.mean, same.low, same.high) == (2.0, 2.0, 2.0)
+    spread = bootstrap_mean({"a": [0.0, 0.0, 0.0], "b": [10.0, 10.0, 10.0]})
+    assert spread.mean == 5.0 and spread.low == 0.0 and spread.high == 10.0
+    assert bootstrap_mean({"a": [1.0], "b": [3.0]}) == bootstrap_mean({"a": [1.0], "b": [3.0]})
+    with pytest.raises(ValueError, match="no values"):
+        bootstrap_mean({})
+
+
+def test_config_metrics_count_physical_failures_apart_from_rule_checks() -> None:
+    cases = [
+        case("paper-sim-hit-00-copy0", "fs+h", ["no magnet on coin", "nail_depth_mm 2 (needs 5)"]),
+        case("paper-sim-hit-00-copy1", "fs+h", []),
+        case("paper-sim-hit-01-copy0", "fs+h", ["arm collides at (0, 0, 0) m"] * 11, False),
+        case("paper-sim-hit-00-copy0", "random", []),
+    ]
+    assert scene_of("paper-sim-hit-00-copy1") == "paper-sim-hit-00"
+    assert physical_failures(cases[0]) == 1
+    m = config_metrics(cases, "fs+h")
+    assert (m["cases"], m["scenes"], m["solved"], m["solved_within_budget"]) == (3, 2, 2, 2)
+    assert m["failed_attempts"]["mean"] == pytest.approx(13 / 3, abs=1e-4)
+    assert m["physical_failures"]["mean"] == pytest.approx(12 / 3, abs=1e-4)
+    assert m["causes"] == {"precheck": 1, "reach": 11, "grasp": 0, "use_short": 1, "vetoed": 0}
+    low, high = m["failed_attempts"]["ci95"]
+    assert low <= m["failed_attempts"]["mean"] <= high
