@@ -34,24 +34,30 @@ _SCENES = {
 
 
 def _tiny_suite(folder: Path) -> Path:
-    """A built-suite folder of two small scenes from built-in scenarios, plus a rejected one."""
+    """A built-suite folder of two small scenes from built-in scenarios, plus a rejected one.
+
+    Each scene has one copy (itself, renamed), in which its built-in pair worked.
+    """
     folder.mkdir()
     entries = []
     for name, (builtin, keep) in _SCENES.items():
         base = json.loads(builtin_scenarios()[builtin].read_text())
         data = {**base, "name": name, "objects": [o for o in base["objects"] if o["name"] in keep]}
+        del data["truth"]
         (folder / f"{name}.json").write_text(json.dumps(data))
-        designated = {**base["truth"], "tool": base["task"]["tool"]}
-        pair = {**designated, "designated": True, "kind": "grasp", "outcome": "success",
-                "join_reason": "held", "use_reason": "worked", "measured": {},
-                "seconds": 1.0, "sim_seconds": 1.0}  # fmt: skip
+        (folder / f"{name}.copy0.json").write_text(json.dumps({**data, "name": f"{name}-copy0"}))
+        pair = {**base["truth"], "tool": base["task"]["tool"]}
+        trial = {"copy": 0, "outcome": "success", "cause": None, "kind": "grasp",
+                 "join_reason": "held", "use_reason": "worked", "measured": {},
+                 "seconds": 1.0, "sim_seconds": 1.0}  # fmt: skip
         check = {
             "scenario": name,
-            "designated": designated,
+            "copies": [f"{name}.copy0.json"],
+            "works_min": 1,
             "accepted": True,
-            "reason": "only the designated pair works",
+            "reason": "1 of 1 pairs work",
             "seconds": 1.0,
-            "pairs": [pair],
+            "pairs": [{**pair, "works": True, "success_rate": 1.0, "trials": [trial]}],
         }
         (folder / f"{name}.verification.json").write_text(json.dumps(check))
         entries.append(
@@ -61,7 +67,9 @@ def _tiny_suite(folder: Path) -> Path:
                 "file": f"{name}.json",
                 "verification": f"{name}.verification.json",
                 "accepted": True,
-                "truth": base["truth"],
+                "objects": [{"name": n, "family": "catalogue"} for n in keep],
+                "working_pairs": [{**pair, "success_rate": 1.0}],
+                "copies": [f"{name}.copy0.json"],
             }
         )
     entries.append({"scenario": "tiny-hit-01", "tool": "hit", "file": "x.json", "accepted": False})
@@ -157,7 +165,7 @@ def test_suite_faults_writes_trusted_rejected_scenes_bench_sim_can_list(
     ]
     assert manifest.accepted == 2 and all(e.accepted for e in manifest.scenes)
     assert [e.source_scenario for e in manifest.scenes] == ["tiny-hit-00", "tiny-squeegee-00"]
-    listing = list_scenes(faulted_suite)
+    listing = list_scenes(faulted_suite, seeds=1)
     assert listing.suite == FAULTS_SUITE
     assert [s.truth for s in listing.scenes] == [
         ("metal_square", "wood_long_endPoint"),
@@ -167,22 +175,26 @@ def test_suite_faults_writes_trusted_rejected_scenes_bench_sim_can_list(
     kinds = [("tiny-hit-00", "magnets"), ("tiny-squeegee-00", "spectra")]
     for scene, (source_name, kind) in zip(listing.scenes, kinds, strict=True):
         scenario = load_scenario(scene.file)
-        assert scenario.name == scene.name and scenario.faults
+        assert scenario.name == scene.name and scenario.faults  # the case is the faulted copy
         if kind == "magnets":
             assert scenario.faults.undeclared_magnets == ("wood_long_endPoint",)
         else:
             assert set(scenario.faults.spectra) == {"yellow_foam"}
             assert scenario.faults.spectra["yellow_foam"] != "foam"
-        # The world is the source's: same objects, poses and props.
-        source = json.loads((tiny_suite / f"{source_name}.json").read_text())
+        # The world is the source's copy: same objects, poses and props.
+        source = json.loads((tiny_suite / f"{source_name}.copy0.json").read_text())
         written = json.loads(scene.file.read_text())
         assert {k: v for k, v in written.items() if k not in ("name", "faults")} == {
             k: v for k, v in source.items() if k != "name"
         }
-        # The verification is the source's plus the faults record.
-        check = json.loads((faulted_suite / f"{scene.name}.verification.json").read_text())
+        # The verification is the source's, its copies the faulted ones, plus the faults record.
+        base_name = scene.base
+        check = json.loads((faulted_suite / f"{base_name}.verification.json").read_text())
         source_check = json.loads((tiny_suite / f"{source_name}.verification.json").read_text())
-        assert {k: v for k, v in check.items() if k != "faults"} == source_check
+        assert check["copies"] == [f"{base_name}.copy0.json"]
+        assert {k: v for k, v in check.items() if k not in ("faults", "copies")} == {
+            k: v for k, v in source_check.items() if k != "copies"
+        }
         record = check["faults"]
         assert record["source_scene"] == source_name and record["accepted"] is True
         assert record["trusted_phi"] is None and record["untrusted_phi"] > 0
@@ -231,13 +243,14 @@ def test_a_candidate_that_does_not_reject_is_recorded_and_the_next_one_tried(
     assert tried[0]["trusted_phi"] > 0 and tried[0]["rejected_when_trusted_only"] is False
     failed = json.loads((out / str(squeegee.verification)).read_text())["faults"]
     assert failed["accepted"] is False and (out / squeegee.file).is_file()
-    assert [s.name for s in list_scenes(out).scenes] == ["faults-sim-hit-00"]
+    assert [s.name for s in list_scenes(out, seeds=1).scenes] == ["faults-sim-hit-00-copy0"]
 
 
 def test_the_executive_finds_a_faulted_pair_only_when_it_escalates(
     faulted_suite: Path, fast_models: Path, tmp_path: Path
 ) -> None:
-    argv = ["bench", "sim", "--suite", str(faulted_suite), "--models", str(fast_models)]
+    argv = ["bench", "sim", "--suite", str(faulted_suite), "--models", str(fast_models),
+            "--seeds", "1"]  # fmt: skip
     assert main([*argv, "--config", "fs+h", "--out", str(tmp_path / "e.json")]) == 0
     escalated = json.loads((tmp_path / "e.json").read_text())["cases"]
     assert len(escalated) == 2
