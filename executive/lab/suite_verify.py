@@ -3,13 +3,15 @@
 A suite's truth (which pairs work, in which copies) was decided by the skills and physics of the
 code that built it. :func:`reverify_suite` runs every accepted scene's trials again
 (:func:`~toolsmith.executive.lab.scene_verification.verify_scene`, the same pairs in the same
-copies) and compares each trial's outcome with the stored one. A scene is *kept* when some pair
-still works and *rejected* otherwise. With ``update``, a kept scene's verification file is
-rewritten with the new outcomes, and a rejected scene's scenario and verification files are
-moved aside to ``<name>.stale.json`` and ``<name>.verification.stale.json``, its manifest entry is
-marked not accepted (``stale``) and a ``<name>.rejected.json`` records its draws up to the stored
-one as rejected, so that ``toolsmith bench sim`` leaves it out and ``toolsmith suite build`` draws
-it again from the next attempt.
+copies) and compares each trial's outcome with the stored one. A scene of a retired fixed-pair
+suite has no copies: it is verified in its own scenario file as copy 0, where its pairs were
+tried. A scene is *kept* when some pair still works and *rejected* otherwise. With ``update``, a
+kept scene's verification file is rewritten with the new outcomes, and a rejected scene's
+scenario and verification files are moved aside to ``<name>.stale.json`` and
+``<name>.verification.stale.json``, its manifest entry is marked not accepted (``stale``) and a
+``<name>.rejected.json`` records its draws up to the stored one as rejected, so that
+``toolsmith bench sim`` leaves it out and ``toolsmith suite build`` draws it again from the next
+attempt.
 """
 
 from __future__ import annotations
@@ -136,7 +138,8 @@ def _reverify_scene(
     stored = read_verification(check_file)
     scenario = load_scenario(scene_file)
     before = stored_outcomes(stored)
-    copies = [folder / name for name in stored.verification.copies]
+    # A retired fixed-pair suite's scene has no copies: its pairs were tried in the scene itself.
+    copies = [folder / name for name in stored.verification.copies] or [scene_file]
     for path in copies:
         if not path.is_file():
             raise ExecutiveError(f"{where}: {path}: no such file (a copy of the scene)")

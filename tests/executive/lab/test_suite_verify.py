@@ -1,98 +1,155 @@
-"""Tests of ``suite verify``: a built suite's ground truth checked again by physics."""
+"""Tests of ``suite verify``: a built suite's truth checked again by physics."""
 
 from __future__ import annotations
 
 import json
-import math
+import shutil
 from pathlib import Path
 
 import pytest
+from test_suite_build import TINY, TINY_SEED, build_tiny, every_pair, fake_physics, no_pair
 
 from toolsmith.executive.cli.main import main
-from toolsmith.executive.lab.scene_verification import PairOutcome, verify_scene
+from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.scene_records import read_verification
+from toolsmith.executive.lab.suite_build import BuildConfig, build_suite
 from toolsmith.executive.lab.suite_manifest import SuiteManifest
-from toolsmith.executive.lab.suite_verify import reverify_suite
-from toolsmith.worlds.pose import Pose
-from toolsmith.worlds.scenario import Construction, PlacedObject, Scenario, load_scenario
-from toolsmith.worlds.suites import scenario_json
+from toolsmith.executive.lab.suite_verify import reverify_suite, stored_outcomes
+from toolsmith.worlds.foreign import YCB_FOLDER
 
-HIT = load_scenario("woodworking-hit-nail")
+NAME = "tiny-sim-hit-00"
+
+SHIPPED = Path(__file__).resolve().parents[3] / "worlds" / "data" / "suites" / "paper-sim"
 
 
-def _suite(folder: Path) -> Path:
-    """Write a one-scene suite (two magnetic parts; the hammer works) verified by physics."""
-    placed = tuple(
-        PlacedObject(name, Pose.from_xyz_yaw(x, y, 0.6, math.radians(0.0)))
-        for name, (x, y) in {"metal_square": (0.5, 0.24), "wood_long_endPoint": (0.5, 0.42)}.items()
-    )
-    truth = Construction("metal_square", "wood_long_endPoint")
-    scene = Scenario("tiny-00", HIT.domain, HIT.task, placed, HIT.props, HIT.seed, truth=truth)
-    folder.mkdir()
-    scene_file = folder / "tiny-00.json"
-    scene_file.write_text(json.dumps(scenario_json(scene)), encoding="utf-8")
-    verification = verify_scene(scene, scene_file)
-    assert verification.accepted, verification.reason
-    document = {**verification.to_json(), "attempt": 3, "scene_seconds": 9.5}
-    (folder / "tiny-00.verification.json").write_text(json.dumps(document), encoding="utf-8")
-    entry = {"scenario": "tiny-00", "tool": "hit", "file": "tiny-00.json",
-             "verification": "tiny-00.verification.json", "accepted": True}  # fmt: skip
-    (folder / "manifest.json").write_text(json.dumps({"scenes": [entry]}), encoding="utf-8")
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The tiny suite of ``test_suite_build``, built by physics once for this module."""
+    if not YCB_FOLDER.is_dir():
+        pytest.skip(f"{YCB_FOLDER} (../shared/data/meshes/ycb) is absent: the seeded draws differ")
+    folder = tmp_path_factory.mktemp("built") / "tiny"
+    build_tiny(folder)
     return folder
 
 
-def test_an_unchanged_suite_is_kept_and_a_changed_outcome_is_reported(tmp_path: Path) -> None:
-    folder = _suite(tmp_path / "suite")
+def _suite(built: Path, tmp_path: Path) -> Path:
+    """A copy of the built tiny suite this test may change."""
+    return Path(shutil.copytree(built, tmp_path / "suite"))
+
+
+def test_a_built_suite_reproduces_every_stored_trial(built: Path, tmp_path: Path) -> None:
+    folder = _suite(built, tmp_path)
+    check = folder / f"{NAME}.verification.json"
+    before = check.read_bytes()
+    stored = read_verification(check).verification
     report = reverify_suite(folder)
+    assert report["complete"] is True
     assert report["kept"] == 1 and report["rejected"] == [] and report["changed_pairs"] == 0
-    check = folder / "tiny-00.verification.json"
-    stored = json.loads(check.read_text())
-    stored["pairs"][1]["outcome"] = "success"  # as if an older build had seen the rival work
-    check.write_text(json.dumps(stored))
+    (scene,) = report["scenes"]
+    assert scene["scenario"] == NAME and scene["kept"] and scene["changed"] == []
+    assert scene["trials"] == stored.trials == 3 * len(stored.pairs)
+    assert (scene["pairs_tried"], scene["working"]) == (len(stored.pairs), len(stored.working))
+    assert check.read_bytes() == before  # without --update nothing is rewritten
+
+
+def test_a_changed_outcome_is_reported_and_update_rewrites_it(built: Path, tmp_path: Path) -> None:
+    folder = _suite(built, tmp_path)
+    check = folder / f"{NAME}.verification.json"
+    document = json.loads(check.read_text(encoding="utf-8"))
+    failing = next(p for p in document["pairs"] if not p["works"])
+    now = failing["trials"][1]["outcome"]
+    failing["trials"][1]["outcome"] = "success"  # as if an older build had seen it work once
+    check.write_text(json.dumps(document), encoding="utf-8")
     report = reverify_suite(folder, update=True)
-    changed = report["scenes"][0]["changed"]
-    assert [(c["action_part"], c["handle"], c["before"]) for c in changed] == [
-        ("wood_long_endPoint", "metal_square", "success")
-    ]
-    assert changed[0]["now"] in ("attach_failed", "use_failed")
     assert report["kept"] == 1
-    rewritten = json.loads(check.read_text())
-    assert rewritten["pairs"][1]["outcome"] == changed[0]["now"]
-    assert (rewritten["attempt"], rewritten["scene_seconds"]) == (3, 9.5)
+    assert [(c["action_part"], c["handle"], c["tool"], c["copy"], c["before"], c["now"])
+            for c in report["scenes"][0]["changed"]] == [
+        (failing["action_part"], failing["handle"], "hit", 1, "success", now)]  # fmt: skip
+    rewritten = read_verification(check)
+    assert rewritten.attempt == 0 and rewritten.scene_seconds == document["scene_seconds"]
+    assert rewritten.verification.copies == tuple(document["copies"])
+    trial = next(p for p in rewritten.verification.pairs
+                 if p.construction.action_part == failing["action_part"]
+                 and p.construction.handle == failing["handle"]).trials[1]  # fmt: skip
+    assert trial.outcome == now and trial.copy == 1
+    # Every trial is physics' again: the build's outcomes.
+    built_file = built / f"{NAME}.verification.json"
+    assert stored_outcomes(rewritten) == stored_outcomes(read_verification(built_file))
 
 
-def test_a_scene_whose_rival_works_now_is_rejected_and_moved_aside(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+def test_a_missing_copy_is_named(built: Path, tmp_path: Path) -> None:
+    folder = _suite(built, tmp_path)
+    (folder / f"{NAME}.copy1.json").unlink()
+    with pytest.raises(ExecutiveError, match=rf"{NAME}\.copy1\.json: no such file \(a copy"):
+        reverify_suite(folder)
+
+
+def test_a_scene_whose_truth_no_longer_holds_is_moved_aside_and_drawn_again(
+    built: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
-    folder = _suite(tmp_path / "suite")
-
-    def both_work(
-        scenario_file: str,
-        action_part: str,
-        handle: str,
-        tool: str | None = None,
-        settle_s: float = 0.0,
-    ) -> PairOutcome:
-        return PairOutcome(action_part, handle, "magnetic", "success", tool or "hit", "ok", "ok")
-
-    monkeypatch.setattr("toolsmith.executive.lab.scene_verification.verify_pair", both_work)
+    folder = _suite(built, tmp_path)
+    stored = read_verification(folder / f"{NAME}.verification.json").verification
+    fake_physics(monkeypatch, no_pair)  # as if a change to the skills broke every pair
     out = tmp_path / "report.json"
-    code = main(["suite", "verify", str(folder), "--update", "--out", str(out)])
-    assert code == 1
+    assert main(["suite", "verify", str(folder), "--update", "--out", str(out)]) == 1
     printed = capsys.readouterr().out
-    assert "0/1 scenes still accepted" in printed and "no longer accepted: tiny-00" in printed
-    report = json.loads(out.read_text())
-    assert report["rejected"] == ["tiny-00"]
-    assert report["scenes"][0]["reason"] == "wood_long_endPoint on metal_square works too"
-    assert not (folder / "tiny-00.json").exists()
-    assert (folder / "tiny-00.stale.json").is_file()
-    assert (folder / "tiny-00.verification.stale.json").is_file()
+    assert "0/1 scenes still accepted" in printed and f"no longer accepted: {NAME}" in printed
+    report = json.loads(out.read_text(encoding="utf-8"))
+    assert report["rejected"] == [NAME] and report["complete"] is True
+    assert report["scenes"][0]["reason"] == (
+        f"no pair works in 2 of 3 copies ({len(stored.pairs)} tried)"
+    )
+    # The working pairs' successes in copies 0 and 1 changed; copy 2 was not needed any more.
+    changed = {(c["action_part"], c["handle"], c["copy"]) for c in report["scenes"][0]["changed"]}
+    expected = {(p.construction.action_part, p.construction.handle, t.copy)
+                for p in stored.pairs for t in p.trials
+                if t.copy < 2 and t.outcome == "success"}  # fmt: skip
+    assert expected and changed == expected
+    assert not (folder / f"{NAME}.json").exists()
+    assert not (folder / f"{NAME}.verification.json").exists()
+    assert (folder / f"{NAME}.stale.json").is_file()
+    assert (folder / f"{NAME}.verification.stale.json").is_file()
     manifest = SuiteManifest.read(folder / "manifest.json")
     assert not manifest.scenes[0].accepted and manifest.scenes[0].stale
     assert manifest.accepted == 0
-    record = json.loads((folder / "tiny-00.rejected.json").read_text())
-    assert len(record["rejections"]) == 4  # the stored draw was attempt 3
-    assert record["rejections"][3].startswith("attempt 3: no longer accepted by suite verify")
-    assert record["excluded"] == []  # a hit scene leaves no rival out
+    record = json.loads((folder / f"{NAME}.rejected.json").read_text(encoding="utf-8"))
+    assert record["rejections"] == [
+        f"attempt 0: no longer accepted by suite verify: {report['scenes'][0]['reason']}"
+    ]
+    fake_physics(monkeypatch, every_pair)
+    rebuilt = build_suite(BuildConfig(TINY, TINY.tools, 1, seed=TINY_SEED, out=folder))
+    # The seed's second draw has no attachable pair: the third one is the scene now.
+    assert rebuilt.scenes[0].accepted and rebuilt.scenes[0].attempts == 3
+    assert read_verification(folder / f"{NAME}.verification.json").attempt == 2
+    assert not list(folder.glob("*.stale.json"))
+
+
+def test_a_retired_suites_scene_is_verified_in_its_own_file_as_copy_0(tmp_path: Path) -> None:
+    """The fixed-pair suites have no copies: each pair was tried once in the scene itself."""
+    name = "paper-sim-hit-02"  # two attachable pairs, the designated one works
+    folder = tmp_path / "retired"
+    folder.mkdir()
+    for suffix in (".json", ".verification.json"):
+        shutil.copy(SHIPPED / f"{name}{suffix}", folder / f"{name}{suffix}")
+    entry = {"scenario": name, "tool": "hit", "file": f"{name}.json",
+             "verification": f"{name}.verification.json", "accepted": True}  # fmt: skip
+    (folder / "manifest.json").write_text(json.dumps({"scenes": [entry]}), encoding="utf-8")
+    report = reverify_suite(folder, update=True)
+    assert report["kept"] == 1 and report["changed_pairs"] == 0, report["scenes"][0]["changed"]
+    assert report["scenes"][0]["trials"] == 2
+    rewritten = read_verification(folder / f"{name}.verification.json")
+    assert rewritten.verification.copies == (f"{name}.json",)
+    assert [(str(p.construction), p.success_rate) for p in rewritten.verification.working] == [
+        (str(p.construction), 1.0)
+        for p in read_verification(SHIPPED / f"{name}.verification.json").verification.working
+    ]
+    document = json.loads((folder / f"{name}.verification.json").read_text(encoding="utf-8"))
+    assert "designated" not in document and document["works_min"] == 1
+    assert rewritten.attempt is not None  # the build's fields are kept
+    assert reverify_suite(folder)["changed_pairs"] == 0  # and it reads as copy 0 again
 
 
 def test_a_folder_without_a_manifest_exits_2(
@@ -106,22 +163,28 @@ def test_the_rejected_record_lets_the_build_go_on_from_the_next_draw() -> None:
     from toolsmith.executive.lab.scene_records import VerificationFile
     from toolsmith.executive.lab.scene_verification import SceneVerification
     from toolsmith.executive.lab.suite_verify import rejected_record
-    from toolsmith.worlds.scenario import Construction
 
-    verification = SceneVerification("rake-07", Construction("a", "b", "rake"), (), True, "ok", 1.0)
-    stored = VerificationFile(verification, attempt=2, excluded_distractors=("disc",))
-    record = rejected_record("rake-07", stored, "pizza on tongs works too", {"pizza"})
-    assert len(record.rejections) == 3
-    assert record.rejections[-1] == (
-        "attempt 2: no longer accepted by suite verify: pizza on tongs works too"
+    copies = tuple(f"rake-07.copy{k}.json" for k in range(3))
+    verification = SceneVerification("rake-07", copies, (), True, "ok", 1.0)
+    stored = VerificationFile(verification, attempt=2)
+    record = rejected_record("rake-07", stored, "no pair works in 2 of 3 copies (4 tried)")
+    assert record.rejections == (
+        "attempt 0: rejected by the build that accepted attempt 2",
+        "attempt 1: rejected by the build that accepted attempt 2",
+        "attempt 2: no longer accepted by suite verify: no pair works in 2 of 3 copies (4 tried)",
     )
-    assert record.excluded == ("disc", "pizza")
+    assert record.excluded == ()
 
 
 def test_scenes_limits_the_check_and_names_an_unknown_scene(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    folder = _suite(tmp_path / "suite")
+    fake_physics(monkeypatch, every_pair)
+    folder = tmp_path / "suite"
+    build_suite(BuildConfig(TINY, TINY.tools, 1, seed=TINY_SEED, out=folder))
     assert reverify_suite(folder, only=frozenset())["scenes"] == []
-    assert main(["suite", "verify", str(folder), "--scenes", "tiny-00,tiny-99"]) == 2
+    assert [s["scenario"] for s in reverify_suite(folder, only=frozenset({NAME}))["scenes"]] == [
+        NAME
+    ]
+    assert main(["suite", "verify", str(folder), "--scenes", f"{NAME},tiny-sim-hit-99"]) == 2
     assert "--scenes: not accepted scenes of" in capsys.readouterr().err
