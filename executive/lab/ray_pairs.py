@@ -10,8 +10,8 @@ worker, under the same file name, and verifies the pair there: no node needs the
 A pair's outcome holds no path, and every pair runs in a fresh seeded world, so the outcomes, and
 the suite, are the local pool's.
 
-Cancelling a future cancels its task with force (the verifier cancels the pairs not needed once a
-rival works); shutting the pool down cancels what is left and shuts down a Ray it started.
+Cancelling a future cancels its task with force (an interrupted verification cancels the pairs
+it still waits for); shutting the pool down cancels what is left and shuts down a Ray it started.
 """
 
 from __future__ import annotations
@@ -37,12 +37,13 @@ def verify_shipped_pair(
     handle: str,
     tool: str | None,
     settle_s: float,
+    copy: int = 0,
 ) -> PairOutcome:
-    """Verify one pair of a scene shipped as bytes (the body of the Ray task)."""
+    """Verify one pair of a scene (copy ``copy``) shipped as bytes (the body of the Ray task)."""
     with tempfile.TemporaryDirectory(prefix="toolsmith-pair-") as work:
         file = Path(work) / file_name
         file.write_bytes(scene_bytes)
-        return verify_pair(str(file), action_part, handle, tool, settle_s)
+        return verify_pair(str(file), action_part, handle, tool, settle_s, copy)
 
 
 class RayPairFuture(Future[PairOutcome]):
@@ -83,7 +84,7 @@ class RayPairFuture(Future[PairOutcome]):
 
 
 class RayPairPool(Executor):
-    """Runs ``verify_pair(scenario_file, action_part, handle, tool)`` calls as Ray tasks."""
+    """Runs :func:`verify_pair` calls (one pair in one copy's file) as Ray tasks."""
 
     def __init__(self, ray: ModuleType) -> None:
         self._ray = ray
@@ -107,7 +108,8 @@ class RayPairPool(Executor):
         given = call.arguments
         file = Path(given["scenario_file"])
         ref = self._remote.remote(file.name, self._scene_ref(file), given["action_part"],
-                                  given["handle"], given["tool"], given["settle_s"])  # fmt: skip
+                                  given["handle"], given["tool"], given["settle_s"],
+                                  given["copy"])  # fmt: skip
         future = RayPairFuture(self._ray, ref)
         self._futures = [f for f in self._futures if not f.done()] + [future]
         return future

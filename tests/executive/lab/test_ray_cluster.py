@@ -9,7 +9,6 @@ under its node's ``TMPDIR``, not in the suite, model or repository folders of th
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import json
 import logging
 import os
@@ -28,7 +27,7 @@ from typing import cast
 import pytest
 
 from tests.executive.lab.test_bench_sim import _bench, _tiny_suite
-from tests.executive.lab.test_ray_pairs import tiny_hit_file, without_seconds
+from tests.executive.lab.test_ray_pairs import tiny_hit_copies, without_seconds
 from toolsmith.executive.lab.bench_sim import without_wall_clock
 from toolsmith.executive.lab.ray_pairs import ray_pair_pool
 from toolsmith.executive.lab.scene_verification import verify_scene
@@ -194,13 +193,11 @@ def test_the_pairs_verified_on_two_nodes_are_the_local_ones(
     cluster: tuple[str, list[Node]], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     address, _ = cluster
-    scene, file = tiny_hit_file(tmp_path)
-    local = verify_scene(scene, file)
+    scene, files = tiny_hit_copies(tmp_path)
+    local = verify_scene(scene, files)
     monkeypatch.setenv("RAY_ADDRESS", address)
     with ray_pair_pool(1) as pool:
-        shipped = verify_scene(scene, file, pool)
+        shipped = verify_scene(scene, files, pool)
     assert shipped.accepted and shipped.reason == local.reason
     assert [without_seconds(p) for p in shipped.pairs] == [without_seconds(p) for p in local.pairs]
-    assert [dataclasses.astuple(p)[:5] for p in shipped.pairs] == [
-        dataclasses.astuple(p)[:5] for p in local.pairs
-    ]
+    assert [[t.copy for t in p.trials] for p in shipped.pairs] == [[0, 1, 2]] * len(local.pairs)

@@ -13,33 +13,62 @@ import pytest
 
 from toolsmith.executive.cli.main import main
 from toolsmith.executive.lab.ray_pairs import RayPairPool, ray_pair_pool
-from toolsmith.executive.lab.scene_verification import PairOutcome, verify_pair, verify_scene
+from toolsmith.executive.lab.scene_verification import (
+    PairOutcome,
+    PairTruth,
+    verify_pair,
+    verify_scene,
+)
 from toolsmith.worlds.pose import Pose
-from toolsmith.worlds.scenario import Construction, PlacedObject, Scenario, load_scenario
-from toolsmith.worlds.suites import scenario_json
+from toolsmith.worlds.scenario import PlacedObject, Scenario, load_scenario
+from toolsmith.worlds.suites import COPIES, perturbed_copy, scenario_json
 
 ray = pytest.importorskip("ray")
 
 HIT = load_scenario("woodworking-hit-nail")
 
+FOUR = {"metal_square": (0.5, 0.24), "wood_long_endPoint": (0.5, 0.42),
+        "yellow_foam": (0.32, 0.08), "screwdriver_small": (0.55, 0.06)}  # fmt: skip
+"""A hit scene of four parts: three attachable pairs, metal_square on wood_long_endPoint works."""
 
-def tiny_hit_file(folder: Path) -> tuple[Scenario, Path]:
-    """A hit scene of four parts (three attachable pairs), written to ``folder``."""
-    objects = {"metal_square": (0.5, 0.24), "wood_long_endPoint": (0.5, 0.42),
-               "yellow_foam": (0.32, 0.08), "screwdriver_small": (0.55, 0.06)}  # fmt: skip
+
+def tiny_hit_scene(objects: dict[str, tuple[float, float]] | None = None) -> Scenario:
+    """The hit-nail task with ``objects`` (name -> x, y; default :data:`FOUR`), no answer."""
     placed = tuple(
         PlacedObject(name, Pose.from_xyz_yaw(x, y, 0.6, math.radians(0.0)))
-        for name, (x, y) in objects.items()
+        for name, (x, y) in (objects or FOUR).items()
     )
-    truth = Construction("metal_square", "wood_long_endPoint")
-    scene = Scenario("tiny-hit", HIT.domain, HIT.task, placed, HIT.props, HIT.seed, truth=truth)
+    return Scenario("tiny-hit", HIT.domain, HIT.task, placed, HIT.props, HIT.seed)
+
+
+def tiny_hit_file(folder: Path) -> tuple[Scenario, Path]:
+    """The four-part hit scene, written to ``folder`` as one file."""
+    scene = tiny_hit_scene()
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "tiny-hit.json"
     path.write_text(json.dumps(scenario_json(scene)), encoding="utf-8")
     return scene, path
 
 
-def without_seconds(outcome: PairOutcome) -> PairOutcome:
+def tiny_hit_copies(
+    folder: Path, objects: dict[str, tuple[float, float]] | None = None
+) -> tuple[Scenario, list[Path]]:
+    """A tiny hit scene and its :data:`COPIES` perturbed copies, written to ``folder``."""
+    scene = tiny_hit_scene(objects)
+    folder.mkdir(parents=True, exist_ok=True)
+    files = []
+    for k in range(COPIES):
+        files.append(folder / f"tiny-hit.copy{k}.json")
+        files[-1].write_text(json.dumps(scenario_json(perturbed_copy(scene, k))), encoding="utf-8")
+    return scene, files
+
+
+def without_seconds(pair: PairTruth) -> PairTruth:
+    """The pair's record without its trials' wall-clock times."""
+    return dataclasses.replace(pair, trials=tuple(without_time(t) for t in pair.trials))
+
+
+def without_time(outcome: PairOutcome) -> PairOutcome:
     """The outcome without its wall-clock time."""
     return dataclasses.replace(outcome, seconds=0.0)
 
@@ -48,16 +77,21 @@ def test_the_ray_pair_pool_gives_the_local_verification(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.delenv("RAY_ADDRESS", raising=False)
-    scene, file = tiny_hit_file(tmp_path)
-    local = verify_scene(scene, file)
+    two = {name: FOUR[name] for name in ("metal_square", "wood_long_endPoint")}
+    scene, files = tiny_hit_copies(tmp_path, two)
+    local = verify_scene(scene, files)
     with ray_pair_pool(2) as pool:
         assert isinstance(pool, RayPairPool)
-        shipped = verify_scene(scene, file, pool)
-        assert len(shipped.pairs) == 3
+        shipped = verify_scene(scene, files, pool)
+        assert len(shipped.pairs) == 2
+        # Each trial keeps its copy (the task is told which copy its bytes are).
+        assert [[t.copy for t in p.trials] for p in shipped.pairs] == [[0, 1, 2], [0, 1, 2]]
         # A pair task reads the bytes put at submission, not the driver's file.
-        late = pool.submit(verify_pair, str(file), "yellow_foam", "screwdriver_small", "hit")
-        file.unlink()
-        assert without_seconds(late.result()) == without_seconds(shipped.pairs[2])
+        late = pool.submit(verify_pair, str(files[2]), "metal_square", "wood_long_endPoint",
+                           "hit", copy=2)  # fmt: skip
+        files[2].unlink()
+        works = next(p for p in shipped.pairs if p.construction.action_part == "metal_square")
+        assert without_time(late.result()) == without_time(works.trials[2])
     assert not ray.is_initialized()
     assert shipped.accepted and shipped.reason == local.reason
     assert [without_seconds(p) for p in shipped.pairs] == [without_seconds(p) for p in local.pairs]
