@@ -114,14 +114,17 @@ def _faults_parser(sub: Subcommands) -> None:
     faults = add_command(
         sub,
         "faults",
-        help="derive a failure-injection suite whose sensors lie about the designated pair",
-        description="Copy every accepted scene of a `toolsmith suite build` folder with sensor "
-        "faults that make its designated pair rejected while the sensors are trusted: a "
+        help="derive a failure-injection suite whose sensors lie about a working pair",
+        description="Copy every accepted scene of a `toolsmith suite build` folder (and its "
+        "perturbed copies) with sensor faults that make its best working pair (the highest "
+        "success rate; a retired suite's designated pair) rejected while the sensors are "
+        "trusted: a "
         "magnetic pair's handle gets its magnets undeclared, any other pair's action part a "
         "lying spectrum of a material its tool cannot use. Each fault is checked by "
         "perceiving and scoring the faulted scene (no join or use): the pair's trusted score "
         "must be -inf and its trust = false score finite, else the next fault is tried. The "
-        "physics verification is the source scene's. Exit code 0 when every scene was "
+        "physics truth is the source scene's; other working pairs keep their sensors' word. "
+        "Exit code 0 when every scene was "
         "accepted, 1 when some was not, 2 on bad input.",
         epilog="example: toolsmith suite faults --from worlds/data/suites/paper-sim "
         "--out suites/faults-sim",
@@ -138,11 +141,11 @@ def _verify_parser(sub: Subcommands) -> None:
         sub,
         "verify",
         help="verify a built suite's scenes again by physics and report what changed",
-        description="Run every accepted scene's physics verification again (the designated "
-        "pair, then every other attachable pair, each in a fresh world, after checking that the "
-        "camera sees the designated parts) and compare each pair's "
+        description="Run every accepted scene's trials again (every attachable pair as every "
+        "tool of the task, each in a fresh world, in each perturbed copy the truth was decided "
+        "over; a retired fixed-pair suite's scene in its own file) and compare each trial's "
         "outcome with the stored one: after a change to the skills or the physics, this says "
-        "whether the suite's ground truth still holds. Writes a report (default "
+        "whether the suite's truth still holds. Writes a report (default "
         "SUITE/reverification.json). With --update, kept scenes get the new verification and "
         "scenes no longer accepted are moved aside (<name>.stale.json) so that `toolsmith suite "
         "build` draws them again. Exit code 0 when every scene is still accepted, 1 when some "
@@ -173,6 +176,7 @@ def suite_build_command(args: argparse.Namespace) -> int:
     """
     from rich.console import Console
 
+    from toolsmith.executive.lab.frozen_parameters import check_parameters, frozen_parameters
     from toolsmith.executive.lab.progress import progress_bar
     from toolsmith.executive.lab.suite_build import build_suite
     from toolsmith.executive.lab.suite_manifest import check_suite_folder
@@ -180,6 +184,7 @@ def suite_build_command(args: argparse.Namespace) -> int:
 
     config = _config(args, get_suite(args.suite))
     check_suite_folder(config.out, config.suite.name, config.seed)  # before the progress bar
+    check_parameters(config.out, frozen_parameters())
     with progress_bar(Console(stderr=True)) as progress:
         bar = progress.add_task("scenes", total=len(config.tools) * config.per_tool)
         on_event = _on_scene_event(progress, bar, ("pair",), ("scene", "skipped", "failed"))

@@ -120,6 +120,8 @@ def list_scenes(folder: Path, seeds: int = 1) -> SuiteListing:
         pair = (truth.action_part, truth.handle) if truth is not None else None
         if working:
             pair = (working[0][1], working[0][2])
+        elif truth is not None:  # a retired fixed-pair suite: its designated pair worked
+            working = ((truth.tool or str(entry.tool), truth.action_part, truth.handle, 1.0),)
         files = [(entry.scenario, folder / str(entry.file))]
         if entry.copies:
             if len(entry.copies) < seeds:

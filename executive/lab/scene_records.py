@@ -1,12 +1,14 @@
 """A suite scene's verification and rejected-draws files, each read and written as a typed value.
 
 ``<scene>.verification.json`` holds a :class:`~toolsmith.executive.lab.scene_verification.
-SceneVerification` plus the build's fields (``attempt``, ``scene_seconds``,
-``excluded_distractors``) and, for a faulted scene, the ``faults`` record of ``suite faults``;
-:class:`VerificationFile` is it, :func:`read_verification` and :func:`write_verification` its
-one reader and writer. ``<scene>.rejected.json`` records the draws no build accepted;
-:class:`RejectedDraws` is it. Keys are written in the order the builders always wrote them, so a
-shipped file read and written again is byte-identical.
+SceneVerification` plus the build's fields (``attempt``, ``scene_seconds``, ``rejected_draws``:
+why every earlier draw was rejected) and, for a faulted scene, the ``faults`` record of ``suite
+faults``; :class:`VerificationFile` is it, :func:`read_verification` and
+:func:`write_verification` its one reader and writer. ``<scene>.rejected.json`` records the draws
+rejected so far (a resumed build draws on from there); :class:`RejectedDraws` is it. Keys are
+written in a fixed order, so a file of this format read and written again is byte-identical. A
+retired fixed-pair suite's file (with ``designated``) is read as each pair one trial in the scene
+itself, and written back in this format.
 """
 
 from __future__ import annotations
@@ -100,8 +102,9 @@ class VerificationFile:
         settle_s: The settled-world check's idle time as written (s), None without one.
         attempt: The accepted draw's attempt (``suite build``), None when absent.
         scene_seconds: Wall-clock time of the scene's build (s), None when absent.
-        excluded_distractors: The distractors left out of the draw, None when absent.
+        excluded_distractors: A retired suite's distractors left out of the draw, or None.
         faults: The ``suite faults`` record of a faulted scene, None otherwise.
+        rejections: Why each draw before the accepted one was rejected, None when absent.
     """
 
     verification: SceneVerification
@@ -110,6 +113,7 @@ class VerificationFile:
     scene_seconds: float | None = None
     excluded_distractors: tuple[str, ...] | None = None
     faults: Mapping[str, Any] | None = None
+    rejections: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
         """Check the build fields.
@@ -132,6 +136,7 @@ class VerificationFile:
                 list(self.excluded_distractors) if self.excluded_distractors is not None else None
             ),
             "faults": dict(self.faults) if self.faults is not None else None,
+            "rejected_draws": list(self.rejections) if self.rejections is not None else None,
         }
         document.update({k: v for k, v in extra.items() if v is not None})
         return document
@@ -170,6 +175,7 @@ class VerificationFile:
                 _absent(fields.number("scene_seconds", required=False)),
                 _absent(fields.strings("excluded_distractors", required=False)),
                 _absent(faults),
+                _absent(fields.strings("rejected_draws", required=False)),
             )
         except ValueError as exc:
             raise ExecutiveError(f"{where}: {exc}") from None

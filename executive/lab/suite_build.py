@@ -220,19 +220,24 @@ def _build_scene(
             drafts = _write_drafts(work, name, scene, copies)
         except ScenarioError as exc:
             rejections.append(f"attempt {attempt}: does not build: {exc}")
-            emit(BuildEvent("rejected", name, rejections[-1]))
             _save_rejections(rejected_file, name, rejections)
+            emit(BuildEvent("rejected", name, rejections[-1]))
             continue
+        verification = None
         if not attachable_pairs(scene.object_names, catalogue):
-            verification = None
             rejections.append(f"attempt {attempt}: no pair the rules let attach")
         else:
-            verification = verify_scene(scene, drafts[1:], pool, _pair_events(name, emit))
-            if not verification.accepted:
-                rejections.append(f"attempt {attempt}: {verification.reason}")
+            try:
+                verification = verify_scene(scene, drafts[1:], pool, _pair_events(name, emit))
+            except ScenarioError as exc:  # a copy that does not build in a worker
+                rejections.append(f"attempt {attempt}: does not build: {exc}")
+            else:
+                if not verification.accepted:
+                    rejections.append(f"attempt {attempt}: {verification.reason}")
         if verification is not None and verification.accepted:
             document = VerificationFile(verification, None, attempt,
-                                        round(time.perf_counter() - started, 3))  # fmt: skip
+                                        round(time.perf_counter() - started, 3),
+                                        rejections=tuple(rejections))  # fmt: skip
             write_verification(check_file, document)
             for draft in drafts[1:]:
                 draft.replace(config.out / draft.name)
@@ -242,8 +247,8 @@ def _build_scene(
                 stale.unlink(missing_ok=True)  # moved aside by `suite verify`
             emit(BuildEvent("scene", name, verification.reason))
             return _verified(entry, document, _objects(catalogue, scene_file), False)
+        _save_rejections(rejected_file, name, rejections)  # saved first: a resume draws on
         emit(BuildEvent("rejected", name, rejections[-1]))
-        _save_rejections(rejected_file, name, rejections)
     emit(BuildEvent("failed", name, f"no draw accepted in {config.max_attempts} attempts"))
     seconds = round(time.perf_counter() - started, 3)
     for leftover in (work / f"{name}.json", *(work / c for c in copies)):

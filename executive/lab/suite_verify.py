@@ -194,8 +194,8 @@ def _update_files(
 ) -> None:
     """Rewrite a kept scene's verification (keeping its build fields), or move both aside."""
     if verification.accepted:
-        # The build's fields are the stored ones.
-        kept = dataclasses.replace(stored, verification=verification, faults=None)
+        # The build's fields (and a faulted scene's faults record) are the stored ones.
+        kept = dataclasses.replace(stored, verification=verification)
         write_verification(check_file, kept)
         return
     scene_file.replace(stale[0])
