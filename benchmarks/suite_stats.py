@@ -1,0 +1,111 @@
+"""Summarise a suite folder, finished or still being built: draws, trials, working pairs, causes.
+
+Run from the repository root with the project's virtual environment::
+
+    .venv/bin/python -m benchmarks.suite_stats SUITE_DIR [--out FILE.json]
+
+Reads every ``<scene>.verification.json`` (accepted scenes) and ``<scene>.rejected.json`` (the
+draws rejected so far) of the folder, so it also describes a build that is still running. Per
+tool: the scenes accepted, the draws they took (accepted scene: the accepted draw's number plus
+one), the draws rejected without physics (no pair the rules let attach) and by physics (no pair
+worked in 2 of 3 copies), the working pairs per scene, how many working pairs hold a foreign
+(test-only) object, the trials run and their outcomes' causes, and the trials' wall seconds.
+Prints the table and writes the JSON (default ``SUITE_DIR/stats.json``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from toolsmith.executive.lab.scene_records import read_rejected, read_verification
+from toolsmith.worlds.catalogue import load_catalogue
+
+
+def _tool(name: str) -> str:
+    """``paper-sim-hit-03`` -> ``hit``."""
+    return name.rsplit("-", 2)[-2]
+
+
+def summarise(folder: Path) -> dict[str, Any]:
+    """Return per tool and overall what the folder holds."""
+    catalogue = load_catalogue()
+    tools: dict[str, dict[str, Any]] = {}
+    for check in sorted(folder.glob("*.verification.json")):
+        if ".stale." in check.name:
+            continue
+        stored = read_verification(check)
+        verification = stored.verification
+        row = tools.setdefault(_tool(verification.scenario), _empty())
+        row["accepted"] += 1
+        row["draws_per_accepted"].append((stored.attempt or 0) + 1)
+        working = verification.working
+        row["working_pairs"].append(len(working))
+        row["working_with_foreign"] += sum(
+            any(
+                catalogue.spec(n).family != "catalogue"
+                for n in (p.construction.action_part, p.construction.handle)
+            )  # fmt: skip
+            for p in working
+        )
+        for pair in verification.pairs:
+            for trial in pair.trials:
+                row["trials"] += 1
+                row["causes"][trial.cause or "success"] += 1
+                row["trial_seconds"] += trial.seconds
+    for rejected in sorted(folder.glob("*.rejected.json")):
+        record = read_rejected(rejected)
+        row = tools.setdefault(_tool(record.scenario), _empty())
+        row["still_drawing"] += 1
+        row["rejected_so_far"] += len(record.rejections)
+    return {tool: _finish(row) for tool, row in sorted(tools.items())}
+
+
+def _empty() -> dict[str, Any]:
+    """A tool's counters."""
+    return {"accepted": 0, "draws_per_accepted": [], "working_pairs": [],
+            "working_with_foreign": 0, "trials": 0, "causes": Counter(), "trial_seconds": 0.0,
+            "still_drawing": 0, "rejected_so_far": 0}  # fmt: skip
+
+
+def _finish(row: dict[str, Any]) -> dict[str, Any]:
+    """Turn a tool's counters into its summary."""
+    draws, working = row.pop("draws_per_accepted"), row.pop("working_pairs")
+    row["draws_per_accepted_median"] = statistics.median(draws) if draws else None
+    row["draws_per_accepted_max"] = max(draws) if draws else None
+    row["working_pairs_mean"] = round(statistics.fmean(working), 2) if working else None
+    row["working_pairs_min"] = min(working) if working else None
+    row["causes"] = dict(sorted(row["causes"].items()))
+    row["trial_seconds"] = round(row["trial_seconds"], 1)
+    return row
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Summarise the folder, print it and write the JSON."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("suite", type=Path, help="a suite folder (built or being built)")
+    parser.add_argument(
+        "--out", type=Path, default=None, help="JSON file (default SUITE/stats.json)"
+    )
+    args = parser.parse_args(argv)
+    stats = summarise(args.suite)
+    for tool, r in stats.items():
+        print(f"{tool}: {r['accepted']} accepted (median {r['draws_per_accepted_median']} draws, "
+              f"max {r['draws_per_accepted_max']}), working pairs mean {r['working_pairs_mean']} "
+              f"min {r['working_pairs_min']}, {r['working_with_foreign']} with a foreign object, "
+              f"{r['trials']} trials {r['causes']}, still drawing {r['still_drawing']} "
+              f"({r['rejected_so_far']} rejected so far)")  # fmt: skip
+    out = args.out or args.suite / "stats.json"
+    out.write_text(json.dumps({"suite": str(args.suite), "tools": stats}, indent=1) + "\n",
+                   encoding="utf-8")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
