@@ -47,12 +47,9 @@ def summarise(folder: Path) -> dict[str, Any]:
         row["draws_per_accepted"].append((stored.attempt or 0) + 1)
         working = verification.working
         row["working_pairs"].append(len(working))
+        parts = [(p.construction.action_part, p.construction.handle) for p in working]
         row["working_with_foreign"] += sum(
-            any(
-                catalogue.spec(n).family != "catalogue"
-                for n in (p.construction.action_part, p.construction.handle)
-            )  # fmt: skip
-            for p in working
+            any(catalogue.spec(n).family != "catalogue" for n in pair) for pair in parts
         )
         for pair in verification.pairs:
             for trial in pair.trials:

@@ -148,7 +148,7 @@ def _sim_parser(sub: Subcommands) -> None:
                      "run once)")  # fmt: skip
     sim.add_argument("--memo-from", default=None, metavar="DIR",
                      help="the memo baseline's other suite: constructions ranked by how often "
-                     "they worked there")  # fmt: skip
+                     "they worked there (default: none; --config memo needs it)")  # fmt: skip
     sim.add_argument(
         "--per-tool",
         type=int,
