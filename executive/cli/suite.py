@@ -96,7 +96,7 @@ def _build_parser(sub: Subcommands) -> None:
                        help="scenes per tool (default: the suite's)")  # fmt: skip
     build.add_argument("--tools", default=None, metavar="T,T",
                        help="tools, or adapt-sim's tasks (default: all)")  # fmt: skip
-    build.add_argument("--max-attempts", type=int, default=30, metavar="N",
+    build.add_argument("--max-attempts", type=int, default=60, metavar="N",
                        help="draws per scene before giving it up")  # fmt: skip
     build.add_argument(
         "--backend",

@@ -101,7 +101,7 @@ class BuildConfig:
     seed: int
     out: Path
     jobs: int = 1
-    max_attempts: int = 30
+    max_attempts: int = 60
     backend: str = "local"
 
     def __post_init__(self) -> None:

@@ -68,7 +68,7 @@ def test_every_help_shows_every_default_once(line: str, parser: argparse.Argumen
     [
         (["bench", "real", "--help"], "worker processes (default: 1)"),
         (["bench", "sets", "--help"], "cases per tool (default: 10)"),
-        (["suite", "build", "--help"], "draws per scene before giving it up (default: 8)"),
+        (["suite", "build", "--help"], "draws per scene before giving it up (default: 60)"),
         (["suite", "build", "--help"], "suite seed (default: 0)"),
         (["suite", "build", "--help"], "paper-sim or adapt-sim (default: paper-sim)"),
         (["run", "--help"], "(default: 900.0)"),
@@ -91,7 +91,7 @@ def test_shared_options_keep_their_defaults() -> None:
     assert parse(["bench", "sim", "--suite", "s", "--out", "o"]).jobs == 1
     assert parse(["bench", "sim", "--suite", "s", "--out", "o"]).models is None
     assert parse(["run"]).budget is None and parse(["run"]).seed is None
-    assert parse(["suite", "build", "--out", "o"]).max_attempts == 8
+    assert parse(["suite", "build", "--out", "o"]).max_attempts == 60
     assert parse(["report", "r.json"]).out == "report.md"
     assert parse(["train"]).out is None and parse(["train"]).seed == 0
 
