@@ -8,6 +8,7 @@ heuristics' precomputation, are shared by every case of a worker process.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import os
 from collections.abc import Callable, Iterable, Sequence
@@ -23,6 +24,7 @@ from toolsmith.planner.grounding import ground
 from toolsmith.planner.heuristics.base import Heuristic
 from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
 from toolsmith.planner.planning import SearchConfig
+from toolsmith.planner.rankings import REAL_RANKINGS, SEARCH_OF_RANKINGS, Ranking, rerank
 from toolsmith.planner.replanning import FeatureGuidedPlanner
 from toolsmith.planner.scene_sets import SceneSet, check_scene_for_task, check_scene_scores
 from toolsmith.planner.score_table import TableScoreSource
@@ -133,7 +135,8 @@ def run_case(
         The case record of the results JSON.
 
     """
-    base = config_named(config_name)
+    ranked = config_name in REAL_RANKINGS
+    base = config_named(SEARCH_OF_RANKINGS if ranked else config_name)
     config = SearchConfig(
         base.search, base.heuristic, base.weight, base.use_phi, options.time_limit_s
     )
@@ -147,6 +150,8 @@ def run_case(
         escalate=options.escalate,
         heuristic_cache=shared,
     )
+    if ranked:
+        planner.candidates = rerank(planner.candidates, scene_ranking(scene, config_name))
     attempts: list[CaseAttempt] = []
     success, failed, plan_length, status = False, 0, 0, "exhausted"
     while True:
@@ -189,6 +194,27 @@ def run_case(
     )
 
 
+def scene_ranking(scene: SceneSet, name: str) -> Ranking:
+    """Return a ranking of one scene set, seeded by its name; the oracle knows its truth."""
+    seed = int.from_bytes(
+        hashlib.blake2b(scene.name.encode("utf-8"), digest_size=4).digest(), "big"
+    )
+    if name == "oracle":
+        return Ranking(name, seed, {(scene.tool, *scene.truth): 1.0})
+    return Ranking(name, seed)
+
+
+def known_config(name: str) -> None:
+    """Check a ``bench real`` config name: a search configuration or a ranking.
+
+    Raises:
+        PlannerError: Unknown name (the known ones listed).
+    """
+    if name not in CONFIGS and name not in REAL_RANKINGS:
+        known = ", ".join((*CONFIGS, *REAL_RANKINGS))
+        raise PlannerError(f"unknown config {name!r} (known: {known})")
+
+
 def _run_unit(
     scenes: list[SceneSet], config_name: str, options: BenchmarkOptions
 ) -> list[CaseRecord]:
@@ -215,7 +241,7 @@ def check_benchmark_inputs(
             task (tool, object count) or names an object the tables lack (file and field named).
     """
     for name in options.configs:
-        config_named(name)
+        known_config(name)
     scores = TableScoreSource(options.scores)
     cache = TaskCache(options.pddl_root)
     for scene in scenes:
@@ -348,4 +374,4 @@ def uses_trust(config: str) -> bool:
 
     A config this version does not know (a later bench's) counts as one that does.
     """
-    return CONFIGS[config].use_phi if config in CONFIGS else True
+    return CONFIGS[config].use_phi if config in CONFIGS else True  # a ranking: FS+H's trust

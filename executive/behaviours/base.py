@@ -18,11 +18,11 @@ from typing import TYPE_CHECKING, ClassVar, Protocol
 
 import py_trees
 
-from toolsmith.executive.baselines import Ranking
 from toolsmith.executive.behaviours.records import AttemptRecord, CurrentPlan
 from toolsmith.executive.blackboard_keys import ATTEMPTS, register
 from toolsmith.planner.construction import Outcome
 from toolsmith.planner.planning import SearchConfig
+from toolsmith.planner.rankings import Ranking
 
 if TYPE_CHECKING:
     import numpy as np
@@ -53,7 +53,7 @@ class ExecutiveSettings:
         budget: Failed attempts (vetoes included) after which the run stops; None: no cap.
         search: The planner's search configuration.
         escalate: Search the rejected constructions without trust when the trusted ones run out.
-        ranking: A baseline ranking that replaces the feature score (:mod:`executive.baselines`);
+        ranking: A baseline ranking that replaces the feature score (:mod:`planner.rankings`);
             None for FGS's own.
     """
 

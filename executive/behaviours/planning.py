@@ -18,7 +18,6 @@ import dataclasses
 from typing import TYPE_CHECKING
 
 from toolsmith.executive import blackboard_keys as keys
-from toolsmith.executive.baselines import rerank
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
 from toolsmith.executive.behaviours.records import CurrentPlan, SearchRecord
 from toolsmith.executive.behaviours.stepping import SkillRunner
@@ -32,6 +31,7 @@ from toolsmith.executive.plan_mapping import (
     replays,
 )
 from toolsmith.planner.construction import Outcome
+from toolsmith.planner.rankings import rerank
 from toolsmith.planner.replanning import Attempt, FeatureGuidedPlanner
 
 if TYPE_CHECKING:

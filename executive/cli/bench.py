@@ -104,7 +104,9 @@ def _real_parser(sub: Subcommands) -> None:
         help="folder with <domain>/domain.pddl and <domain>/<tool>/task01.pddl",
     )
     real.add_argument("--scores", required=True, metavar="DIR", help="score-table folder")
-    real.add_argument("--config", default="fs+h", metavar="CONFIGS", help=CONFIG_HELP)
+    real.add_argument("--config", default="fs+h", metavar="CONFIGS",
+                      help=CONFIG_HELP[:-1] + "; baselines with FS+H's search: random, shape, "
+                      "material, oracle)")  # fmt: skip
     real.add_argument(
         "--no-escalate", action="store_true", help="keep trust (the paper's trust columns)"
     )
@@ -192,6 +194,7 @@ def bench_real_command(args: argparse.Namespace) -> int:
         run_real_benchmark,
     )
     from toolsmith.planner.benchmark import BenchmarkOptions
+    from toolsmith.planner.rankings import REAL_RANKINGS
     from toolsmith.planner.scene_sets import find_scene_sets
     from toolsmith.worlds.files import check_output_file
 
@@ -199,7 +202,7 @@ def bench_real_command(args: argparse.Namespace) -> int:
     options = BenchmarkOptions(
         pddl_root=Path(args.pddl),
         scores=Path(args.scores),
-        configs=config_names(args.config),
+        configs=config_names(args.config, REAL_RANKINGS),
         budget=args.budget,
         escalate=not args.no_escalate,
         time_limit_s=args.time_limit,
@@ -257,12 +260,12 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
         ExecutiveError: A bad ``--backend`` or ``--per-tool``.
         PerceptionError: The models are missing (checked before any worker starts).
     """
-    from toolsmith.executive.baselines import RANKINGS
     from toolsmith.executive.errors import ExecutiveError
     from toolsmith.executive.lab.bench_sim import first_per_tool, list_scenes, memo_table, with_memo
     from toolsmith.executive.lab.sim_sweep import SimSweep
     from toolsmith.executive.live_scores import load_components
     from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
+    from toolsmith.planner.rankings import RANKINGS
 
     check_backend(args.backend)
     configs = config_names(args.config, RANKINGS)

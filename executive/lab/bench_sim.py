@@ -4,7 +4,7 @@ A case is one (scene, config) pair: :func:`run_case` runs the scene's scenario e
 :func:`executive.runner.run_scenario` (perceive, score, plan, join, use, replan), the search
 configured exactly as the same name in :data:`planner.benchmark.CONFIGS`, so FS+H, H, FS, UCS,
 wA*+FF and eHC+FF mean what they mean in ``bench real``; the baselines of
-:data:`executive.baselines.RANKINGS` (random, shape, material, memo, oracle) run FS+H's search
+:data:`planner.rankings.RANKINGS` (random, shape, material, memo, oracle) run FS+H's search
 with their ranking in place of the feature score. With ``seeds`` N, every scene runs as its
 first N perturbed copies (the copies its truth was decided over), each a case of its own.
 The record has ``bench real``'s fields plus wall and simulated seconds and the tool built.
@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from toolsmith.executive.baselines import RANKINGS, Key, Ranking
 from toolsmith.executive.behaviours.base import ExecutiveSettings
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.suite_manifest import (
@@ -31,6 +30,7 @@ from toolsmith.executive.lab.suite_manifest import (
 )
 from toolsmith.planner.benchmark import config_named
 from toolsmith.planner.case_record import CaseAttempt, CaseRecord, SimAttempt, SimCase, TaskChoice
+from toolsmith.planner.rankings import RANKINGS, Key, Ranking
 
 if TYPE_CHECKING:
     from toolsmith.executive.live_scores import ScoringComponents
@@ -219,7 +219,7 @@ def run_case(
     Args:
         scene: The scene.
         config_name: A name in :data:`planner.benchmark.CONFIGS` or
-            :data:`executive.baselines.RANKINGS`.
+            :data:`planner.rankings.RANKINGS`.
         models: The ``toolsmith train`` folder of the perception models.
         budget: Failed attempts after which the case stops; None: no cap.
         escalate: Search the sensor-rejected pairs by shape once the trusted ones run out.

@@ -160,3 +160,24 @@ def test_a_manifest_naming_an_object_without_scores_names_its_field(tmp_path: Pa
     expected = rf"flip_04\.json: objects\[{index}\]: .*shape\.csv: no row for object 'unicorn'"
     with pytest.raises(PlannerError, match=expected):
         run_benchmark([scene], _options())
+
+
+@needs_data
+def test_the_rankings_run_in_bench_real_the_oracle_first_and_random_seeded() -> None:
+    scene = load_scene_set(DATA / "examples" / "flip_example.json")
+    options = _options()
+    cache, scores = TaskCache(options.pddl_root), TableScoreSource(options.scores)
+    oracle = run_case(scene, "oracle", options, cache, scores)
+    assert oracle.success and oracle.failed_attempts == 0 and oracle.config == "oracle"
+    assert (oracle.attempts[0].action_part, oracle.attempts[0].handle) == scene.truth
+    first = run_case(scene, "random", options, cache, scores)
+    again = run_case(scene, "random", options, cache, scores)
+    assert first.success and [(a.action_part, a.handle) for a in first.attempts] == [
+        (a.action_part, a.handle) for a in again.attempts
+    ]
+    for name in ("shape", "material"):
+        assert run_case(scene, name, options, cache, scores).success
+    with pytest.raises(
+        PlannerError, match=r"unknown config 'memo'.*random, shape, material, oracle"
+    ):
+        run_benchmark([scene], dataclasses.replace(options, configs=("memo",)))

@@ -1,5 +1,8 @@
 """Baseline rankings: FGS's numbers beside a random choice, one feature, a lookup and an oracle.
 
+Used by ``bench sim`` (every ranking) and ``bench real`` (random, shape, material, oracle: a
+lookup table needs another suite's answers).
+
 A ranking replaces the feature score phi the planner orders constructions by, and leaves
 everything else (the search, the attempts, the replanning, physics) as FS+H runs it:
 
@@ -20,16 +23,22 @@ others are used up, by their untrusted score.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
 from toolsmith.planner.feature_score import ToolCandidate
-from toolsmith.worlds.spectrometer import stable_hash
 
 RANKINGS = ("random", "shape", "material", "memo", "oracle")
 """The baseline rankings; ``fgs`` (no ranking) is the planner's own feature score."""
+
+REAL_RANKINGS = ("random", "shape", "material", "oracle")
+"""The rankings ``bench real`` runs (``memo`` needs another suite's working pairs)."""
+
+SEARCH_OF_RANKINGS = "fs+h"
+"""The search configuration every ranking runs with."""
 
 Key = tuple[str, str, str]
 """(tool, action part, handle)."""
@@ -60,9 +69,11 @@ class Ranking:
             raise ValueError(f"unknown ranking {self.name!r} (known: {', '.join(RANKINGS)})")
 
     def draw(self, candidate: ToolCandidate) -> float:
-        """Return this case's uniform draw in [0, 1) for a construction."""
+        """Return the case's uniform draw in [0, 1) for a construction, the same in any process."""
         key = ("rank", self.seed, candidate.tool, candidate.action_part, candidate.handle)
-        return (stable_hash(*key) % 2**53) / 2**53
+        text = "\x1f".join(str(part) for part in key).encode("utf-8")
+        value = int.from_bytes(hashlib.blake2b(text, digest_size=8).digest(), "big")
+        return (value % 2**53) / 2**53
 
 
 def rerank(candidates: Mapping[int, ToolCandidate], ranking: Ranking) -> dict[int, ToolCandidate]:

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
-from toolsmith.executive.baselines import RANKINGS, Ranking, rerank
 from toolsmith.planner.feature_score import ToolCandidate
+from toolsmith.planner.rankings import RANKINGS, Ranking, rerank
 
 
 def candidate(part: str, handle: str, *, attachable: bool = True, shape: float = 0.5,
