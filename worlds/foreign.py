@@ -53,6 +53,9 @@ _RANDOM_URDF = re.compile(r"random_urdfs/(\d{3})/")
 def family_folder(family: str) -> Path:
     """Return the folder a family's ``urdf`` paths are relative to.
 
+    Args:
+        family: ``ycb`` or ``pybullet_data``.
+
     Raises:
         ScenarioError: On a family that is not foreign.
     """
@@ -68,6 +71,13 @@ def training_may_see(family: str, urdf: str = "") -> bool:
 
     Catalogue objects and ``random_urdfs`` 000-499 may be seen; YCB objects, the pybullet
     wheel's everyday meshes and ``random_urdfs`` 500-999 are test-only.
+
+    Args:
+        family: ``catalogue``, ``ycb`` or ``pybullet_data``.
+        urdf: The object's URDF relative to its family's folder ("" for the catalogue).
+
+    Returns:
+        True when training may see it.
     """
     if family == "catalogue":
         return True
@@ -110,6 +120,15 @@ def load_foreign(path: Path = FOREIGN_FILE) -> Mapping[str, ObjectSpec]:
     for absent in sorted(missing):
         logger.warning("foreign objects left out: %s is absent", absent)
     return MappingProxyType(specs)
+
+
+def missing_families(path: Path = FOREIGN_FILE) -> tuple[str, ...]:
+    """Return the families declared in ``path`` whose folders are absent, sorted."""
+    top = JsonObject(read_json(path), path.name, "", ("objects",))
+    families = set()
+    for i, raw in enumerate(top.array("objects")):
+        families.add(JsonObject(raw, path.name, f"objects[{i}]", _FIELDS).string("family"))
+    return tuple(sorted(f for f in families if not family_folder(f).is_dir()))
 
 
 def _spec(entry: JsonObject, folder: Path) -> ObjectSpec:
@@ -157,5 +176,9 @@ def _rest_quaternion(entry: JsonObject) -> Quaternion:
 
 
 def held_out_names(specs: Mapping[str, ObjectSpec]) -> tuple[str, ...]:
-    """Return the names of the foreign objects no model may train on, sorted."""
+    """Return the names of the foreign objects no model may train on, sorted.
+
+    Args:
+        specs: Object specs by name (foreign ones among them).
+    """
     return tuple(sorted(n for n, s in specs.items() if not training_may_see(s.family, s.source)))

@@ -91,6 +91,18 @@ def _floats(text: str | None, count: int, where: str) -> tuple[float, ...]:
     return values
 
 
+def _face(fields: list[str], count: int, where: str) -> list[int]:
+    """Return a face line's 0-based vertex indices (negative ones count from the end)."""
+    try:
+        refs = [int(ref.split("/")[0]) for ref in fields[1:]]
+    except ValueError:
+        raise ScenarioError(f"{where}: expected vertex numbers, got {' '.join(fields)!r}") from None
+    corners = [r - 1 if r > 0 else count + r for r in refs]
+    if any(not 0 <= c < count for c in corners):
+        raise ScenarioError(f"{where}: face names a vertex that is not there")
+    return corners
+
+
 def read_urdf(path: Path) -> UrdfMesh:
     """Read a one-link mesh URDF.
 
@@ -153,12 +165,7 @@ def read_obj_pieces(path: Path) -> tuple[NDArray[np.float64], ...]:
         elif fields[0] in ("o", "g") and pieces[-1]:
             pieces.append(set())
         elif fields[0] == "f":
-            for ref in fields[1:]:
-                index = int(ref.split("/")[0])
-                index = index - 1 if index > 0 else len(vertices) + index
-                if not 0 <= index < len(vertices):
-                    raise ScenarioError(f"{path.name}:{number}: face names vertex {ref}")
-                pieces[-1].add(index)
+            pieces[-1].update(_face(fields, len(vertices), f"{path.name}:{number}"))
     if not vertices:
         raise ScenarioError(f"{path}: no vertices")
     table = np.asarray(vertices, dtype=np.float64)
@@ -184,10 +191,7 @@ def read_obj_triangles(path: Path) -> tuple[NDArray[np.float64], NDArray[np.int3
             x, y, z = _floats(" ".join(fields[1:4]), 3, f"{path.name}:{number}")
             vertices.append((x, y, z))
         elif fields[:1] == ["f"]:
-            refs = [int(ref.split("/")[0]) for ref in fields[1:]]
-            corners = [r - 1 if r > 0 else len(vertices) + r for r in refs]
-            if any(not 0 <= c < len(vertices) for c in corners):
-                raise ScenarioError(f"{path.name}:{number}: face names a missing vertex")
+            corners = _face(fields, len(vertices), f"{path.name}:{number}")
             triangles.extend((corners[0], corners[k], corners[k + 1])
                              for k in range(1, len(corners) - 1))  # fmt: skip
     if not triangles:

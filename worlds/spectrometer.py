@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from toolsmith.worlds.errors import ScenarioError
+from toolsmith.worlds.foreign import held_out_names, load_foreign
 from toolsmith.worlds.materials import MATERIALS
 from toolsmith.worlds.scenario import SensorFaults
 from toolsmith.worlds.scio import SCIO_WAVELENGTHS_NM, ScanLibrary, load_scio_scans
@@ -127,6 +128,7 @@ class Spectrometer:
         scans_path: Path | None = DEFAULT_SCANS_PATH,
         seed: int = 0,
         corrupter: SpectrumCorrupter | None = None,
+        model_only: frozenset[str] | None = None,
     ) -> None:
         """Load the real scans (if any) and set up the noise.
 
@@ -135,6 +137,10 @@ class Spectrometer:
                 path that does not exist logs a warning and falls back to the models.
             seed: Seed of every random choice.
             corrupter: Measurement noise; default ``default_corrupter()``.
+            model_only: Objects whose spectra always come from the parametric models; default
+                the test-only foreign objects (:func:`worlds.foreign.held_out_names`): the real
+                scans are the material model's training rows, so an object no model may train
+                on never reads as one of them.
 
         Raises:
             ScenarioError: If the scans file exists but is malformed.
@@ -143,6 +149,9 @@ class Spectrometer:
         self.corrupter = default_corrupter() if corrupter is None else corrupter
         self._reads: dict[tuple[str, str], int] = {}
         self._scans: dict[str, dict[str, list[NDArray[np.float64]]]] = {}
+        self._model_only = frozenset(
+            held_out_names(load_foreign()) if model_only is None else model_only
+        )
         if scans_path is None:
             logger.info("spectrometer: no scans file given; every material uses its model")
         elif not scans_path.is_file():
@@ -202,7 +211,7 @@ class Spectrometer:
     def _real_object(self, material: str, object_name: str) -> str | None:
         """Return the real scanned object standing in for ``object_name``, if any."""
         objects = self._scans.get(material)
-        if not objects:
+        if not objects or object_name in self._model_only:
             return None
         names = sorted(objects)
         return names[stable_hash("object", self.seed, material, object_name) % len(names)]

@@ -29,7 +29,7 @@ import pybullet as p
 
 from toolsmith.worlds.catalogue import Catalogue, load_catalogue
 from toolsmith.worlds.errors import ScenarioError
-from toolsmith.worlds.foreign import held_out_names
+from toolsmith.worlds.foreign import held_out_names, missing_families
 from toolsmith.worlds.layout import TABLE_TOP_Z_M, is_on_table, is_reachable, table_top_bounds_m
 from toolsmith.worlds.object_spec import ObjectSpec
 from toolsmith.worlds.placement import (
@@ -253,12 +253,14 @@ def generate_scene(
     rng = np.random.default_rng([seed, suite.tools.index(tool), index, attempt])
     name = scene_name(suite.name, tool, index)
     for _ in range(20):
+        # The scene's seed places the props' own items (rake blocks, beans, dirt): objects are
+        # kept clear of them where the scene will have them.
+        scene_seed = int(rng.integers(0, 2**31 - 1))
         props = tuple(_drawn_prop(prop, rng) for prop in built_in)
         names = draw_objects(suite, catalogue, rng)
-        placed = _place(props, names, rng, name)
+        placed = _place(props, names, rng, name, scene_seed)
         if placed is not None:
-            return Scenario(name, domain, task, tuple(placed), props,
-                            int(rng.integers(0, 2**31 - 1)))  # fmt: skip
+            return Scenario(name, domain, task, tuple(placed), props, scene_seed)
     raise ScenarioError(f"{name}: found no placement")
 
 
@@ -268,6 +270,11 @@ def draw_objects(suite: SuiteSpec, catalogue: Catalogue, rng: np.random.Generato
     Raises:
         ScenarioError: When the catalogue has too few of either (the foreign meshes absent).
     """
+    absent = missing_families()
+    if absent:
+        raise ScenarioError(f"suite {suite.name!r}: the foreign objects of {', '.join(absent)} "
+                            "are absent (is ../shared/data beside the project?); a suite drawn "
+                            "without them would be another suite")  # fmt: skip
     foreign = held_out_names({n: s for n, s in catalogue.items() if s.family != "catalogue"})
     core = catalogue.core().names()
     if len(foreign) < suite.foreign or len(core) < suite.objects - suite.foreign:
@@ -288,9 +295,20 @@ def _drawn_prop(prop: PropSpec, rng: np.random.Generator) -> PropSpec:
 
 
 def _place(
-    props: Sequence[PropSpec], names: Sequence[str], rng: np.random.Generator, where: str
+    props: Sequence[PropSpec],
+    names: Sequence[str],
+    rng: np.random.Generator,
+    where: str,
+    seed: int,
 ) -> list[PlacedObject] | None:
     """Place each object uniformly, clear of everything spawned before it.
+
+    Args:
+        props: The scene's props.
+        names: The objects, in placing order.
+        rng: The draw's generator.
+        where: How messages name the scene.
+        seed: The scene's seed, which places the props' own items.
 
     Returns:
         The placed objects, or None when the props overlap or some object found no free spot.
@@ -298,22 +316,18 @@ def _place(
     from toolsmith.worlds.world import table_with_props
 
     try:
-        context = table_with_props(props, 0, where)
-        client_id, (plane, table, _), built = context.__enter__()
+        with table_with_props(props, seed, where) as (client_id, (plane, table, _), built):
+            spawn = catalogue_spawner()
+            prop_ids = tuple(int(b) for prop in built for b in prop.body_ids)
+            placed = []
+            for name in names:
+                spot = _free_spot(client_id, spawn, name, rng, (plane, table), prop_ids)
+                if spot is None:
+                    return None
+                placed.append(spot)
+            return placed
     except ScenarioError:  # the drawn props overlap: redraw
         return None
-    try:
-        spawn = catalogue_spawner()
-        prop_ids = tuple(int(b) for prop in built for b in prop.body_ids)
-        placed = []
-        for name in names:
-            spot = _free_spot(client_id, spawn, name, rng, (plane, table), prop_ids)
-            if spot is None:
-                return None
-            placed.append(spot)
-        return placed
-    finally:
-        context.__exit__(None, None, None)
 
 
 def _free_spot(
@@ -354,8 +368,9 @@ def _free_spot(
 def perturbed_copy(scene: Scenario, copy: int, tries: int = 20) -> Scenario:
     """Return copy ``copy`` of a scene: every object jittered, another world seed.
 
-    Each object moves uniformly by up to :data:`COPY_JITTER_M` in x and y and turns by up to
-    :data:`COPY_JITTER_DEG`; the props stay. A draw that makes two bodies overlap is drawn
+    Each object moves by a uniform draw in [-:data:`COPY_JITTER_M`, +:data:`COPY_JITTER_M`] along
+    x and along y (so up to 1.4 cm in all) and turns by up to :data:`COPY_JITTER_DEG`; the props
+    stay. A draw that makes two bodies overlap is drawn
     again. The copy is a pure function of the scene and ``copy``.
 
     Raises:

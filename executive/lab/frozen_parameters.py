@@ -2,16 +2,19 @@
 
 A suite's truth is what the skills and the props' thresholds did in physics, so a suite is only
 meaningful with the code and the numbers it was built with. :func:`frozen_parameters` gathers
-them: the code version, every prop kind's default parameters (the use thresholds among them),
-every numeric constant of the skill modules (``manipulation/skills``) and of the suite draw
-(``worlds/suites``). ``suite build`` writes them to ``parameters.json`` before the first scene and
-refuses to resume a build whose recorded parameters differ from the code's: nothing is tuned
-after a build starts.
+them: the code version; every prop kind's default parameters (the use thresholds among them);
+every numeric constant (numbers, and tuples and mappings of them) of the skill modules
+(``manipulation/skills``), of the suite draw (``worlds/suites``) and of the verification; and
+the SHA-256 of every source and data file of ``worlds/`` and ``manipulation/`` (the physics, the
+arm, the objects, the foreign objects' declarations, the props). ``suite build`` writes them to
+``parameters.json`` before the first scene and refuses to resume a build whose recorded
+parameters or sources differ from the code's: nothing is tuned after a build starts.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import importlib
 import math
 import pkgutil
@@ -31,21 +34,56 @@ _MODULES = ("toolsmith.worlds.suites", "toolsmith.executive.lab.scene_verificati
 """Modules whose constants decide how scenes are drawn and judged, besides the skills."""
 
 
+def _numeric(value: object) -> Any:
+    """Return ``value`` as JSON when it is a number, or a tuple or mapping of them; else None."""
+    if isinstance(value, bool) or (isinstance(value, int | float) and math.isfinite(value)):
+        return value
+    if isinstance(value, tuple) and value:
+        items = [_numeric(v) for v in value]
+        return items if all(i is not None for i in items) else None
+    if isinstance(value, Mapping) and value:
+        pairs = {str(k): _numeric(v) for k, v in value.items()}
+        return dict(sorted(pairs.items())) if all(v is not None for v in pairs.values()) else None
+    return None
+
+
 def _constants(module_name: str) -> dict[str, Any]:
-    """Return a module's UPPER_CASE numeric constants (numbers, and tuples of numbers)."""
+    """Return a module's UPPER_CASE numeric constants (numbers, tuples and mappings of them)."""
     module = importlib.import_module(module_name)
     out: dict[str, Any] = {}
     for name, value in sorted(vars(module).items()):
-        if not name.isupper() or name.startswith("_"):
-            continue
-        if isinstance(value, bool) or (isinstance(value, int | float) and math.isfinite(value)):
-            out[name] = value
-        elif (
-            isinstance(value, tuple)
-            and value
-            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
-        ):
-            out[name] = list(value)
+        if name.isupper() and not name.startswith("_") and _numeric(value) is not None:
+            out[name] = _numeric(value)
+    return out
+
+
+SOURCE_PACKAGES = ("worlds", "manipulation")
+"""The project folders whose every file the truth depends on (built suites aside)."""
+
+_BUILT_SUITES = "worlds/data/suites/"
+"""Where built suites are shipped: what a build writes, not what it depends on."""
+
+_SOURCE_SUFFIXES = (".py", ".json", ".pddl", ".urdf", ".obj")
+
+
+def source_digests(root: Path | None = None) -> dict[str, str]:
+    """Return the SHA-256 of every source and data file of :data:`SOURCE_PACKAGES`.
+
+    Args:
+        root: The project root; default the one this module is in.
+
+    Returns:
+        Path relative to the root -> hex digest, sorted.
+    """
+    base = root or Path(__file__).resolve().parents[2]
+    out = {}
+    for package in SOURCE_PACKAGES:
+        for path in sorted((base / package).rglob("*")):
+            name = path.relative_to(base).as_posix()
+            if name.startswith(_BUILT_SUITES) or "__pycache__" in path.parts:
+                continue
+            if path.is_file() and path.suffix in _SOURCE_SUFFIXES:
+                out[name] = hashlib.sha256(path.read_bytes()).hexdigest()
     return out
 
 
@@ -78,6 +116,7 @@ def frozen_parameters() -> dict[str, Any]:
         "code": {"version": version.version, "commit": version.commit},
         "props": _prop_defaults(),
         "constants": {name: _constants(name) for name in modules},
+        "sources": source_digests(),
     }
 
 
@@ -102,7 +141,7 @@ def check_parameters(folder: Path, parameters: Mapping[str, Any], option: str = 
     except (OSError, ValueError, RecursionError) as exc:
         raise ExecutiveError(f"{option}: {path}: unreadable ({exc})") from None
     now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
-    for section in ("props", "constants"):
+    for section in ("props", "constants", "sources"):
         differs = _first_difference(held.get(section), now.get(section), section)
         if differs is not None:
             raise ExecutiveError(

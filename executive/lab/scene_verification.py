@@ -80,10 +80,12 @@ def failure_cause(outcome: Outcome, reason: str, sim_seconds: float) -> str | No
         return None
     if outcome is Outcome.VETOED:
         return "vetoed"
-    if outcome is Outcome.ATTACH_FAILED and (sim_seconds <= 0.0 or _PRECHECK.search(reason)):
+    if outcome is Outcome.ATTACH_FAILED and _PRECHECK.search(reason):
         return "precheck"
     if _REACH.search(reason):
         return "reach"
+    if outcome is Outcome.ATTACH_FAILED and sim_seconds <= 0.0:
+        return "precheck"  # failed before any motion, in words the patterns do not know
     if outcome is Outcome.ATTACH_FAILED or _BROKE.search(reason):
         return "grasp"
     return "use_short"

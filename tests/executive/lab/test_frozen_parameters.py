@@ -36,3 +36,17 @@ def test_a_build_resumes_only_with_the_parameters_it_started_with(tmp_path: Path
     (tmp_path / PARAMETERS_FILE).write_text(json.dumps(held), encoding="utf-8")
     with pytest.raises(ExecutiveError, match=r"props\.pot\.min_spheres was 3, is 2"):
         check_parameters(tmp_path, frozen_parameters())
+    held["props"]["pot"]["min_spheres"] = 2
+    held["sources"]["manipulation/skills/join.py"] = "0" * 64  # the join's code changed
+    (tmp_path / PARAMETERS_FILE).write_text(json.dumps(held), encoding="utf-8")
+    with pytest.raises(ExecutiveError, match=r"sources\.manipulation/skills/join\.py was"):
+        check_parameters(tmp_path, frozen_parameters())
+
+
+def test_the_sources_cover_physics_and_objects_not_the_built_suites() -> None:
+    sources = frozen_parameters()["sources"]
+    assert "worlds/world.py" in sources and "manipulation/skills/use.py" in sources
+    assert "worlds/data/foreign/objects.json" in sources and "worlds/props/pot.py" in sources
+    assert not any(name.startswith("worlds/data/suites/") for name in sources)
+    mappings = frozen_parameters()["constants"]["toolsmith.manipulation.skills.attachments"]
+    assert mappings["PIERCE_STRENGTH_N"] == {"foam": 15.0, "paper": 20.0}

@@ -41,6 +41,15 @@ def test_causes_split_checks_from_the_arm_the_grasp_and_the_use() -> None:
     )
     assert failure_cause(Outcome.ATTACH_FAILED, "no grip on bowl: fingers feel 0 0", 2.0) == "grasp"
     assert failure_cause(Outcome.ATTACH_FAILED, "anything", 0.0) == "precheck"
+    # Planned before any physics step, but the arm's doing: not a rule check.
+    assert (
+        failure_cause(Outcome.ATTACH_FAILED, "cannot reach tongs: no collision-free path", 0.0)
+        == "reach"
+    )
+    assert (
+        failure_cause(Outcome.ATTACH_FAILED, "part does not fit the jaws (thickness 9 mm)", 0.0)
+        == "precheck"
+    )
     assert (
         failure_cause(Outcome.USE_FAILED, "came apart: grasp join of coin loaded", 3.0) == "grasp"
     )

@@ -54,7 +54,7 @@ HIT = load_scenario("woodworking-hit-nail")
 TINY = SuiteSpec("tiny-sim", ("hit",), per_tool=1, objects=4, foreign=1)
 """A suite small enough to build by physics in a test: one hit scene of four objects."""
 
-TINY_SEED = 29
+TINY_SEED = 32
 """A seed whose first draw of ``TINY`` is accepted (found by an offline search: 2 attachable
 pairs, one of which works in all three copies), so that the build runs 6 trials."""
 
@@ -452,7 +452,7 @@ def test_a_tiny_suite_is_built_by_physics_with_its_truth_and_resumes(tmp_path: P
 def test_a_draw_without_an_attachable_pair_is_rejected_without_physics(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    seed = 18  # its first draw of TINY has no attachable pair, its second one (found offline)
+    seed = 28  # its first draw of TINY has no attachable pair, its second one (found offline)
     catalogue = load_catalogue()
     first = generate_scene(TINY, "hit", 0, seed, 0, catalogue)
     second = generate_scene(TINY, "hit", 0, seed, 1, catalogue)
