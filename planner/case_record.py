@@ -162,10 +162,13 @@ class TaskChoice:
     Attributes:
         first_tool: The tool the first attempt built, or None without attempts.
         task: The scenario's task: its tool, or an adaptability task that allows several.
+        right_tools: For an adaptability task, the tools of the scene's working pairs (what
+            physics found works there); None when not recorded.
     """
 
     first_tool: str | None
     task: str
+    right_tools: tuple[str, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -271,6 +274,11 @@ class CaseRecord:
         """The scenario's task (None when not recorded)."""
         return self.sim.choice.task if self.sim and self.sim.choice else None
 
+    @property
+    def right_tools(self) -> tuple[str, ...] | None:
+        """The tools that work in an adaptability scene (None when not recorded)."""
+        return self.sim.choice.right_tools if self.sim and self.sim.choice else None
+
     def to_json(self) -> dict[str, object]:
         """Return the case as the results file stores it (the same keys, in the same order)."""
         sim = self.sim
@@ -304,6 +312,8 @@ class CaseRecord:
             }
             if sim.choice is not None:
                 out |= {"first_tool": sim.choice.first_tool, "task": sim.choice.task}
+                if sim.choice.right_tools is not None:
+                    out["right_tools"] = list(sim.choice.right_tools)
         out["attempts"] = [a.to_json() for a in self.attempts]
         return out
 
@@ -376,8 +386,17 @@ def _sim_case(raw: JSONObject, where: str) -> SimCase:
     """Read the fields ``bench sim`` adds to a case."""
     choice = None
     if "task" in raw or "first_tool" in raw:  # both or neither (older files have neither)
+        right = raw.get("right_tools")
+        if right is not None and not (
+            isinstance(right, list) and all(isinstance(t, str) and t for t in right)
+        ):
+            raise CaseRecordError(
+                f"{where}: field 'right_tools': expected tool names, got {right!r}"
+            )
         choice = TaskChoice(
-            _typed(raw, "first_tool", str, where, optional=True), _typed(raw, "task", str, where)
+            _typed(raw, "first_tool", str, where, optional=True),
+            _typed(raw, "task", str, where),
+            tuple(right) if right is not None else None,
         )
     return SimCase(
         _typed(raw, "seed", int, where),

@@ -241,7 +241,10 @@ def run_case(
         executive_settings(config_name, budget, escalate, ranking),
         handle_interrupts=False,
     )
-    return case_record(scene, config_name, scenario.domain, result, scenario.task.tool)
+    right = None
+    if scenario.task.adaptive and scene.working:
+        right = tuple(sorted({tool for tool, _, _, _ in scene.working}))
+    return case_record(scene, config_name, scenario.domain, result, scenario.task.tool, right)
 
 
 def case_record(
@@ -250,10 +253,12 @@ def case_record(
     domain: str,
     result: RunResult,
     task: str | None = None,
+    right_tools: tuple[str, ...] | None = None,
 ) -> CaseRecord:
     """Turn a run's result (its attempts and searches) into the case record.
 
-    ``task`` is the scenario's task (default the scene's tool).
+    ``task`` is the scenario's task (default the scene's tool); ``right_tools`` the tools that
+    work in an adaptability scene.
     """
     searched = {s.n: s for s in result.searches if s.status != "edited"}
     attempts = tuple(
@@ -279,7 +284,9 @@ def case_record(
         phases_wall_s={k: round(v, 3) for k, v in sorted(result.phases.items())},
         tool_built=built[-1].construction.tool if built else None,
         choice=TaskChoice(
-            result.attempts[0].construction.tool if result.attempts else None, task or scene.tool
+            result.attempts[0].construction.tool if result.attempts else None,
+            task or scene.tool,
+            right_tools,
         ),
     )
     return CaseRecord(

@@ -289,21 +289,26 @@ def adapt_counts(cases: Sequence[CaseRecord]) -> tuple[int, int | None, int] | N
     """
     if not any(c.tool_built is not None for c in cases):
         return None
-    right = sum(c.tool_built == c.tool for c in cases)
+    right = sum(c.tool_built in _right(c) for c in cases)
     first = None
     if any(c.first_tool is not None for c in cases):
-        first = sum(c.first_tool == c.tool for c in cases)
+        first = sum(c.first_tool in _right(c) for c in cases)
     return right, first, len(cases)
+
+
+def _right(case: CaseRecord) -> tuple[str, ...]:
+    """Return the right tools of a case: those working in its scene, else its designated one."""
+    return case.right_tools if case.right_tools is not None else (case.tool,)
 
 
 def adaptability_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | None:
     """Return per config how often the tool built (and the first tool) was the right one.
 
     Returns None without ``tool_built``, or when no case's task allows another tool than its
-    own (``task`` differs from ``tool`` only for adaptability tasks); the "right first tool"
-    column needs ``first_tool``.
+    own (an adaptability case records ``right_tools``; in a retired suite its ``task`` differs
+    from ``tool``); the "right first tool" column needs ``first_tool``.
     """
-    if not any(c.task is not None and c.task != c.tool for c in cases):
+    if not any(c.task is not None and (c.task != c.tool or c.right_tools) for c in cases):
         return None
     counts = {name: adapt_counts([c for c in cases if c.config == name]) for name in configs}
     if not any(counts.values()):

@@ -314,3 +314,24 @@ def test_a_results_file_with_a_byte_order_mark_is_read(tmp_path: Path) -> None:
     path = tmp_path / "results.json"
     path.write_bytes(b"\xef\xbb\xbf" + json.dumps({"cases": CASES}).encode())
     assert len(load_results(path).cases) == len(CASES)
+
+
+def test_an_open_world_adapt_case_is_right_when_it_built_a_tool_that_works_there() -> None:
+    from toolsmith.executive.lab.report import adapt_counts, adaptability_table
+    from toolsmith.planner.case_record import CaseRecord, SimCase, TaskChoice
+
+    def case(built: str, first: str, right: tuple[str, ...]) -> CaseRecord:
+        choice = TaskChoice(first, "fasten", right)
+        sim = SimCase(1, None, "done", 1.0, 1.0, {}, built, choice)
+        return CaseRecord(tool="fasten", domain="woodworking", case=f"a-{built}-{first}",
+                          config="fs+h", success=True, trusted_success=True, failed_attempts=0,
+                          status="success", nodes_expanded=1, plan_length=2,
+                          search_seconds=0.0, attempts=(), sim=sim)  # fmt: skip
+
+    cases = [case("screw", "screw", ("hit", "screw")), case("hit", "screw", ("hit",)),
+             case("screw", "screw", ("hit",))]  # fmt: skip
+    assert adapt_counts(cases) == (2, 1, 3)
+    table = adaptability_table(cases, ["fs+h"])
+    assert table is not None and "| fs+h | 2/3 | 1/3 |" in table
+    again = CaseRecord.from_json(json.loads(json.dumps(cases[0].to_json())), "x")
+    assert again.right_tools == ("hit", "screw")
