@@ -289,6 +289,18 @@ class SuiteManifest:
         )
         return dataclasses.replace(self, scenes=scenes, accepted=None).counted()
 
+    def with_working_pairs(
+        self, scenario: str, working: tuple[WorkingPair, ...], pairs_tried: int
+    ) -> SuiteManifest:
+        """Return the manifest with scene ``scenario``'s truth replaced (``suite verify``)."""
+        scenes = tuple(
+            dataclasses.replace(s, working_pairs=working, pairs_tried=pairs_tried)
+            if s.scenario == scenario and s.working_pairs is not None
+            else s
+            for s in self.scenes
+        )
+        return dataclasses.replace(self, scenes=scenes)
+
     def counted(self) -> SuiteManifest:
         """Return the manifest with ``accepted`` set to the accepted scenes' count."""
         return dataclasses.replace(self, accepted=self.accepted_count)

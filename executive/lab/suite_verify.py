@@ -38,7 +38,12 @@ from toolsmith.executive.lab.scene_verification import (
     verify_scene,
 )
 from toolsmith.executive.lab.suite_build import stale_files
-from toolsmith.executive.lab.suite_manifest import MANIFEST_FILE, SceneEntry, read_suite_folder
+from toolsmith.executive.lab.suite_manifest import (
+    MANIFEST_FILE,
+    SceneEntry,
+    WorkingPair,
+    read_suite_folder,
+)
 from toolsmith.worlds.scenario import load_scenario
 
 VerifyEvent = SceneEvent
@@ -95,10 +100,21 @@ def reverify_suite(
     scenes: list[dict[str, Any]] = []
     with pair_pool(jobs) as pool:
         for where, entry in entries:
-            scenes.append(_reverify_scene(folder, where, entry, pool, update, emit))
-            if update and not scenes[-1]["kept"]:
+            report, verification = _reverify_scene(folder, where, entry, pool, update, emit)
+            scenes.append(report)
+            if update and not report["kept"]:
                 # Written after each scene so that an interrupted update leaves a true manifest.
                 manifest = manifest.marked_stale(entry.scenario)
+                manifest.write(folder / MANIFEST_FILE)
+            elif update and entry.working_pairs is not None:
+                # The manifest's truth is the verification's: one fact, one record.
+                working = tuple(
+                    WorkingPair(str(c.tool), c.action_part, c.handle, round(p.success_rate, 4))
+                    for p in verification.working
+                    for c in (p.construction,)
+                )
+                manifest = manifest.with_working_pairs(entry.scenario, working,
+                                                       len(verification.pairs))  # fmt: skip
                 manifest.write(folder / MANIFEST_FILE)
             if save is not None and len(scenes) < len(entries):
                 save(_report(folder, scenes, update, started, complete=False))
@@ -128,8 +144,11 @@ def _reverify_scene(
     pool: Any,
     update: bool,
     emit: VerifyCallback,
-) -> dict[str, Any]:
-    """Verify one scene again; return its report entry (and update its files when asked)."""
+) -> tuple[dict[str, Any], SceneVerification]:
+    """Verify one scene again; return its report entry and the new verification.
+
+    Its files are updated when asked.
+    """
     name = entry.scenario
     scene_file, check_file = folder / str(entry.file), folder / str(entry.verification)
     for path in (scene_file, check_file):
@@ -166,10 +185,11 @@ def _reverify_scene(
     kind = "scene" if verification.accepted else "failed"
     detail = verification.reason + (f"; {len(changed)} pairs changed" if changed else "")
     emit(VerifyEvent(kind, name, detail))
-    return {"scenario": name, "kept": verification.accepted, "reason": verification.reason,
-            "pairs_tried": len(verification.pairs), "trials": verification.trials,
-            "working": len(verification.working), "changed": changed,
-            "seconds": round(verification.seconds, 3)}  # fmt: skip
+    report = {"scenario": name, "kept": verification.accepted, "reason": verification.reason,
+              "pairs_tried": len(verification.pairs), "trials": verification.trials,
+              "working": len(verification.working), "changed": changed,
+              "seconds": round(verification.seconds, 3)}  # fmt: skip
+    return report, verification
 
 
 def rejected_record(name: str, stored: VerificationFile, reason: str) -> RejectedDraws:

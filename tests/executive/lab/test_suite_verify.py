@@ -15,7 +15,9 @@ from toolsmith.executive.lab.scene_records import read_verification
 from toolsmith.executive.lab.suite_build import BuildConfig, build_suite
 from toolsmith.executive.lab.suite_manifest import SuiteManifest
 from toolsmith.executive.lab.suite_verify import reverify_suite, stored_outcomes
+from toolsmith.worlds.catalogue import load_catalogue
 from toolsmith.worlds.foreign import YCB_FOLDER
+from toolsmith.worlds.suites import attachable_pairs, generate_scene
 
 NAME = "tiny-sim-hit-00"
 
@@ -56,15 +58,17 @@ def test_a_changed_outcome_is_reported_and_update_rewrites_it(built: Path, tmp_p
     folder = _suite(built, tmp_path)
     check = folder / f"{NAME}.verification.json"
     document = json.loads(check.read_text(encoding="utf-8"))
-    failing = next(p for p in document["pairs"] if not p["works"])
+    failing = document["pairs"][0]
     now = failing["trials"][1]["outcome"]
-    failing["trials"][1]["outcome"] = "success"  # as if an older build had seen it work once
+    # As if an older build had seen the other outcome once.
+    before = "use_failed" if now == "success" else "success"
+    failing["trials"][1]["outcome"] = before
     check.write_text(json.dumps(document), encoding="utf-8")
     report = reverify_suite(folder, update=True)
     assert report["kept"] == 1
     assert [(c["action_part"], c["handle"], c["tool"], c["copy"], c["before"], c["now"])
             for c in report["scenes"][0]["changed"]] == [
-        (failing["action_part"], failing["handle"], "hit", 1, "success", now)]  # fmt: skip
+        (failing["action_part"], failing["handle"], "hit", 1, before, now)]  # fmt: skip
     rewritten = read_verification(check)
     assert rewritten.attempt == 0 and rewritten.scene_seconds == document["scene_seconds"]
     assert rewritten.verification.copies == tuple(document["copies"])
@@ -75,6 +79,13 @@ def test_a_changed_outcome_is_reported_and_update_rewrites_it(built: Path, tmp_p
     # Every trial is physics' again: the build's outcomes.
     built_file = built / f"{NAME}.verification.json"
     assert stored_outcomes(rewritten) == stored_outcomes(read_verification(built_file))
+    # The manifest's truth is the rewritten verification's.
+    entry = SuiteManifest.read(folder / "manifest.json").scenes[0]
+    assert entry.working_pairs is not None
+    assert [(w.action_part, w.handle, w.success_rate) for w in entry.working_pairs] == [
+        (p.construction.action_part, p.construction.handle, round(p.success_rate, 4))
+        for p in rewritten.verification.working
+    ]
 
 
 def test_a_missing_copy_is_named(built: Path, tmp_path: Path) -> None:
@@ -121,9 +132,12 @@ def test_a_scene_whose_truth_no_longer_holds_is_moved_aside_and_drawn_again(
     ]
     fake_physics(monkeypatch, every_pair)
     rebuilt = build_suite(BuildConfig(TINY, TINY.tools, 1, seed=TINY_SEED, out=folder))
-    # The seed's second draw has no attachable pair: the third one is the scene now.
-    assert rebuilt.scenes[0].accepted and rebuilt.scenes[0].attempts == 3
-    assert read_verification(folder / f"{NAME}.verification.json").attempt == 2
+    # The next draw with an attachable pair is the scene now (draws without one are skipped).
+    catalogue = load_catalogue()
+    draws = [generate_scene(TINY, "hit", 0, TINY_SEED, a, catalogue) for a in range(8)]
+    attempt = next(a for a in range(1, 8) if attachable_pairs(draws[a].object_names, catalogue))
+    assert rebuilt.scenes[0].accepted and rebuilt.scenes[0].attempts == attempt + 1
+    assert read_verification(folder / f"{NAME}.verification.json").attempt == attempt
     assert not list(folder.glob("*.stale.json"))
 
 
