@@ -11,13 +11,15 @@ everything else (the search, the attempts, the replanning, physics) as FS+H runs
 - ``shape``: shape fitness only (action part times handle), the rules kept.
 - ``material``: material fitness only (no threshold), the rules kept.
 - ``memo``: how often the construction (tool, action part, handle) worked in another suite's
-  manifest, the rules kept, ties in random order: it shows whether a benchmark can be gamed by
-  memorising answers.
+  manifest, then how often its handle did for the tool, then its action part (keys with ``""``
+  for the part or the handle: :func:`memo_score`), the rules kept, ties in random order: it
+  shows whether a benchmark can be gamed by memorising answers.
 - ``oracle``: the scene's working pairs first, best success rate first, whatever the sensors say;
   the rest in random order. It reads the truth on purpose: it is the floor of failed attempts.
 
 Escalation keeps its meaning: the pairs a ranking puts in ``O_reject`` are searched once the
-others are used up, by their untrusted score.
+others are used up, ordered by the ranking's own value (the oracle's and random's: at random),
+as FS+H orders them by shape.
 """
 
 from __future__ import annotations
@@ -102,8 +104,23 @@ def _reranked(candidate: ToolCandidate, ranking: Ranking) -> ToolCandidate:
         material = candidate.breakdown.get("material_fitness", 0.0)
         value = (material if math.isfinite(material) else 0.0) + 1e-6 * draw
     else:
-        value = ranking.table.get(key, 0.0) + 1e-6 * draw
-    return _scored(candidate, value if allowed else -math.inf, draw)
+        value = memo_score(ranking.table, key) + 1e-6 * draw
+    return _scored(candidate, value if allowed else -math.inf, value)
+
+
+def memo_score(table: Mapping[Key, float], key: Key) -> float:
+    """Return ``memo``'s value of a construction: the pair's share, then the handle's, the part's.
+
+    Args:
+        table: Share of another suite's scenes in which a key worked: (tool, part, handle) for
+            the pair, (tool, "", handle) for the handle, (tool, part, "") for the part.
+        key: The construction (tool, action part, handle).
+    """
+    tool, part, handle = key
+    pair = table.get(key, 0.0)
+    return (
+        100.0 * pair + 10.0 * table.get((tool, "", handle), 0.0) + table.get((tool, part, ""), 0.0)
+    )
 
 
 def _scored(candidate: ToolCandidate, score: float, untrusted: float) -> ToolCandidate:

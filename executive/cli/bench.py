@@ -273,9 +273,7 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
     if "memo" in configs:
         if args.memo_from is None:
             raise ExecutiveError("--config memo needs --memo-from DIR (another suite's folder)")
-        if Path(args.memo_from).resolve() == Path(args.suite).resolve():
-            raise ExecutiveError("--memo-from: the suite itself; give another suite's folder")
-        listing = with_memo(listing, memo_table(Path(args.memo_from)))
+        listing = with_memo(listing, memo_table(Path(args.memo_from), Path(args.suite)))
     if args.per_tool is not None:
         if args.per_tool < 1:
             raise ExecutiveError(f"--per-tool must be >= 1, got {args.per_tool}")
@@ -284,7 +282,7 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
     load_components(models)  # fail on missing models before any worker starts
     return SimSweep(listing, configs, models, Path(args.out), args.budget,
                     not args.no_escalate, args.backend, args.jobs, args.per_tool,
-                    args.restart)  # fmt: skip
+                    args.restart, args.seeds, args.memo_from)  # fmt: skip
 
 
 def check_backend(backend: str) -> None:

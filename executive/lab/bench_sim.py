@@ -25,6 +25,7 @@ from toolsmith.executive.behaviours.base import ExecutiveSettings
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.suite_manifest import (
     MANIFEST_FILE,
+    SceneEntry,
     SuiteManifest,
     read_suite_folder,
 )
@@ -139,25 +140,60 @@ def list_scenes(folder: Path, seeds: int = 1) -> SuiteListing:
     return SuiteListing(manifest.name_or(folder), folder, tuple(scenes))
 
 
-def memo_table(folder: Path) -> tuple[tuple[Key, float], ...]:
+def memo_table(folder: Path, suite: Path) -> tuple[tuple[Key, float], ...]:
     """Return ``memo``'s table from another suite: how often each construction worked there.
 
-    The value is the share of that suite's accepted scenes in which the construction
-    (tool, action part, handle) is a working pair.
+    The values are the shares of that suite's accepted scenes in which the construction (tool,
+    action part, handle), the tool's handle (tool, "", handle) and the tool's action part
+    (tool, action part, "") worked (a retired suite's designated pair counts as working).
+
+    Args:
+        folder: The other suite.
+        suite: The suite the sweep runs (refused when the two share scenes).
 
     Raises:
-        ExecutiveError: No or a malformed manifest.
+        ExecutiveError: No or a malformed manifest, a suite derived from the other (a fault
+            suite and its source hold the same scenes), or no working pair at all.
     """
-    manifest = SuiteManifest.read(folder / MANIFEST_FILE) if folder.is_dir() else None
-    if manifest is None:
+    if not (folder / MANIFEST_FILE).is_file():
         raise ExecutiveError(f"--memo-from: {folder}: no {MANIFEST_FILE}")
+    manifest = SuiteManifest.read(folder / MANIFEST_FILE)
+    runs = SuiteManifest.read(suite / MANIFEST_FILE) if (suite / MANIFEST_FILE).is_file() else None
+    if runs is not None and _shared_scenes(manifest, runs, folder, suite):
+        raise ExecutiveError(f"--memo-from: {folder} holds the scenes of {suite} (one is derived "
+                             "from the other): give a suite of other scenes")  # fmt: skip
     scenes = [e for _, e in manifest.accepted_scenes()]
     counts: dict[Key, int] = {}
     for entry in scenes:
-        for pair in entry.working_pairs or ():
-            key = (pair.tool, pair.action_part, pair.handle)
+        keys: set[Key] = set()
+        for tool, part, handle in _worked(entry):
+            keys |= {(tool, part, handle), (tool, "", handle), (tool, part, "")}
+        for key in keys:
             counts[key] = counts.get(key, 0) + 1
-    return tuple(sorted((k, v / max(len(scenes), 1)) for k, v in counts.items()))
+    if not counts:
+        raise ExecutiveError(f"--memo-from: {folder}: no working pair in any scene to memorise")
+    return tuple(sorted((k, v / len(scenes)) for k, v in counts.items()))
+
+
+def _worked(entry: SceneEntry) -> list[Key]:
+    """Return the constructions that worked in a scene (a retired suite's designated pair)."""
+    if entry.working_pairs:
+        return [(w.tool, w.action_part, w.handle) for w in entry.working_pairs]
+    truth = entry.truth
+    if truth is None:
+        return []
+    return [(truth.tool or str(entry.tool), truth.action_part, truth.handle)]
+
+
+def _shared_scenes(first: SuiteManifest, second: SuiteManifest, a: Path, b: Path) -> bool:
+    """Whether two suites hold the same scenes: the same folder, or one derived from the other."""
+    if a.resolve() == b.resolve():
+        return True
+    names = {a.name, first.name_or(a)}, {b.name, second.name_or(b)}
+    if first.source_suite in names[1] or second.source_suite in names[0]:
+        return True
+    sources = {s.source_scenario or s.scenario for s in first.scenes}
+    return bool(sources & {s.source_scenario or s.scenario for s in second.scenes})
 
 
 def with_memo(listing: SuiteListing, table: tuple[tuple[Key, float], ...]) -> SuiteListing:

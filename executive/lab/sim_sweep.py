@@ -10,6 +10,8 @@ suite: :mod:`executive.lab.results_identity`). ``restart`` starts a fresh file i
 
 from __future__ import annotations
 
+import hashlib
+import json
 import multiprocessing
 import time
 from collections.abc import Generator
@@ -54,6 +56,8 @@ class SimSweep:
         jobs: Worker processes, or Ray CPUs.
         per_tool: Only the first N scenes of each tool were listed (None: all), as recorded.
         restart: Start a fresh results file, whatever ``out`` holds (replaced at the first save).
+        seeds: The perturbed copies each scene runs as.
+        memo_from: The suite ``memo`` learned from, or None.
     """
 
     listing: SuiteListing
@@ -66,6 +70,8 @@ class SimSweep:
     jobs: int
     per_tool: int | None
     restart: bool = False
+    seeds: int = 1
+    memo_from: str | None = None
 
     def identity(self) -> RunIdentity:
         """Return what the results file belongs to.
@@ -81,8 +87,13 @@ class SimSweep:
             ("escalate", self.escalate),
             ("per_tool", self.per_tool),
             ("seed", manifest.seed),
+            ("seeds", self.seeds),
         )
         inputs = (suite_input(self.listing), models_input(self.models))
+        if self.memo_from is not None:
+            memo = SuiteManifest.read(Path(self.memo_from) / MANIFEST_FILE)
+            options = (*options, ("memo_from", memo.name_or(Path(self.memo_from))),
+                       ("memo_table", _memo_digest(self.listing)))  # fmt: skip
         return RunIdentity("bench sim", inputs, options, code_version())
 
     def header(self, identity: RunIdentity) -> dict[str, Any]:
@@ -97,9 +108,17 @@ class SimSweep:
                 "backend": self.backend,
                 "jobs": self.jobs,
                 "per_tool": self.per_tool,
+                "seeds": self.seeds,
+                "memo_from": self.memo_from,
             },
             identity.to_json(),
         )
+
+
+def _memo_digest(listing: SuiteListing) -> str:
+    """Return the SHA-256 of the memo table the scenes carry (what memo learned)."""
+    table = listing.scenes[0].memo if listing.scenes else ()
+    return hashlib.sha256(json.dumps([[list(k), v] for k, v in table]).encode()).hexdigest()
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,14 @@ def test_memo_ranks_by_the_other_suites_counts_and_oracle_puts_working_pairs_fir
     assert {op for op, c in ranked.items() if c.rejected} == {1, 2}
 
 
+def test_memo_falls_back_on_how_often_the_handle_then_the_part_worked() -> None:
+    table = {("flip", "", "pliers"): 0.5, ("flip", "metal_square", ""): 0.9}
+    ranked = order(rerank(CANDIDATES, Ranking("memo", 0, table)))
+    assert ranked[:2] == [2, 1]  # foam_plate on the pliers (handle), then metal_square (part)
+    # Escalation orders the rejected ones by memo's value too, not at random.
+    assert rerank(CANDIDATES, Ranking("memo", 3, table))[3].shape_score < 1e-5
+
+
 def test_an_unknown_ranking_lists_the_known_ones() -> None:
     with pytest.raises(ValueError, match=r"unknown ranking .best..*random, shape, material"):
         Ranking("best")

@@ -85,13 +85,29 @@ def test_memo_counts_another_suites_working_pairs_and_needs_one(
     tmp_path: Path, fast_models: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     other = _suite(tmp_path / "other", "other")
-    assert memo_table(other) == ((("hit", "metal_square", "wood_long_endPoint"), 1.0),)
     suite = _suite(tmp_path / "s")
+    assert memo_table(other, suite) == (
+        (("hit", "", "wood_long_endPoint"), 1.0),
+        (("hit", "metal_square", ""), 1.0),
+        (("hit", "metal_square", "wood_long_endPoint"), 1.0),
+    )
     assert _bench(suite, fast_models, tmp_path / "m.json", "--config", "memo", "--seeds", "2") == 2
     assert "--config memo needs --memo-from DIR" in capsys.readouterr().err
     assert _bench(suite, fast_models, tmp_path / "m.json", "--config", "memo", "--seeds", "2",
                   "--memo-from", str(suite)) == 2  # fmt: skip
-    assert "--memo-from: the suite itself" in capsys.readouterr().err
+    assert "holds the scenes of" in capsys.readouterr().err
+    empty = _suite(tmp_path / "empty", "empty")
+    manifest = json.loads((empty / "manifest.json").read_text())
+    manifest["scenes"][0]["working_pairs"] = []
+    (empty / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(Exception, match="no working pair in any scene to memorise"):
+        memo_table(empty, suite)
+    results = tmp_path / "memo.json"
+    assert _bench(suite, fast_models, results, "--config", "memo", "--seeds", "1",
+                  "--memo-from", str(other), "--budget", "3") == 0  # fmt: skip
+    document = json.loads(results.read_text())
+    assert document["options"]["memo_from"] == str(other)
+    assert document["identity"]["options"]["memo_from"] == "other"
     assert _bench(suite, fast_models, tmp_path / "m.json", "--config", "best") == 2
     assert "unknown config 'best'" in capsys.readouterr().err
 
