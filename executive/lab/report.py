@@ -17,7 +17,12 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.lab.sim_metrics import BUDGET, config_metrics, interval
+from toolsmith.executive.lab.sim_metrics import (
+    BUDGET,
+    config_metrics,
+    interval,
+    paired_difference,
+)
 from toolsmith.planner.case_record import (
     TABLE3_TITLE,
     CaseRecord,
@@ -263,7 +268,8 @@ def metrics_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | 
     )
     head = [
         "config", "solved", f"solved within {BUDGET}", "failed attempts [95% CI]",
-        "physical failures [95% CI]", "rule checks", "vs random", "causes (reach/grasp/use)",
+        "physical failures [95% CI]", "rule checks", "vs random",
+        "physical minus random, paired [95% CI]", "causes (reach/grasp/use)",
     ]  # fmt: skip
     rows = []
     for name in ordered:
@@ -273,10 +279,12 @@ def metrics_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | 
         if random_physical is not None and random_physical.mean > 0:
             ratio = f"{physical.mean / random_physical.mean:.2f}"
         causes = m["causes"]
+        paired = paired_difference(cases, name, "random") if name != "random" else None
         n = m["cases"]
         rows.append([name, f"{m['solved']}/{n}", f"{m['solved_within_budget']}/{n}",
                      interval(m, "failed_attempts").describe(), physical.describe(),
                      f"{interval(m, 'prechecks').mean:.2f}", ratio,
+                     paired.describe() if paired is not None else "-",
                      f"{causes['reach']}/{causes['grasp']}/{causes['use_short']}"])  # fmt: skip
     return _table(head, rows)
 

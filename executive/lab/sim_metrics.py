@@ -152,10 +152,40 @@ def config_metrics(
     }
 
 
+def paired_difference(
+    cases: Sequence[CaseRecord], config: str, baseline: str, value: Any = physical_failures
+) -> Interval | None:
+    """Return the mean per-case difference ``config - baseline`` and its 95 % interval.
+
+    Cases are paired by name (the same copy of the same scene ran under both); the scenes are
+    resampled, every pair of a scene with it. None when no case ran under both.
+    """
+    first = {c.case: c for c in cases if c.config == config}
+    second = {c.case: c for c in cases if c.config == baseline}
+    both = sorted(set(first) & set(second))
+    if not both:
+        return None
+    differences: dict[str, list[float]] = {}
+    for name in both:
+        delta = float(value(first[name])) - float(value(second[name]))
+        differences.setdefault(scene_of(name), []).append(delta)
+    return bootstrap_mean(differences)
+
+
 def summary(cases: Sequence[CaseRecord], configs: Sequence[str]) -> dict[str, Any]:
-    """Return every config's metrics (configs without cases left out)."""
+    """Return every config's metrics (configs without cases left out).
+
+    With ``random`` among them, each other config also gets ``physical_vs_random``: the paired
+    per-case difference in physical failures, with its 95 % interval over scenes.
+    """
     present = {c.config for c in cases}
-    return {name: config_metrics(cases, name) for name in configs if name in present}
+    out = {name: config_metrics(cases, name) for name in configs if name in present}
+    if "random" in out:
+        for name in out:
+            if name != "random":
+                delta = paired_difference(cases, name, "random")
+                out[name]["physical_vs_random"] = delta.to_json() if delta is not None else None
+    return out
 
 
 def interval(metrics: Mapping[str, Any], key: str) -> Interval:

@@ -84,3 +84,20 @@ def test_config_metrics_count_physical_failures_apart_from_rule_checks() -> None
     assert m["causes"] == {"precheck": 1, "reach": 11, "grasp": 0, "use_short": 1, "vetoed": 0}
     low, high = m["failed_attempts"]["ci95"]
     assert low <= m["failed_attempts"]["mean"] <= high
+
+
+def test_the_paired_difference_pairs_the_same_copy_under_both_configs() -> None:
+    from toolsmith.executive.lab.sim_metrics import paired_difference, summary
+
+    cases = [
+        case("s-hit-00-copy0", "fs+h", []),
+        case("s-hit-00-copy0", "random", ["nail_depth_mm 2 (needs 5)"] * 3),
+        case("s-hit-01-copy0", "fs+h", ["nail_depth_mm 1 (needs 5)"]),
+        case("s-hit-01-copy0", "random", ["nail_depth_mm 2 (needs 5)"]),
+        case("s-hit-02-copy0", "random", []),  # no fs+h case: not paired
+    ]
+    delta = paired_difference(cases, "fs+h", "random")
+    assert delta is not None and delta.mean == pytest.approx(-1.5)
+    assert delta.low == pytest.approx(-3.0) and delta.high == pytest.approx(0.0)
+    assert paired_difference(cases, "fs+h", "oracle") is None
+    assert summary(cases, ("fs+h", "random"))["fs+h"]["physical_vs_random"]["mean"] == -1.5
