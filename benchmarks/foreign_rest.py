@@ -26,6 +26,7 @@ import pybullet as p
 
 from toolsmith.worlds import foreign
 from toolsmith.worlds.bodies import resting_pose, spawn_object
+from toolsmith.worlds.files import write_atomic
 from toolsmith.worlds.object_spec import ObjectSpec
 
 SETTLE_STEPS = 720
@@ -81,9 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 entry["rest_quaternion"] = [round(v, 6) for v in turned]
         if args.write:
             lines = ",\n".join("    " + json.dumps(entry) for entry in document["objects"])
-            foreign.FOREIGN_FILE.write_text(
-                '{\n  "objects": [\n' + lines + "\n  ]\n}\n", encoding="utf-8"
-            )
+            write_atomic(foreign.FOREIGN_FILE, '{\n  "objects": [\n' + lines + "\n  ]\n}\n")
     return 0
 
 

@@ -26,6 +26,7 @@ from typing import Any
 
 from toolsmith.executive.lab.scene_records import read_rejected, read_verification
 from toolsmith.worlds.catalogue import load_catalogue
+from toolsmith.worlds.files import write_atomic
 
 
 def _tool(name: str) -> str:
@@ -56,19 +57,37 @@ def summarise(folder: Path) -> dict[str, Any]:
                 row["trials"] += 1
                 row["causes"][trial.cause or "success"] += 1
                 row["trial_seconds"] += trial.seconds
+    for check in sorted(folder.glob("*.verification.json")):
+        if ".stale." in check.name:
+            continue
+        stored = read_verification(check)
+        row = tools[_tool(stored.verification.scenario)]
+        for reason in stored.rejections or ():
+            row["rejections"][_rejection_kind(reason)] += 1
     for rejected in sorted(folder.glob("*.rejected.json")):
         record = read_rejected(rejected)
         row = tools.setdefault(_tool(record.scenario), _empty())
-        row["still_drawing"] += 1
-        row["rejected_so_far"] += len(record.rejections)
+        row["unfinished"] += 1
+        row["unfinished_rejections"] += len(record.rejections)
+        for reason in record.rejections:
+            row["rejections"][_rejection_kind(reason)] += 1
     return {tool: _finish(row) for tool, row in sorted(tools.items())}
+
+
+def _rejection_kind(reason: str) -> str:
+    """Return why a draw was rejected: no attachable pair, no working pair, or did not build."""
+    if "no pair the rules let attach" in reason:
+        return "no_attachable_pair"
+    if "does not build" in reason:
+        return "does_not_build"
+    return "no_working_pair"
 
 
 def _empty() -> dict[str, Any]:
     """A tool's counters."""
     return {"accepted": 0, "draws_per_accepted": [], "working_pairs": [],
             "working_with_foreign": 0, "trials": 0, "causes": Counter(), "trial_seconds": 0.0,
-            "still_drawing": 0, "rejected_so_far": 0}  # fmt: skip
+            "rejections": Counter(), "unfinished": 0, "unfinished_rejections": 0}  # fmt: skip
 
 
 def _finish(row: dict[str, Any]) -> dict[str, Any]:
@@ -79,6 +98,7 @@ def _finish(row: dict[str, Any]) -> dict[str, Any]:
     row["working_pairs_mean"] = round(statistics.fmean(working), 2) if working else None
     row["working_pairs_min"] = min(working) if working else None
     row["causes"] = dict(sorted(row["causes"].items()))
+    row["rejections"] = dict(sorted(row["rejections"].items()))
     row["trial_seconds"] = round(row["trial_seconds"], 1)
     return row
 
@@ -96,11 +116,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{tool}: {r['accepted']} accepted (median {r['draws_per_accepted_median']} draws, "
               f"max {r['draws_per_accepted_max']}), working pairs mean {r['working_pairs_mean']} "
               f"min {r['working_pairs_min']}, {r['working_with_foreign']} with a foreign object, "
-              f"{r['trials']} trials {r['causes']}, still drawing {r['still_drawing']} "
-              f"({r['rejected_so_far']} rejected so far)")  # fmt: skip
-    out = args.out or args.suite / "stats.json"
-    out.write_text(json.dumps({"suite": str(args.suite), "tools": stats}, indent=1) + "\n",
-                   encoding="utf-8")  # fmt: skip
+              f"{r['trials']} trials {r['causes']}, draws rejected {r['rejections']} (a "
+              f"build still drawing or given up on {r['unfinished']} scenes)")  # fmt: skip
+    out = args.out or Path("benchmarks/results") / f"suite_stats_{args.suite.name}.json"
+    write_atomic(out, json.dumps({"suite": str(args.suite), "tools": stats}, indent=1) + "\n")
     return 0
 
 

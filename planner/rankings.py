@@ -31,6 +31,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
+from toolsmith.planner.errors import PlannerError
 from toolsmith.planner.feature_score import ToolCandidate
 
 RANKINGS = ("random", "shape", "material", "memo", "oracle")
@@ -65,10 +66,10 @@ class Ranking:
         """Check the name.
 
         Raises:
-            ValueError: An unknown ranking (the known ones listed).
+            PlannerError: An unknown ranking (the known ones listed).
         """
         if self.name not in RANKINGS:
-            raise ValueError(f"unknown ranking {self.name!r} (known: {', '.join(RANKINGS)})")
+            raise PlannerError(f"unknown ranking {self.name!r} (known: {', '.join(RANKINGS)})")
 
     def draw(self, candidate: ToolCandidate) -> float:
         """Return the case's uniform draw in [0, 1) for a construction, the same in any process."""

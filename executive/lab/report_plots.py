@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.lab.report import PLOTS, configs_of, success_by_budget
-from toolsmith.executive.lab.sim_metrics import bootstrap_mean, scene_of
+from toolsmith.executive.lab.sim_metrics import bootstrap_mean, by_scene
 from toolsmith.planner.case_record import CaseRecord
 from toolsmith.worlds.files import write_atomic
 
@@ -45,7 +45,7 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
                 low.append(0.0)
                 high.append(0.0)
                 continue
-            ci = bootstrap_mean(_by_scene(group))
+            ci = bootstrap_mean(by_scene(group, lambda c: float(c.failed_attempts)))
             means.append(ci.mean)
             low.append(ci.mean - ci.low)
             high.append(ci.high - ci.mean)
@@ -79,14 +79,6 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
     ax.set_yscale("log")
     ax.set(ylabel="nodes expanded", title=PLOTS["nodes_expanded"])
     _save(fig, plots["nodes_expanded"])
-
-
-def _by_scene(cases: Sequence[CaseRecord]) -> dict[str, list[float]]:
-    """Return scene -> the failed attempts of each of its cases."""
-    out: dict[str, list[float]] = {}
-    for case in cases:
-        out.setdefault(scene_of(case.case), []).append(float(case.failed_attempts))
-    return out
 
 
 def _save(fig: Any, path: Path) -> None:

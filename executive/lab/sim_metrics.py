@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,12 +32,20 @@ _COPY = re.compile(r"-copy\d+$")
 
 
 def scene_of(case: str) -> str:
-    """Return the suite scene a case runs: ``paper-sim-hit-03-copy1`` -> ``paper-sim-hit-03``."""
+    """Return the suite scene a case runs: ``paper-sim-hit-03-copy1`` -> ``paper-sim-hit-03``.
+
+    Args:
+        case: The case's name.
+    """
     return _COPY.sub("", case)
 
 
 def attempt_cause(attempt: CaseAttempt) -> str:
-    """Return why a failed attempt failed, one of :data:`CAUSES` (``precheck`` for a check)."""
+    """Return why a failed attempt failed, one of :data:`CAUSES` (``precheck`` for a check).
+
+    Args:
+        attempt: A failed attempt of a ``bench sim`` case.
+    """
     if attempt.sim is None:
         return "precheck"
     cause = failure_cause(attempt.sim.outcome, attempt.sim.reason, math.inf)
@@ -45,13 +53,21 @@ def attempt_cause(attempt: CaseAttempt) -> str:
 
 
 def failed_attempts(case: CaseRecord) -> list[CaseAttempt]:
-    """Return the case's failed attempts."""
+    """Return the case's failed attempts.
+
+    Args:
+        case: The case.
+    """
     return [a for a in case.attempts if a.sim is None or a.sim.outcome is not Outcome.SUCCESS]
 
 
-def physical_failures(case: CaseRecord) -> int:
-    """Return the case's failed attempts that were not instant checks (nor vetoes)."""
-    return sum(attempt_cause(a) not in ("precheck", "vetoed") for a in failed_attempts(case))
+def physical_failures(case: CaseRecord) -> float:
+    """Return the case's failed attempts that were not instant checks (nor vetoes).
+
+    Args:
+        case: The case.
+    """
+    return float(sum(attempt_cause(a) not in ("precheck", "vetoed") for a in failed_attempts(case)))
 
 
 @dataclass(frozen=True)
@@ -107,8 +123,17 @@ def bootstrap_mean(
     return Interval(mean, float(low), float(high))
 
 
-def _by_scene(cases: Sequence[CaseRecord], value: Any) -> dict[str, list[float]]:
-    """Return scene -> ``value(case)`` of each of its cases."""
+CaseValue = Callable[[CaseRecord], float]
+"""A number read off a case (its failed attempts, its physical failures, ...)."""
+
+
+def by_scene(cases: Sequence[CaseRecord], value: CaseValue) -> dict[str, list[float]]:
+    """Return scene -> ``value(case)`` of each of its cases (the bootstrap's groups).
+
+    Args:
+        cases: The cases.
+        value: What to read off each case.
+    """
     out: dict[str, list[float]] = {}
     for case in cases:
         out.setdefault(scene_of(case.case), []).append(float(value(case)))
@@ -140,11 +165,11 @@ def config_metrics(
         "solved": sum(c.success for c in group),
         "budget": budget,
         "solved_within_budget": sum(within),
-        "solved_fraction": bootstrap_mean(_by_scene(group, lambda c: c.success)).to_json(),
-        "failed_attempts": bootstrap_mean(_by_scene(group, lambda c: c.failed_attempts)).to_json(),
-        "physical_failures": bootstrap_mean(_by_scene(group, physical_failures)).to_json(),
+        "solved_fraction": bootstrap_mean(by_scene(group, lambda c: c.success)).to_json(),
+        "failed_attempts": bootstrap_mean(by_scene(group, lambda c: c.failed_attempts)).to_json(),
+        "physical_failures": bootstrap_mean(by_scene(group, physical_failures)).to_json(),
         "prechecks": bootstrap_mean(
-            _by_scene(
+            by_scene(
                 group, lambda c: sum(attempt_cause(a) == "precheck" for a in failed_attempts(c))
             )
         ).to_json(),
@@ -153,7 +178,7 @@ def config_metrics(
 
 
 def paired_difference(
-    cases: Sequence[CaseRecord], config: str, baseline: str, value: Any = physical_failures
+    cases: Sequence[CaseRecord], config: str, baseline: str, value: CaseValue = physical_failures
 ) -> Interval | None:
     """Return the mean per-case difference ``config - baseline`` and its 95 % interval.
 

@@ -22,6 +22,7 @@ from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.json_files import write_json_atomic
 from toolsmith.worlds.errors import FileAccessError
 from toolsmith.worlds.files import decode_text, read_text
+from toolsmith.worlds.object_spec import FAMILIES
 from toolsmith.worlds.scenario import Construction, SensorFaults
 
 MANIFEST_FILE = "manifest.json"
@@ -39,6 +40,15 @@ class SceneObject:
 
     name: str
     family: str
+
+    def __post_init__(self) -> None:
+        """Check the family.
+
+        Raises:
+            ValueError: A family that is not ``catalogue``, ``ycb`` or ``pybullet_data``.
+        """
+        if self.family not in FAMILIES:
+            raise ValueError(f"family: expected one of {', '.join(FAMILIES)}, got {self.family!r}")
 
     def to_json(self) -> dict[str, str]:
         """Return ``{"name", "family"}``."""
@@ -588,8 +598,14 @@ class _Fields:
         items = self._items(key, {"name", "family"})
         if items is None:
             return None
-        return tuple(SceneObject(i.string("name", True) or "", i.string("family", True) or "")
-                     for i in items)  # fmt: skip
+        objects = []
+        for i, item in enumerate(items):
+            try:
+                objects.append(SceneObject(item.string("name", True) or "",
+                                           item.string("family", True) or ""))  # fmt: skip
+            except ValueError as exc:
+                raise self._error(f"{key}[{i}].family", str(exc).split(": ", 1)[1]) from None
+        return tuple(objects)
 
     def working_pairs(self, key: str) -> tuple[WorkingPair, ...] | None:
         """Return ``[{"tool", "action_part", "handle", "success_rate"}]``, or None when absent."""
@@ -597,13 +613,17 @@ class _Fields:
         if items is None:
             return None
         pairs = []
-        for item in items:
+        for i, item in enumerate(items):
             rate = item.number("success_rate")
             if rate is None:
                 raise item._error("success_rate", "missing required field")
-            pairs.append(WorkingPair(item.string("tool", True) or "",
-                                     item.string("action_part", True) or "",
-                                     item.string("handle", True) or "", float(rate)))  # fmt: skip
+            try:
+                tool, part = item.string("tool", True) or "", item.string("action_part", True) or ""
+                pairs.append(
+                    WorkingPair(tool, part, item.string("handle", True) or "", float(rate))
+                )
+            except ValueError as exc:
+                raise self._error(f"{key}[{i}].success_rate", str(exc).split(": ", 1)[1]) from None
         return tuple(pairs)
 
     def faults(self, key: str) -> SensorFaults | None:

@@ -6,6 +6,7 @@ import math
 
 import pytest
 
+from toolsmith.planner.errors import PlannerError
 from toolsmith.planner.feature_score import ToolCandidate
 from toolsmith.planner.rankings import RANKINGS, Ranking, rerank
 
@@ -73,6 +74,6 @@ def test_memo_falls_back_on_how_often_the_handle_then_the_part_worked() -> None:
 
 
 def test_an_unknown_ranking_lists_the_known_ones() -> None:
-    with pytest.raises(ValueError, match=r"unknown ranking .best..*random, shape, material"):
+    with pytest.raises(PlannerError, match=r"unknown ranking .best..*random, shape, material"):
         Ranking("best")
     assert RANKINGS == ("random", "shape", "material", "memo", "oracle")

@@ -28,7 +28,8 @@ def _sample(suite: str) -> list[tuple[Path, PairOutcome]]:
     _, entry = next(manifest.accepted_scenes())
     stored = read_verification(folder / str(entry.verification)).verification
     working = sorted((p for p in stored.pairs if p.works), key=lambda p: -p.success_rate)
-    failing = [p for p in stored.pairs if not p.works]
+    # A failing pair whose trials ran physics (not one an instant check stops).
+    failing = [p for p in stored.pairs if not p.works and all(t.sim_seconds > 0 for t in p.trials)]
     files = [folder / c for c in stored.copies] or [folder / str(entry.file)]
     pairs = [*working[:1], *failing[:1]]
     return [(files[t.copy], t) for pair in pairs for t in pair.trials]
