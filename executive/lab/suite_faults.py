@@ -1,21 +1,21 @@
-"""Failure-injection suites: copies of a built suite whose sensors lie about a working pair.
+"""Failure-injection suites: copies of a built suite whose sensors lie about its working pairs.
 
 For every accepted scene of a ``toolsmith suite build`` folder, :func:`build_fault_suite`
-writes a copy whose scenario ``faults`` make the scene's best working pair (the highest success
-rate over its perturbed copies; :attr:`SourceScene.truth`) rejected while the sensors are
-trusted, so that only a planner that escalates to trust = false (shape-only scores) finds it,
-as in the paper's Table 3. A pair that attaches magnetically gets its handle's magnets
-undeclared; any other gets a lying spectrum on its action part, of a material the tool cannot
-use (for a screwdriver handle preferably one it cannot pierce either).
+writes a copy whose scenario ``faults`` make every working pair of the scene (a retired suite's
+designated pair) rejected while the sensors are trusted, so that only a planner that escalates
+to trust = false (shape-only scores) finds one, as in the paper's Table 3. A pair that
+attaches magnetically gets its handle's magnets undeclared; any other gets a lying spectrum on
+its action part, of a material the tool cannot use (for a screwdriver handle preferably one it
+cannot pierce either).
 
 Each candidate fault is checked without the physics of the join and the use: the executive's
 data branch (perceive, scan, score; :func:`executive.trees.run_tree.create_gather_tree`) runs
-on the faulted scene, and :func:`planner.feature_score.score_candidate` scores the designated
-pair from the live scores, as the planner does. The fault is kept when the trusted score is
-``-inf`` and the trust = false score is finite; otherwise the next candidate is tried. The
+on the faulted scene, and :func:`planner.feature_score.score_candidate` scores the target pair
+from the live scores, as the planner does. The fault is kept when the trusted score is ``-inf``
+and the trust = false score is finite; otherwise the next candidate is tried. The targets are
+faulted one after another, each keeping the faults found for the earlier ones. The
 physics truth is the source scene's: the verification file is the source's, plus a ``faults``
-record, and the scene's perturbed copies are the source's with the same faults. Other working
-pairs of the scene keep their sensors' word.
+record, and the scene's perturbed copies are the source's with the same faults.
 """
 
 from __future__ import annotations
@@ -208,13 +208,16 @@ class SourceScene:
         entry: Its manifest entry.
         scenario_file: Its scenario JSON.
         verification_file: Its verification JSON.
-        truth: The pair the faults target: its best working pair, with its tool.
+        truth: Its best working pair, with its tool.
+        targets: The pairs the faults target: every working pair, best first (a retired
+            suite's designated pair alone).
     """
 
     entry: SceneEntry
     scenario_file: Path
     verification_file: Path
     truth: Construction
+    targets: tuple[Construction, ...] = ()
 
 
 def read_source(folder: Path) -> tuple[SuiteManifest, list[SourceScene]]:
@@ -236,7 +239,8 @@ def read_source(folder: Path) -> tuple[SuiteManifest, list[SourceScene]]:
         for file in (*files, *(folder / c for c in entry.copies or ())):
             if not file.is_file():
                 raise ExecutiveError(f"{where}: {file} is missing")
-        scenes.append(SourceScene(entry, *files, target))
+        targets = tuple(w.construction for w in entry.working_pairs or ()) or (target,)
+        scenes.append(SourceScene(entry, *files, target, targets))
     return manifest, scenes
 
 
@@ -307,21 +311,23 @@ def _fault_scene(
     """Find the faults of one scene, write its scenario and verification; return its entry."""
     started = time.perf_counter()
     name = fault_scene_name(source_suite, scene.entry.scenario)
-    truth = Construction(scene.truth.action_part, scene.truth.handle)
-    tool = scene.truth.tool or str(scene.entry.tool)
-    tools = (tool,) if tool in TOOLS else load_scenario(scene.scenario_file).task.uses
+    uses = load_scenario(scene.scenario_file).task.uses
     scene_file, check_file = out / f"{name}.json", out / f"{name}.verification.json"
-    candidates = fault_candidates(truth, tools, catalogue)
-    tried = _try_faults(scene, name, scene_file, candidates, truth, tools, components, emit)
-    accepted = bool(tried) and tried[-1].rejected
+    tried, faults, missed = _try_faults(scene, name, scene_file, uses, components, catalogue, emit)
+    accepted = missed is None
     if accepted:
-        reason = f"{_injected(tried[-1].faults)} rejects the pair while trusted"
+        count = len(scene.targets)
+        reason = f"{_injected(faults)} " + (
+            "rejects the pair while trusted"
+            if count == 1
+            else f"rejects all {count} working pairs while trusted"
+        )
     else:
-        reason = f"no fault rejects {truth.action_part} on {truth.handle} ({len(tried)} tried)"
+        assert missed is not None
+        reason = f"no fault rejects {missed.action_part} on {missed.handle} ({len(tried)} tried)"
     source = read_verification(scene.verification_file)
-    faults = tried[-1].faults if tried else SensorFaults()
     copies = _faulted_copies(scene, name, out, source.verification.copies, faults)
-    record = _faults_record(scene, tried, accepted, reason)
+    record = _faults_record(scene, tried, accepted, reason, faults)
     seconds = round(time.perf_counter() - started, 3)
     moved = dataclasses.replace(source.verification, copies=copies)
     verification = dataclasses.replace(source, verification=moved,
@@ -365,41 +371,78 @@ def _try_faults(
     scene: SourceScene,
     name: str,
     scene_file: Path,
-    candidates: Sequence[SensorFaults],
-    truth: Construction,
-    tools: Sequence[str],
+    uses: Sequence[str],
     components: ScoringComponents,
+    catalogue: Catalogue,
     emit: FaultCallback,
-) -> list[FaultCheck]:
-    """Write the scene with each candidate in turn and check it; stop at the first that rejects.
+) -> tuple[list[FaultCheck], SensorFaults, Construction | None]:
+    """Find faults that make every target pair trusted-rejected, one target after another.
+
+    Each target keeps the faults found for the earlier ones and adds its own first candidate
+    that rejects it (a candidate lying about an object the earlier faults already lie about is
+    skipped); the scene file holds the faults being checked.
 
     Returns:
-        The checks of the candidates tried, in order; the file holds the last one's faults.
+        The checks in order, the faults found, and the first target no candidate rejects (None
+        when every one is rejected).
     """
     # The scene is the source scene, renamed, with the faults: physics sees the same world.
     renamed = dataclasses.replace(load_scenario(scene.scenario_file), name=name, source=None)
-    write_json_atomic(scene_file, scenario_json(renamed))
     tried: list[FaultCheck] = []
-    for faults in candidates:
+    found = SensorFaults()
+
+    def check(target: Construction, tools: Sequence[str], faults: SensorFaults) -> FaultCheck:
         write_json_atomic(scene_file, scenario_json(dataclasses.replace(renamed, faults=faults)))
-        tried.append(check_faults(load_scenario(scene_file), truth, tools, components))
+        tried.append(check_faults(load_scenario(scene_file), target, tools, components))
         emit(FaultEvent("tried", name, _describe(tried[-1])))
-        if tried[-1].rejected:
-            break
-    return tried
+        return tried[-1]
+
+    write_json_atomic(scene_file, scenario_json(renamed))
+    for target in scene.targets:
+        pair = Construction(target.action_part, target.handle)
+        tool = target.tool or str(scene.entry.tool)
+        tools = (tool,) if tool in TOOLS else tuple(uses)
+        if found != SensorFaults() and check(pair, tools, found).rejected:
+            continue
+        for candidate in fault_candidates(pair, tools, catalogue):
+            merged = _merged(found, candidate)
+            if merged is not None and check(pair, tools, merged).rejected:
+                found = merged
+                break
+        else:
+            return tried, found, pair
+    write_json_atomic(scene_file, scenario_json(dataclasses.replace(renamed, faults=found)))
+    return tried, found, None
+
+
+def _merged(first: SensorFaults, second: SensorFaults) -> SensorFaults | None:
+    """Return both faults together, or None when they lie differently about one object."""
+    for obj, material in second.spectra.items():
+        if first.spectra.get(obj, material) != material:
+            return None
+    magnets = tuple(dict.fromkeys((*first.undeclared_magnets, *second.undeclared_magnets)))
+    return SensorFaults(spectra={**first.spectra, **second.spectra}, undeclared_magnets=magnets)
 
 
 def _faults_record(
-    scene: SourceScene, tried: Sequence[FaultCheck], accepted: bool, reason: str
+    scene: SourceScene,
+    tried: Sequence[FaultCheck],
+    accepted: bool,
+    reason: str,
+    faults: SensorFaults,
 ) -> dict[str, Any]:
-    """Return the ``faults`` record of a verification file (without its seconds)."""
+    """Return the ``faults`` record of a verification file (without its seconds).
+
+    ``trusted_phi`` and ``untrusted_phi`` are the last check's (its target's scores).
+    """
     last = tried[-1] if tried else None
     return {
         "source_scene": scene.entry.scenario,
         "source_file": str(scene.scenario_file),
         "accepted": accepted,
         "reason": reason,
-        "injected": last.faults.to_json() if last else SensorFaults().to_json(),
+        "targets": [[t.action_part, t.handle, t.tool] for t in scene.targets],
+        "injected": faults.to_json(),
         "trusted_phi": _finite_or_none(last.trusted) if last else None,
         "untrusted_phi": _finite_or_none(last.untrusted) if last else None,
         "tried": [c.to_json() for c in tried],

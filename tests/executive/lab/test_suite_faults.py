@@ -276,3 +276,39 @@ def test_suite_faults_refuses_a_folder_holding_another_suite(
     err = capsys.readouterr().err
     assert f"--out: {out} holds suite tiny, not faults-sim (from tiny)" in err
     assert (out / "manifest.json").read_bytes() == before
+
+
+def test_every_working_pair_is_faulted_one_after_another(
+    tiny_suite: Path, fast_models: Path, tmp_path: Path
+) -> None:
+    from toolsmith.executive.lab import suite_faults
+
+    source = tmp_path / "two"
+    shutil.copytree(tiny_suite, source)
+    manifest = json.loads((source / "manifest.json").read_text())
+    hit = manifest["scenes"][0]
+    # Say the reverse magnetic pair worked there too: both must be rejected while trusted.
+    hit["working_pairs"].append({"tool": "hit", "action_part": "wood_long_endPoint",
+                                 "handle": "metal_square", "success_rate": 0.67})  # fmt: skip
+    manifest["scenes"] = [hit]
+    (source / "manifest.json").write_text(json.dumps(manifest))
+    built = suite_faults.build_fault_suite(source, tmp_path / "out", load_components(fast_models))
+    entry = built.scenes[0]
+    assert entry.accepted and entry.faults is not None
+    # The stick's magnets undeclared reject the first pair, and with them the second: a magnetic
+    # join needs magnets on both (checked again, not assumed).
+    assert entry.faults.undeclared_magnets == ("wood_long_endPoint",)
+    assert entry.candidates_tried == 2
+    assert "rejects all 2 working pairs while trusted" in str(entry.reason)
+    record = json.loads((tmp_path / "out" / str(entry.verification)).read_text())["faults"]
+    assert record["targets"] == [["metal_square", "wood_long_endPoint", "hit"],
+                                 ["wood_long_endPoint", "metal_square", "hit"]]  # fmt: skip
+    scenario = load_scenario(tmp_path / "out" / str(entry.file))
+    for part, handle in (
+        ("metal_square", "wood_long_endPoint"),
+        ("wood_long_endPoint", "metal_square"),
+    ):
+        check = check_faults(
+            scenario, Construction(part, handle), ("hit",), load_components(fast_models)
+        )
+        assert check.rejected, (part, handle)
