@@ -8,6 +8,7 @@ import math
 import signal
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -101,8 +102,20 @@ def test_cancelling_a_pair_cancels_its_ray_task_and_an_abort_cancels_the_rest(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    # Python's own Ctrl-C handler, whatever an earlier test in this process left installed.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     _, file = tiny_hit_file(tmp_path)
     pair = (str(file), "yellow_foam", "screwdriver_small", "hit")
+    try:
+        waiting, running = _cancel_and_interrupt(file, pair)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert waiting.cancelled() and (running.cancelled() or running.done())
+    assert not ray.is_initialized()
+
+
+def _cancel_and_interrupt(file: Path, pair: tuple[str, str, str, str]) -> tuple[Any, Any]:
+    """Cancel a queued pair, then Ctrl-C while two run; return (waiting, running)."""
     with pytest.raises(KeyboardInterrupt), ray_pair_pool(1) as pool:
         first = pool.submit(verify_pair, str(file), "metal_square", "wood_long_endPoint", "hit")
         queued = pool.submit(verify_pair, *pair)
@@ -115,8 +128,7 @@ def test_cancelling_a_pair_cancels_its_ray_task_and_an_abort_cancels_the_rest(
             pool.submit(print, str(file))  # type: ignore[arg-type]
         running, waiting = pool.submit(verify_pair, *pair), pool.submit(verify_pair, *pair)
         signal.raise_signal(signal.SIGINT)  # Ctrl-C while they run
-    assert waiting.cancelled() and (running.cancelled() or running.done())
-    assert not ray.is_initialized()
+    return waiting, running
 
 
 def test_suite_build_backend_ray_without_ray_is_one_line(

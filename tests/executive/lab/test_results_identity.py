@@ -54,7 +54,9 @@ def tiny(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def _sweep(suite: Path, models: Path, out: Path) -> SimSweep:
     """The sweep ``bench sim --config fs+h --budget 3 --no-escalate`` runs."""
-    return SimSweep(list_scenes(suite), ("fs+h",), models, out, 3, False, "local", 1, None)
+    return SimSweep(
+        list_scenes(suite), ("fs+h",), models, out, 3, False, "local", 1, None, seeds=3
+    )  # the CLI's default
 
 
 def _case(name: str, **changes: object) -> dict[str, object]:
