@@ -34,8 +34,33 @@ def _tool(name: str) -> str:
     return name.rsplit("-", 2)[-2]
 
 
+def seen_share(folder: Path) -> dict[str, Any]:
+    """Return per tool how many (working pair, copy) have both parts segmented by the camera."""
+    from toolsmith.perception.segmentation import declared_objects, segment_scene
+    from toolsmith.worlds.scenario import load_scenario
+    from toolsmith.worlds.world import World
+
+    out: dict[str, Any] = {}
+    for check in sorted(folder.glob("*.verification.json")):
+        if ".stale." in check.name:
+            continue
+        verification = read_verification(check).verification
+        row = out.setdefault(_tool(verification.scenario), {"pairs_in_copies": 0, "seen": 0})
+        for copy_name in verification.copies:
+            scenario = load_scenario(folder / copy_name)
+            with World.create(scenario) as world:
+                frame = world.camera.capture()
+            seen = {
+                o.name for o in segment_scene(frame, declared_objects(scenario)).scene_objects()
+            }
+            for pair in verification.working:
+                row["pairs_in_copies"] += 1
+                row["seen"] += {pair.construction.action_part, pair.construction.handle} <= seen
+    return out
+
+
 def summarise(folder: Path) -> dict[str, Any]:
-    """Return per tool and overall what the folder holds."""
+    """Return per tool what the folder holds."""
     catalogue = load_catalogue()
     tools: dict[str, dict[str, Any]] = {}
     for check in sorted(folder.glob("*.verification.json")):
@@ -112,6 +137,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     stats = summarise(args.suite)
+    if args.seen:
+        for tool, row in seen_share(args.suite).items():
+            stats[tool]["working_pairs_seen"] = row
+            print(f"{tool}: both parts seen for {row['seen']} of {row['pairs_in_copies']} "
+                  "(working pair, copy)")  # fmt: skip
     for tool, r in stats.items():
         print(f"{tool}: {r['accepted']} accepted (median {r['draws_per_accepted_median']} draws, "
               f"max {r['draws_per_accepted_max']}), working pairs mean {r['working_pairs_mean']} "
