@@ -48,7 +48,7 @@ SETTLE_STEPS = 60
 """Steps (0.25 s) the moved egg is left to settle before the join."""
 
 
-def flip_try(scene_file: str, dx: float, dy: float, yaw: float) -> dict[str, Any]:
+def flip_try(scene_file: str, dx: float, dy: float, yaw: float, pair: str = "") -> dict[str, Any]:
     """Join and use the designated pair of ``scene_file`` with the egg moved by (dx, dy) m.
 
     Args:
@@ -56,6 +56,8 @@ def flip_try(scene_file: str, dx: float, dy: float, yaw: float) -> dict[str, Any
         dx: Shift of the egg along world x, m.
         dy: Shift of the egg along world y, m.
         yaw: The egg's new turn about its axis, rad.
+        pair: ``"part,handle"``, the scene's best working flip pair; default its designated one
+            (a retired suite's scene).
 
     Returns:
         The try: scene, shift, outcome, reason and the egg's height when the turn began.
@@ -71,7 +73,11 @@ def flip_try(scene_file: str, dx: float, dy: float, yaw: float) -> dict[str, Any
     from toolsmith.worlds.world import World
 
     scenario = load_scenario(Path(scene_file))
-    assert scenario.truth is not None
+    if pair:
+        part, handle = pair.split(",")
+    else:
+        assert scenario.truth is not None
+        part, handle = scenario.truth.action_part, scenario.truth.handle
     heights: dict[str, float] = {}
     with World.create(scenario) as world:
         ctx = SkillContext.from_world(world)
@@ -93,7 +99,7 @@ def flip_try(scene_file: str, dx: float, dy: float, yaw: float) -> dict[str, Any
 
         skill_base.SkillBase.phase = watched  # type: ignore[method-assign, assignment]
         try:
-            joined = run_skill(JoinSkill(ctx, scenario.truth.action_part, scenario.truth.handle))
+            joined = run_skill(JoinSkill(ctx, part, handle))
             used = run_skill(UseSkill(ctx, None, scenario.task.tool)) if joined.success else None
         finally:
             skill_base.SkillBase.phase = phase  # type: ignore[method-assign]
@@ -113,24 +119,35 @@ def flip_try(scene_file: str, dx: float, dy: float, yaw: float) -> dict[str, Any
 
 
 def draws(
-    scenes: Sequence[Path], tries: int, radius_m: float, seed: int
-) -> list[tuple[str, float, float, float]]:
-    """The (scene, dx, dy, yaw) of every try, uniform over the disc of ``radius_m``."""
+    scenes: Sequence[tuple[Path, str]], tries: int, radius_m: float, seed: int
+) -> list[tuple[str, float, float, float, str]]:
+    """The (scene, dx, dy, yaw, pair) of every try, uniform over the disc of ``radius_m``."""
     rng = np.random.default_rng(seed)
     jobs = []
-    for scene in scenes:
+    for scene, pair in scenes:
         for _ in range(tries):
             r = radius_m * math.sqrt(float(rng.random()))
             a = 2.0 * math.pi * float(rng.random())
             yaw = 2.0 * math.pi * float(rng.random())
-            jobs.append((str(scene), r * math.cos(a), r * math.sin(a), yaw))
+            jobs.append((str(scene), r * math.cos(a), r * math.sin(a), yaw, pair))
     return jobs
 
 
-def flip_scenes(suite: Path) -> list[Path]:
-    """The accepted flip scenes of ``suite``, in manifest order."""
+def flip_scenes(suite: Path) -> list[tuple[Path, str]]:
+    """The accepted flip scenes of ``suite`` and the pair to flip with, in manifest order.
+
+    A scene of a built suite flips with its best working flip pair in its first copy (the copy
+    its truth was decided in); a retired suite's scene with its designated pair ("").
+    """
     _, entries = read_suite_folder(suite, "--suite")
-    return [suite / str(entry.file) for _, entry in entries if entry.tool == "flip"]
+    out = []
+    for _, entry in entries:
+        flips = [w for w in entry.working_pairs or () if w.tool == "flip"]
+        if flips and entry.copies:
+            out.append((suite / entry.copies[0], f"{flips[0].action_part},{flips[0].handle}"))
+        elif entry.tool == "flip" and entry.working_pairs is None:
+            out.append((suite / str(entry.file), ""))
+    return out
 
 
 def main(argv: Sequence[str] | None = None) -> int:
