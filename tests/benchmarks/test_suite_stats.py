@@ -39,8 +39,8 @@ def test_a_folder_being_built_is_summarised_per_tool(tmp_path: Path) -> None:
     copies = tuple(f"s-hit-00.copy{k}.json" for k in range(3))
     verification = SceneVerification("s-hit-00", copies, pairs, True, "1 of 2 pairs work", 6.0)
     rejected = ("attempt 0: no pair the rules let attach", "attempt 1: no pair works in 2 of 3")
-    write_verification(tmp_path / "s-hit-00.verification.json",
-                       VerificationFile(verification, None, 2, 9.0, rejections=rejected))  # fmt: skip
+    record = VerificationFile(verification, None, 2, 9.0, rejections=rejected)
+    write_verification(tmp_path / "s-hit-00.verification.json", record)
     write_rejected(tmp_path / "s-hit-01.rejected.json",
                    RejectedDraws("s-hit-01", ("attempt 0: does not build: x",)))  # fmt: skip
     hit = summarise(tmp_path)["hit"]
