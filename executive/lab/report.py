@@ -252,17 +252,21 @@ def framed(configs: Sequence[str]) -> list[str]:
 
 
 def metrics_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | None:
-    """Return the honest metrics per config, between the oracle and random (None without sims).
+    """Return the metrics per config, between the oracle and random.
 
-    Means are over cases with 95 % bootstrap intervals over scenes; physical failures leave out
-    the instant rule checks; ``vs random`` is the physical-failure mean over random's.
+    Means are over cases with 95 % bootstrap intervals over scenes. For simulated cases the
+    physical failures leave out the instant rule checks, ``vs random`` is their mean over
+    random's, and the paired column is the per-case difference from random in physical failures;
+    for ``bench real`` cases (an oracle judges every construction, so there is no physics) the
+    paired column is the difference in failed attempts. None with a single config and no random.
     """
-    if not any(a.sim is not None for c in cases for a in c.attempts) and not any(
-        c.sim is not None for c in cases
-    ):
-        return None
     ordered = framed(configs)
+    if len(ordered) < 2 and "random" not in ordered:
+        return None
+    simulated = any(c.sim is not None for c in cases)
     metrics = {name: config_metrics(cases, name) for name in ordered}
+    if not simulated:
+        return _real_metrics(cases, ordered, metrics)
     random_physical = (
         interval(metrics["random"], "physical_failures") if "random" in metrics else None
     )
@@ -286,6 +290,25 @@ def metrics_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | 
                      f"{interval(m, 'prechecks').mean:.2f}", ratio,
                      paired.describe() if paired is not None else "-",
                      f"{causes['reach']}/{causes['grasp']}/{causes['use_short']}"])  # fmt: skip
+    return _table(head, rows)
+
+
+def _real_metrics(
+    cases: Sequence[CaseRecord], ordered: Sequence[str], metrics: Mapping[str, Any]
+) -> str:
+    """Return the metrics table of ``bench real`` cases (no physics: failed attempts only)."""
+    head = ["config", "solved", f"solved within {BUDGET}", "failed attempts [95% CI]",
+            "failed minus random, paired [95% CI]"]  # fmt: skip
+    rows = []
+    for name in ordered:
+        m = metrics[name]
+        paired = None
+        if name != "random":
+            paired = paired_difference(cases, name, "random", lambda c: float(c.failed_attempts))
+        n = m["cases"]
+        rows.append([name, f"{m['solved']}/{n}", f"{m['solved_within_budget']}/{n}",
+                     interval(m, "failed_attempts").describe(),
+                     paired.describe() if paired is not None else "-"])  # fmt: skip
     return _table(head, rows)
 
 
@@ -388,7 +411,8 @@ def render_body(
     if metrics is not None:
         key = (
             "Means over cases, 95 % bootstrap intervals over scenes (every copy of a scene "
-            "resampled with it); rule checks are the instant prechecks, not physics."
+            "resampled with it); rule checks are the instant prechecks, not physics; paired: "
+            "the same cases under both configs."
         )
         section("metrics", "Metrics beside the oracle and random", key, "", metrics)
     if table1:
