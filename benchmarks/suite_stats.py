@@ -133,7 +133,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("suite", type=Path, help="a suite folder (built or being built)")
     parser.add_argument(
-        "--out", type=Path, default=None, help="JSON file (default SUITE/stats.json)"
+        "--seen", action="store_true", help="also count the working pairs the camera sees"
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="JSON file (default benchmarks/results/suite_stats_<folder>.json)",
     )
     args = parser.parse_args(argv)
     stats = summarise(args.suite)

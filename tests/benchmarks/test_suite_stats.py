@@ -49,3 +49,13 @@ def test_a_folder_being_built_is_summarised_per_tool(tmp_path: Path) -> None:
     assert hit["trials"] == 6 and hit["causes"] == {"precheck": 3, "success": 3}
     assert hit["rejections"] == {"does_not_build": 1, "no_attachable_pair": 1, "no_working_pair": 1}
     assert hit["unfinished"] == 1 and hit["unfinished_rejections"] == 1
+
+
+def test_the_command_writes_the_json_it_prints(tmp_path: Path, capsys: object) -> None:
+    import json
+
+    from benchmarks.suite_stats import main
+
+    out = tmp_path / "stats.json"
+    assert main([str(tmp_path), "--out", str(out)]) == 0
+    assert json.loads(out.read_text(encoding="utf-8")) == {"suite": str(tmp_path), "tools": {}}
