@@ -16,6 +16,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import importlib
+import json
 import math
 import pkgutil
 from collections.abc import Mapping
@@ -23,9 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.lab.json_files import write_json_atomic
+from toolsmith.executive.lab.json_files import read_json_if_any, write_json_atomic
 from toolsmith.executive.lab.results_identity import code_version
-from toolsmith.worlds.files import read_text
 
 PARAMETERS_FILE = "parameters.json"
 """The frozen parameters' file inside a suite folder."""
@@ -131,15 +131,12 @@ def check_parameters(folder: Path, parameters: Mapping[str, Any], option: str = 
     Raises:
         ExecutiveError: One line naming the first differing parameter; or an unreadable file.
     """
-    import json
-
     path = folder / PARAMETERS_FILE
-    if not path.is_file():
+    held = read_json_if_any(path, option)
+    if held is None:
         return
-    try:
-        held = json.loads(read_text(path))
-    except (OSError, ValueError, RecursionError) as exc:
-        raise ExecutiveError(f"{option}: {path}: unreadable ({exc})") from None
+    if not isinstance(held, dict):
+        raise ExecutiveError(f"{option}: {path}: expected an object, got {type(held).__name__}")
     now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
     for section in ("props", "constants", "sources"):
         differs = _first_difference(held.get(section), now.get(section), section)

@@ -13,7 +13,27 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from toolsmith.worlds.files import write_atomic
+from toolsmith.executive.errors import ExecutiveError
+from toolsmith.worlds.errors import FileAccessError
+from toolsmith.worlds.files import read_text, write_atomic
+
+
+def read_json_if_any(path: Path, option: str) -> Any:
+    """Return the parsed JSON of ``path``, or None when there is no such file.
+
+    Args:
+        path: A small record a command keeps in a folder (a build stamp, frozen parameters).
+        option: The option that named the folder, at the start of the message.
+
+    Raises:
+        ExecutiveError: ``OPTION: PATH: unreadable (why)``: a bad byte, not JSON, nested too deep.
+    """
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(read_text(path))
+    except (FileAccessError, ValueError, RecursionError) as exc:
+        raise ExecutiveError(f"{option}: {path}: unreadable ({exc})") from None
 
 
 def write_json_atomic(path: Path, data: dict[str, Any]) -> None:

@@ -19,9 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.lab.json_files import write_json_atomic
+from toolsmith.executive.lab.json_files import read_json_if_any, write_json_atomic
 from toolsmith.worlds.errors import FileAccessError
-from toolsmith.worlds.files import decode_text, read_text
+from toolsmith.worlds.files import decode_text
 from toolsmith.worlds.object_spec import FAMILIES
 from toolsmith.worlds.scenario import Construction, SensorFaults
 
@@ -483,12 +483,9 @@ def write_build_stamp(folder: Path, suite: str, seed: int) -> None:
 def _check_build_stamp(folder: Path, suite: str, seed: int | None, option: str) -> None:
     """Refuse an unfinished build's folder when its stamp names another suite or seed."""
     stamp = folder / BUILD_STAMP
-    if not stamp.is_file():
+    data = read_json_if_any(stamp, option)
+    if data is None:
         return
-    try:
-        data = json.loads(read_text(stamp))
-    except (FileAccessError, ValueError, RecursionError) as exc:
-        raise ExecutiveError(f"{option}: {stamp}: unreadable ({exc})") from None
     held_suite = data.get("suite") if isinstance(data, dict) else None
     held_seed = data.get("seed") if isinstance(data, dict) else None
     if held_suite != suite or (seed is not None and held_seed != seed):
