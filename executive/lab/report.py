@@ -373,6 +373,25 @@ def plot_paths(out: Path, suite: str | None = None) -> dict[str, Path]:
     return {name: out.with_name(f"{stem}_{name}.png") for name in PLOTS}
 
 
+def censoring_note(budget: object) -> str:
+    """Return the sentence that says a run's means are censored by its ``--budget``, or "".
+
+    A case stopped after ``budget`` failed attempts counts only the attempts it made, so every
+    mean of failed attempts (and of physical failures) is a lower bound of the uncapped mean,
+    and the lower the more cases stop unsolved.
+
+    Args:
+        budget: The results header's ``budget`` (None or absent: no cap, no note).
+    """
+    if not isinstance(budget, int) or isinstance(budget, bool):
+        return ""
+    return (
+        f" Cases stopped after {budget} failed attempts (`--budget {budget}`): an unsolved "
+        "case counts only the attempts it made, so the means are lower bounds of the uncapped "
+        "ones."
+    )
+
+
 def render_body(
     results: Results,
     plots: dict[str, Path],
@@ -414,6 +433,7 @@ def render_body(
             "resampled with it); rule checks are the instant prechecks, not physics; paired: "
             "the same cases under both configs."
         )
+        key += censoring_note(results.header.get("budget"))
         section("metrics", "Metrics beside the oracle and random", key, "", metrics)
     if table1:
         table = means_table([c for c in cases if c.config in table1], table1)

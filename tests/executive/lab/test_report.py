@@ -335,3 +335,12 @@ def test_an_open_world_adapt_case_is_right_when_it_built_a_tool_that_works_there
     assert table is not None and "| fs+h | 2/3 | 1/3 |" in table
     again = CaseRecord.from_json(json.loads(json.dumps(cases[0].to_json())), "x")
     assert again.right_tools == ("hit", "screw")
+
+
+def test_a_capped_run_says_its_means_are_lower_bounds(tmp_path: Path) -> None:
+    capped = _report(tmp_path, {"budget": 10, "cases": CASES})
+    assert "Cases stopped after 10 failed attempts (`--budget 10`)" in capped
+    assert "lower bounds" in capped
+    uncapped = _report(tmp_path, {"budget": None, "cases": CASES})
+    assert "lower bounds" not in uncapped
+    assert "Metrics beside the oracle and random" in uncapped
