@@ -112,6 +112,8 @@ def _reranked(candidate: ToolCandidate, ranking: Ranking) -> ToolCandidate:
 def memo_score(table: Mapping[Key, float], key: Key) -> float:
     """Return ``memo``'s value of a construction: the pair's share, then the handle's, the part's.
 
+    Lexicographic (:data:`MEMO_WEIGHT`): the handle's share only breaks ties of the pair's.
+
     Args:
         table: Share of another suite's scenes in which a key worked: (tool, part, handle) for
             the pair, (tool, "", handle) for the handle, (tool, part, "") for the part.
@@ -119,9 +121,14 @@ def memo_score(table: Mapping[Key, float], key: Key) -> float:
     """
     tool, part, handle = key
     pair = table.get(key, 0.0)
-    return (
-        100.0 * pair + 10.0 * table.get((tool, "", handle), 0.0) + table.get((tool, part, ""), 0.0)
-    )
+    handle_share = table.get((tool, "", handle), 0.0)
+    return MEMO_WEIGHT**2 * pair + MEMO_WEIGHT * handle_share + table.get((tool, part, ""), 0.0)
+
+
+MEMO_WEIGHT = 1000.0
+"""How much a memo key outweighs the next: shares are counts over the other suite's scenes, so
+with fewer than 999 of them a pair seen once outranks any handle share, and a handle seen once
+any part share (the order is lexicographic)."""
 
 
 def _scored(candidate: ToolCandidate, score: float, untrusted: float) -> ToolCandidate:

@@ -116,14 +116,15 @@ def _faults_parser(sub: Subcommands) -> None:
         "faults",
         help="derive a failure-injection suite whose sensors lie about the working pairs",
         description="Copy every accepted scene of a `toolsmith suite build` folder (and its "
-        "perturbed copies) with sensor faults that make every working pair (a retired suite's "
+        "perturbed copies) with sensor faults that make every pair that succeeded in any of "
+        "its trials (the working pairs, and those that worked in 1 of 3; a retired suite's "
         "designated pair) rejected while the sensors are trusted, one pair after another: a "
         "magnetic pair's handle gets its magnets undeclared, any other pair's action part a "
         "lying spectrum of a material its tool cannot use. Each fault is checked by "
-        "perceiving and scoring the faulted scene (no join or use): the pair's trusted score "
-        "must be -inf and its trust = false score finite, else the next fault is tried. The "
-        "physics truth is the source scene's. Exit code 0 when every scene was "
-        "accepted, 1 when some was not, 2 on bad input.",
+        "perceiving and scoring every faulted copy that bench sim runs (no join or use): the "
+        "pair's trusted score must be -inf and its trust = false score finite in each, else "
+        "the next fault is tried. The physics truth is the source scene's. Exit code 0 when "
+        "every scene was accepted, 1 when some was not, 2 on bad input.",
         epilog="example: toolsmith suite faults --from worlds/data/suites/paper-sim "
         "--out suites/faults-sim",
         parents=[out_option("DIR", "folder to write"), models_option()],

@@ -125,8 +125,16 @@ def write_parameters(folder: Path, parameters: Mapping[str, Any]) -> None:
     write_json_atomic(folder / PARAMETERS_FILE, dict(parameters))
 
 
-def check_parameters(folder: Path, parameters: Mapping[str, Any], option: str = "--out") -> None:
-    """Refuse to resume a build whose recorded parameters differ from ``parameters``.
+def check_parameters(
+    folder: Path, parameters: Mapping[str, Any], option: str = "--out", hint: str | None = None
+) -> None:
+    """Refuse to resume a build (or rewrite its truth) whose recorded parameters differ.
+
+    Args:
+        folder: The suite folder (no ``parameters.json``: nothing to check).
+        parameters: The code's :func:`frozen_parameters`.
+        option: The option that named the folder, for the message.
+        hint: What the user may do instead (default: give another folder).
 
     Raises:
         ExecutiveError: One line naming the first differing parameter; or an unreadable file.
@@ -141,9 +149,10 @@ def check_parameters(folder: Path, parameters: Mapping[str, Any], option: str = 
     for section in ("props", "constants", "sources"):
         differs = _first_difference(held.get(section), now.get(section), section)
         if differs is not None:
+            advice = hint or f"nothing may change during a build; give another {option} folder"
             raise ExecutiveError(
                 f"{option}: {folder} was built with other parameters ({differs}; see {path}): "
-                f"nothing may change during a build; give another {option} folder"
+                f"{advice}"
             )
 
 

@@ -19,6 +19,8 @@ from typing import Any
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.sim_metrics import (
     BUDGET,
+    bootstrap_mean,
+    by_scene,
     config_metrics,
     interval,
     paired_difference,
@@ -251,29 +253,35 @@ def framed(configs: Sequence[str]) -> list[str]:
     )
 
 
-def metrics_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | None:
+def metrics_table(
+    cases: Sequence[CaseRecord], configs: Sequence[str], cap: int | None = None
+) -> str | None:
     """Return the metrics per config, between the oracle and random.
 
     Means are over cases with 95 % bootstrap intervals over scenes. For simulated cases the
-    physical failures leave out the instant rule checks, ``vs random`` is their mean over
-    random's, and the paired column is the per-case difference from random in physical failures;
-    for ``bench real`` cases (an oracle judges every construction, so there is no physics) the
-    paired column is the difference in failed attempts. None with a single config and no random.
+    physical failures leave out the rule checks (a part that does not fit the jaws counts:
+    that check reads its true size), ``vs random`` is their mean over random's, and the paired
+    column is the per-case difference from random in physical failures; for ``bench real``
+    cases (an oracle judges every construction, so there is no physics) the paired column is the
+    difference in failed attempts. A scene counts as solved within the budget when it is in 2
+    of its 3 copies (the rule a pair works by). ``censored``: unsolved cases the run's
+    ``--budget`` (``cap``) stopped. None with a single config and no random.
     """
     ordered = framed(configs)
     if len(ordered) < 2 and "random" not in ordered:
         return None
     simulated = any(c.sim is not None for c in cases)
-    metrics = {name: config_metrics(cases, name) for name in ordered}
+    metrics = {name: config_metrics(cases, name, cap=cap) for name in ordered}
     if not simulated:
         return _real_metrics(cases, ordered, metrics)
     random_physical = (
         interval(metrics["random"], "physical_failures") if "random" in metrics else None
     )
     head = [
-        "config", "solved", f"solved within {BUDGET}", "failed attempts [95% CI]",
-        "physical failures [95% CI]", "rule checks", "vs random",
-        "physical minus random, paired [95% CI]", "causes (reach/grasp/use)",
+        "config", "solved", f"solved within {BUDGET}", f"scenes solved within {BUDGET}",
+        "censored", "failed attempts [95% CI]", "physical failures [95% CI]", "rule checks",
+        "vs random", "physical minus random, paired [95% CI]",
+        "causes (jaw fit/reach/grasp/use)",
     ]  # fmt: skip
     rows = []
     for name in ordered:
@@ -282,14 +290,15 @@ def metrics_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | 
         ratio = "-"
         if random_physical is not None and random_physical.mean > 0:
             ratio = f"{physical.mean / random_physical.mean:.2f}"
-        causes = m["causes"]
+        c = m["causes"]
         paired = paired_difference(cases, name, "random") if name != "random" else None
         n = m["cases"]
         rows.append([name, f"{m['solved']}/{n}", f"{m['solved_within_budget']}/{n}",
+                     f"{m['scenes_solved_within_budget']}/{m['scenes']}", str(m["censored"]),
                      interval(m, "failed_attempts").describe(), physical.describe(),
-                     f"{interval(m, 'prechecks').mean:.2f}", ratio,
+                     f"{interval(m, 'rule_checks').mean:.2f}", ratio,
                      paired.describe() if paired is not None else "-",
-                     f"{causes['reach']}/{causes['grasp']}/{causes['use_short']}"])  # fmt: skip
+                     f"{c['jaw_fit']}/{c['reach']}/{c['grasp']}/{c['use_short']}"])  # fmt: skip
     return _table(head, rows)
 
 
@@ -373,22 +382,36 @@ def plot_paths(out: Path, suite: str | None = None) -> dict[str, Path]:
     return {name: out.with_name(f"{stem}_{name}.png") for name in PLOTS}
 
 
-def censoring_note(budget: object) -> str:
-    """Return the sentence that says a run's means are censored by its ``--budget``, or "".
+def run_cap(header: Mapping[str, Any]) -> int | None:
+    """Return the run's ``--budget`` from a results header, or None (no cap, or not a number).
 
-    A case stopped after ``budget`` failed attempts counts only the attempts it made, so every
-    mean of failed attempts (and of physical failures) is a lower bound of the uncapped mean,
-    and the lower the more cases stop unsolved.
+    ``bench sim`` and ``bench real`` keep it in ``options``; a header without them may hold it
+    at its top.
+    """
+    options = header.get("options")
+    budget = options.get("budget") if isinstance(options, dict) else header.get("budget")
+    if not isinstance(budget, int) or isinstance(budget, bool):
+        return None
+    return budget
+
+
+def censoring_note(cap: int | None) -> str:
+    """Return the sentence that says a run's counts are capped by its ``--budget``, or "".
+
+    A case stopped after ``cap`` failed attempts counts only the attempts it made, so every
+    count is capped at ``cap``: the means are restricted means (each a lower bound of the
+    uncapped mean), and the ratio and the paired difference compare restricted means.
 
     Args:
-        budget: The results header's ``budget`` (None or absent: no cap, no note).
+        cap: The run's ``--budget`` (None: no cap, no note).
     """
-    if not isinstance(budget, int) or isinstance(budget, bool):
+    if cap is None:
         return ""
     return (
-        f" Cases stopped after {budget} failed attempts (`--budget {budget}`): an unsolved "
-        "case counts only the attempts it made, so the means are lower bounds of the uncapped "
-        "ones."
+        f" Cases stopped after {cap} failed attempts (`--budget {cap}`; the censored column "
+        f"counts them): every count is capped at {cap}, so the means are restricted means, "
+        "lower bounds of the uncapped ones, and the ratio and the paired difference compare "
+        "those restricted means."
     )
 
 
@@ -426,14 +449,18 @@ def render_body(
             parts.extend(["", notes[key]])
 
     section("overall", "Overall", overall_table(cases, configs))
-    metrics = metrics_table(cases, configs)
+    cap = run_cap(results.header)
+    metrics = metrics_table(cases, configs, cap)
     if metrics is not None:
         key = (
             "Means over cases, 95 % bootstrap intervals over scenes (every copy of a scene "
-            "resampled with it); rule checks are the instant prechecks, not physics; paired: "
-            "the same cases under both configs."
+            "resampled with it); rule checks are the instant checks of what the robot is given "
+            "(no magnet, no tip, no jaws), no physics spent; a part that does not fit the jaws "
+            "is a physical failure (the check reads its true size); a scene is solved within "
+            f"{BUDGET} when it is in 2 of its 3 copies; paired: the same cases under both "
+            "configs."
         )
-        key += censoring_note(results.header.get("budget"))
+        key += censoring_note(cap)
         section("metrics", "Metrics beside the oracle and random", key, "", metrics)
     if table1:
         table = means_table([c for c in cases if c.config in table1], table1)
@@ -461,20 +488,25 @@ def render_markdown(
     return "\n".join(["# Benchmark results", "", *render_body(results, plots, uses_trust)])
 
 
-HEADLINE_KEY = "Per config: successes/cases, mean failed attempts."
+HEADLINE_KEY = (
+    "Per config (oracle first, random last): successes/cases, mean failed attempts "
+    "[95 % bootstrap interval over scenes]."
+)
 """The line above the headlines that says what their numbers are."""
 
 
 def headline(title: str, results: Results) -> str:
     """Return one file's headline line, led by ``title``: per config successes/cases, mean failed.
 
+    Configs run oracle first and random last (:func:`framed`), so each stands between its floor
+    and its baseline; the mean of failed attempts has its 95 % bootstrap interval over scenes.
     For the adapt-sim suite each config adds the right tool built and the right first tool.
     """
     cells = []
-    for name in configs_of(results.cases):
+    for name in framed(configs_of(results.cases)):
         group = [c for c in results.cases if c.config == name]
-        failed = mean_of(group, name, "failed_attempts")
-        cell = f"{name} {sum(c.success for c in group)}/{len(group)}, {failed:.2f} failed"
+        failed = bootstrap_mean(by_scene(group, lambda c: c.failed_attempts)).describe()
+        cell = f"{name} {sum(c.success for c in group)}/{len(group)}, {failed} failed"
         counts = adapt_counts(group) if suite_of(results) == ADAPT_SUITE else None
         if counts is not None:
             right, first, n = counts

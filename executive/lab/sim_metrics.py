@@ -3,9 +3,11 @@
 A suite scene runs as several perturbed copies (``bench sim --seeds``), so its cases are not
 independent: :func:`bootstrap_mean` resamples *scenes* (every copy of a drawn scene goes with
 it) to give a 95 % percentile interval of a mean over cases. A failed attempt is either an
-instant rule check before any motion (``no magnet on X``; no physics spent) or a physical
-failure, and a physical failure has a cause (:data:`executive.lab.scene_verification.CAUSES`);
-:func:`config_metrics` keeps them apart.
+instant rule check of what the robot is given (``no magnet on X``; no physics spent) or a
+physical failure, and a physical failure has a cause (:data:`ATTEMPT_CAUSES`: a part that does
+not fit the jaws counts, since that check reads the part's true size); :func:`config_metrics`
+keeps them apart. Under ``--budget`` every count is capped, so the means are restricted means
+and :func:`summary` says how many cases the cap stopped.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from toolsmith.executive.lab.scene_verification import CAUSES, failure_cause
+from toolsmith.executive.lab.scene_verification import failure_cause, works_needed
 from toolsmith.planner.case_record import CaseAttempt, CaseRecord
 from toolsmith.planner.construction import Outcome
 
@@ -40,15 +42,28 @@ def scene_of(case: str) -> str:
     return _COPY.sub("", case)
 
 
+ATTEMPT_CAUSES = ("rule", "jaw_fit", "reach", "grasp", "use_short", "vetoed")
+"""Why a failed ``bench sim`` attempt failed. ``rule``: an instant check of what the robot is
+given (no magnet on X, no tip, no jaws), which no physics spends; ``jaw_fit``: the join's check,
+before any motion, that the part fits the jaws, made on the part's true size, so a real arm
+finds it out only by trying: it counts with the physical failures; then the physical causes of
+:data:`executive.lab.scene_verification.CAUSES` and the operator's veto. (The build's trials
+record both checks as ``precheck``: a failing trial fails either way.)"""
+
+_RULE = re.compile(r"no magnet on|has no tip|has no jaws", re.IGNORECASE)
+
+
 def attempt_cause(attempt: CaseAttempt) -> str:
-    """Return why a failed attempt failed, one of :data:`CAUSES` (``precheck`` for a check).
+    """Return why a failed attempt failed, one of :data:`ATTEMPT_CAUSES`.
 
     Args:
         attempt: A failed attempt of a ``bench sim`` case.
     """
     if attempt.sim is None:
-        return "precheck"
+        return "rule"
     cause = failure_cause(attempt.sim.outcome, attempt.sim.reason, math.inf)
+    if cause == "precheck":
+        return "rule" if _RULE.search(attempt.sim.reason) else "jaw_fit"
     return cause or "use_short"
 
 
@@ -62,12 +77,23 @@ def failed_attempts(case: CaseRecord) -> list[CaseAttempt]:
 
 
 def physical_failures(case: CaseRecord) -> float:
-    """Return the case's failed attempts that were not instant checks (nor vetoes).
+    """Return the case's failed attempts that were not rule checks (nor vetoes).
+
+    A jaw-fit check counts: it is made on the part's true size (see :data:`ATTEMPT_CAUSES`).
 
     Args:
         case: The case.
     """
-    return float(sum(attempt_cause(a) not in ("precheck", "vetoed") for a in failed_attempts(case)))
+    return float(sum(attempt_cause(a) not in ("rule", "vetoed") for a in failed_attempts(case)))
+
+
+def rule_checks(case: CaseRecord) -> float:
+    """Return the case's failed attempts that were rule checks (no physics spent).
+
+    Args:
+        case: The case.
+    """
+    return float(sum(attempt_cause(a) == "rule" for a in failed_attempts(case)))
 
 
 @dataclass(frozen=True)
@@ -141,38 +167,47 @@ def by_scene(cases: Sequence[CaseRecord], value: CaseValue) -> dict[str, list[fl
 
 
 def config_metrics(
-    cases: Sequence[CaseRecord], config: str, budget: int = BUDGET
+    cases: Sequence[CaseRecord], config: str, budget: int = BUDGET, cap: int | None = None
 ) -> dict[str, Any]:
     """Return one config's metrics over its cases.
 
+    Args:
+        cases: The cases (of any configs).
+        config: The config to describe.
+        budget: The k of "solved within k failed attempts" (the issue's 10).
+        cap: The run's ``--budget`` (cases stopped after that many failed attempts), or None.
+
     Returns:
-        ``cases``, ``scenes``, ``solved``, ``solved_within_budget`` (with ``budget``),
-        ``failed_attempts``, ``physical_failures``, ``prechecks`` (each a mean with its 95 %
-        interval over scenes), ``solved_fraction`` likewise, and ``causes`` (failed attempts by
-        cause, summed over cases).
+        ``cases``, ``scenes``, ``solved``, ``solved_within_budget`` (cases, with ``budget``),
+        ``scenes_solved_within_budget`` (scenes solved within it in as many of their copies as
+        a pair needs to work: 2 of 3), ``run_budget`` (``cap``) and ``censored`` (unsolved
+        cases the cap stopped: their counts are lower bounds), ``failed_attempts``,
+        ``physical_failures``, ``rule_checks`` and ``solved_fraction`` (each a mean with its 95 %
+        interval over scenes), and ``causes`` (failed attempts by :data:`ATTEMPT_CAUSES`, summed
+        over cases).
     """
     group = [c for c in cases if c.config == config]
     if not group:
         raise ValueError(f"no cases of config {config!r}")
-    causes = dict.fromkeys(CAUSES, 0)
+    causes = dict.fromkeys(ATTEMPT_CAUSES, 0)
     for case in group:
         for attempt in failed_attempts(case):
             causes[attempt_cause(attempt)] += 1
-    within = [c.success and c.failed_attempts <= budget for c in group]
+    within = by_scene(group, lambda c: c.success and c.failed_attempts <= budget)
+    scenes_within = sum(sum(v) >= works_needed(len(v)) for v in within.values())
     return {
         "cases": len(group),
-        "scenes": len({scene_of(c.case) for c in group}),
+        "scenes": len(within),
         "solved": sum(c.success for c in group),
         "budget": budget,
-        "solved_within_budget": sum(within),
+        "solved_within_budget": int(sum(sum(v) for v in within.values())),
+        "scenes_solved_within_budget": scenes_within,
+        "run_budget": cap,
+        "censored": sum(c.status == "budget" for c in group),
         "solved_fraction": bootstrap_mean(by_scene(group, lambda c: c.success)).to_json(),
         "failed_attempts": bootstrap_mean(by_scene(group, lambda c: c.failed_attempts)).to_json(),
         "physical_failures": bootstrap_mean(by_scene(group, physical_failures)).to_json(),
-        "prechecks": bootstrap_mean(
-            by_scene(
-                group, lambda c: sum(attempt_cause(a) == "precheck" for a in failed_attempts(c))
-            )
-        ).to_json(),
+        "rule_checks": bootstrap_mean(by_scene(group, rule_checks)).to_json(),
         "causes": causes,
     }
 
@@ -197,14 +232,23 @@ def paired_difference(
     return bootstrap_mean(differences)
 
 
-def summary(cases: Sequence[CaseRecord], configs: Sequence[str]) -> dict[str, Any]:
+def summary(
+    cases: Sequence[CaseRecord], configs: Sequence[str], cap: int | None = None
+) -> dict[str, Any]:
     """Return every config's metrics (configs without cases left out).
 
     With ``random`` among them, each other config also gets ``physical_vs_random``: the paired
-    per-case difference in physical failures, with its 95 % interval over scenes.
+    per-case difference in physical failures, with its 95 % interval over scenes. Under a
+    ``cap`` (the run's ``--budget``) every count is capped at it, so the means are restricted
+    means (capped at ``cap``) and the difference is theirs.
+
+    Args:
+        cases: The run's cases.
+        configs: The configs to describe, in order.
+        cap: The run's ``--budget``, or None.
     """
     present = {c.config for c in cases}
-    out = {name: config_metrics(cases, name) for name in configs if name in present}
+    out = {name: config_metrics(cases, name, cap=cap) for name in configs if name in present}
     if "random" in out:
         for name in out:
             if name != "random":

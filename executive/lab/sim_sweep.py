@@ -230,5 +230,5 @@ def results(
     )
     document = {**header, "complete": complete, "cases": [r.to_json() for r in cases]}
     if complete and cases:
-        document["summary"] = summary(cases, configs)
+        document["summary"] = summary(cases, configs, header["options"].get("budget"))
     return document

@@ -1,16 +1,18 @@
 """Failure-injection suites: copies of a built suite whose sensors lie about its working pairs.
 
 For every accepted scene of a ``toolsmith suite build`` folder, :func:`build_fault_suite`
-writes a copy whose scenario ``faults`` make every working pair of the scene (a retired suite's
-designated pair) rejected while the sensors are trusted, so that only a planner that escalates
-to trust = false (shape-only scores) finds one, as in the paper's Table 3. A pair that
+writes a copy whose scenario ``faults`` make every pair that succeeded in any of the scene's
+trials (the working pairs and those that worked in 1 of 3; a retired suite's designated pair)
+rejected while the sensors are trusted, in every perturbed copy ``bench sim`` runs, so that
+only a planner that escalates to trust = false (shape-only scores) finds one, as in the
+paper's Table 3. A pair that
 attaches magnetically gets its handle's magnets undeclared; any other gets a lying spectrum on
 its action part, of a material the tool cannot use (for a screwdriver handle preferably one it
 cannot pierce either).
 
 Each candidate fault is checked without the physics of the join and the use: the executive's
 data branch (perceive, scan, score; :func:`executive.trees.run_tree.create_gather_tree`) runs
-on the faulted scene, and :func:`planner.feature_score.score_candidate` scores the target pair
+on each faulted copy, and :func:`planner.feature_score.score_candidate` scores the target pair
 from the live scores, as the planner does. The fault is kept when the trusted score is ``-inf``
 and the trust = false score is finite; otherwise the next candidate is tried. The targets are
 faulted one after another, each keeping the faults found for the earlier ones. The
@@ -60,12 +62,14 @@ class FaultCheck:
         trusted: The pair's trusted score (``-inf``: rejected), or None when perception failed.
         untrusted: The pair's trust = false score (lambda1 * shape), or None likewise.
         note: Why the check failed, for people ("" when it ran).
+        copy: The perturbed copy the check ran on (None: the scene itself, a retired suite's).
     """
 
     faults: SensorFaults
     trusted: float | None
     untrusted: float | None
     note: str = ""
+    copy: int | None = None
 
     @property
     def rejected(self) -> bool:
@@ -86,6 +90,7 @@ class FaultCheck:
             "untrusted_phi": _finite_or_none(self.untrusted),
             "rejected_when_trusted_only": self.rejected,
             "note": self.note,
+            "copy": self.copy,
         }
 
 
@@ -209,8 +214,10 @@ class SourceScene:
         scenario_file: Its scenario JSON.
         verification_file: Its verification JSON.
         truth: Its best working pair, with its tool.
-        targets: The pairs the faults target: every working pair, best first (a retired
-            suite's designated pair alone).
+        targets: The pairs the faults target: every pair that succeeded in any copy (the
+            working pairs, and those that worked in 1 of 3, which a trusted planner could
+            otherwise solve a copy with), most successes first (a retired suite's designated
+            pair alone).
     """
 
     entry: SceneEntry
@@ -239,9 +246,17 @@ def read_source(folder: Path) -> tuple[SuiteManifest, list[SourceScene]]:
         for file in (*files, *(folder / c for c in entry.copies or ())):
             if not file.is_file():
                 raise ExecutiveError(f"{where}: {file} is missing")
-        targets = tuple(w.construction for w in entry.working_pairs or ()) or (target,)
+        targets = _succeeding(files[1]) or (target,)
         scenes.append(SourceScene(entry, *files, target, targets))
     return manifest, scenes
+
+
+def _succeeding(verification_file: Path) -> tuple[Construction, ...]:
+    """Return every pair of a verification that succeeded in some trial, most successes first."""
+    pairs = read_verification(verification_file).verification.pairs
+    succeeded = [p for p in pairs if p.successes > 0]
+    succeeded.sort(key=lambda p: -p.successes)  # stable: the file's order among equals
+    return tuple(p.construction for p in succeeded)
 
 
 def fault_scene_name(source_suite: str, name: str) -> str:
@@ -317,10 +332,11 @@ def _fault_scene(
     accepted = missed is None
     if accepted:
         count = len(scene.targets)
+        where = f" in all {len(scene.entry.copies)} copies" if scene.entry.copies else ""
         reason = f"{_injected(faults)} " + (
-            "rejects the pair while trusted"
+            f"rejects the pair while trusted{where}"
             if count == 1
-            else f"rejects all {count} working pairs while trusted"
+            else f"rejects all {count} pairs that succeeded while trusted{where}"
         )
     else:
         assert missed is not None
@@ -379,8 +395,8 @@ def _try_faults(
     """Find faults that make every target pair trusted-rejected, one target after another.
 
     Each target keeps the faults found for the earlier ones and adds its own first candidate
-    that rejects it (a candidate lying about an object the earlier faults already lie about is
-    skipped); the scene file holds the faults being checked.
+    that rejects it in every perturbed copy (a candidate lying about an object the earlier
+    faults already lie about is skipped); the scene file holds the world being checked.
 
     Returns:
         The checks in order, the faults found, and the first target no candidate rejects (None
@@ -388,25 +404,36 @@ def _try_faults(
     """
     # The scene is the source scene, renamed, with the faults: physics sees the same world.
     renamed = dataclasses.replace(load_scenario(scene.scenario_file), name=name, source=None)
+    # The copies are what bench sim runs, so every check runs on each of them (a retired
+    # suite's scene, without copies, on itself).
+    folder = scene.scenario_file.parent
+    copies = [load_scenario(folder / c) for c in scene.entry.copies or ()]
     tried: list[FaultCheck] = []
     found = SensorFaults()
 
-    def check(target: Construction, tools: Sequence[str], faults: SensorFaults) -> FaultCheck:
-        write_json_atomic(scene_file, scenario_json(dataclasses.replace(renamed, faults=faults)))
-        tried.append(check_faults(load_scenario(scene_file), target, tools, components))
-        emit(FaultEvent("tried", name, _describe(tried[-1])))
-        return tried[-1]
+    def check(target: Construction, tools: Sequence[str], faults: SensorFaults) -> bool:
+        worlds: list[tuple[int | None, Scenario]] = list(enumerate(copies)) or [(None, renamed)]
+        for k, world in worlds:
+            faulted = dataclasses.replace(world, name=name if k is None else f"{name}-copy{k}",
+                                          source=None, faults=faults)  # fmt: skip
+            write_json_atomic(scene_file, scenario_json(faulted))
+            result = check_faults(load_scenario(scene_file), target, tools, components)
+            tried.append(dataclasses.replace(result, copy=k))
+            emit(FaultEvent("tried", name, _describe(tried[-1])))
+            if not result.rejected:
+                return False
+        return True
 
     write_json_atomic(scene_file, scenario_json(renamed))
     for target in scene.targets:
         pair = Construction(target.action_part, target.handle)
         tool = target.tool or str(scene.entry.tool)
         tools = (tool,) if tool in TOOLS else tuple(uses)
-        if found != SensorFaults() and check(pair, tools, found).rejected:
+        if found != SensorFaults() and check(pair, tools, found):
             continue
         for candidate in fault_candidates(pair, tools, catalogue):
             merged = _merged(found, candidate)
-            if merged is not None and check(pair, tools, merged).rejected:
+            if merged is not None and check(pair, tools, merged):
                 found = merged
                 break
         else:

@@ -41,6 +41,7 @@ from toolsmith.executive.lab.suite_build import stale_files
 from toolsmith.executive.lab.suite_manifest import (
     MANIFEST_FILE,
     SceneEntry,
+    SuiteManifest,
     WorkingPair,
     read_suite_folder,
 )
@@ -60,6 +61,30 @@ def stored_outcomes(stored: VerificationFile) -> dict[tuple[str, str, str, int],
         for pair in stored.verification.pairs
         for t in pair.trials
     }
+
+
+def _check_update(folder: Path, manifest: SuiteManifest) -> None:
+    """Refuse ``--update`` where it would rewrite a truth that is not this code's to rewrite.
+
+    A built suite's truth belongs to the parameters its ``parameters.json`` froze before the
+    build: rewriting it under other code would leave the record naming code that did not make
+    it. A fault suite's truth is its source's, and its faults were found for the source's
+    pairs: it is derived again, not updated.
+
+    Raises:
+        ExecutiveError: A fault suite, or parameters that differ from the recorded ones.
+    """
+    from toolsmith.executive.lab.frozen_parameters import check_parameters, frozen_parameters
+
+    if manifest.source_suite is not None:
+        raise ExecutiveError(
+            f"--update: {folder} is derived from {manifest.source_suite} (suite faults): "
+            "verify and update the source, then derive it again with toolsmith suite faults"
+        )
+    check_parameters(folder, frozen_parameters(), "SUITE", hint=(
+        "--update would rewrite its truth under other code; run without --update to see what "
+        "changed, and build the suite again to change its truth"
+    ))  # fmt: skip
 
 
 def reverify_suite(
@@ -91,6 +116,8 @@ def reverify_suite(
     """
     emit = on_event or (lambda event: None)
     manifest, entries = read_suite_folder(folder, "SUITE", ("scenario", "file", "verification"))
+    if update:
+        _check_update(folder, manifest)
     if only is not None:
         unknown = sorted(only - {entry.scenario for _, entry in entries})
         if unknown:

@@ -8,7 +8,7 @@ import pytest
 
 from toolsmith.planner.errors import PlannerError
 from toolsmith.planner.feature_score import ToolCandidate
-from toolsmith.planner.rankings import RANKINGS, Ranking, rerank
+from toolsmith.planner.rankings import RANKINGS, Ranking, memo_score, rerank
 
 
 def candidate(part: str, handle: str, *, attachable: bool = True, shape: float = 0.5,
@@ -77,3 +77,22 @@ def test_an_unknown_ranking_lists_the_known_ones() -> None:
     with pytest.raises(PlannerError, match=r"unknown ranking .best..*random, shape, material"):
         Ranking("best")
     assert RANKINGS == ("random", "shape", "material", "memo", "oracle")
+
+
+def test_memo_ranks_a_pair_seen_once_before_a_popular_handle() -> None:
+    """Lexicographic: the pair's share first, however often the other pair's handle worked."""
+    once = 1 / 30
+    table = {("flip", "coin", "tongs"): once, ("flip", "coin", ""): once,
+             ("flip", "", "tongs"): once, ("flip", "", "pliers"): 12 / 30}  # fmt: skip
+    ranked = order(rerank(CANDIDATES, Ranking("memo", 0, table)))
+    assert ranked[:2] == [0, 2]  # coin on the tongs (seen once), then the pliers' pair
+    assert memo_score(table, ("flip", "coin", "tongs")) > memo_score(
+        table, ("flip", "foam_plate", "pliers")
+    )
+
+
+def test_random_puts_each_allowed_pair_first_equally_often() -> None:
+    firsts = [order(rerank(CANDIDATES, Ranking("random", seed)))[0] for seed in range(3000)]
+    for op in (0, 1, 2):
+        assert abs(firsts.count(op) / len(firsts) - 1 / 3) < 0.03, op
+    assert 3 not in firsts  # the pair the rules rule out is never first

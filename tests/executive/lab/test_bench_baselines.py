@@ -9,6 +9,7 @@ import pytest
 
 from toolsmith.executive.cli.main import main
 from toolsmith.executive.lab.bench_sim import list_scenes, memo_table
+from toolsmith.executive.lab.sim_metrics import ATTEMPT_CAUSES
 from toolsmith.worlds.scenario import builtin_scenarios
 
 KEEP = ["metal_square", "wood_long_endPoint", "yellow_foam", "screwdriver_small"]
@@ -78,7 +79,9 @@ def test_oracle_and_random_run_beside_fgs_with_intervals_in_the_summary(
         assert metrics["cases"] == 2 and metrics["scenes"] == 1
         low, high = metrics["failed_attempts"]["ci95"]
         assert low <= metrics["failed_attempts"]["mean"] <= high
-        assert set(metrics["causes"]) == {"precheck", "reach", "grasp", "use_short", "vetoed"}
+        assert set(metrics["causes"]) == set(ATTEMPT_CAUSES)
+        assert metrics["run_budget"] == 4  # the run's cap, beside the target's budget of 10
+        assert metrics["budget"] == 10 and metrics["censored"] <= metrics["cases"]
 
 
 def test_memo_counts_another_suites_working_pairs_and_needs_one(

@@ -210,10 +210,14 @@ def test_several_files_one_report(tmp_path: Path, capsys: pytest.CaptureFixture[
     text = out.read_text(encoding="utf-8")
     headings = [line for line in text.splitlines() if line.startswith("## ")]
     assert headings == ["## Headline", "## paper-sim", "## faults-sim", "## adapt-sim"]
-    assert "- **paper-sim** (4 cases): fs+h 2/3, 1.67 failed; h 1/1, 1.00 failed" in text
-    assert "- **faults-sim** (3 cases): fs+h 2/3, 1.67 failed" in text
+    # Two scenes of fs+h (flip 0 and 2 failed, hit 3): resampled, 1.00 to 3.00.
     assert (
-        "- **adapt-sim** (3 cases): fs+h 2/3, 1.00 failed, right tool built 2/3, "
+        "- **paper-sim** (4 cases): fs+h 2/3, 1.67 [1.00, 3.00] failed; "
+        "h 1/1, 1.00 [1.00, 1.00] failed"
+    ) in text
+    assert "- **faults-sim** (3 cases): fs+h 2/3, 1.67 [1.00, 3.00] failed" in text
+    assert (
+        "- **adapt-sim** (3 cases): fs+h 2/3, 1.00 [0.50, 2.00] failed, right tool built 2/3, "
         "right first tool 1/3"
     ) in text
     assert text.count("### Overall") == 3
@@ -339,8 +343,9 @@ def test_an_open_world_adapt_case_is_right_when_it_built_a_tool_that_works_there
 
 def test_a_capped_run_says_its_means_are_lower_bounds(tmp_path: Path) -> None:
     capped = _report(tmp_path, {"budget": 10, "cases": CASES})
-    assert "Cases stopped after 10 failed attempts (`--budget 10`)" in capped
-    assert "lower bounds" in capped
+    assert "Cases stopped after 10 failed attempts (`--budget 10`;" in capped
+    assert "restricted means" in capped and "lower bounds" in capped
     uncapped = _report(tmp_path, {"budget": None, "cases": CASES})
     assert "lower bounds" not in uncapped
+    assert "(`--budget 3`;" in _report(tmp_path, {"options": {"budget": 3}, "cases": CASES})
     assert "Metrics beside the oracle and random" in uncapped

@@ -23,7 +23,8 @@ def attempt(outcome: Outcome, reason: str) -> CaseAttempt:
 
 def case(name: str, config: str, failures: list[str], success: bool = True) -> CaseRecord:
     """A case whose failed attempts have the given reasons (then a success when ``success``)."""
-    attempts = [attempt(Outcome.ATTACH_FAILED if "no magnet" in r or "collides" in r
+    joins = ("no magnet", "collides", "jaws")
+    attempts = [attempt(Outcome.ATTACH_FAILED if any(j in r for j in joins)
                         else Outcome.USE_FAILED, r) for r in failures]  # fmt: skip
     if success:
         attempts.append(attempt(Outcome.SUCCESS, "nail_depth_mm 6"))
@@ -55,7 +56,12 @@ def test_causes_split_checks_from_the_arm_the_grasp_and_the_use() -> None:
     )
     assert failure_cause(Outcome.USE_FAILED, "nail_depth_mm 2.5 (needs >= 5)", 3.0) == "use_short"
     assert failure_cause(Outcome.SUCCESS, "", 3.0) is None
-    assert attempt_cause(attempt(Outcome.ATTACH_FAILED, "no magnet on coin")) == "precheck"
+    # A bench attempt tells a rule check (what the robot is given) from the jaw-fit check,
+    # which reads the part's true size and so counts as physical.
+    assert attempt_cause(attempt(Outcome.ATTACH_FAILED, "no magnet on coin")) == "rule"
+    assert attempt_cause(attempt(Outcome.ATTACH_FAILED, "coin has no jaws")) == "rule"
+    fit = attempt(Outcome.ATTACH_FAILED, "part does not fit the jaws (thickness 40.0 mm)")
+    assert attempt_cause(fit) == "jaw_fit"
 
 
 def test_the_bootstrap_resamples_scenes_not_cases() -> None:
@@ -69,19 +75,26 @@ def test_the_bootstrap_resamples_scenes_not_cases() -> None:
 
 
 def test_config_metrics_count_physical_failures_apart_from_rule_checks() -> None:
+    fit = "part does not fit the jaws (thickness 40.0 mm > jaw 30.0 mm)"
     cases = [
         case("paper-sim-hit-00-copy0", "fs+h", ["no magnet on coin", "nail_depth_mm 2 (needs 5)"]),
-        case("paper-sim-hit-00-copy1", "fs+h", []),
+        case("paper-sim-hit-00-copy1", "fs+h", [fit]),
         case("paper-sim-hit-01-copy0", "fs+h", ["arm collides at (0, 0, 0) m"] * 11, False),
         case("paper-sim-hit-00-copy0", "random", []),
     ]
     assert scene_of("paper-sim-hit-00-copy1") == "paper-sim-hit-00"
-    assert physical_failures(cases[0]) == 1
-    m = config_metrics(cases, "fs+h")
+    assert physical_failures(cases[0]) == 1 and physical_failures(cases[1]) == 1
+    m = config_metrics(cases, "fs+h", cap=11)
     assert (m["cases"], m["scenes"], m["solved"], m["solved_within_budget"]) == (3, 2, 2, 2)
-    assert m["failed_attempts"]["mean"] == pytest.approx(13 / 3, abs=1e-4)
-    assert m["physical_failures"]["mean"] == pytest.approx(12 / 3, abs=1e-4)
-    assert m["causes"] == {"precheck": 1, "reach": 11, "grasp": 0, "use_short": 1, "vetoed": 0}
+    # hit-00 is solved within 10 in its two copies, hit-01 in none of its one.
+    assert m["scenes_solved_within_budget"] == 1
+    assert (m["run_budget"], m["censored"]) == (11, 1)
+    assert m["failed_attempts"]["mean"] == pytest.approx(14 / 3, abs=1e-4)
+    assert m["physical_failures"]["mean"] == pytest.approx(13 / 3, abs=1e-4)
+    assert m["rule_checks"]["mean"] == pytest.approx(1 / 3, abs=1e-4)
+    assert m["causes"] == {
+        "rule": 1, "jaw_fit": 1, "reach": 11, "grasp": 0, "use_short": 1, "vetoed": 0
+    }  # fmt: skip
     low, high = m["failed_attempts"]["ci95"]
     assert low <= m["failed_attempts"]["mean"] <= high
 

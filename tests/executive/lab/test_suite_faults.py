@@ -278,7 +278,7 @@ def test_suite_faults_refuses_a_folder_holding_another_suite(
     assert (out / "manifest.json").read_bytes() == before
 
 
-def test_every_working_pair_is_faulted_one_after_another(
+def test_every_pair_that_succeeded_is_faulted_in_every_copy(
     tiny_suite: Path, fast_models: Path, tmp_path: Path
 ) -> None:
     from toolsmith.executive.lab import suite_faults
@@ -287,22 +287,45 @@ def test_every_working_pair_is_faulted_one_after_another(
     shutil.copytree(tiny_suite, source)
     manifest = json.loads((source / "manifest.json").read_text())
     hit = manifest["scenes"][0]
-    # Say the reverse magnetic pair worked there too: both must be rejected while trusted.
-    hit["working_pairs"].append({"tool": "hit", "action_part": "wood_long_endPoint",
-                                 "handle": "metal_square", "success_rate": 0.67})  # fmt: skip
+    name = hit["scenario"]
+    copy0 = json.loads((source / f"{name}.copy0.json").read_text())
+    copies = [f"{name}.copy{k}.json" for k in range(3)]
+    for k, copy in enumerate(copies):
+        (source / copy).write_text(json.dumps({**copy0, "name": f"{name}-copy{k}"}))
+    check = json.loads((source / f"{name}.verification.json").read_text())
+    designated = check["pairs"][0]
+    trial = designated["trials"][0]
+    designated["trials"] = [{**trial, "copy": k} for k in range(3)]
+    # The reverse magnetic pair worked in one copy of three: not a working pair, but a trusted
+    # planner could solve that copy with it, so it is faulted too.
+    failed = {**trial, "outcome": "use_failed", "use_reason": "nail_depth_mm 2 (needs 5)"}
+    reverse = {
+        "tool": "hit",
+        "action_part": "wood_long_endPoint",
+        "handle": "metal_square",
+        "works": False,
+        "success_rate": 0.3333,
+        "trials": [{**failed, "copy": 0}, {**trial, "copy": 1}, {**failed, "copy": 2}],
+    }
+    check["pairs"].append(reverse)
+    check.update(copies=copies, works_min=2)
+    (source / f"{name}.verification.json").write_text(json.dumps(check))
+    hit["copies"] = copies
     manifest["scenes"] = [hit]
     (source / "manifest.json").write_text(json.dumps(manifest))
     built = suite_faults.build_fault_suite(source, tmp_path / "out", load_components(fast_models))
     entry = built.scenes[0]
     assert entry.accepted and entry.faults is not None
+    assert entry.working_pairs is not None and len(entry.working_pairs) == 1
     # The stick's magnets undeclared reject the first pair, and with them the second: a magnetic
-    # join needs magnets on both (checked again, not assumed).
+    # join needs magnets on both (checked again in every copy, not assumed).
     assert entry.faults.undeclared_magnets == ("wood_long_endPoint",)
-    assert entry.candidates_tried == 2
-    assert "rejects all 2 working pairs while trusted" in str(entry.reason)
+    assert entry.candidates_tried == 6  # two targets, three copies each
+    assert "rejects all 2 pairs that succeeded while trusted in all 3 copies" in str(entry.reason)
     record = json.loads((tmp_path / "out" / str(entry.verification)).read_text())["faults"]
     assert record["targets"] == [["metal_square", "wood_long_endPoint", "hit"],
                                  ["wood_long_endPoint", "metal_square", "hit"]]  # fmt: skip
+    assert [t["copy"] for t in record["tried"]] == [0, 1, 2, 0, 1, 2]
     scenario = load_scenario(tmp_path / "out" / str(entry.file))
     for part, handle in (
         ("metal_square", "wood_long_endPoint"),

@@ -202,3 +202,28 @@ def test_scenes_limits_the_check_and_names_an_unknown_scene(
     ]
     assert main(["suite", "verify", str(folder), "--scenes", f"{NAME},tiny-sim-hit-99"]) == 2
     assert "--scenes: not accepted scenes of" in capsys.readouterr().err
+
+
+def test_update_refuses_to_rewrite_a_truth_built_under_other_parameters(
+    built: Path, tmp_path: Path
+) -> None:
+    folder = _suite(built, tmp_path)
+    parameters = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
+    parameters["props"]["nail"]["depth_threshold_mm"] = 4.0
+    (folder / "parameters.json").write_text(json.dumps(parameters), encoding="utf-8")
+    check = folder / f"{NAME}.verification.json"
+    before = check.read_bytes()
+    with pytest.raises(ExecutiveError, match=r"props\.nail\.depth_threshold_mm.*--update would"):
+        reverify_suite(folder, update=True)
+    assert check.read_bytes() == before
+
+
+def test_update_refuses_a_fault_suite_whose_truth_is_its_sources(
+    built: Path, tmp_path: Path
+) -> None:
+    folder = _suite(built, tmp_path)
+    manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
+    manifest["source_suite"] = "tiny"
+    (folder / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
+    with pytest.raises(ExecutiveError, match=r"derived from tiny \(suite faults\): verify"):
+        reverify_suite(folder, update=True)
