@@ -10,7 +10,7 @@ tool: the scenes accepted, the draws they took (accepted scene: the accepted dra
 one), the draws rejected without physics (no pair the rules let attach) and by physics (no pair
 worked in 2 of 3 copies), the working pairs per scene, how many working pairs hold a foreign
 (test-only) object, the trials run and their outcomes' causes, and the trials' wall seconds.
-Prints the table and writes the JSON (default ``SUITE_DIR/stats.json``).
+Prints the table and writes the JSON (default ``benchmarks/results/suite_stats_<folder>.json``).
 """
 
 from __future__ import annotations

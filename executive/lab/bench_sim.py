@@ -186,14 +186,33 @@ def _worked(entry: SceneEntry) -> list[Key]:
 
 
 def _shared_scenes(first: SuiteManifest, second: SuiteManifest, a: Path, b: Path) -> bool:
-    """Whether two suites hold the same scenes: the same folder, or one derived from the other."""
+    """Whether two suites hold the same scenes (folder, derivation, or drawn worlds).
+
+    The same folder, one derived from the other (``source_suite``), or a scene or copy of one
+    drawn as one of the other (the same world seed and objects). Scene names do not count: the
+    rebuilt paper-sim names its scenes as the retired one did.
+    """
     if a.resolve() == b.resolve():
         return True
-    names = {a.name, first.name_or(a)}, {b.name, second.name_or(b)}
-    if first.source_suite in names[1] or second.source_suite in names[0]:
+    if first.source_suite in {b.name, second.name_or(b)}:
         return True
-    sources = {s.source_scenario or s.scenario for s in first.scenes}
-    return bool(sources & {s.source_scenario or s.scenario for s in second.scenes})
+    if second.source_suite in {a.name, first.name_or(a)}:
+        return True
+    return bool(_drawn_scenes(first, a) & _drawn_scenes(second, b))
+
+
+def _drawn_scenes(manifest: SuiteManifest, folder: Path) -> set[tuple[int, tuple[str, ...]]]:
+    """Return (world seed, sorted object names) of every accepted scene and copy of a suite."""
+    from toolsmith.worlds.scenario import load_scenario
+
+    drawn = set()
+    for _, entry in manifest.accepted_scenes():
+        for name in (str(entry.file), *(entry.copies or ())):
+            path = folder / name
+            if path.is_file():
+                scenario = load_scenario(path)
+                drawn.add((scenario.seed, tuple(sorted(scenario.object_names))))
+    return drawn
 
 
 def with_memo(listing: SuiteListing, table: tuple[tuple[Key, float], ...]) -> SuiteListing:

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import shutil
+import zlib
 from pathlib import Path
 
 import pytest
@@ -22,6 +24,7 @@ def _suite(folder: Path, name: str = "tiny") -> Path:
     data = {**base, "name": f"{name}-hit-00", "objects": [o for o in base["objects"]
                                                            if o["name"] in KEEP]}  # fmt: skip
     del data["truth"]
+    data["seed"] += zlib.crc32(name.encode()) % 1000  # another suite draws another world
     (folder / f"{name}-hit-00.json").write_text(json.dumps(data))
     copies = []
     for k in range(2):
@@ -99,6 +102,19 @@ def test_memo_counts_another_suites_working_pairs_and_needs_one(
     assert _bench(suite, fast_models, tmp_path / "m.json", "--config", "memo", "--seeds", "2",
                   "--memo-from", str(suite)) == 2  # fmt: skip
     assert "holds the scenes of" in capsys.readouterr().err
+    # A renamed copy holds the same worlds: refused. Scenes of the same names but other worlds
+    # (the rebuilt paper-sim beside the retired one) are another suite.
+    renamed = Path(shutil.copytree(suite, tmp_path / "renamed"))
+    manifest = json.loads((renamed / "manifest.json").read_text())
+    manifest["suite"], manifest["scenes"][0]["scenario"] = "renamed", "renamed-hit-00"
+    (renamed / "manifest.json").write_text(json.dumps(manifest))
+    with pytest.raises(Exception, match="holds the scenes of"):
+        memo_table(renamed, suite)
+    same_names = Path(shutil.copytree(suite, tmp_path / "same-names"))
+    for path in same_names.glob("tiny-hit-00*.json"):
+        scene = json.loads(path.read_text())
+        path.write_text(json.dumps({**scene, "seed": scene["seed"] + 100}))
+    assert memo_table(same_names, suite)
     empty = _suite(tmp_path / "empty", "empty")
     manifest = json.loads((empty / "manifest.json").read_text())
     manifest["scenes"][0]["working_pairs"] = []
