@@ -147,7 +147,10 @@ def _verify_parser(sub: Subcommands) -> None:
         "whether the suite's truth still holds. Writes a report (default "
         "SUITE/reverification.json). With --update, kept scenes get the new verification and "
         "scenes no longer accepted are moved aside (<name>.stale.json) so that `toolsmith suite "
-        "build` draws them again. Exit code 0 when every scene is still accepted, 1 when some "
+        "build` draws them again; a suite built under other parameters (its parameters.json) "
+        "is updated only with --new-parameters, for the whole suite, which records this "
+        "code's parameters and keeps the old ones in the file's history; a fault suite is "
+        "derived again instead. Exit code 0 when every scene is still accepted, 1 when some "
         "is not, 2 on bad input.",
         epilog="example: toolsmith suite verify worlds/data/suites/paper-sim --jobs 2 --update",
         parents=[
@@ -159,7 +162,12 @@ def _verify_parser(sub: Subcommands) -> None:
     verify.add_argument("--scenes", default=None, metavar="NAME,NAME",
                         help="only these scenes (default: every accepted scene)")  # fmt: skip
     verify.add_argument("--update", action="store_true",
-                        help="rewrite kept verifications; move rejected scenes aside")  # fmt: skip
+                        help="rewrite kept verifications; move rejected scenes aside (refused "
+                             "when parameters.json records other parameters)")  # fmt: skip
+    verify.add_argument("--new-parameters", action="store_true",
+                        help="with --update: verify the whole suite under this code although it "
+                             "was built with other parameters, and record this code's in "
+                             "parameters.json (the old ones in its history)")  # fmt: skip
     verify.set_defaults(handler=suite_verify_command)
 
 
@@ -255,7 +263,8 @@ def suite_verify_command(args: argparse.Namespace) -> int:
         only = frozenset(n.strip() for n in args.scenes.split(",")) if args.scenes else None
         # Saved after every scene (complete: false), so a Ctrl-C keeps the scenes verified.
         report = reverify_suite(folder, args.jobs, args.update, on_event, only,
-                                lambda partial: write_json_atomic(out, partial))  # fmt: skip
+                                lambda partial: write_json_atomic(out, partial),
+                                args.new_parameters)  # fmt: skip
     write_json_atomic(out, report)
     total = len(report["scenes"])
     print(

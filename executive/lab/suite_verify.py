@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -63,16 +63,20 @@ def stored_outcomes(stored: VerificationFile) -> dict[tuple[str, str, str, int],
     }
 
 
-def _check_update(folder: Path, manifest: SuiteManifest) -> None:
+def _check_update(
+    folder: Path, manifest: SuiteManifest, new_parameters: bool, only: frozenset[str] | None
+) -> None:
     """Refuse ``--update`` where it would rewrite a truth that is not this code's to rewrite.
 
     A built suite's truth belongs to the parameters its ``parameters.json`` froze before the
     build: rewriting it under other code would leave the record naming code that did not make
-    it. A fault suite's truth is its source's, and its faults were found for the source's
-    pairs: it is derived again, not updated.
+    it, unless ``new_parameters`` says so, for the whole suite (:func:`_replace_parameters`).
+    A fault suite's truth is its source's, and its faults were found for the source's pairs: it
+    is derived again, not updated.
 
     Raises:
-        ExecutiveError: A fault suite, or parameters that differ from the recorded ones.
+        ExecutiveError: A fault suite; parameters that differ from the recorded ones without
+            ``new_parameters``; ``new_parameters`` for some scenes only.
     """
     from toolsmith.executive.lab.frozen_parameters import check_parameters, frozen_parameters
 
@@ -81,10 +85,42 @@ def _check_update(folder: Path, manifest: SuiteManifest) -> None:
             f"--update: {folder} is derived from {manifest.source_suite} (suite faults): "
             "verify and update the source, then derive it again with toolsmith suite faults"
         )
+    if new_parameters:
+        if only is not None:
+            raise ExecutiveError(
+                "--new-parameters: the whole suite is verified under the new parameters, "
+                "not some --scenes"
+            )
+        _replace_parameters(folder, frozen_parameters())
+        return
     check_parameters(folder, frozen_parameters(), "SUITE", hint=(
         "--update would rewrite its truth under other code; run without --update to see what "
-        "changed, and build the suite again to change its truth"
+        "changed, then with --update --new-parameters to verify the whole suite under this "
+        "code (or build it again)"
     ))  # fmt: skip
+
+
+def _replace_parameters(folder: Path, parameters: Mapping[str, Any]) -> None:
+    """Record that the suite's truth is verified again under ``parameters``, before any scene.
+
+    ``parameters.json`` names the code that writes the verifications from now on; the replaced
+    record goes to its ``history`` with the date, so the file never names code that did not
+    write what follows it.
+    """
+    from datetime import UTC, datetime
+
+    from toolsmith.executive.lab.frozen_parameters import PARAMETERS_FILE, write_parameters
+    from toolsmith.executive.lab.json_files import read_json_if_any
+
+    held = read_json_if_any(folder / PARAMETERS_FILE, "SUITE")
+    history = []
+    if isinstance(held, dict):
+        history = [*held.pop("history", []), {
+            "replaced": datetime.now(UTC).isoformat(timespec="seconds"),
+            "by": "toolsmith suite verify --update --new-parameters",
+            "parameters": held,
+        }]  # fmt: skip
+    write_parameters(folder, {**parameters, "history": history})
 
 
 def reverify_suite(
@@ -94,6 +130,7 @@ def reverify_suite(
     on_event: VerifyCallback | None = None,
     only: frozenset[str] | None = None,
     save: Callable[[dict[str, Any]], None] | None = None,
+    new_parameters: bool = False,
 ) -> dict[str, Any]:
     """Verify every accepted scene of the suite in ``folder`` again and compare.
 
@@ -105,6 +142,9 @@ def reverify_suite(
         only: Only these scenes (names); default every accepted scene.
         save: Called with the report so far (``complete: false``) after every scene, so that
             an interrupted run keeps the scenes it verified.
+        new_parameters: With ``update``, verify the whole suite under this code although its
+            ``parameters.json`` records other parameters, and record this code's instead (the
+            replaced ones in its ``history``).
 
     Returns:
         The report: per scene whether it is kept and which pairs changed outcome (before and
@@ -116,13 +156,15 @@ def reverify_suite(
     """
     emit = on_event or (lambda event: None)
     manifest, entries = read_suite_folder(folder, "SUITE", ("scenario", "file", "verification"))
-    if update:
-        _check_update(folder, manifest)
+    if new_parameters and not update:
+        raise ExecutiveError("--new-parameters: only with --update")
     if only is not None:
         unknown = sorted(only - {entry.scenario for _, entry in entries})
         if unknown:
             raise ExecutiveError(f"--scenes: not accepted scenes of {folder}: {', '.join(unknown)}")
         entries = [(where, entry) for where, entry in entries if entry.scenario in only]
+    if update:
+        _check_update(folder, manifest, new_parameters, only)
     started = time.perf_counter()
     scenes: list[dict[str, Any]] = []
     with pair_pool(jobs) as pool:

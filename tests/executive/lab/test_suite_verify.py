@@ -227,3 +227,26 @@ def test_update_refuses_a_fault_suite_whose_truth_is_its_sources(
     (folder / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
     with pytest.raises(ExecutiveError, match=r"derived from tiny \(suite faults\): verify"):
         reverify_suite(folder, update=True)
+
+
+def test_new_parameters_verify_the_whole_suite_and_record_the_code_that_did(
+    built: Path, tmp_path: Path
+) -> None:
+    from toolsmith.executive.lab.frozen_parameters import frozen_parameters
+
+    folder = _suite(built, tmp_path)
+    old = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
+    old["props"]["nail"]["depth_threshold_mm"] = 4.0
+    (folder / "parameters.json").write_text(json.dumps(old), encoding="utf-8")
+    with pytest.raises(ExecutiveError, match="not some --scenes"):
+        reverify_suite(folder, update=True, only=frozenset({NAME}), new_parameters=True)
+    with pytest.raises(ExecutiveError, match="only with --update"):
+        reverify_suite(folder, new_parameters=True)
+    report = reverify_suite(folder, update=True, new_parameters=True)
+    assert report["complete"] and report["kept"] == 1
+    now = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
+    assert now["props"] == json.loads(json.dumps(frozen_parameters()["props"]))
+    (replaced,) = now["history"]
+    assert replaced["parameters"] == old and replaced["by"].endswith("--new-parameters")
+    # Now the folder's parameters are this code's: a plain --update is allowed again.
+    assert reverify_suite(folder, update=True)["changed_pairs"] == 0
