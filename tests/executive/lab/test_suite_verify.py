@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import shutil
 from pathlib import Path
+from typing import Any
 
 import pytest
 from test_suite_build import TINY, TINY_SEED, build_tiny, every_pair, fake_physics, no_pair
@@ -204,13 +205,19 @@ def test_scenes_limits_the_check_and_names_an_unknown_scene(
     assert "--scenes: not accepted scenes of" in capsys.readouterr().err
 
 
-def test_update_refuses_to_rewrite_a_truth_built_under_other_parameters(
-    built: Path, tmp_path: Path
-) -> None:
+def _built_under_other_parameters(built: Path, tmp_path: Path) -> tuple[Path, dict[str, Any]]:
+    """A copy of the built suite whose parameters.json records another nail threshold."""
     folder = _suite(built, tmp_path)
     parameters = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
     parameters["props"]["nail"]["depth_threshold_mm"] = 4.0
     (folder / "parameters.json").write_text(json.dumps(parameters), encoding="utf-8")
+    return folder, parameters
+
+
+def test_update_refuses_to_rewrite_a_truth_built_under_other_parameters(
+    built: Path, tmp_path: Path
+) -> None:
+    folder, _ = _built_under_other_parameters(built, tmp_path)
     check = folder / f"{NAME}.verification.json"
     before = check.read_bytes()
     with pytest.raises(ExecutiveError, match=r"props\.nail\.depth_threshold_mm.*--update would"):
@@ -234,10 +241,7 @@ def test_new_parameters_verify_the_whole_suite_and_record_the_code_that_did(
 ) -> None:
     from toolsmith.executive.lab.frozen_parameters import frozen_parameters
 
-    folder = _suite(built, tmp_path)
-    old = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
-    old["props"]["nail"]["depth_threshold_mm"] = 4.0
-    (folder / "parameters.json").write_text(json.dumps(old), encoding="utf-8")
+    folder, old = _built_under_other_parameters(built, tmp_path)
     with pytest.raises(ExecutiveError, match="not some --scenes"):
         reverify_suite(folder, update=True, only=frozenset({NAME}), new_parameters=True)
     with pytest.raises(ExecutiveError, match="only with --update"):
