@@ -118,10 +118,6 @@ class Interval:
         """Return ``2.31 [1.80, 2.90]``."""
         return f"{self.mean:.2f} [{self.low:.2f}, {self.high:.2f}]"
 
-    def overlaps(self, other: Interval) -> bool:
-        """Whether the two intervals share a point."""
-        return self.low <= other.high and other.low <= self.high
-
 
 def bootstrap_mean(
     values: Mapping[str, Sequence[float]], resamples: int = RESAMPLES, seed: int = 0

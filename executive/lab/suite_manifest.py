@@ -103,7 +103,8 @@ class SceneEntry:
 
     Attributes:
         scenario: The scenario's name.
-        tool: The tool its designated pair is (built for).
+        tool: The tool the scene is drawn for (paper-sim: hit, ...; adapt-sim: its task, e.g.
+            fasten, whose working pairs name the tools); a retired suite's designated tool.
         file: Its scenario JSON, relative to the folder (or absolute).
         verification: Its verification JSON, relative to the folder.
         task: The task's tool-use action where two tools achieve it (adaptability suites).
