@@ -6,7 +6,9 @@ them: the code version; every prop kind's default parameters (the use thresholds
 every numeric constant (numbers, and tuples and mappings of them) of the skill modules
 (``manipulation/skills``), of the suite draw (``worlds/suites``) and of the verification; and
 the SHA-256 of every source and data file of ``worlds/`` and ``manipulation/`` (the physics, the
-arm, the objects, the foreign objects' declarations, the props). ``suite build`` writes them to
+arm, the objects, the foreign objects' declarations, the props), of the verification and the
+build's draw loop, and of every mesh and URDF the foreign objects are built from; and the
+installed pybullet and numpy versions. ``suite build`` writes them to
 ``parameters.json`` before the first scene and refuses to resume a build whose recorded
 parameters or sources differ from the code's: nothing is tuned after a build starts.
 """
@@ -60,6 +62,9 @@ def _constants(module_name: str) -> dict[str, Any]:
 SOURCE_PACKAGES = ("worlds", "manipulation")
 """The project folders whose every file the truth depends on (built suites aside)."""
 
+SOURCE_FILES = ("executive/lab/scene_verification.py", "executive/lab/suite_build.py")
+"""Files outside them the truth depends on: how trials are judged and how draws are made."""
+
 _BUILT_SUITES = "worlds/data/suites/"
 """Where built suites are shipped: what a build writes, not what it depends on."""
 
@@ -67,7 +72,7 @@ _SOURCE_SUFFIXES = (".py", ".json", ".pddl", ".urdf", ".obj")
 
 
 def source_digests(root: Path | None = None) -> dict[str, str]:
-    """Return the SHA-256 of every source and data file of :data:`SOURCE_PACKAGES`.
+    """Return the SHA-256 of the files of :data:`SOURCE_PACKAGES` and :data:`SOURCE_FILES`.
 
     Args:
         root: The project root; default the one this module is in.
@@ -84,7 +89,9 @@ def source_digests(root: Path | None = None) -> dict[str, str]:
                 continue
             if path.is_file() and path.suffix in _SOURCE_SUFFIXES:
                 out[name] = hashlib.sha256(path.read_bytes()).hexdigest()
-    return out
+    for name in SOURCE_FILES:
+        out[name] = hashlib.sha256((base / name).read_bytes()).hexdigest()
+    return dict(sorted(out.items()))
 
 
 def _skill_modules() -> list[str]:
@@ -117,7 +124,53 @@ def frozen_parameters() -> dict[str, Any]:
         "props": _prop_defaults(),
         "constants": {name: _constants(name) for name in modules},
         "sources": source_digests(),
+        "meshes": mesh_digests(),
+        "environment": environment(),
     }
+
+
+ENVIRONMENT_PACKAGES = ("pybullet", "numpy")
+"""The installed packages whose versions the physics' numbers depend on."""
+
+
+def environment() -> dict[str, str]:
+    """Return the installed version of each of :data:`ENVIRONMENT_PACKAGES`."""
+    from importlib.metadata import version
+
+    return {name: version(name) for name in ENVIRONMENT_PACKAGES}
+
+
+def mesh_digests() -> dict[str, str]:
+    """Return the SHA-256 of every file a foreign object is built from, outside the project.
+
+    The YCB objects (``../shared/data/meshes/ycb``) and the pybullet wheel's meshes are not
+    under ``worlds/``: their URDFs, collision and visual meshes are hashed here, keyed by family
+    and the path inside it. Families whose folders are absent are left out (a build refuses to
+    draw without them).
+    """
+    from toolsmith.worlds.catalogue import load_catalogue
+    from toolsmith.worlds.foreign import family_folder, missing_families
+
+    absent = set(missing_families())
+    out = {}
+    for spec in load_catalogue(foreign=not absent).values():
+        if spec.mesh is None or spec.family in absent:
+            continue
+        folder = family_folder(spec.family).resolve()
+        files = {folder / spec.source, Path(spec.mesh.collision_file), Path(spec.mesh.visual_file)}
+        for path in files:
+            resolved = path.resolve()
+            key = (
+                resolved.relative_to(folder).as_posix()
+                if resolved.is_relative_to(folder)
+                else (resolved.name)
+            )
+            out[f"{spec.family}/{key}"] = hashlib.sha256(resolved.read_bytes()).hexdigest()
+    return dict(sorted(out.items()))
+
+
+COMPARED = ("props", "constants", "sources", "meshes", "environment")
+"""The sections :func:`check_parameters` compares (the code's commit is recorded, not compared)."""
 
 
 def write_parameters(folder: Path, parameters: Mapping[str, Any]) -> None:
@@ -146,7 +199,7 @@ def check_parameters(
     if not isinstance(held, dict):
         raise ExecutiveError(f"{option}: {path}: expected an object, got {type(held).__name__}")
     now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
-    for section in ("props", "constants", "sources"):
+    for section in COMPARED:
         differs = _first_difference(held.get(section), now.get(section), section)
         if differs is not None:
             advice = hint or f"nothing may change during a build; give another {option} folder"

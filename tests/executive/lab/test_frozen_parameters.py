@@ -50,3 +50,29 @@ def test_the_sources_cover_physics_and_objects_not_the_built_suites() -> None:
     assert not any(name.startswith("worlds/data/suites/") for name in sources)
     mappings = frozen_parameters()["constants"]["toolsmith.manipulation.skills.attachments"]
     assert mappings["PIERCE_STRENGTH_N"] == {"foam": 15.0, "paper": 20.0}
+
+
+def test_the_foreign_meshes_the_versions_and_the_verification_are_frozen_too(
+    tmp_path: Path,
+) -> None:
+    from toolsmith.worlds.foreign import missing_families
+
+    recorded = frozen_parameters()
+    assert set(recorded["environment"]) == {"pybullet", "numpy"}
+    assert "executive/lab/scene_verification.py" in recorded["sources"]
+    assert "executive/lab/suite_build.py" in recorded["sources"]
+    if missing_families():
+        pytest.skip(f"foreign mesh folders absent: {', '.join(missing_families())}")
+    meshes = recorded["meshes"]
+    assert "pybullet_data/duck_vhacd.urdf" in meshes
+    assert any(name.startswith("ycb/") and name.endswith(".obj") for name in meshes)
+    write_parameters(tmp_path, recorded)
+    held = json.loads((tmp_path / PARAMETERS_FILE).read_text(encoding="utf-8"))
+    held["meshes"]["pybullet_data/duck_vhacd.urdf"] = "0" * 64  # the wheel's duck changed
+    (tmp_path / PARAMETERS_FILE).write_text(json.dumps(held), encoding="utf-8")
+    with pytest.raises(ExecutiveError, match=r"meshes\.pybullet_data/duck_vhacd\.urdf was"):
+        check_parameters(tmp_path, recorded)
+    held = json.loads(json.dumps(recorded)) | {"environment": {"pybullet": "0", "numpy": "0"}}
+    (tmp_path / PARAMETERS_FILE).write_text(json.dumps(held), encoding="utf-8")
+    with pytest.raises(ExecutiveError, match=r"environment\.numpy was '?0'?, is"):
+        check_parameters(tmp_path, recorded)
