@@ -7,6 +7,7 @@ Markdown rendering of :mod:`executive.lab.report` never load it.
 from __future__ import annotations
 
 import io
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -40,8 +41,8 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
         means, low, high = [], [], []
         for tool in tools:
             group = [c for c in cases if c.tool == tool and c.config == name]
-            if not group:
-                means.append(0.0)
+            if not group:  # no bar, not a bar at 0 (which would read "no failed attempt")
+                means.append(math.nan)
                 low.append(0.0)
                 high.append(0.0)
                 continue
@@ -59,7 +60,7 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
     # Configs with equal curves (the same ranking) would hide each other: vary the dashes.
     for i, name in enumerate(configs):
         curve = success_by_budget(cases, name)
-        ax.step(
+        (line,) = ax.step(
             range(len(curve)),
             [100 * v for v in curve],
             where="post",
@@ -67,7 +68,12 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
             linestyle=("-", "--", ":", "-.")[i % 4],
             linewidth=2.5 - 0.4 * (i % 4),
         )
-    ax.set(xlabel="budget k (failed attempts)", ylabel="solved (%)", title=PLOTS["success_budget"])
+        band = budget_band(cases, name, len(curve))
+        ax.fill_between(range(len(curve)), [100 * lo for lo, _ in band],
+                        [100 * hi for _, hi in band], step="post", alpha=0.12,
+                        color=line.get_color(), linewidth=0)  # fmt: skip
+    ax.set(xlabel="budget k (failed attempts)", ylabel="solved (%, band: 95% CI over scenes)",
+           title=PLOTS["success_budget"])  # fmt: skip
     ax.set_ylim(0, 105)
     ax.legend()
     _save(fig, plots["success_budget"])
@@ -79,6 +85,22 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
     ax.set_yscale("log")
     ax.set(ylabel="nodes expanded", title=PLOTS["nodes_expanded"])
     _save(fig, plots["nodes_expanded"])
+
+
+def budget_band(cases: Sequence[CaseRecord], config: str, points: int) -> list[tuple[float, float]]:
+    """Return the 95 % bootstrap interval (over scenes) of the solved fraction within k, k < points.
+
+    Args:
+        cases: The cases (of any configs).
+        config: The config whose curve it bands.
+        points: How many budgets (0 .. points - 1), as long as its curve.
+    """
+    group = [c for c in cases if c.config == config]
+    band = []
+    for k in range(points):
+        ci = bootstrap_mean(by_scene(group, lambda c, k=k: c.success and c.failed_attempts <= k))
+        band.append((ci.low, ci.high))
+    return band
 
 
 def _save(fig: Any, path: Path) -> None:

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from toolsmith.executive.lab.report import plot_paths
-from toolsmith.executive.lab.report_plots import write_plots
+from toolsmith.executive.lab.report_plots import budget_band, write_plots
 from toolsmith.planner.case_record import CaseRecord
 from toolsmith.worlds import files as files_module
 from toolsmith.worlds.errors import FileAccessError
@@ -63,3 +63,19 @@ def test_a_full_disk_keeps_the_previous_plot_and_leaves_no_temporary(
     assert first.read_bytes() == b"the previous plot"
     assert [p.name for p in tmp_path.iterdir()] == [first.name]
     assert plt.get_fignums() == []
+
+
+def test_the_budget_band_is_the_interval_over_scenes_of_the_solved_fraction() -> None:
+    fields = {"tool": "flip", "domain": "cooking", "status": "success", "plan_length": 5,
+              "search_seconds": 0.5, "attempts": [], "trusted_success": False,
+              "config": "fs+h", "nodes_expanded": 3}  # fmt: skip
+    runs = [("flip_00-copy0", True, 0), ("flip_00-copy1", True, 2), ("flip_01-copy0", False, 3)]
+    cases = [
+        CaseRecord.from_json({**fields, "case": n, "success": s, "failed_attempts": f}, f"c[{i}]")
+        for i, (n, s, f) in enumerate(runs)
+    ]
+    band = budget_band(cases, "fs+h", 4)
+    # Within 0: flip_00 solves one copy of two, flip_01 none; resampled, 0 to 1/2.
+    assert band[0] == pytest.approx((0.0, 0.5))
+    # Within 2 or 3: flip_00 solves both copies, flip_01 never (unsolved): 0 to 1.
+    assert band[2] == band[3] == pytest.approx((0.0, 1.0))
