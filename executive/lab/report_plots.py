@@ -98,7 +98,11 @@ def budget_band(cases: Sequence[CaseRecord], config: str, points: int) -> list[t
     group = [c for c in cases if c.config == config]
     band = []
     for k in range(points):
-        ci = bootstrap_mean(by_scene(group, lambda c, k=k: c.success and c.failed_attempts <= k))
+
+        def within(case: CaseRecord, k: int = k) -> float:
+            return float(case.success and case.failed_attempts <= k)
+
+        ci = bootstrap_mean(by_scene(group, within))
         band.append((ci.low, ci.high))
     return band
 
