@@ -32,6 +32,7 @@ from toolsmith.executive.lab.suite_manifest import (
 from toolsmith.planner.benchmark import config_named
 from toolsmith.planner.case_record import CaseAttempt, CaseRecord, SimAttempt, SimCase, TaskChoice
 from toolsmith.planner.rankings import RANKINGS, Key, Ranking
+from toolsmith.worlds.suites import COPIES
 
 if TYPE_CHECKING:
     from toolsmith.executive.live_scores import ScoringComponents
@@ -98,7 +99,7 @@ def first_per_tool(listing: SuiteListing, per_tool: int) -> SuiteListing:
     return SuiteListing(listing.suite, listing.folder, tuple(kept))
 
 
-def list_scenes(folder: Path, seeds: int = 1) -> SuiteListing:
+def list_scenes(folder: Path, seeds: int = COPIES) -> SuiteListing:
     """Read a ``toolsmith suite build`` folder's manifest and return its accepted scenes.
 
     Args:

@@ -35,6 +35,7 @@ from toolsmith.executive.lab.results_identity import (
 from toolsmith.executive.lab.sim_metrics import summary
 from toolsmith.executive.lab.suite_manifest import MANIFEST_FILE, SuiteManifest
 from toolsmith.planner.case_record import CaseRecord
+from toolsmith.worlds.suites import COPIES
 from toolsmith.worlds.worker_pool import worker_pool
 
 if TYPE_CHECKING:
@@ -70,7 +71,7 @@ class SimSweep:
     jobs: int
     per_tool: int | None
     restart: bool = False
-    seeds: int = 1
+    seeds: int = COPIES
     memo_from: str | None = None
 
     def identity(self) -> RunIdentity:
