@@ -125,6 +125,9 @@ def test_memo_counts_another_suites_working_pairs_and_needs_one(
     assert _bench(suite, fast_models, results, "--config", "memo", "--seeds", "1",
                   "--memo-from", str(other), "--budget", "3") == 0  # fmt: skip
     document = json.loads(results.read_text())
+    (case,) = document["cases"]
+    first = case["attempts"][0]  # the pair the other suite's scene worked with comes first
+    assert (first["action_part"], first["handle"]) == ("metal_square", "wood_long_endPoint")
     assert document["options"]["memo_from"] == str(other)
     assert document["identity"]["options"]["memo_from"] == "other"
     assert _bench(suite, fast_models, tmp_path / "m.json", "--config", "best") == 2

@@ -114,3 +114,31 @@ def test_the_paired_difference_pairs_the_same_copy_under_both_configs() -> None:
     assert delta.low == pytest.approx(-3.0) and delta.high == pytest.approx(0.0)
     assert paired_difference(cases, "fs+h", "oracle") is None
     assert summary(cases, ("fs+h", "random"))["fs+h"]["physical_vs_random"]["mean"] == -1.5
+
+
+def test_the_metrics_table_frames_each_config_by_the_oracle_and_random() -> None:
+    import dataclasses
+
+    from toolsmith.executive.lab.report import metrics_table
+    from toolsmith.planner.case_record import SimCase
+
+    fit = "part does not fit the jaws (thickness 40.0 mm > jaw 30.0 mm)"
+    cases = [
+        case("s-hit-00-copy0", "random", ["nail_depth_mm 2 (needs 5)"] * 2),
+        case("s-hit-01-copy0", "random", [fit, "arm collides at (0, 0, 0) m"]),
+        case("s-hit-00-copy0", "fs+h", ["no magnet on coin"]),
+        case("s-hit-01-copy0", "fs+h", ["nail_depth_mm 1 (needs 5)"] * 3, False),
+        case("s-hit-00-copy0", "oracle", []),
+        case("s-hit-01-copy0", "oracle", []),
+    ]
+    cases = [dataclasses.replace(c, sim=SimCase(0, None, "", 1.0, 1.0)) for c in cases]
+    table = metrics_table(cases, ["random", "fs+h", "oracle"], cap=3)
+    assert table is not None
+    rows = [line for line in table.splitlines()[2:]]
+    assert [r.split("|")[1].strip() for r in rows] == ["oracle", "fs+h", "random"]
+    # fs+h: physical 0 and 3 (the magnet check is a rule check) against random's 2 and 2.
+    fsh = [cell.strip() for cell in rows[1].split("|")[1:-1]]
+    assert fsh[:5] == ["fs+h", "1/2", "1/2", "1/2", "1"]
+    assert fsh[6].startswith("1.50 [") and fsh[7] == "0.50" and fsh[8] == "0.75"
+    assert fsh[9].startswith("-0.50 [") and fsh[10] == "0/0/0/3"
+    assert [cell.strip() for cell in rows[2].split("|")[1:-1]][10] == "1/1/0/2"
