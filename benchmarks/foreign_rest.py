@@ -8,8 +8,9 @@ Each round drops every object of ``worlds/data/foreign/objects.json`` onto a pla
 world, in its declared resting frame (``rest_quaternion``, identity when absent) at a yaw that
 changes every round, lets it settle for 3 s and takes the rotation it came to rest in. An object
 that moved more than 1 cm or turned (|q . q0| <= 0.9995) gets that rotation composed into its
-``rest_quaternion``; the rounds stop when every object stays where it was dropped. ``--write``
-writes the file back (one object per line); without it the changes are only printed. This is
+``rest_quaternion``, and the next round drops it in that frame; the rounds stop when every object
+stays where it was dropped. ``--write`` writes the file back after each round (one object per
+line); without it the rounds run on a scratch copy and the changes are only printed. This is
 how the shipped ``rest_quaternion`` values were found (6 rounds, every object at rest after 5).
 """
 
@@ -18,7 +19,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -66,24 +69,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--write", action="store_true", help="write the file back")
     args = parser.parse_args(argv)
     document = json.loads(foreign.FOREIGN_FILE.read_text(encoding="utf-8"))
-    for round_index in range(args.rounds):
-        foreign.load_foreign.cache_clear()
-        outcome = settle(foreign.load_foreign(), round_index)
-        moved = [name for name, (_, still) in outcome.items() if not still]
-        print(f"round {round_index}: {len(moved)} not at rest {moved}")
-        if not moved:
-            break
-        for entry in document["objects"]:
-            if entry["name"] in moved:
-                before = entry.get("rest_quaternion", [0.0, 0.0, 0.0, 1.0])
-                _, turned = p.multiplyTransforms(
-                    [0, 0, 0], outcome[entry["name"]][0], [0, 0, 0], before
-                )
-                entry["rest_quaternion"] = [round(v, 6) for v in turned]
-        if args.write:
-            lines = ",\n".join("    " + json.dumps(entry) for entry in document["objects"])
-            write_atomic(foreign.FOREIGN_FILE, '{\n  "objects": [\n' + lines + "\n  ]\n}\n")
+    with tempfile.TemporaryDirectory() as scratch:
+        # Each round drops the rotations found so far: the declarations as they stand in
+        # ``document``, written where load_foreign reads them (the file itself only with --write).
+        draft = Path(scratch) / foreign.FOREIGN_FILE.name
+        for round_index in range(args.rounds):
+            draft.write_text(json.dumps(document), encoding="utf-8")
+            if not _round(document, draft, round_index, args.write):
+                break
     return 0
+
+
+def _round(document: dict[str, Any], draft: Path, round_index: int, write: bool) -> bool:
+    """Drop the objects declared in ``draft``; compose the rotations of those that moved.
+
+    Returns:
+        Whether some object moved (another round is needed).
+    """
+    foreign.load_foreign.cache_clear()
+    outcome = settle(foreign.load_foreign(draft), round_index)
+    moved = [name for name, (_, still) in outcome.items() if not still]
+    print(f"round {round_index}: {len(moved)} not at rest {moved}")
+    if not moved:
+        return False
+    for entry in document["objects"]:
+        if entry["name"] in moved:
+            before = entry.get("rest_quaternion", [0.0, 0.0, 0.0, 1.0])
+            _, turned = p.multiplyTransforms(
+                [0, 0, 0], outcome[entry["name"]][0], [0, 0, 0], before
+            )
+            entry["rest_quaternion"] = [round(v, 6) for v in turned]
+    if write:
+        lines = ",\n".join("    " + json.dumps(entry) for entry in document["objects"])
+        write_atomic(foreign.FOREIGN_FILE, '{\n  "objects": [\n' + lines + "\n  ]\n}\n")
+    return True
 
 
 if __name__ == "__main__":
