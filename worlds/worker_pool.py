@@ -23,12 +23,16 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
 from multiprocessing.context import BaseContext
+from typing import ParamSpec, TypeVar
 
 logger = logging.getLogger(__name__)
+
+P = ParamSpec("P")
+T = TypeVar("T")
 
 PR_SET_PDEATHSIG = 1
 """``prctl`` option (linux/prctl.h): the signal this process gets when its parent thread dies."""
@@ -103,6 +107,9 @@ def watch_parent(parent_pid: int) -> None:
     """
     for signum in GROUP_SIGNALS:
         signal.signal(signum, signal.SIG_IGN)
+    # The parent spawned this worker with the group signals blocked (:class:`_Pool`), so one
+    # sent while it started is pending: ignored now, it is dropped when they are unblocked.
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, GROUP_SIGNALS)
     die_with_parent(signal.SIGKILL)
     # The parent may have died before the request above took effect: check once by hand.
     if os.getppid() != parent_pid:
@@ -130,6 +137,26 @@ def stop_pool(pool: ProcessPoolExecutor) -> None:
         manager.join(JOIN_TIMEOUT_S)
 
 
+class _Pool(ProcessPoolExecutor):
+    """An executor that starts its workers with the group signals blocked.
+
+    The executor spawns a worker inside ``submit`` when it needs one. A Ctrl-C that reached a
+    worker while it was still starting, before :func:`watch_parent` ignores it, killed it in its
+    bootstrap with a traceback (and is the likely cause of a full test run whose Ctrl-C test
+    never ended). The signal mask is inherited by the child, so a worker cannot take the signal
+    before it ignores it; the parent gets any signal sent meanwhile as soon as ``submit``
+    returns.
+    """
+
+    def submit(self, fn: Callable[P, T], /, *args: P.args, **kwargs: P.kwargs) -> Future[T]:
+        """Submit ``fn(*args, **kwargs)``, spawning any worker with the group signals blocked."""
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, GROUP_SIGNALS)
+        try:
+            return super().submit(fn, *args, **kwargs)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
 @contextmanager
 def worker_pool(jobs: int, context: BaseContext | None = None) -> Iterator[ProcessPoolExecutor]:
     """A process pool of ``jobs`` workers that die with this process and stop at once on errors.
@@ -144,7 +171,7 @@ def worker_pool(jobs: int, context: BaseContext | None = None) -> Iterator[Proce
     Yields:
         The executor.
     """
-    pool = ProcessPoolExecutor(
+    pool = _Pool(
         max_workers=jobs, mp_context=context, initializer=watch_parent, initargs=(os.getpid(),)
     )
     try:

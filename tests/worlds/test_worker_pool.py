@@ -167,3 +167,18 @@ def test_ctrl_c_to_the_group_cancels_the_queue_and_ends_the_workers() -> None:
     assert process.returncode == 130 and out.split() == ["INTERRUPTED"], err
     assert "Traceback" not in err  # no worker saw the Ctrl-C
     assert not left, f"workers left running: {sorted(left)}"
+
+
+def test_a_ctrl_c_while_the_workers_start_reaches_none_of_them() -> None:
+    """Workers start with the group signals blocked until they ignore them: a Ctrl-C sent while
+    they import (before their initializer ran) used to kill them in their bootstrap, with a
+    traceback each (and once a run that never ended)."""
+    for _ in range(3):
+        process = _python(POOL_SCRIPT)
+        assert process.stdout is not None
+        assert process.stdout.readline().strip() == "READY"
+        time.sleep(0.05)  # the workers are still starting
+        os.killpg(process.pid, signal.SIGINT)
+        out, err = process.communicate(timeout=45)
+        assert process.returncode == 130 and out.split() == ["INTERRUPTED"], err
+        assert "KeyboardInterrupt" not in err and "Traceback" not in err, err
