@@ -41,10 +41,14 @@ os._exit(0)
 # A process with a pool of two spawned workers busy for a minute each; it prints READY once
 # both exist, and answers Ctrl-C by printing INTERRUPTED and exiting 130.
 POOL_SCRIPT = """
-import multiprocessing, sys, time
+import multiprocessing, signal, sys, time
 from concurrent.futures import as_completed
-from toolsmith.worlds.worker_pool import worker_pool
+from toolsmith.worlds.worker_pool import GROUP_SIGNALS, worker_pool
 if __name__ == "__main__":
+    # A child inherits its starter's ignored or blocked signals: the test runner's state (in
+    # two full runs a Ctrl-C never reached this process) must not decide what is tested here.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, GROUP_SIGNALS)
     try:
         with worker_pool(2, multiprocessing.get_context("spawn")) as pool:
             futures = [pool.submit(time.sleep, 60) for _ in range(4)]
