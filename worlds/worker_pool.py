@@ -142,10 +142,9 @@ class _Pool(ProcessPoolExecutor):
 
     The executor spawns a worker inside ``submit`` when it needs one. A Ctrl-C that reached a
     worker while it was still starting, before :func:`watch_parent` ignores it, killed it in its
-    bootstrap with a traceback (and is the likely cause of a full test run whose Ctrl-C test
-    never ended). The signal mask is inherited by the child, so a worker cannot take the signal
-    before it ignores it; the parent gets any signal sent meanwhile as soon as ``submit``
-    returns.
+    bootstrap with a traceback. The signal mask is inherited by the child, so a worker cannot
+    take the signal before it ignores it; the parent gets any signal sent meanwhile as soon as
+    ``submit`` returns.
     """
 
     def submit(self, fn: Callable[P, T], /, *args: P.args, **kwargs: P.kwargs) -> Future[T]:

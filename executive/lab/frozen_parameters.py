@@ -160,11 +160,8 @@ def mesh_digests() -> dict[str, str]:
         files = {folder / spec.source, Path(spec.mesh.collision_file), Path(spec.mesh.visual_file)}
         for path in files:
             resolved = path.resolve()
-            key = (
-                resolved.relative_to(folder).as_posix()
-                if resolved.is_relative_to(folder)
-                else (resolved.name)
-            )
+            inside = resolved.is_relative_to(folder)
+            key = resolved.relative_to(folder).as_posix() if inside else resolved.name
             out[f"{spec.family}/{key}"] = hashlib.sha256(resolved.read_bytes()).hexdigest()
     return dict(sorted(out.items()))
 

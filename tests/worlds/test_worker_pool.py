@@ -176,7 +176,7 @@ def test_ctrl_c_to_the_group_cancels_the_queue_and_ends_the_workers() -> None:
 def test_a_ctrl_c_while_the_workers_start_reaches_none_of_them() -> None:
     """Workers start with the group signals blocked until they ignore them: a Ctrl-C sent while
     they import (before their initializer ran) used to kill them in their bootstrap, with a
-    traceback each (and once a run that never ended)."""
+    traceback each."""
     for _ in range(3):
         process = _python(POOL_SCRIPT)
         assert process.stdout is not None
