@@ -102,13 +102,16 @@ ADAPT_PROPS: Mapping[str, tuple[tuple[str, float, float, Mapping[str, float]], .
     MappingProxyType(
         {
             "fasten": (("nail", 0.36, -0.3, {}), ("screw", 0.64, -0.3, {})),
-            "cook": (("pan", 0.64, -0.3, {}), ("pot", 0.24, -0.34, {"bowl_offset_x_m": 0.2})),
+            "cook": (("pan", 0.5, -0.32, {}), ("pot", 0.33, 0.32, {})),
             "clean": (("rake_zone", 0.58, -0.26, {}), ("pane", 0.3, -0.29, {})),
         }
     )
 )
-"""Each adaptability task's two props: kind, x, y (m) and parameters. Placed so that each tool's
-built-in pair does its use with the other prop on the table (checked by the suite tests)."""
+"""Each adaptability task's two props: kind, x, y (m) and parameters, each drawn within
+:data:`PROP_DRAW_M` of its place here. Cook's pan stands at the flip scenario's place and its pot
+at the scoop scenario's place mirrored across the table (y -> -y): a spatula's flip is reached
+far less often on the +y side than a ladle's scoop (docs/measurements.md, "Cook's props"). The
+first cook placement (pan at x = 0.64 m, pot at 0.24 m) had no draw accepted in 58."""
 
 
 @dataclass(frozen=True)
