@@ -56,13 +56,17 @@ EVENTS: Mapping[str, str] = {
     "perception": "what perception found (objects, materials, ...), free-form",
     "scores": "the feature scores of the candidate pairs, free-form",
     "plan": "n: int, actions: [str], trust: bool, phi: float | None, expanded: int, seconds",
-    "attempt": "n, action_part, handle, trust, phi, outcome, measured: {...}, t_sim, t_wall",
+    "attempt": "n, action_part, handle, trust, phi, outcome, measured: {...}, t_sim, t_wall, "
+    "kind: rule | construction | execution | vetoed | '' (a success), recoveries: int",
+    "repair": "n: int, released: bool, reason: str (after a failed attempt, before replanning)",
+    "recovery": "n, retry: int, step: str, kind: execution, reason, released: bool, "
+    "release_reason, retried: bool (a plan started again after an execution failure)",
     "trajectory": "skill: str, duration_s: float",
     "summary": "success, reason, failed_attempts, nodes_expanded, wall_s, sim_s, complete",
 }
 """The event vocabulary: name -> its fields. ``emit`` accepts other names too."""
 
-FSYNC_EVENTS = frozenset({"start", "plan", "attempt", "summary"})
+FSYNC_EVENTS = frozenset({"start", "plan", "attempt", "recovery", "summary"})
 """Events whose line is ``os.fsync``'ed as well as flushed (the rare, important ones)."""
 
 WALL_CLOCK_FIELDS = ("t_wall", "seconds", "wall_s", "phases_wall_s")

@@ -73,11 +73,14 @@ class SimAttempt:
         outcome: How the attempt ended.
         reason: What happened, for people.
         t_sim: Simulated time of the run when it ended, s.
+        recoveries: Times the executive started the attempt's plan again after an execution
+            failure (another grasp) before it ended this way; stored only when not 0.
     """
 
     outcome: Outcome
     reason: str
     t_sim: float
+    recoveries: int = 0
 
 
 @dataclass(frozen=True)
@@ -115,6 +118,8 @@ class CaseAttempt:
         out |= {"nodes_expanded": self.nodes_expanded, "seconds": self.seconds}
         if self.sim is not None:
             out["t_sim"] = self.sim.t_sim
+            if self.sim.recoveries:
+                out["recoveries"] = self.sim.recoveries
         return out
 
     @classmethod
@@ -143,7 +148,8 @@ class CaseAttempt:
                 known = ", ".join(o.value for o in Outcome)
                 raise CaseRecordError(f"{where}: field 'outcome': expected one of {known}")
             reason, t_sim = _typed(raw, "reason", str, where), _typed(raw, "t_sim", float, where)
-            sim = SimAttempt(Outcome(outcome), reason, t_sim)
+            recoveries = _typed(raw, "recoveries", int, where) if "recoveries" in raw else 0
+            sim = SimAttempt(Outcome(outcome), reason, t_sim, recoveries)
         return cls(
             _typed(raw, "action_part", str, where),
             _typed(raw, "handle", str, where),

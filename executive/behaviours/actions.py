@@ -18,6 +18,7 @@ from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
 from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan
 from toolsmith.executive.behaviours.stepping import SkillRunner
+from toolsmith.executive.failures import classify
 from toolsmith.executive.monitor import ExpectedFactsMonitor
 from toolsmith.executive.plan_mapping import JOIN, SYMBOLIC, USE, PlanStep
 from toolsmith.planner.construction import Outcome
@@ -28,15 +29,25 @@ class IsPlanCurrent(ExecutiveBehaviour):
 
     reads = (keys.PLAN, keys.FAILURE)
 
-    def __init__(self, n: int) -> None:
-        super().__init__(f"Plan {n} current?")
+    def __init__(self, n: int, retry: int = 0) -> None:
+        super().__init__(f"Plan {n}{retry_suffix(retry)} current?")
         self.n = n
+        self.retry = retry
 
     def poll(self) -> Status:
-        """SUCCESS while this plan is current and nothing failed."""
+        """SUCCESS while this plan (this try of it) is current and nothing failed."""
         plan: CurrentPlan | None = self.bb.get(keys.PLAN)
-        current = plan is not None and plan.n == self.n and self.bb.get(keys.FAILURE) is None
+        current = (
+            plan is not None
+            and (plan.n, plan.retry) == (self.n, self.retry)
+            and self.bb.get(keys.FAILURE) is None
+        )
         return Status.SUCCESS if current else Status.FAILURE
+
+
+def retry_suffix(retry: int) -> str:
+    """Return what the names of a plan's behaviours add on its ``retry``-th try ("" first)."""
+    return f" (retry {retry})" if retry else ""
 
 
 class _PlanStepBehaviour(ExecutiveBehaviour):
@@ -45,8 +56,8 @@ class _PlanStepBehaviour(ExecutiveBehaviour):
     reads = (keys.PLAN,)
     writes = (keys.STATE, keys.FAILURE, keys.ATTEMPTS)
 
-    def __init__(self, n: int, position: int, step: PlanStep, last: bool) -> None:
-        super().__init__(f"{n}.{position} {step.label}")
+    def __init__(self, n: int, position: int, step: PlanStep, last: bool, retry: int = 0) -> None:
+        super().__init__(f"{n}.{position}{retry_suffix(retry)} {step.label}")
         self.n = n
         self.step = step
         self.last = last
@@ -68,11 +79,30 @@ class _PlanStepBehaviour(ExecutiveBehaviour):
         return Status.SUCCESS
 
     def _fail(self, state: int, reason: str, measured: Mapping[str, float]) -> Status:
-        """Mark the plan failed, record the attempt and answer FAILURE."""
+        """Mark the plan failed and answer FAILURE; record the attempt unless it is retried.
+
+        An execution failure (:func:`executive.failures.classify`) of a plan that has retries
+        left (``ExecutiveSettings.recoveries``) is not an attempt yet: the repair starts the
+        plan again (:class:`executive.behaviours.planning.PlanOrRepair`).
+        """
         outcome = self._failure_outcome()
+        failure = classify(outcome, reason)
+        plan: CurrentPlan | None = self.bb.get(keys.PLAN)
+        recover = (
+            failure.execution
+            and plan is not None
+            and plan.construction is not None
+            and plan.retry < self.services.settings.recoveries
+        )
         self.bb.set(keys.STATE, state)
-        self.bb.set(keys.FAILURE, ActionFailure(self.n, self.step.label, outcome, reason))
-        self._record(outcome, reason, measured)
+        self.bb.set(
+            keys.FAILURE,
+            ActionFailure(
+                self.n, self.step.label, outcome, reason, failure.kind, recover, dict(measured)
+            ),
+        )
+        if not recover:
+            self._record(outcome, reason, measured, failure.kind)
         self.feedback_message = reason
         return Status.FAILURE
 
@@ -82,20 +112,22 @@ class _PlanStepBehaviour(ExecutiveBehaviour):
             return Outcome.ATTACH_FAILED
         return Outcome.USE_FAILED
 
-    def _record(self, outcome: Outcome, reason: str, measured: Mapping[str, float]) -> None:
+    def _record(
+        self, outcome: Outcome, reason: str, measured: Mapping[str, float], kind: str = ""
+    ) -> None:
         """Record the current plan's attempt (nothing when it builds no tool)."""
         plan: CurrentPlan | None = self.bb.get(keys.PLAN)
         if plan is not None:
-            self.record_attempt(plan, outcome, reason, measured)
+            self.record_attempt(plan, outcome, reason, measured, kind)
 
 
 class RunSkillStep(_PlanStepBehaviour):
     """Run a join or a use with the robot's skill, then check its effects in the world."""
 
-    def __init__(self, n: int, position: int, step: PlanStep, last: bool) -> None:
+    def __init__(self, n: int, position: int, step: PlanStep, last: bool, retry: int = 0) -> None:
         if step.kind not in (JOIN, USE):
             raise ValueError(f"{step.label}: not a physical step (kind {step.kind})")
-        super().__init__(n, position, step, last)
+        super().__init__(n, position, step, last, retry)
         self._runner: SkillRunner | None = None
 
     def current_phase(self) -> str:
@@ -103,8 +135,10 @@ class RunSkillStep(_PlanStepBehaviour):
         return self.step.kind
 
     def initialise(self) -> None:
-        """Start the skill."""
-        self._runner = SkillRunner(self.services.robot.skill(self.step), self.services)
+        """Start the skill (another variant of it when the plan is a retry)."""
+        plan: CurrentPlan | None = self.bb.get(keys.PLAN)
+        variant = plan.retry if plan is not None else 0
+        self._runner = SkillRunner(self.services.robot.skill(self.step, variant), self.services)
 
     def poll(self) -> Status:
         """Step the skill; judge its result once it is done."""
@@ -134,10 +168,10 @@ class RunSkillStep(_PlanStepBehaviour):
 class ApplySymbolicStep(_PlanStepBehaviour):
     """Apply a symbolic operator to the believed state after checking its preconditions."""
 
-    def __init__(self, n: int, position: int, step: PlanStep, last: bool) -> None:
+    def __init__(self, n: int, position: int, step: PlanStep, last: bool, retry: int = 0) -> None:
         if step.kind != SYMBOLIC:
             raise ValueError(f"{step.label}: not a symbolic step (kind {step.kind})")
-        super().__init__(n, position, step, last)
+        super().__init__(n, position, step, last, retry)
 
     def poll(self) -> Status:
         """Apply the operator, or fail when its preconditions do not hold."""

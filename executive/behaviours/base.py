@@ -42,6 +42,10 @@ if TYPE_CHECKING:
 Status = py_trees.common.Status
 
 
+RECOVERIES = 2
+"""Times a plan is started again after an execution failure, by default (the issue's 2)."""
+
+
 @dataclass(frozen=True)
 class ExecutiveSettings:
     """How the executive runs.
@@ -55,6 +59,9 @@ class ExecutiveSettings:
         escalate: Search the rejected constructions without trust when the trusted ones run out.
         ranking: A baseline ranking that replaces the feature score (:mod:`planner.rankings`);
             None for FGS's own.
+        recoveries: Times a plan is started again, the skills trying another grasp, after an
+            execution failure (no reach, a collision, no grip: :mod:`executive.failures`)
+            before its pair counts as a failed attempt; 0 gives up on the first.
     """
 
     steps_per_tick: int = 24
@@ -64,9 +71,12 @@ class ExecutiveSettings:
     search: SearchConfig = field(default_factory=SearchConfig)
     escalate: bool = True
     ranking: Ranking | None = None
+    recoveries: int = RECOVERIES
 
     def __post_init__(self) -> None:
         """Check the limits."""
+        if self.recoveries < 0:
+            raise ValueError(f"recoveries must be >= 0, got {self.recoveries}")
         if self.steps_per_tick < 1:
             raise ValueError(f"steps_per_tick must be >= 1, got {self.steps_per_tick}")
         if not (self.action_timeout_s > 0 and self.run_timeout_s > 0):
@@ -86,8 +96,12 @@ class Robot(Protocol):
         """Return a scan of object ``name`` with the hand ``offset_m`` from its centre."""
         ...
 
-    def skill(self, step: PlanStep) -> Skill:
-        """Return the skill that runs a physical plan step (a join or a use)."""
+    def skill(self, step: PlanStep, variant: int = 0) -> Skill:
+        """Return the skill that runs a physical plan step (a join or a use).
+
+        ``variant`` > 0 asks for another way of doing it (another grasp of the handle), for a
+        plan started again after an execution failure.
+        """
         ...
 
     def release(self) -> Skill:
@@ -235,10 +249,18 @@ class ExecutiveBehaviour(py_trees.behaviour.Behaviour):
         outcome: Outcome,
         reason: str,
         measured: Mapping[str, float] | None = None,
+        kind: str = "",
     ) -> None:
         """Append ``plan``'s attempt to the blackboard and the trace (it must write ATTEMPTS).
 
         A plan that builds no tool is no construction attempt and is not recorded.
+
+        Args:
+            plan: The plan (its retries are the attempt's recoveries).
+            outcome: How it ended.
+            reason: Why, for people.
+            measured: What the skills measured.
+            kind: A failure's kind (:data:`executive.failures.KINDS`); empty for a success.
         """
         if plan.construction is None:
             return
@@ -252,6 +274,8 @@ class ExecutiveBehaviour(py_trees.behaviour.Behaviour):
             t_sim=clock.sim_s,
             t_wall=clock.wall_s(),
             op=plan.op,
+            kind=kind,
+            recoveries=plan.retry,
         )
         self.bb.set(ATTEMPTS, (*self.bb.get(ATTEMPTS), record))
         self.services.trace.emit("attempt", **record.event())

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
-from toolsmith.executive.behaviours.records import CurrentPlan, SearchRecord
+from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan, SearchRecord
 from toolsmith.executive.behaviours.stepping import SkillRunner
 from toolsmith.executive.operator import Decision, Proposal
 from toolsmith.executive.plan_mapping import (
@@ -36,6 +36,7 @@ from toolsmith.planner.replanning import Attempt, FeatureGuidedPlanner
 
 if TYPE_CHECKING:
     from toolsmith.executive.live_scores import LiveScoreSource
+    from toolsmith.manipulation.skills.results import SkillResult
 
 TOP_CANDIDATES = 20
 """How many ranked constructions the trace's ``scores`` event lists."""
@@ -130,16 +131,53 @@ class PlanOrRepair(ExecutiveBehaviour):
             return Status.RUNNING
         self._release = None
         plan: CurrentPlan | None = self.bb.get(keys.PLAN)
-        if self.planner is not None and plan is not None and plan.op is not None:
-            self.planner.record_failure(plan.op)
         services = self.services
         self.bb.set(keys.STATE, services.world_facts.reported(self.bb.get(keys.STATE)))
-        failure = self.bb.get(keys.FAILURE)
+        failure: ActionFailure = self.bb.get(keys.FAILURE)
+        if failure.recover and plan is not None:
+            return self._retry(plan, failure, result)
+        if self.planner is not None and plan is not None and plan.op is not None:
+            self.planner.record_failure(plan.op)
         self.bb.set(keys.FAILURE, None)
         # The failed plan is dead: its subtree's gate must not let it run again.
         self.bb.set(keys.PLAN, None)
         services.trace.emit("repair", n=failure.n, released=result.success, reason=result.reason)
         self.feedback_message = f"repaired: {result.reason}"
+        return Status.RUNNING
+
+    def _retry(self, plan: CurrentPlan, failure: ActionFailure, released: SkillResult) -> Status:
+        """Start ``plan`` again after an execution failure (the skills try another grasp).
+
+        The plan must still reach the goal from the state the world reports now; when it does
+        not, the failure is recorded as the attempt's after all and the next plan is searched.
+        """
+        state: int = self.bb.get(keys.STATE)
+        task = self.services.grounded.task
+        retried = dataclasses.replace(plan, retry=plan.retry + 1)
+        replayable = replays(task, state, tuple(s.index for s in plan.steps))
+        self.services.trace.emit(
+            "recovery",
+            n=plan.n,
+            retry=retried.retry,
+            step=failure.step,
+            kind=failure.kind,
+            reason=failure.reason,
+            released=released.success,
+            release_reason=released.reason,
+            retried=replayable,
+        )
+        if not replayable:
+            self.record_attempt(plan, failure.outcome, failure.reason, failure.measured,
+                                failure.kind)  # fmt: skip
+            assert self.planner is not None and plan.op is not None
+            self.planner.record_failure(plan.op)
+            self.bb.set(keys.FAILURE, None)
+            self.bb.set(keys.PLAN, None)
+            self.feedback_message = f"cannot retry plan {plan.n}: it no longer reaches the goal"
+            return Status.RUNNING
+        self.bb.set(keys.FAILURE, None)
+        self.bb.set(keys.PLAN, retried)
+        self.feedback_message = f"retrying plan {plan.n} ({retried.retry}): {failure.reason}"
         return Status.RUNNING
 
     def _propose(self, planner: FeatureGuidedPlanner) -> Status:

@@ -24,6 +24,8 @@ class CurrentPlan:
         construction: What the plan builds (with the trust and score it was proposed with), or
             None when it builds nothing.
         expanded: Nodes the search expanded.
+        retry: How many times the plan has been started again after an execution failure
+            (0 the first time); the skills try another grasp on each (their ``variant``).
     """
 
     n: int
@@ -31,6 +33,7 @@ class CurrentPlan:
     op: int | None
     construction: Construction | None
     expanded: int = 0
+    retry: int = 0
 
     def __post_init__(self) -> None:
         """Check that a construction comes with its operator and join step.
@@ -42,6 +45,8 @@ class CurrentPlan:
             self.join_step is None
         ):
             raise ValueError(f"plan {self.n}: a construction needs its operator and join step")
+        if self.retry < 0:
+            raise ValueError(f"plan {self.n}: retry must be >= 0, got {self.retry}")
 
     @property
     def join_step(self) -> PlanStep | None:
@@ -83,6 +88,10 @@ class AttemptRecord:
         t_sim: Simulated time of the run when it ended, s.
         t_wall: Wall time of the run when it ended, s.
         op: The construction operator's index, or None.
+        kind: A failed attempt's kind (:data:`executive.failures.KINDS`: rule, construction,
+            execution, vetoed); empty for a success.
+        recoveries: Times the plan was started again after an execution failure before it
+            ended this way.
     """
 
     n: int
@@ -93,6 +102,8 @@ class AttemptRecord:
     t_sim: float = 0.0
     t_wall: float = 0.0
     op: int | None = None
+    kind: str = ""
+    recoveries: int = 0
 
     def __post_init__(self) -> None:
         """Check the outcome; freeze the measurements.
@@ -125,6 +136,8 @@ class AttemptRecord:
             "reason": self.reason,
             "measured": dict(self.measured),
             "t_sim": round(self.t_sim, 4),
+            "kind": self.kind,
+            "recoveries": self.recoveries,
         }
 
 
@@ -137,12 +150,19 @@ class ActionFailure:
         step: The step's label.
         outcome: :attr:`Outcome.ATTACH_FAILED` or :attr:`Outcome.USE_FAILED`.
         reason: Why.
+        kind: What it says about the pair (:data:`executive.failures.KINDS`).
+        recover: Whether the repair starts the same plan again (an execution failure with
+            retries left) instead of recording the attempt and planning the next.
+        measured: What the failing skill measured.
     """
 
     n: int
     step: str
     outcome: Outcome
     reason: str
+    kind: str = "construction"
+    recover: bool = False
+    measured: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

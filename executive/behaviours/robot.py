@@ -65,14 +65,19 @@ class SimRobot:
         """Return a spectrometer scan of ``name``."""
         return ScanSkill(self.ctx, name, offset_m)
 
-    def skill(self, step: PlanStep) -> Skill:
+    def skill(self, step: PlanStep, variant: int = 0) -> Skill:
         """Return the join or use skill of a physical step.
+
+        Args:
+            step: The step.
+            variant: The join's way of taking the handle (0 the usual; a retry's later ones).
+                The use has one way: it uses the tool as the join left it in the hand.
 
         Raises:
             ValueError: The step is symbolic.
         """
         if step.kind == JOIN:
-            return JoinSkill(self.ctx, step.action_part, step.handle)
+            return JoinSkill(self.ctx, step.action_part, step.handle, variant)
         if step.kind == USE:
             return UseSkill(self.ctx, None, step.tool)
         raise ValueError(f"{step.label}: a {step.kind} step has no skill")

@@ -21,6 +21,7 @@ from toolsmith.executive.cli.options import (
     jobs_option,
     models_option,
     out_option,
+    recoveries_option,
     seed_option,
 )
 
@@ -137,6 +138,7 @@ def _sim_parser(sub: Subcommands) -> None:
             jobs_option(),
             budget_option(),
             models_option(),
+            recoveries_option(),
             out_option("FILE.json", "results file (resumed)"),
         ],
     )
@@ -282,7 +284,7 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
     load_components(models)  # fail on missing models before any worker starts
     return SimSweep(listing, configs, models, Path(args.out), args.budget,
                     not args.no_escalate, args.backend, args.jobs, args.per_tool,
-                    args.restart, args.seeds, args.memo_from)  # fmt: skip
+                    args.restart, args.seeds, args.memo_from, args.recoveries)  # fmt: skip
 
 
 def check_backend(backend: str) -> None:

@@ -24,6 +24,17 @@ SEARCH_NAMES = ("astar", "wastar", "gbfs", "ehc", "ucs")
 HEURISTIC_NAMES = ("blind", "hmax", "hadd", "ff", "lmcount", "lmcut")
 CONFIG_NAMES = ("fs+h", "h", "fs", "ucs", "wastar+ff", "ehc+ff", "fs+lmcut")
 
+RECOVERIES = 2
+"""``--recoveries``'s default, spelled out as the registries' names are (the executive's
+``executive.behaviours.base.RECOVERIES``; test_cli_names.py checks them)."""
+
+RECOVERIES_HELP = (
+    "times a plan is started again, the arm taking the handle another way, after an execution "
+    "failure (no reach, a collision, no grip) before its pair counts as a failed attempt; 0 "
+    "gives up on the first"
+)
+"""The words of ``--recoveries`` (bench sim, run)."""
+
 MODELS_HELP = "trained perception models (default: perception/models, from toolsmith train)"
 """The words of ``--models``: its default is None, which means the shipped folder."""
 
@@ -90,19 +101,42 @@ def add_command(
     return parser
 
 
+def _at_least(text: str, low: int) -> int:
+    """Parse a whole number >= ``low``, or raise the argparse error that says so."""
+    expected = f"expected a whole number >= {low}"
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{expected}, got {text!r}") from None
+    if value < low:
+        raise argparse.ArgumentTypeError(f"{expected}, got {value}")
+    return value
+
+
 def count(text: str) -> int:
     """An argparse type: a whole number >= 1.
 
     Raises:
         argparse.ArgumentTypeError: Not a whole number, or below 1.
     """
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
-    return value
+    return _at_least(text, 1)
+
+
+def whole(text: str) -> int:
+    """An argparse type: a whole number >= 0.
+
+    Raises:
+        argparse.ArgumentTypeError: Not a whole number, or below 0.
+    """
+    return _at_least(text, 0)
+
+
+def recoveries_option() -> argparse.ArgumentParser:
+    """Return a parent parser with ``--recoveries N`` (default :data:`RECOVERIES`)."""
+    parent = _parent()
+    parent.add_argument("--recoveries", type=whole, default=RECOVERIES, metavar="N",
+                        help=RECOVERIES_HELP)  # fmt: skip
+    return parent
 
 
 def _parent() -> argparse.ArgumentParser:

@@ -21,6 +21,7 @@ from toolsmith.executive.cli.options import (
     count,
     models_option,
     out_option,
+    recoveries_option,
     seconds,
     seed_option,
 )
@@ -88,6 +89,7 @@ def _run_parser(commands: Subcommands) -> None:
                 "stop after N failed attempts, vetoes included (default: no limit)", count
             ),
             models_option(),
+            recoveries_option(),
         ],
     )
     run.add_argument(
@@ -186,7 +188,10 @@ def _prepare(args: argparse.Namespace) -> RunSetUp:
     check_output_file(summary_path(trace_path), "--trace (its summary)")
     components = load_components(Path(args.models) if args.models else DEFAULT_MODELS_DIR)
     settings = ExecutiveSettings(
-        budget=args.budget, run_timeout_s=args.timeout, action_timeout_s=args.action_timeout
+        budget=args.budget,
+        run_timeout_s=args.timeout,
+        action_timeout_s=args.action_timeout,
+        recoveries=args.recoveries,
     )
     return RunSetUp(scenario, seed, components, settings, _operator(args), trace_path)
 

@@ -8,6 +8,7 @@ simulated time, time per phase, and the trace's path.
 from __future__ import annotations
 
 import time
+from collections import Counter
 from typing import TYPE_CHECKING
 
 from rich.console import Console, Group, RenderableType
@@ -95,14 +96,16 @@ def _score(construction: Construction | None) -> str:
 
 
 def attempts_table(attempts: tuple[AttemptRecord, ...]) -> Table:
-    """Return the attempts as a table: number, tool, pair, score, outcome, reason.
+    """Return the attempts as a table: number, tool, pair, score, outcome, kind, retries, why.
 
-    Names, the score's words and the reason wrap within the console's width; the number and
-    the outcome never do.
+    ``kind`` is what a failure says about the pair (rule, construction, execution, vetoed);
+    ``retries`` how many times the plan was started again after an execution failure. Names,
+    the score's words and the reason wrap within the console's width; the number and the
+    outcome never do.
     """
     table = TableData(
         "attempts",
-        ("n", "tool", "action part", "handle", "score", "outcome", "why"),
+        ("n", "tool", "action part", "handle", "score", "outcome", "kind", "retries", "why"),
         keys=0,
         wrap=frozenset({"tool", "action part", "handle", "score", "why"}),
     )
@@ -116,6 +119,8 @@ def attempts_table(attempts: tuple[AttemptRecord, ...]) -> Table:
             escape(built.handle),
             _score(built),
             f"[{style}]{a.outcome.value}[/]",
+            a.kind or "-",
+            str(a.recoveries),
             escape(a.reason[:80]),
         )
     return to_rich(table)
@@ -125,8 +130,14 @@ def print_summary(console: Console, result: RunResult) -> None:
     """Print the run's summary."""
     verdict = "[bold green]success[/]" if result.success else "[bold red]task not done[/]"
     console.print(f"{verdict}: {escape(result.reason)} ({result.outcome})")
+    from toolsmith.executive.failures import KINDS
+
+    kinds = Counter(a.kind for a in result.attempts if a.failed)
+    split = ", ".join(f"{kinds[k]} {k}" for k in KINDS if kinds[k])
+    retries = sum(a.recoveries for a in result.attempts)
     console.print(
-        f"attempts: {len(result.attempts)} ({result.failed_attempts} failed); "
+        f"attempts: {len(result.attempts)} ({result.failed_attempts} failed"
+        f"{': ' + split if split else ''}); recoveries: {retries}; "
         f"nodes expanded: {result.nodes_expanded}"
     )
     phases = ", ".join(f"{k} {v:.1f} s" for k, v in sorted(result.phases.items()))

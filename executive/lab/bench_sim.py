@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from toolsmith.executive.behaviours.base import ExecutiveSettings
+from toolsmith.executive.behaviours.base import RECOVERIES, ExecutiveSettings
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.suite_manifest import (
     MANIFEST_FILE,
@@ -241,18 +241,21 @@ def executive_settings(
     budget: int | None,
     escalate: bool = True,
     ranking: Ranking | None = None,
+    recoveries: int = RECOVERIES,
 ) -> ExecutiveSettings:
     """Return the executive's settings for a benchmark config (its search from ``CONFIGS``).
 
     ``escalate=False`` keeps trusting the sensors (the paper's trusted columns); a baseline's
-    ``ranking`` replaces the feature score, with FS+H's search.
+    ``ranking`` replaces the feature score, with FS+H's search; ``recoveries`` is how many
+    times a plan is started again after an execution failure.
 
     Raises:
         PlannerError: Unknown config name (the known ones listed).
     """
     search = dataclasses.replace(config_named(config_search(config_name)),
                                  time_limit_s=SEARCH_TIME_LIMIT_S)  # fmt: skip
-    return ExecutiveSettings(budget=budget, search=search, escalate=escalate, ranking=ranking)
+    return ExecutiveSettings(budget=budget, search=search, escalate=escalate, ranking=ranking,
+                             recoveries=recoveries)  # fmt: skip
 
 
 @functools.lru_cache(maxsize=2)
@@ -269,6 +272,7 @@ def run_case(
     models: Path,
     budget: int | None = None,
     escalate: bool = True,
+    recoveries: int = RECOVERIES,
 ) -> CaseRecord:
     """Run one scene under one config with the executive and return its case record.
 
@@ -279,6 +283,7 @@ def run_case(
         models: The ``toolsmith train`` folder of the perception models.
         budget: Failed attempts after which the case stops; None: no cap.
         escalate: Search the sensor-rejected pairs by shape once the trusted ones run out.
+        recoveries: Times a plan is started again after an execution failure.
 
     Returns:
         ``bench real``'s case fields (tool, domain, case, config, success, trusted_success,
@@ -294,7 +299,7 @@ def run_case(
     result = run_scenario(
         scenario,
         _components(models),
-        executive_settings(config_name, budget, escalate, ranking),
+        executive_settings(config_name, budget, escalate, ranking, recoveries),
         handle_interrupts=False,
     )
     right = None
@@ -325,7 +330,7 @@ def case_record(
             a.construction.phi,
             searched[a.n].expanded if a.n in searched else 0,
             searched[a.n].seconds if a.n in searched else 0.0,
-            SimAttempt(a.outcome, a.reason, round(a.t_sim, 4)),
+            SimAttempt(a.outcome, a.reason, round(a.t_sim, 4), a.recoveries),
         )
         for a in result.attempts
     )

@@ -265,7 +265,9 @@ def metrics_table(
     cases (an oracle judges every construction, so there is no physics) the paired column is the
     difference in failed attempts. A scene counts as solved within the budget when it is in 2
     of its 3 copies (the rule a pair works by). ``censored``: unsolved cases the run's
-    ``--budget`` (``cap``) stopped. None with a single config and no random.
+    ``--budget`` (``cap``) stopped. ``execution failures``: the physical failures of the arm,
+    not the pair, that the executive's recoveries did not mend (mean a case); ``recoveries``:
+    plans started again after one, summed. None with a single config and no random.
     """
     ordered = framed(configs)
     if len(ordered) < 2 and "random" not in ordered:
@@ -281,7 +283,7 @@ def metrics_table(
         "config", "solved", f"solved within {BUDGET}", f"scenes solved within {BUDGET}",
         "censored", "failed attempts [95% CI]", "physical failures [95% CI]", "rule checks",
         "vs random", "physical minus random, paired [95% CI]",
-        "causes (jaw fit/reach/grasp/use)",
+        "causes (jaw fit/reach/grasp/use)", "execution failures", "recoveries",
     ]  # fmt: skip
     rows = []
     for name in ordered:
@@ -298,7 +300,9 @@ def metrics_table(
                      interval(m, "failed_attempts").describe(), physical.describe(),
                      f"{interval(m, 'rule_checks').mean:.2f}", ratio,
                      paired.describe() if paired is not None else "-",
-                     f"{c['jaw_fit']}/{c['reach']}/{c['grasp']}/{c['use_short']}"])  # fmt: skip
+                     f"{c['jaw_fit']}/{c['reach']}/{c['grasp']}/{c['use_short']}",
+                     f"{interval(m, 'execution_failures').mean:.2f}",
+                     str(m["recoveries"])])  # fmt: skip
     return _table(head, rows)
 
 

@@ -8,8 +8,8 @@ the task allows, in :data:`worlds.suites.COPIES` perturbed copies of the scene
 :data:`WORKS_MIN` of the 3 copies (:func:`works_needed`); its success rate is recorded. The
 scene's truth is the set of its working pairs, any number of them; a scene is kept when at
 least one pair works and is never redrawn to remove rivals. Every failed trial records why
-(:func:`failure_cause`). Pairs run over a process pool; the workers read each copy from its
-JSON file, so nothing unpicklable crosses processes.
+(:func:`executive.failures.failure_cause`). Pairs run over a process pool; the workers read each
+copy from its JSON file, so nothing unpicklable crosses processes.
 """
 
 from __future__ import annotations
@@ -17,7 +17,6 @@ from __future__ import annotations
 import logging
 import math
 import multiprocessing
-import re
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import Executor, Future
@@ -26,6 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from toolsmith.executive.failures import failure_cause
 from toolsmith.planner.construction import Outcome
 from toolsmith.worlds import suites
 from toolsmith.worlds.catalogue import load_catalogue
@@ -38,12 +38,6 @@ logger = logging.getLogger(__name__)
 OUTCOMES = (Outcome.ATTACH_FAILED, Outcome.USE_FAILED, Outcome.SUCCESS)
 """A pair's outcome: its join did not hold, its use failed, or the tool worked."""
 
-CAUSES = ("precheck", "reach", "grasp", "use_short", "vetoed")
-"""Why a trial failed: an instant check before any motion (no magnet, no jaws, a part that does
-not fit them), the arm (no reach, no inverse kinematics, a collision, a move that did not
-settle), the grasp (the part slipped, the join did not hold or broke), or the use measurement
-falling short of its threshold; or the operator's veto."""
-
 WORKS_MIN = 2
 """Successes a pair needs in a scene's :data:`worlds.suites.COPIES` = 3 copies."""
 
@@ -54,41 +48,6 @@ def works_needed(trials: int) -> int:
     2 of 3; 1 of 1 for a scene of a retired fixed-pair suite, tried once in the scene itself.
     """
     return max(1, math.ceil(WORKS_MIN * trials / suites.COPIES - 1e-9))
-
-
-_REACH = re.compile(r"collides|unreachable|cannot descend|cannot reach|did not settle|"
-                    r"no collision-free|inverse kinematics|no ik\b|out of reach|"
-                    r"execution failed", re.IGNORECASE)  # fmt: skip
-_PRECHECK = re.compile(
-    r"no magnet on|has no tip|has no jaws|does not fit the jaws|too small for the jaws|"
-    r"not pierceable|cannot pierce",
-    re.IGNORECASE,
-)
-_BROKE = re.compile(r"came apart|slid|slipped|broke|dropped|lost", re.IGNORECASE)
-
-
-def failure_cause(outcome: Outcome, reason: str, sim_seconds: float) -> str | None:
-    """Return why a trial failed, one of :data:`CAUSES`, or None when it succeeded.
-
-    Args:
-        outcome: The trial's outcome.
-        reason: The failing skill's reason (the join's, or the use's after a join held).
-        sim_seconds: Simulated time the trial ran: none means a check before any motion
-            (the executive's attempts give their reason only; its wording tells a check).
-    """
-    if outcome is Outcome.SUCCESS:
-        return None
-    if outcome is Outcome.VETOED:
-        return "vetoed"
-    if outcome is Outcome.ATTACH_FAILED and _PRECHECK.search(reason):
-        return "precheck"
-    if _REACH.search(reason):
-        return "reach"
-    if outcome is Outcome.ATTACH_FAILED and sim_seconds <= 0.0:
-        return "precheck"  # failed before any motion, in words the patterns do not know
-    if outcome is Outcome.ATTACH_FAILED or _BROKE.search(reason):
-        return "grasp"
-    return "use_short"
 
 
 @dataclass(frozen=True)

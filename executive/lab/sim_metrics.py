@@ -12,7 +12,6 @@ and :func:`summary` says how many cases the cap stopped.
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -20,7 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from toolsmith.executive.lab.scene_verification import failure_cause, works_needed
+from toolsmith.executive.failures import classify
+from toolsmith.executive.lab.scene_verification import works_needed
 from toolsmith.planner.case_record import CaseAttempt, CaseRecord
 from toolsmith.planner.construction import Outcome
 
@@ -47,10 +47,8 @@ ATTEMPT_CAUSES = ("rule", "jaw_fit", "reach", "grasp", "use_short", "vetoed")
 given (no magnet on X, no tip, no jaws), which no physics spends; ``jaw_fit``: the join's check,
 before any motion, that the part fits the jaws, made on the part's true size, so a real arm
 finds it out only by trying: it counts with the physical failures; then the physical causes of
-:data:`executive.lab.scene_verification.CAUSES` and the operator's veto. (The build's trials
+:data:`executive.failures.CAUSES` and the operator's veto. (The build's trials
 record both checks as ``precheck``: a failing trial fails either way.)"""
-
-_RULE = re.compile(r"no magnet on|has no tip|has no jaws", re.IGNORECASE)
 
 
 def attempt_cause(attempt: CaseAttempt) -> str:
@@ -61,10 +59,12 @@ def attempt_cause(attempt: CaseAttempt) -> str:
     """
     if attempt.sim is None:
         return "rule"
-    cause = failure_cause(attempt.sim.outcome, attempt.sim.reason, math.inf)
-    if cause == "precheck":
-        return "rule" if _RULE.search(attempt.sim.reason) else "jaw_fit"
-    return cause or "use_short"
+    if attempt.sim.outcome is Outcome.SUCCESS:
+        return "use_short"  # not a failure; asked of a failed attempt only
+    failure = classify(attempt.sim.outcome, attempt.sim.reason)
+    if failure.cause == "precheck":
+        return "rule" if failure.kind == "rule" else "jaw_fit"
+    return failure.cause
 
 
 def failed_attempts(case: CaseRecord) -> list[CaseAttempt]:
@@ -85,6 +85,30 @@ def physical_failures(case: CaseRecord) -> float:
         case: The case.
     """
     return float(sum(attempt_cause(a) not in ("rule", "vetoed") for a in failed_attempts(case)))
+
+
+def execution_failures(case: CaseRecord) -> float:
+    """Return the case's failed attempts the arm, not the pair, failed (after its recoveries).
+
+    The kind of :func:`executive.failures.classify`: no reach, a collision, no grip, no room.
+
+    Args:
+        case: The case.
+    """
+    return float(sum(
+        a.sim is not None and a.sim.outcome is not Outcome.VETOED
+        and classify(a.sim.outcome, a.sim.reason).execution
+        for a in failed_attempts(case)
+    ))  # fmt: skip
+
+
+def recoveries(case: CaseRecord) -> int:
+    """Return how many times the case's plans were started again after an execution failure.
+
+    Args:
+        case: The case.
+    """
+    return sum(a.sim.recoveries for a in case.attempts if a.sim is not None)
 
 
 def rule_checks(case: CaseRecord) -> float:
@@ -178,9 +202,11 @@ def config_metrics(
         ``scenes_solved_within_budget`` (scenes solved within it in as many of their copies as
         a pair needs to work: 2 of 3), ``run_budget`` (``cap``) and ``censored`` (unsolved
         cases the cap stopped: their counts are lower bounds), ``failed_attempts``,
-        ``physical_failures``, ``rule_checks`` and ``solved_fraction`` (each a mean with its 95 %
-        interval over scenes), and ``causes`` (failed attempts by :data:`ATTEMPT_CAUSES`, summed
-        over cases).
+        ``physical_failures``, ``rule_checks``, ``execution_failures`` (physical failures of the
+        arm, not the pair, that its recoveries did not mend) and ``solved_fraction`` (each a
+        mean with its 95 % interval over scenes), ``recoveries`` (plans started again after an
+        execution failure, summed over cases) and ``causes`` (failed attempts by
+        :data:`ATTEMPT_CAUSES`, summed over cases).
     """
     group = [c for c in cases if c.config == config]
     if not group:
@@ -204,6 +230,8 @@ def config_metrics(
         "failed_attempts": bootstrap_mean(by_scene(group, lambda c: c.failed_attempts)).to_json(),
         "physical_failures": bootstrap_mean(by_scene(group, physical_failures)).to_json(),
         "rule_checks": bootstrap_mean(by_scene(group, rule_checks)).to_json(),
+        "execution_failures": bootstrap_mean(by_scene(group, execution_failures)).to_json(),
+        "recoveries": sum(recoveries(c) for c in group),
         "causes": causes,
     }
 

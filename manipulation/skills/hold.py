@@ -93,17 +93,32 @@ def grip_points(spec: ObjectSpec, feature: Vector | None) -> list[NDArray[np.flo
     return points
 
 
+def varied(points: Sequence[NDArray[np.float64]], variant: int) -> list[NDArray[np.float64]]:
+    """Return the grasp points in the order ``variant`` tries them.
+
+    Variant 0 is :func:`grip_points`'s order; variant ``v`` starts from point ``v // 2`` (then
+    the rest in turn), so that odd and even variants share a first point and differ in the turn
+    of the hand (:func:`grasp_handle`).
+    """
+    start = (variant // 2) % len(points)
+    return [*points[start:], *points[:start]]
+
+
 def grasp_handle(
-    skill: SkillBase, name: str, feature: Vector | None = None
+    skill: SkillBase, name: str, feature: Vector | None = None, variant: int = 0
 ) -> Generator[None, None, HeldTool]:
     """Approach, grasp and lift the handle ``name``; it is then ``skill.ctx.held``.
 
     When the fingers cannot descend at the first grasp point (they would touch a neighbour),
-    the next points of :func:`grip_points` are tried from above.
+    the next points of :func:`grip_points` are tried from above. ``variant`` > 0 is another way
+    to take the handle, for a try after an execution failure: the points in another order
+    (:func:`varied`) and, for odd variants, the hand turned half a turn first.
 
     Raises (inside the body):
         SkillFailed: when no motion reaches the handle or the fingers feel no grip.
     """
+    if variant < 0:
+        raise ValueError(f"grasp variant must be >= 0, got {variant}")
     ctx = skill.ctx
     body, spec = ctx.body(name), ctx.spec(name)
     careful = MotionGenerator(
@@ -111,11 +126,12 @@ def grasp_handle(
     )
     approach = ctx.grasper.config.approach_height_m
     blocked: list[str] = []
-    for local in grip_points(spec, feature):
+    for local in varied(grip_points(spec, feature), variant):
         grasp = _top_down_grasp(ctx.client_id, body, spec, local)
         skill.phase(f"approaching {name}")
         ctx.arm.open()
-        plan = _first_plan(ctx.motion, [grasp, _turned(grasp)], approach)
+        turns = [grasp, _turned(grasp)]
+        plan = _first_plan(ctx.motion, turns[::-1] if variant % 2 else turns, approach)
         if isinstance(plan, str):
             if blocked:
                 continue

@@ -66,14 +66,25 @@ class JoinSkill(PairSkill):
 
     name = "join"
 
-    def __init__(self, ctx: SkillContext, action_part: str, handle: str) -> None:
+    def __init__(self, ctx: SkillContext, action_part: str, handle: str, variant: int = 0) -> None:
         """Check the names; nothing moves before ``step``.
+
+        Args:
+            ctx: The skill context.
+            action_part: The part attached to the handle.
+            handle: The part the hand holds.
+            variant: Which way to take the handle (:func:`~.hold.grasp_handle`); 0 is the
+                usual, later ones are tried after an execution failure.
 
         Raises:
             ManipulationError: on an unknown object or when both names are the same.
+            ValueError: on a negative variant.
         """
         super().__init__(ctx, action_part, handle)
+        if variant < 0:
+            raise ValueError(f"join: variant must be >= 0, got {variant}")
         self.kind = rules.join_kind(self.handle_spec)
+        self.variant = variant
 
     def _body(self) -> Generator[None, None, SkillResult]:
         feature = self._precheck()
@@ -81,7 +92,7 @@ class JoinSkill(PairSkill):
         if held is not None and held.handle_name != self.handle_name:
             raise SkillFailed(f"the hand already holds {held.handle_name}")
         if held is None:
-            held = yield from grasp_handle(self, self.handle_name, feature)
+            held = yield from grasp_handle(self, self.handle_name, feature, self.variant)
         if held.join is not None:
             raise SkillFailed(f"{self.handle_name} already holds {held.join.part_name}")
         steps = {"pierce": self._pierce, "grasp": self._grasp, "magnetic": self._magnetic}

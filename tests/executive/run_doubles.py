@@ -20,8 +20,10 @@ from toolsmith.executive.live_scores import ScoringComponents
 from toolsmith.executive.monitor import WorldFacts
 from toolsmith.executive.operator import AutoApprove, Operator
 from toolsmith.executive.plan_mapping import JOIN, PlanStep
+from toolsmith.executive.runner import Runner
 from toolsmith.executive.scenario_task import ScenarioTask, ground_scenario
 from toolsmith.executive.trace import NullTrace, Trace
+from toolsmith.executive.trees.run_tree import create_run_tree
 from toolsmith.manipulation.skills.results import SkillResult
 from toolsmith.perception.io.score_tables import SHAPE_OUTPUTS
 from toolsmith.perception.material.data import MATERIAL_CLASSES
@@ -125,14 +127,19 @@ class ScriptedRobot:
     """A robot whose skills and world reports come from a script.
 
     Attributes:
-        outcomes: Step label -> (physics steps, result) of its skill; a join that succeeds
-            puts the pair in the hand, a use that succeeds makes the prop check pass.
+        outcomes: Step label -> (physics steps, result) of its skill, or a list of them, one
+            per call in turn (the last repeats); a join that succeeds puts the pair in the
+            hand, a use that succeeds makes the prop check pass.
+        variants: The variant each skill was asked for, in order (label, variant).
         scan_fails: Objects whose scan misses (every offset).
         came_apart_on_use: Uses after which the tool has come apart.
         silent: Steps whose skill reports success while the world shows nothing of it.
     """
 
-    outcomes: dict[str, tuple[int, SkillResult]] = field(default_factory=dict)
+    outcomes: dict[str, tuple[int, SkillResult] | list[tuple[int, SkillResult]]] = field(
+        default_factory=dict
+    )
+    variants: list[tuple[str, int]] = field(default_factory=list)
     scan_fails: set[str] = field(default_factory=set)
     came_apart_on_use: set[str] = field(default_factory=set)
     silent: set[str] = field(default_factory=set)
@@ -153,9 +160,14 @@ class ScriptedRobot:
         reading = SpectrumReading(WAVELENGTHS_NM, np.full(WAVELENGTHS_NM.shape, 0.5))
         return self._skill("scan", 30, SkillResult(True, "scanned", {}, spectrum=reading))
 
-    def skill(self, step: PlanStep) -> ScriptedSkill:
+    def skill(self, step: PlanStep, variant: int = 0) -> ScriptedSkill:
         self.log.append(step.label)
-        steps, result = self.outcomes.get(step.label, (48, ok()))
+        self.variants.append((step.label, variant))
+        scripted = self.outcomes.get(step.label, (48, ok()))
+        if isinstance(scripted, list):
+            calls = sum(1 for label, _ in self.variants if label == step.label)
+            scripted = scripted[min(calls, len(scripted)) - 1]
+        steps, result = scripted
         skill = _Reporting(self, step, step.kind, steps, result)
         self.skills.append(skill)
         return skill
@@ -333,3 +345,40 @@ def scripted_services(
         magnets=dict(magnets or {}),
         jaws=jaws,
     )
+
+
+HIT_OBJECTS = ("metal_square", "wood_long_endPoint", "yellow_foam", "screwdriver_small")
+"""The four woodworking objects of the scripted hit runs (the foam head ranks first)."""
+
+HIT_MAGNETS = {"metal_square": 1, "wood_long_endPoint": 1}
+"""Their declared magnets."""
+
+FOAM_JOIN = "(join-hit yellow_foam screwdriver_small)"
+"""The first plan's join in a scripted hit run."""
+
+HIT_USE = "(hit nail1 wood-block)"
+"""Every plan's use in a scripted hit run."""
+
+
+def hit_scenario() -> Scenario:
+    """The woodworking-hit-nail scenario cut down to :data:`HIT_OBJECTS`."""
+    return small_scenario("woodworking-hit-nail", HIT_OBJECTS)
+
+
+def run_hit(
+    robot: ScriptedRobot, settings: ExecutiveSettings | None = None
+) -> tuple[Runner, RecordingTrace]:
+    """Run the tree to its end over ``robot`` in :func:`hit_scenario`, with scripted scores."""
+    trace = RecordingTrace()
+    services = scripted_services(
+        hit_scenario(),
+        robot,
+        scripted_components(HIT_SHAPE, HIT_MATERIALS),
+        settings=settings,
+        trace=trace,
+        magnets=HIT_MAGNETS,
+    )
+    keys.reset_blackboard(services.grounded.task.initial_state)
+    runner = Runner(create_run_tree(), services)
+    runner.run()
+    return runner, trace

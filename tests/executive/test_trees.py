@@ -7,14 +7,17 @@ import sys
 
 import py_trees
 from run_doubles import (
+    FOAM_JOIN,
     HIT_MATERIALS,
     HIT_SHAPE,
+    HIT_USE,
     RecordingTrace,
     ScriptedRobot,
     failed,
+    hit_scenario,
+    run_hit,
     scripted_components,
     scripted_services,
-    small_scenario,
 )
 
 from toolsmith.executive import blackboard_keys as keys
@@ -32,11 +35,8 @@ from toolsmith.executive.trees.run_tree import (
 from toolsmith.planner.construction import Construction
 
 Status = py_trees.common.Status
-OBJECTS = ["metal_square", "wood_long_endPoint", "yellow_foam", "screwdriver_small"]
-SCENARIO = small_scenario("woodworking-hit-nail", OBJECTS)
-MAGNETS = {"metal_square": 1, "wood_long_endPoint": 1}
-FOAM_JOIN = "(join-hit yellow_foam screwdriver_small)"
-USE = "(hit nail1 wood-block)"
+SCENARIO = hit_scenario()
+USE = HIT_USE
 
 
 def test_the_tree_builds_and_renders_without_a_simulator() -> None:
@@ -98,28 +98,10 @@ def test_a_plan_subtree_is_a_gated_memory_sequence_named_by_its_attempt() -> Non
     ]
 
 
-def _run(
-    robot: ScriptedRobot, settings: ExecutiveSettings | None = None
-) -> tuple[Runner, RecordingTrace]:
-    trace = RecordingTrace()
-    services = scripted_services(
-        SCENARIO,
-        robot,
-        scripted_components(HIT_SHAPE, HIT_MATERIALS),
-        settings=settings,
-        trace=trace,
-        magnets=MAGNETS,
-    )
-    keys.reset_blackboard(services.grounded.task.initial_state)
-    runner = Runner(create_run_tree(), services)
-    runner.run()
-    return runner, trace
-
-
 def test_a_failed_use_is_repaired_and_the_next_plan_is_swapped_in() -> None:
     robot = ScriptedRobot(outcomes={USE: (48, failed("nail 0.1 mm deep"))})
     # only the first use fails: afterwards the scripted use succeeds
-    runner, trace = _run(_FailOnce(robot))
+    runner, trace = run_hit(_FailOnce(robot))
     result = runner.result(SCENARIO.name, SCENARIO.seed, None)
     assert runner.root.status == Status.SUCCESS and result.success
     assert [(*a.construction.pair, a.outcome) for a in result.attempts] == [
@@ -139,7 +121,7 @@ def test_a_failed_use_is_repaired_and_the_next_plan_is_swapped_in() -> None:
 
 def test_the_budget_stops_the_run_after_the_repair() -> None:
     robot = ScriptedRobot(outcomes={USE: (48, failed("nail 0.1 mm deep"))})
-    runner, _ = _run(robot, ExecutiveSettings(budget=2))
+    runner, _ = run_hit(robot, ExecutiveSettings(budget=2))
     result = runner.result(SCENARIO.name, SCENARIO.seed, None)
     assert runner.root.status == Status.FAILURE
     assert result.outcome == "budget" and result.failed_attempts == 2
@@ -148,7 +130,7 @@ def test_the_budget_stops_the_run_after_the_repair() -> None:
 
 def test_when_nothing_works_the_run_ends_exhausted() -> None:
     robot = ScriptedRobot(outcomes={USE: (24, failed("nail 0.1 mm deep"))})
-    runner, trace = _run(robot)
+    runner, trace = run_hit(robot)
     result = runner.result(SCENARIO.name, SCENARIO.seed, None)
     assert result.outcome == "exhausted" and not result.success
     pairs = {a.construction.pair for a in result.attempts}
@@ -157,8 +139,8 @@ def test_when_nothing_works_the_run_ends_exhausted() -> None:
 
 
 def test_a_scripted_run_is_deterministic() -> None:
-    first = _run(_FailOnce(ScriptedRobot(outcomes={USE: (48, failed("no"))})))[1].events
-    second = _run(_FailOnce(ScriptedRobot(outcomes={USE: (48, failed("no"))})))[1].events
+    first = run_hit(_FailOnce(ScriptedRobot(outcomes={USE: (48, failed("no"))})))[1].events
+    second = run_hit(_FailOnce(ScriptedRobot(outcomes={USE: (48, failed("no"))})))[1].events
     strip = [{k: v for k, v in e.items() if k not in ("seconds", "t_wall")} for e in first]
     assert strip == [{k: v for k, v in e.items() if k not in ("seconds", "t_wall")} for e in second]
 
@@ -174,8 +156,8 @@ class _FailOnce:
     def __getattr__(self, name: str) -> object:
         return getattr(self.robot, name)
 
-    def skill(self, step: PlanStep) -> object:
-        skill = self.robot.skill(step)
+    def skill(self, step: PlanStep, variant: int = 0) -> object:
+        skill = self.robot.skill(step, variant)
         self.joined = self.joined or step.label.startswith("(join")
         if step.label.startswith("(join") and step.label != FOAM_JOIN:
             self.robot.outcomes.clear()

@@ -68,6 +68,17 @@ def test_a_sim_record_pickles_for_the_worker_processes() -> None:
     assert copy == record and copy.to_json() == record.to_json()
 
 
+def test_recoveries_are_stored_only_when_there_were_some() -> None:
+    raw = _case()
+    first = raw["attempts"][0]  # type: ignore[index]
+    assert "recoveries" not in first
+    retried = CaseRecord.from_json({**raw, "attempts": [{**first, "recoveries": 2}]}, "here")
+    assert retried.attempts[0].sim is not None and retried.attempts[0].sim.recoveries == 2
+    assert retried.to_json()["attempts"][0]["recoveries"] == 2  # type: ignore[index]
+    plain = CaseRecord.from_json(raw, "here")
+    assert plain.attempts[0].sim is not None and plain.attempts[0].sim.recoveries == 0
+
+
 def _case(**changes: object) -> dict[str, object]:
     path = ROOT / "benchmarks" / "results" / "sim_adapt.json"
     return {**_stored(path)[0], **changes}
@@ -103,6 +114,10 @@ def _case(**changes: object) -> dict[str, object]:
         (
             _case(attempts=[{**_case()["attempts"][0], "phi": "high"}]),  # type: ignore[index]
             r"here: attempts\[0\]: field 'phi': expected float, got 'high'",
+        ),
+        (
+            _case(attempts=[{**_case()["attempts"][0], "recoveries": -1}]),  # type: ignore[index]
+            r"here: attempts\[0\]: field 'recoveries': expected a whole number >= 0, got -1",
         ),
     ],
 )

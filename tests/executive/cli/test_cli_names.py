@@ -5,6 +5,8 @@ from __future__ import annotations
 import subprocess
 import sys
 
+from toolsmith.executive.behaviours import base
+from toolsmith.executive.cli import options
 from toolsmith.executive.cli.options import CONFIG_NAMES, HEURISTIC_NAMES, SEARCH_NAMES
 from toolsmith.planner.benchmark import CONFIGS
 from toolsmith.planner.heuristics import HEURISTICS
@@ -15,6 +17,7 @@ def test_names_match_the_registries() -> None:
     assert SEARCH_NAMES == SEARCHES
     assert tuple(HEURISTICS) == HEURISTIC_NAMES
     assert tuple(CONFIGS) == CONFIG_NAMES
+    assert options.RECOVERIES == base.RECOVERIES
 
 
 def test_starting_the_cli_imports_no_planner_search_code() -> None:

@@ -169,6 +169,35 @@ def test_the_attempts_table_names_each_attempts_tool() -> None:
     assert cells == [["1", "hit"], ["2", "screw"]]
 
 
+def test_the_summary_splits_the_failed_attempts_by_kind_and_counts_the_recoveries() -> None:
+    from rich.console import Console
+
+    from toolsmith.executive.behaviours.records import AttemptRecord
+    from toolsmith.executive.cli.run_view import attempts_table, print_summary
+    from toolsmith.executive.runner import RunResult
+
+    def attempt(n: int, outcome: Outcome, kind: str, recoveries: int) -> AttemptRecord:
+        built = Construction("hit", f"part{n}", "pliers", True, 1.0)
+        return AttemptRecord(n, built, outcome, "why", kind=kind, recoveries=recoveries)
+
+    attempts = (
+        attempt(1, Outcome.ATTACH_FAILED, "execution", 2),
+        attempt(2, Outcome.ATTACH_FAILED, "rule", 0),
+        attempt(3, Outcome.USE_FAILED, "construction", 0),
+        attempt(4, Outcome.SUCCESS, "", 1),
+    )
+    result = RunResult("s", 0, True, "success", "done", attempts, 9, 1.0, 2.0, 3)
+    console = Console(width=200, record=True)
+    print_summary(console, result)
+    console.print(attempts_table(attempts))
+    text = console.export_text()
+    assert "attempts: 4 (3 failed: 1 rule, 1 construction, 1 execution); recoveries: 3;" in text
+    rows = [line for line in text.splitlines() if "│ part" in line]
+    assert [[c.strip() for c in row.split("│")[7:9]] for row in rows] == [
+        ["execution", "2"], ["rule", "0"], ["construction", "0"], ["-", "1"]
+    ]  # fmt: skip
+
+
 def _wait_for_event(trace: Path, event: str, process: subprocess.Popen[str]) -> None:
     """Wait until the trace holds ``event`` (the run is under way), or fail if the run ends.
 

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
-from toolsmith.executive.lab.scene_verification import failure_cause
+from toolsmith.executive.failures import failure_cause
 from toolsmith.executive.lab.sim_metrics import (
     attempt_cause,
     bootstrap_mean,
     config_metrics,
+    execution_failures,
     physical_failures,
+    recoveries,
     scene_of,
 )
 from toolsmith.planner.case_record import CaseAttempt, CaseRecord, SimAttempt
@@ -97,6 +101,24 @@ def test_config_metrics_count_physical_failures_apart_from_rule_checks() -> None
     }  # fmt: skip
     low, high = m["failed_attempts"]["ci95"]
     assert low <= m["failed_attempts"]["mean"] <= high
+    # only the arm's collisions are execution failures: the jaw fit and the short nail are the
+    # pairs', the missing magnet a rule
+    assert m["execution_failures"]["mean"] == pytest.approx(11 / 3, abs=1e-4)
+    assert m["recoveries"] == 0
+
+
+def test_recoveries_are_summed_over_the_attempts_successful_ones_included() -> None:
+    def retried(outcome: Outcome, reason: str, times: int) -> CaseAttempt:
+        plain = attempt(outcome, reason)
+        assert plain.sim is not None
+        return dataclasses.replace(plain, sim=dataclasses.replace(plain.sim, recoveries=times))
+
+    gave_up = retried(Outcome.ATTACH_FAILED, "cannot reach tongs", 2)
+    worked = retried(Outcome.SUCCESS, "nail_depth_mm 6", 2)
+    base = case("paper-sim-hit-00-copy0", "fs+h", [])
+    retried_case = dataclasses.replace(base, attempts=(gave_up, worked), failed_attempts=1)
+    assert recoveries(retried_case) == 4 and execution_failures(retried_case) == 1.0
+    assert config_metrics([retried_case], "fs+h")["recoveries"] == 4
 
 
 def test_the_paired_difference_pairs_the_same_copy_under_both_configs() -> None:

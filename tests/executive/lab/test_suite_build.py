@@ -13,12 +13,11 @@ import pytest
 
 from toolsmith.executive.cli.main import main
 from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.failures import CAUSES, failure_cause
 from toolsmith.executive.lab.frozen_parameters import frozen_parameters
 from toolsmith.executive.lab.scene_records import read_verification, write_verification
 from toolsmith.executive.lab.scene_verification import (
-    CAUSES,
     PairOutcome,
-    failure_cause,
     verify_pair,
     verify_scene,
     works_needed,

@@ -21,7 +21,7 @@ from toolsmith.manipulation.skills import (
 )
 from toolsmith.manipulation.skills.base import SkillBase
 from toolsmith.manipulation.skills.context import TIME_STEP_S
-from toolsmith.manipulation.skills.hold import grip_point, grip_points
+from toolsmith.manipulation.skills.hold import grip_point, grip_points, varied
 from toolsmith.manipulation.skills.release import object_poses
 from toolsmith.manipulation.skills.results import SkillResult
 from toolsmith.worlds.catalogue import load_catalogue
@@ -230,3 +230,32 @@ def test_grip_points_start_at_the_grip_point_and_stay_on_the_handle() -> None:
     shifts = [round(float(q[axis] - points[0][axis]), 3) for q in points[1:]]
     assert shifts and set(shifts) <= {0.02, -0.02, 0.04, -0.04}
     assert all(low[axis] + 0.015 <= q[axis] <= high[axis] - 0.015 for q in points)
+
+
+def _grip(variant: int) -> tuple[float, float, float, float]:
+    """The hand's orientation on the handle after a magnetic join of the given variant."""
+    with skill_world("woodworking-hit-nail") as (_, ctx):
+        joined = run_skill(JoinSkill(ctx, "metal_square", "wood_long_endPoint", variant))
+        assert joined.success, joined.reason
+        assert joined.tool is not None
+        x, y, z, w = joined.tool.grip_orientation
+        return (x, y, z, w)
+
+
+def test_a_later_variant_takes_the_handle_the_other_way_round_and_the_join_still_holds() -> None:
+    usual, turned = _grip(0), _grip(1)
+    # the angle between the two hand orientations on the handle: a half turn
+    dot = abs(sum(a * b for a, b in zip(usual, turned, strict=True)))
+    assert 2 * np.degrees(np.arccos(min(1.0, dot))) == pytest.approx(180.0, abs=15.0)
+
+
+def test_variants_start_from_later_grip_points_in_turn() -> None:
+    points = [np.array([float(i), 0.0, 0.0]) for i in range(3)]
+    firsts = [float(varied(points, v)[0][0]) for v in range(7)]
+    assert firsts == [0.0, 0.0, 1.0, 1.0, 2.0, 2.0, 0.0]
+    assert sorted(float(q[0]) for q in varied(points, 5)) == [0.0, 1.0, 2.0]
+    with (
+        skill_world("woodworking-hit-nail") as (_, ctx),
+        pytest.raises(ValueError, match="variant must be >= 0, got -1"),
+    ):
+        JoinSkill(ctx, "metal_square", "wood_long_endPoint", -1)
