@@ -10,7 +10,11 @@ poses); perception finds what is really there and ties the two together:
    (``scipy.optimize.linear_sum_assignment``) of the horizontal distance between each cluster's
    centroid and each declared position, with a gate: a pair farther apart than ``gate_m`` is
    never matched. Horizontal, because a declared pose's height is the table top or a centre of
-   mass, while a partial view's centroid is on the visible surface. A cluster the matching left
+   mass, while a partial view's centroid is on the visible surface. A declared object may
+   also say how big it looked (``size_m``, the sorted extents of an earlier view: the
+   executive binds every later frame to the last one); the cost then adds ``size_weight``
+   times the difference in size, so that two objects that came to lie near each other's old
+   places are told apart by their size, not swapped. A cluster the matching left
    over is a fragment of a bound object (a bowl seen as the outside of its near wall and,
    over a rim that dropped out, its inside several centimetres further down) when its
    centroid is nearest to that object's declared position, its points come within
@@ -69,6 +73,8 @@ class SegmentationConfig:
         merge_gap_m: A leftover cluster whose points come this close (m, horizontally) to the
             bound cluster of the nearest declared object is merged into it. Over the near rim
             of a 19 cm bowl the camera sees the inside again about 3 cm further back.
+        size_weight: Metres of position difference one metre of size difference costs, for a
+            declared object that gives its ``size_m`` (the L1 distance of the sorted extents).
     """
 
     eps_m: float = 0.015
@@ -76,6 +82,7 @@ class SegmentationConfig:
     min_cluster_points: int = 20
     gate_m: float = 0.08
     merge_gap_m: float = 0.05
+    size_weight: float = 1.0
 
     def __post_init__(self) -> None:
         """Check every field is positive.
@@ -83,7 +90,7 @@ class SegmentationConfig:
         Raises:
             PerceptionError: Naming the bad field.
         """
-        for name in ("eps_m", "gate_m", "merge_gap_m"):
+        for name in ("eps_m", "gate_m", "merge_gap_m", "size_weight"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise PerceptionError(f"SegmentationConfig: {name}: expected > 0, got {value!r}")
@@ -122,22 +129,34 @@ class ObjectCluster:
 
 @dataclass(frozen=True)
 class DeclaredObject:
-    """An object the robot is told about: its name and nominal position.
+    """An object the robot is told about: its name and nominal position (a prior).
 
     Attributes:
         name: The object's name (its planning symbol's object).
         position_m: Nominal (x, y, z), world frame, m; binding uses only x and y.
+        size_m: How big it looked when last seen: its extents sorted from the largest (m), or
+            None when it has not been seen (:func:`size_of`).
     """
 
     name: str
     position_m: tuple[float, float, float]
+    size_m: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
-        """Check the name and the position.
+        """Check the name, the position and the size.
 
         Raises:
-            PerceptionError: An empty name or a position that is not 3 finite numbers.
+            PerceptionError: An empty name, a position that is not 3 finite numbers, or a size
+                that is not 3 finite numbers >= 0.
         """
+        if self.size_m is not None:
+            size = tuple(float(v) for v in self.size_m)
+            if len(size) != 3 or not all(math.isfinite(v) and v >= 0 for v in size):
+                raise PerceptionError(
+                    f"DeclaredObject {self.name!r}: size_m: expected 3 finite numbers >= 0, "
+                    f"got {self.size_m!r}"
+                )
+            object.__setattr__(self, "size_m", size)
         if not isinstance(self.name, str) or not self.name:
             raise PerceptionError(
                 f"DeclaredObject: name: expected a non-empty str, got {self.name!r}"
@@ -154,6 +173,38 @@ class DeclaredObject:
 def declared_objects(scenario: Scenario) -> tuple[DeclaredObject, ...]:
     """Return a scenario's objects as declared: names and nominal positions, in file order."""
     return tuple(DeclaredObject(o.name, o.pose.position) for o in scenario.objects)
+
+
+def size_of(points: NDArray[np.float64]) -> tuple[float, float, float]:
+    """Return a cluster's size: its extents along its principal axes, largest first (m).
+
+    Args:
+        points: (N, 3) float64 points, world frame, m.
+    """
+    extents = np.sort(SceneObject.from_points("cluster", points).extents_m)[::-1]
+    return (float(extents[0]), float(extents[1]), float(extents[2]))
+
+
+def seen_again(objects: Sequence[SceneObject], declared: Sequence[DeclaredObject]
+               ) -> tuple[DeclaredObject, ...]:  # fmt: skip
+    """Return the declared objects with the last perceived position and size as their prior.
+
+    An object that was not perceived keeps its declared prior.
+
+    Args:
+        objects: The objects perceived in the last frame.
+        declared: What the robot was told, in declaration order.
+    """
+    seen = {o.name: o for o in objects}
+    out = []
+    for d in declared:
+        obj = seen.get(d.name)
+        if obj is None:
+            out.append(d)
+            continue
+        x, y, z = (float(v) for v in obj.centroid)
+        out.append(DeclaredObject(d.name, (x, y, z), size_of(obj.points_world)))
+    return tuple(out)
 
 
 @dataclass(frozen=True, eq=False)
@@ -290,15 +341,38 @@ def _merged(clusters: Sequence[ObjectCluster], indices: Sequence[int]) -> Object
     return ObjectCluster(clusters[indices[0]].label, points)
 
 
-def _match(distances: NDArray[np.float64], gate_m: float) -> dict[int, list[int]]:
-    """Return declared index -> [cluster index] of the gated minimum-distance assignment."""
+def _size_costs(
+    clusters: Sequence[ObjectCluster], declared: Sequence[DeclaredObject], weight: float
+) -> NDArray[np.float64]:
+    """Return the (C, D) size terms of the matching cost (0 for an object never seen)."""
+    costs = np.zeros((len(clusters), len(declared)), dtype=np.float64)
+    sized = [d for d, obj in enumerate(declared) if obj.size_m is not None]
+    if not sized:
+        return costs
+    sizes = np.array([size_of(c.points) for c in clusters]).reshape(-1, 3)
+    for d in sized:
+        size = declared[d].size_m
+        assert size is not None
+        costs[:, d] = weight * np.abs(sizes - np.asarray(size)).sum(axis=1)
+    return costs
+
+
+def _match(
+    distances: NDArray[np.float64], gate_m: float, extra: NDArray[np.float64] | None = None
+) -> dict[int, list[int]]:
+    """Return declared index -> [cluster index] of the gated minimum-cost assignment.
+
+    The cost is the distance plus ``extra`` (the size terms); the gate is on the distance.
+    """
     if distances.size == 0:
         return {}
     # A gated pair gets a cost no accepted pair can reach, so it is chosen only when nothing else
     # is left, and is then rejected below; the gate never changes which allowed pairs win.
-    cost = np.where(distances <= gate_m, distances, gate_m * 1e3)
+    allowed = distances <= gate_m
+    total = distances if extra is None else distances + extra
+    cost = np.where(allowed, total, gate_m * 1e3 + float(total.max(initial=0.0)))
     rows, cols = linear_sum_assignment(cost)
-    return {int(d): [int(c)] for c, d in zip(rows, cols, strict=True) if cost[c, d] <= gate_m}
+    return {int(d): [int(c)] for c, d in zip(rows, cols, strict=True) if allowed[c, d]}
 
 
 def _check_declared(declared: Sequence[DeclaredObject]) -> None:
@@ -330,7 +404,7 @@ def bind_clusters(
     config = config or SegmentationConfig()
     _check_declared(declared)
     distances = _xy_distances(clusters, declared)
-    members = _match(distances, config.gate_m)
+    members = _match(distances, config.gate_m, _size_costs(clusters, declared, config.size_weight))
     leftovers = [c for c in range(len(clusters)) if all(c not in m for m in members.values())]
     for c in list(leftovers):
         nearest = int(np.argmin(distances[c])) if len(declared) else -1

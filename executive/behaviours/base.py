@@ -45,6 +45,9 @@ Status = py_trees.common.Status
 RECOVERIES = 2
 """Times a plan is started again after an execution failure, by default (the issue's 2)."""
 
+PRIOR_JITTER_M = 0.02
+"""How far from its true place each object is declared to the robot, at most, by default (m)."""
+
 
 @dataclass(frozen=True)
 class ExecutiveSettings:
@@ -62,6 +65,10 @@ class ExecutiveSettings:
         recoveries: Times a plan is started again, the skills trying another grasp, after an
             execution failure (no reach, a collision, no grip: :mod:`executive.failures`)
             before its pair counts as a failed attempt; 0 gives up on the first.
+        prior_jitter_m: How far from the truth the robot is told each object lies: its declared
+            position is moved by up to this much (m, uniformly over a disc, seeded by the
+            world's seed), so that binding the camera's clusters to names is tested on every
+            run; 0 tells the true positions.
     """
 
     steps_per_tick: int = 24
@@ -72,11 +79,17 @@ class ExecutiveSettings:
     escalate: bool = True
     ranking: Ranking | None = None
     recoveries: int = RECOVERIES
+    prior_jitter_m: float = PRIOR_JITTER_M
 
     def __post_init__(self) -> None:
         """Check the limits."""
         if self.recoveries < 0:
             raise ValueError(f"recoveries must be >= 0, got {self.recoveries}")
+        if not 0.0 <= self.prior_jitter_m < 0.08:
+            raise ValueError(
+                "prior_jitter_m must be in [0, 0.08) m (the binding gate), "
+                f"got {self.prior_jitter_m}"
+            )
         if self.steps_per_tick < 1:
             raise ValueError(f"steps_per_tick must be >= 1, got {self.steps_per_tick}")
         if not (self.action_timeout_s > 0 and self.run_timeout_s > 0):

@@ -22,6 +22,7 @@ from toolsmith.executive.behaviours.records import RunOutcome
 from toolsmith.executive.behaviours.stepping import SkillRunner
 
 if TYPE_CHECKING:
+    from toolsmith.executive.behaviours.base import Services
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.worlds.camera import CameraFrame
     from toolsmith.worlds.spectrometer import SpectrumReading
@@ -67,6 +68,48 @@ class PerceiveScene(ExecutiveBehaviour):
         )
         self.feedback_message = f"{len(objects)} of {len(services.declared)} objects found"
         return Status.SUCCESS
+
+
+def look_again(services: Services, frame: CameraFrame, scene: Mapping[str, SceneObject]
+               ) -> Mapping[str, SceneObject]:  # fmt: skip
+    """Return the scene as a new frame shows it, each object bound to where it was last seen.
+
+    The clusters are bound by the last perceived positions and sizes
+    (:func:`~toolsmith.perception.segmentation.seen_again`), not the declared ones; an object
+    keeps its spectrum, and an object the frame does not show keeps its last view. The trace
+    gets a ``perception`` event of stage ``again`` with how far each object moved.
+
+    Args:
+        services: The run's services (segmenter, declared objects, trace).
+        frame: The new camera frame.
+        scene: The objects as last perceived.
+    """
+    from toolsmith.perception.errors import PerceptionError
+    from toolsmith.perception.segmentation import seen_again
+
+    try:
+        segmentation = services.segmenter(
+            frame, seen_again(list(scene.values()), services.declared)
+        )
+    except PerceptionError as exc:
+        services.trace.emit("perception", stage="again", error=str(exc))
+        return scene
+    updated = dict(scene)
+    moved = {}
+    for obj in segmentation.scene_objects():
+        before = scene.get(obj.name)
+        spectrum = before.spectrum if before is not None else None
+        updated[obj.name] = dataclasses.replace(obj, spectrum=spectrum)
+        if before is not None:
+            moved[obj.name] = round(float(np.linalg.norm(obj.centroid - before.centroid)), 4)
+    services.trace.emit(
+        "perception",
+        stage="again",
+        moved_m=moved,
+        unmatched_objects=list(segmentation.unmatched_objects),
+        unnamed_clusters=len(segmentation.unmatched_clusters),
+    )
+    return MappingProxyType(updated)
 
 
 def _summary(obj: SceneObject) -> dict[str, object]:

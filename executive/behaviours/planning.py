@@ -3,8 +3,11 @@
 :class:`PlanOrRepair` sits after the plan subtree in the priority selector, so it runs when
 there is no plan yet or the current one failed. After a failure it first repairs: the robot's
 release skill sets down what the hand holds and returns the arm home (a bounded number of physics
-steps a tick), the failed construction is recorded with the planner, and the believed state
-takes what the world now reports (the tool is gone; facts achieved by other actions stay).
+steps a tick), the camera takes a new frame and the scene is bound to it by where each object was
+last seen, and the believed state takes what the world now reports (the tool is gone; facts
+achieved by other actions stay). An execution failure with retries left starts the same plan
+again (the join takes the handle another way; the trace's ``recovery`` event); any other
+failure is recorded with the planner as a failed construction.
 Then it searches from that state with every failed construction excluded (the planner escalates
 to trust = false itself when the trusted ones run out), shows the operator the proposal and acts
 on the decision: approve publishes the plan (the runner swaps its subtree in), veto records the
@@ -19,6 +22,7 @@ from typing import TYPE_CHECKING
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
+from toolsmith.executive.behaviours.perceive import look_again
 from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan, SearchRecord
 from toolsmith.executive.behaviours.stepping import SkillRunner
 from toolsmith.executive.operator import Decision, Proposal
@@ -37,6 +41,7 @@ from toolsmith.planner.replanning import Attempt, FeatureGuidedPlanner
 if TYPE_CHECKING:
     from toolsmith.executive.live_scores import LiveScoreSource
     from toolsmith.manipulation.skills.results import SkillResult
+    from toolsmith.worlds.camera import CameraFrame
 
 TOP_CANDIDATES = 20
 """How many ranked constructions the trace's ``scores`` event lists."""
@@ -47,6 +52,7 @@ class PlanOrRepair(ExecutiveBehaviour):
 
     reads = (keys.SCORES,)
     writes = (
+        keys.SCENE,
         keys.STATE,
         keys.PLAN,
         keys.FAILURE,
@@ -61,19 +67,24 @@ class PlanOrRepair(ExecutiveBehaviour):
         super().__init__(name)
         self.planner: FeatureGuidedPlanner | None = None
         self._release: SkillRunner | None = None
+        self._released: SkillResult | None = None
+        self._frame: CameraFrame | None = None
         self._searches = 0
 
     def current_phase(self) -> str:
         """``plan`` for the first search, ``replan`` for the repair and every later search."""
-        return "plan" if self._searches == 0 and self._release is None else "replan"
+        repairing = self._release is not None or self._released is not None
+        return "plan" if self._searches == 0 and not repairing else "replan"
 
     def poll(self) -> Status:
         """Repair, or search and review; FAILURE while there are no scores or no candidates."""
         # A plan can fail while this behaviour is still RUNNING from publishing it (the selector
         # stops a lower-priority child only when a higher one runs), so look every tick.
-        if self._release is None and self.bb.get(keys.FAILURE) is not None:
+        repairing = self._release is not None or self._released is not None
+        if not repairing and self.bb.get(keys.FAILURE) is not None:
             self._release = SkillRunner(self.services.robot.release(), self.services)
-        if self._release is not None:
+            repairing = True
+        if repairing:
             return self._repair()
         scores: LiveScoreSource | None = self.bb.get(keys.SCORES)
         if scores is None:
@@ -90,6 +101,8 @@ class PlanOrRepair(ExecutiveBehaviour):
         if self._release is not None and new_status == Status.INVALID:
             self._release.stop()
             self._release = None
+        if new_status == Status.INVALID:
+            self._released, self._frame = None, None
 
     def _make_planner(self, scores: LiveScoreSource) -> FeatureGuidedPlanner:
         """Build the planner over the live scores and trace the ranked constructions."""
@@ -123,13 +136,25 @@ class PlanOrRepair(ExecutiveBehaviour):
         return planner
 
     def _repair(self) -> Status:
-        """Step the release; once done, record the failed pair and take the world's report."""
-        assert self._release is not None
-        result = self._release.poll()
-        if result is None:
-            self.feedback_message = "releasing the parts and going home"
+        """Step the release, look again, then record the failed pair or start it again.
+
+        Once the release is done the camera takes a frame (that tick) and the scene is bound
+        to it by the objects' last perceived places and sizes (the next tick,
+        :func:`~toolsmith.executive.behaviours.perceive.look_again`).
+        """
+        if self._release is not None:
+            released = self._release.poll()
+            if released is None:
+                self.feedback_message = "releasing the parts and going home"
+                return Status.RUNNING
+            self._release, self._released = None, released
+            self._frame = self.services.robot.capture()
+            self.feedback_message = "looking at the table again"
             return Status.RUNNING
-        self._release = None
+        result, frame = self._released, self._frame
+        assert result is not None and frame is not None
+        self._released, self._frame = None, None
+        self.bb.set(keys.SCENE, look_again(self.services, frame, self.bb.get(keys.SCENE)))
         plan: CurrentPlan | None = self.bb.get(keys.PLAN)
         services = self.services
         self.bb.set(keys.STATE, services.world_facts.reported(self.bb.get(keys.STATE)))

@@ -10,6 +10,8 @@ around it.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
@@ -40,6 +42,7 @@ if TYPE_CHECKING:
     from toolsmith.executive.live_scores import ScoringComponents
     from toolsmith.executive.operator import Operator
     from toolsmith.executive.trace import Trace
+    from toolsmith.perception.segmentation import DeclaredObject
 
 
 class SimRobot:
@@ -131,6 +134,33 @@ class SimRobot:
         return None
 
 
+def told_positions(
+    declared: tuple[DeclaredObject, ...], jitter_m: float, seed: int
+) -> tuple[DeclaredObject, ...]:
+    """Return the declared objects each moved by up to ``jitter_m`` (uniform over a disc).
+
+    What the robot is told is a prior, not the truth: the camera's clusters are bound to the
+    names by it (:func:`~toolsmith.perception.segmentation.bind_clusters`, 8 cm gate), and every
+    later frame by the last one seen.
+
+    Args:
+        declared: The scenario's objects at their true positions.
+        jitter_m: The largest offset, m (0: the true positions).
+        seed: Seeds the offsets (the world's seed: a run is reproducible).
+    """
+    if jitter_m == 0.0:
+        return declared
+    rng = np.random.default_rng([seed, 4099])
+    out = []
+    for obj in declared:
+        radius = jitter_m * math.sqrt(float(rng.uniform()))
+        angle = float(rng.uniform(0.0, 2.0 * math.pi))
+        x, y, z = obj.position_m
+        moved = (x + radius * math.cos(angle), y + radius * math.sin(angle), z)
+        out.append(dataclasses.replace(obj, position_m=moved))
+    return tuple(out)
+
+
 def build_services(
     world: World,
     components: ScoringComponents,
@@ -167,7 +197,9 @@ def build_services(
     return Services(
         settings=settings,
         grounded=grounded,
-        declared=declared_objects(world.scenario),
+        declared=told_positions(
+            declared_objects(world.scenario), settings.prior_jitter_m, world.seed
+        ),
         robot=robot,
         segmenter=segmenter or segment_scene,
         components=components,

@@ -10,6 +10,7 @@ import pytest
 from numpy.typing import NDArray
 
 from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import (
     DeclaredObject,
     ObjectCluster,
@@ -18,7 +19,9 @@ from toolsmith.perception.segmentation import (
     bind_clusters,
     cluster_points,
     declared_objects,
+    seen_again,
     segment_scene,
+    size_of,
 )
 from toolsmith.perception.synthetic_scenes import Block, TrueLabels, overhead_frame, true_labels
 from toolsmith.worlds.camera import RGBDCamera
@@ -83,6 +86,34 @@ def test_hungarian_matching_beats_greedy_nearest() -> None:
     assert result.bindings["a"].cluster.label == 1
     assert result.bindings["b"].cluster.label == 0
     assert result.unmatched_objects == ()
+
+
+def test_a_remembered_size_keeps_two_objects_that_swapped_places_apart() -> None:
+    # A big and a small block 5 cm apart; the priors say the big one is nearer the small
+    # cluster. By position alone they are swapped; with the sizes seen before they are not.
+    big = ObjectCluster(0, blob((0.0, 0.0, 0.62), n=800, size=0.06))
+    small = ObjectCluster(1, blob((0.05, 0.0, 0.62), size=0.02))
+    places = {"big": (0.04, 0.0, 0.6), "small": (0.01, 0.0, 0.6)}
+    blind = bind_clusters([big, small], [DeclaredObject(n, xyz) for n, xyz in places.items()])
+    assert blind.bindings["big"].cluster.label == 1  # by distance alone: the wrong cluster
+    sizes = {"big": size_of(big.points), "small": size_of(small.points)}
+    assert sizes["big"][0] > 2 * sizes["small"][0]
+    assert list(sizes["big"]) == sorted(sizes["big"], reverse=True)
+    declared = [DeclaredObject(n, xyz, sizes[n]) for n, xyz in places.items()]
+    result = bind_clusters([big, small], declared)
+    assert result.bindings["big"].cluster.label == 0
+    assert result.bindings["small"].cluster.label == 1
+
+
+def test_seen_again_takes_the_last_position_and_size_and_keeps_unseen_priors() -> None:
+    seen = SceneObject.from_points("a", blob((0.3, 0.1, 0.62)))
+    declared = [DeclaredObject("a", (0.25, 0.1, 0.6)), DeclaredObject("b", (0.5, 0.0, 0.6))]
+    again = seen_again([seen], declared)
+    assert again[0].position_m == pytest.approx(tuple(seen.centroid))
+    assert again[0].size_m == size_of(seen.points_world)
+    assert again[1] == declared[1]
+    with pytest.raises(PerceptionError, match=r"size_m: expected 3 finite numbers >= 0"):
+        DeclaredObject("c", (0.0, 0.0, 0.0), (0.1, -0.1, 0.0))
 
 
 def test_the_gate_leaves_far_objects_and_clusters_unmatched() -> None:

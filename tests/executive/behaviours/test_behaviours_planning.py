@@ -182,11 +182,16 @@ def test_after_a_failure_it_releases_records_the_pair_and_replans_without_it() -
     built = task.operators[plan.op].apply(task.initial_state)
     bb.set(keys.STATE, built)
     bb.set(keys.FAILURE, ActionFailure(1, plan.steps[1].label, "use_failed", "nail not driven"))
-    # the release takes 60 physics steps: three ticks of 24
-    for expected_plan in (plan, plan, None):
+    # the release takes 60 physics steps: three ticks of 24 (the camera takes a frame in the
+    # third); the fourth binds the frame to the objects last seen, then repairs
+    for expected_plan in (plan, plan, plan, None):
         behaviour.tick_once()
         assert behaviour.status == Status.RUNNING
         assert bb.get(keys.PLAN) == expected_plan
+    assert robot.log[-2:] == ["release", "capture"]
+    (again,) = [e for e in trace.of("perception") if e["stage"] == "again"]
+    assert again["unmatched_objects"] == []
+    assert set(bb.get(keys.SCENE)) == {d.name for d in services.declared}
     assert robot.held is None and bb.get(keys.FAILURE) is None
     assert bb.get(keys.STATE) == task.initial_state  # the tool is gone from the world
     assert trace.of("repair")[0]["reason"] == "set down; arm home"

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
+import numpy as np
 import py_trees
+import pytest
 from run_doubles import (
     RecordingTrace,
     ScriptedRobot,
@@ -16,10 +19,23 @@ from run_doubles import (
 )
 
 from toolsmith.executive import blackboard_keys as keys
-from toolsmith.executive.behaviours.base import Services
-from toolsmith.executive.behaviours.perceive import PerceiveScene, ScanObjects, scan_offsets
+from toolsmith.executive.behaviours.base import Segmenter, Services
+from toolsmith.executive.behaviours.perceive import (
+    PerceiveScene,
+    ScanObjects,
+    look_again,
+    scan_offsets,
+)
+from toolsmith.executive.behaviours.robot import told_positions
 from toolsmith.executive.behaviours.score import ScoreObjects
 from toolsmith.perception.scene_object import SceneObject
+from toolsmith.perception.segmentation import (
+    DeclaredObject,
+    ObjectCluster,
+    SceneSegmentation,
+    bind_clusters,
+    declared_objects,
+)
 from toolsmith.worlds.catalogue import load_catalogue
 
 Status = py_trees.common.Status
@@ -135,3 +151,57 @@ def test_interrupting_a_scan_brakes_it() -> None:
     # cancelled 24 steps into a 30-step scan with a 10-step brake: it comes to rest at its end
     assert skill.cancelled and skill.result is not None
     assert skill.sim_time_s == 30 / 240
+
+
+def _world_segmenter(
+    places: dict[str, tuple[float, float, float]], sizes: dict[str, float]
+) -> Segmenter:
+    """A segmenter that sees a cube of ``sizes[name]`` at ``places[name]`` for every object and
+    binds them with perception's own :func:`bind_clusters` (the names are not looked at)."""
+
+    def segment(frame: object, declared: Sequence[DeclaredObject]) -> SceneSegmentation:
+        clusters = []
+        for i, name in enumerate(sorted(places)):
+            rng = np.random.default_rng(i)
+            half = sizes[name] / 2
+            points = np.asarray(places[name]) + rng.uniform(-half, half, (600, 3))
+            clusters.append(ObjectCluster(i, points))
+        return bind_clusters(clusters, declared)
+
+    return segment  # type: ignore[return-value]
+
+
+def test_looking_again_binds_each_object_to_where_and_how_big_it_was_last_seen() -> None:
+    # The big metal square and the small tongs swap places (nearly) while the arm works; the
+    # declared priors are where they first were. Bound by the last view's places alone they
+    # would swap names; with the last view's sizes they do not.
+    places = {"metal_square": (0.30, 0.0, 0.62), "tongs": (0.36, 0.0, 0.62),
+              "wood_comb": (0.5, 0.3, 0.62)}  # fmt: skip
+    sizes = {"metal_square": 0.06, "tongs": 0.02, "wood_comb": 0.03}
+    trace = RecordingTrace()
+    services = scripted_services(SCENARIO, ScriptedRobot(), scripted_components({}, {}),
+                                 trace=trace)  # fmt: skip
+    services.segmenter = _world_segmenter(places, sizes)
+    services.declared = tuple(DeclaredObject(name, places[name]) for name in OBJECTS)
+    first = services.segmenter(None, services.declared)  # type: ignore[arg-type]
+    scene = {o.name: o for o in first.scene_objects()}
+    places.update(metal_square=(0.34, 0.0, 0.62), tongs=(0.31, 0.0, 0.62))
+    again = look_again(services, None, scene)  # type: ignore[arg-type]
+    assert float(np.ptp(again["metal_square"].points_world[:, 0])) > 0.05  # the big cube
+    assert again["metal_square"].centroid[0] == pytest.approx(0.34, abs=0.005)
+    assert again["tongs"].centroid[0] == pytest.approx(0.31, abs=0.005)
+    (event,) = trace.of("perception")
+    assert event["stage"] == "again" and event["unmatched_objects"] == []
+    assert event["moved_m"]["metal_square"] == pytest.approx(0.04, abs=0.005)
+
+
+def test_the_robot_is_told_each_object_within_the_jitter_of_where_it_is() -> None:
+    declared = declared_objects(SCENARIO)
+    told = told_positions(declared, 0.02, seed=7)
+    pairs = zip(declared, told, strict=True)
+    offsets = [math.dist(a.position_m[:2], b.position_m[:2]) for a, b in pairs]
+    assert all(0.0 < d <= 0.02 for d in offsets)
+    assert [a.position_m[2] for a in told] == [a.position_m[2] for a in declared]
+    assert told == told_positions(declared, 0.02, seed=7)
+    assert told != told_positions(declared, 0.02, seed=8)
+    assert told_positions(declared, 0.0, seed=7) == declared
