@@ -121,6 +121,10 @@ class Robot(Protocol):
         """Return the skill that sets down whatever the hand holds and goes home."""
         ...
 
+    def relocate(self, name: str, xy_m: tuple[float, float]) -> Skill:
+        """Return the skill that moves object ``name`` to ``xy_m`` on the table, then home."""
+        ...
+
     def held_pair(self) -> tuple[str, str] | None:
         """Return (action part, handle) of the joined, intact tool in the hand, or None."""
         ...

@@ -10,11 +10,12 @@ object's highest perceived point, where the rim or the top is.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from types import MappingProxyType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
@@ -70,8 +71,19 @@ class PerceiveScene(ExecutiveBehaviour):
         return Status.SUCCESS
 
 
-def look_again(services: Services, frame: CameraFrame, scene: Mapping[str, SceneObject]
-               ) -> Mapping[str, SceneObject]:  # fmt: skip
+class Sight(NamedTuple):
+    """What a look at the table found.
+
+    Attributes:
+        scene: The named objects as perceived (those the frame did not show as last seen).
+        occupied: (N, 3) float64 every point seen above the table (objects, props), m.
+    """
+
+    scene: Mapping[str, SceneObject]
+    occupied: NDArray[np.float64]
+
+
+def look_again(services: Services, frame: CameraFrame, scene: Mapping[str, SceneObject]) -> Sight:
     """Return the scene as a new frame shows it, each object bound to where it was last seen.
 
     The clusters are bound by the last perceived positions and sizes
@@ -93,7 +105,7 @@ def look_again(services: Services, frame: CameraFrame, scene: Mapping[str, Scene
         )
     except PerceptionError as exc:
         services.trace.emit("perception", stage="again", error=str(exc))
-        return scene
+        return Sight(scene, _points(o.points_world for o in scene.values()))
     updated = dict(scene)
     moved = {}
     for obj in segmentation.scene_objects():
@@ -109,7 +121,19 @@ def look_again(services: Services, frame: CameraFrame, scene: Mapping[str, Scene
         unmatched_objects=list(segmentation.unmatched_objects),
         unnamed_clusters=len(segmentation.unmatched_clusters),
     )
-    return MappingProxyType(updated)
+    if segmentation.cloud is not None:
+        occupied = segmentation.cloud.points
+    else:
+        clusters = [*(b.cluster for b in segmentation.bindings.values()),
+                    *segmentation.unmatched_clusters]  # fmt: skip
+        occupied = _points(c.points for c in clusters)
+    return Sight(MappingProxyType(updated), occupied)
+
+
+def _points(arrays: Iterable[NDArray[np.float64]]) -> NDArray[np.float64]:
+    """The points of some objects or clusters together, (N, 3) m."""
+    every = list(arrays)
+    return np.concatenate(every) if every else np.zeros((0, 3))
 
 
 def _summary(obj: SceneObject) -> dict[str, object]:

@@ -1,13 +1,9 @@
 """The Plan phase and plan repair: search with FGS, ask the operator, repair after a failure.
 
 :class:`PlanOrRepair` sits after the plan subtree in the priority selector, so it runs when
-there is no plan yet or the current one failed. After a failure it first repairs: the robot's
-release skill sets down what the hand holds and returns the arm home (a bounded number of physics
-steps a tick), the camera takes a new frame and the scene is bound to it by where each object was
-last seen, and the believed state takes what the world now reports (the tool is gone; facts
-achieved by other actions stay). An execution failure with retries left starts the same plan
-again (the join takes the handle another way; the trace's ``recovery`` event); any other
-failure is recorded with the planner as a failed construction.
+there is no plan yet or the current one failed. After a failure it first repairs
+(:class:`~executive.behaviours.repair.Repair`: release, look again, then give the pair up or,
+after an execution failure with retries left, clear the way and start the same plan again).
 Then it searches from that state with every failed construction excluded (the planner escalates
 to trust = false itself when the trusted ones run out), shows the operator the proposal and acts
 on the decision: approve publishes the plan (the runner swaps its subtree in), veto records the
@@ -22,9 +18,8 @@ from typing import TYPE_CHECKING
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
-from toolsmith.executive.behaviours.perceive import look_again
-from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan, SearchRecord
-from toolsmith.executive.behaviours.stepping import SkillRunner
+from toolsmith.executive.behaviours.records import CurrentPlan, SearchRecord
+from toolsmith.executive.behaviours.repair import Repair
 from toolsmith.executive.operator import Decision, Proposal
 from toolsmith.executive.plan_mapping import (
     PlanStep,
@@ -40,8 +35,6 @@ from toolsmith.planner.replanning import Attempt, FeatureGuidedPlanner
 
 if TYPE_CHECKING:
     from toolsmith.executive.live_scores import LiveScoreSource
-    from toolsmith.manipulation.skills.results import SkillResult
-    from toolsmith.worlds.camera import CameraFrame
 
 TOP_CANDIDATES = 20
 """How many ranked constructions the trace's ``scores`` event lists."""
@@ -66,26 +59,23 @@ class PlanOrRepair(ExecutiveBehaviour):
     def __init__(self, name: str = "Plan or repair") -> None:
         super().__init__(name)
         self.planner: FeatureGuidedPlanner | None = None
-        self._release: SkillRunner | None = None
-        self._released: SkillResult | None = None
-        self._frame: CameraFrame | None = None
+        self._repair: Repair | None = None
         self._searches = 0
 
     def current_phase(self) -> str:
         """``plan`` for the first search, ``replan`` for the repair and every later search."""
-        repairing = self._release is not None or self._released is not None
-        return "plan" if self._searches == 0 and not repairing else "replan"
+        return "plan" if self._searches == 0 and self._repair is None else "replan"
 
     def poll(self) -> Status:
         """Repair, or search and review; FAILURE while there are no scores or no candidates."""
         # A plan can fail while this behaviour is still RUNNING from publishing it (the selector
         # stops a lower-priority child only when a higher one runs), so look every tick.
-        repairing = self._release is not None or self._released is not None
-        if not repairing and self.bb.get(keys.FAILURE) is not None:
-            self._release = SkillRunner(self.services.robot.release(), self.services)
-            repairing = True
-        if repairing:
-            return self._repair()
+        if self._repair is None and self.bb.get(keys.FAILURE) is not None:
+            self._repair = Repair(self)
+        if self._repair is not None:
+            if self._repair.poll():
+                self._repair = None
+            return Status.RUNNING
         scores: LiveScoreSource | None = self.bb.get(keys.SCORES)
         if scores is None:
             self.feedback_message = "waiting for the scores"
@@ -97,12 +87,10 @@ class PlanOrRepair(ExecutiveBehaviour):
         return self._propose(self.planner)
 
     def terminate(self, new_status: Status) -> None:
-        """Stop a release motion that is still running (an abort)."""
-        if self._release is not None and new_status == Status.INVALID:
-            self._release.stop()
-            self._release = None
-        if new_status == Status.INVALID:
-            self._released, self._frame = None, None
+        """Stop a repair's motion that is still running (an abort)."""
+        if self._repair is not None and new_status == Status.INVALID:
+            self._repair.stop()
+            self._repair = None
 
     def _make_planner(self, scores: LiveScoreSource) -> FeatureGuidedPlanner:
         """Build the planner over the live scores and trace the ranked constructions."""
@@ -134,76 +122,6 @@ class PlanOrRepair(ExecutiveBehaviour):
             ],
         )
         return planner
-
-    def _repair(self) -> Status:
-        """Step the release, look again, then record the failed pair or start it again.
-
-        Once the release is done the camera takes a frame (that tick) and the scene is bound
-        to it by the objects' last perceived places and sizes (the next tick,
-        :func:`~toolsmith.executive.behaviours.perceive.look_again`).
-        """
-        if self._release is not None:
-            released = self._release.poll()
-            if released is None:
-                self.feedback_message = "releasing the parts and going home"
-                return Status.RUNNING
-            self._release, self._released = None, released
-            self._frame = self.services.robot.capture()
-            self.feedback_message = "looking at the table again"
-            return Status.RUNNING
-        result, frame = self._released, self._frame
-        assert result is not None and frame is not None
-        self._released, self._frame = None, None
-        self.bb.set(keys.SCENE, look_again(self.services, frame, self.bb.get(keys.SCENE)))
-        plan: CurrentPlan | None = self.bb.get(keys.PLAN)
-        services = self.services
-        self.bb.set(keys.STATE, services.world_facts.reported(self.bb.get(keys.STATE)))
-        failure: ActionFailure = self.bb.get(keys.FAILURE)
-        if failure.recover and plan is not None:
-            return self._retry(plan, failure, result)
-        if self.planner is not None and plan is not None and plan.op is not None:
-            self.planner.record_failure(plan.op)
-        self.bb.set(keys.FAILURE, None)
-        # The failed plan is dead: its subtree's gate must not let it run again.
-        self.bb.set(keys.PLAN, None)
-        services.trace.emit("repair", n=failure.n, released=result.success, reason=result.reason)
-        self.feedback_message = f"repaired: {result.reason}"
-        return Status.RUNNING
-
-    def _retry(self, plan: CurrentPlan, failure: ActionFailure, released: SkillResult) -> Status:
-        """Start ``plan`` again after an execution failure (the skills try another grasp).
-
-        The plan must still reach the goal from the state the world reports now; when it does
-        not, the failure is recorded as the attempt's after all and the next plan is searched.
-        """
-        state: int = self.bb.get(keys.STATE)
-        task = self.services.grounded.task
-        retried = dataclasses.replace(plan, retry=plan.retry + 1)
-        replayable = replays(task, state, tuple(s.index for s in plan.steps))
-        self.services.trace.emit(
-            "recovery",
-            n=plan.n,
-            retry=retried.retry,
-            step=failure.step,
-            kind=failure.kind,
-            reason=failure.reason,
-            released=released.success,
-            release_reason=released.reason,
-            retried=replayable,
-        )
-        if not replayable:
-            self.record_attempt(plan, failure.outcome, failure.reason, failure.measured,
-                                failure.kind)  # fmt: skip
-            assert self.planner is not None and plan.op is not None
-            self.planner.record_failure(plan.op)
-            self.bb.set(keys.FAILURE, None)
-            self.bb.set(keys.PLAN, None)
-            self.feedback_message = f"cannot retry plan {plan.n}: it no longer reaches the goal"
-            return Status.RUNNING
-        self.bb.set(keys.FAILURE, None)
-        self.bb.set(keys.PLAN, retried)
-        self.feedback_message = f"retrying plan {plan.n} ({retried.retry}): {failure.reason}"
-        return Status.RUNNING
 
     def _propose(self, planner: FeatureGuidedPlanner) -> Status:
         """Search from the believed state and put the proposal to the operator."""

@@ -31,6 +31,7 @@ from toolsmith.manipulation.skills import (
     UseSkill,
 )
 from toolsmith.manipulation.skills.geometry import body_pose
+from toolsmith.manipulation.skills.relocate import RelocateSkill
 from toolsmith.manipulation.skills.results import Skill
 from toolsmith.manipulation.skills.use import TASK_PROPS
 from toolsmith.worlds.camera import CameraFrame
@@ -59,6 +60,7 @@ class SimRobot:
         self.rest_poses: MappingProxyType[str, Frame] = MappingProxyType(
             {name: body_pose(world.client_id, body) for name, body in world.bodies.items()}
         )
+        self.moved: dict[str, Frame] = {}
 
     def capture(self) -> CameraFrame:
         """Return one frame of the fixed RGB-D camera."""
@@ -86,8 +88,20 @@ class SimRobot:
         raise ValueError(f"{step.label}: a {step.kind} step has no skill")
 
     def release(self) -> Skill:
-        """Return the skill that sets down what the hand holds and goes home."""
-        return ReleaseSkill(self.ctx, self.rest_poses)
+        """Return the skill that sets down what the hand holds and goes home.
+
+        A part goes back where it lay when the run began, or where a recovery moved it.
+        """
+        return ReleaseSkill(self.ctx, {**self.rest_poses, **self.moved})
+
+    def relocate(self, name: str, xy_m: tuple[float, float]) -> Skill:
+        """Return the skill that moves ``name`` to ``xy_m`` (a recovery's move), then home.
+
+        From then on the release sets ``name`` down there, not where it lay at first.
+        """
+        position, rotation = self.rest_poses[name]
+        self.moved[name] = (np.array([xy_m[0], xy_m[1], float(position[2])]), rotation)
+        return RelocateSkill(self.ctx, name, xy_m)
 
     def held_pair(self) -> tuple[str, str] | None:
         """Return (action part, handle) of the joined, intact tool in the hand, or None."""

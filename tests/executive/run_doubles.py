@@ -176,6 +176,10 @@ class ScriptedRobot:
         self.log.append("release")
         return _Releasing(self, 60)
 
+    def relocate(self, name: str, xy_m: tuple[float, float]) -> ScriptedSkill:
+        self.log.append(f"relocate {name} ({xy_m[0]:.2f}, {xy_m[1]:.2f})")
+        return self._skill("relocate", 72, ok(f"moved {name}"))
+
     def held_pair(self) -> tuple[str, str] | None:
         return None if self.broken else self.held
 

@@ -7,14 +7,17 @@ execution failure with retries left) or records the attempt and plans the next p
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
+import numpy as np
 import pytest
 from run_doubles import (
     FOAM_JOIN,
     HIT_USE,
     RecordingTrace,
     ScriptedRobot,
+    blob,
     failed,
     hit_scenario,
     ok,
@@ -22,10 +25,20 @@ from run_doubles import (
 )
 
 from toolsmith.executive.behaviours.base import ExecutiveSettings
+from toolsmith.executive.behaviours.recovery import (
+    SPOT_CLEARANCE_M,
+    SPOT_MIN_RADIUS_M,
+    SPOT_REACH_M,
+    collision_point,
+    free_spot,
+    obstruction,
+)
 from toolsmith.executive.failures import classify
 from toolsmith.executive.runner import RunResult
 from toolsmith.executive.trees.run_tree import PLAN_SLOT
+from toolsmith.perception.scene_object import SceneObject
 from toolsmith.planner.construction import Outcome
+from toolsmith.worlds.layout import WORKSPACE_RADIUS_M, table_top_bounds_m
 
 SCENARIO = hit_scenario()
 USE = HIT_USE
@@ -153,3 +166,63 @@ def test_a_success_has_no_failure_class() -> None:
 def test_negative_recoveries_are_refused() -> None:
     with pytest.raises(ValueError, match="recoveries must be >= 0, got -1"):
         ExecutiveSettings(recoveries=-1)
+
+
+def test_an_object_in_the_way_is_moved_to_a_free_spot_before_the_retry() -> None:
+    blocked = "cannot descend onto screwdriver_small: line collides near (0.500, 0.405, 0.606) m"
+    robot = ScriptedRobot(outcomes={FOAM_JOIN: [(30, failed(blocked)), (48, ok())]})
+    result, trace = _run(robot)
+    assert result.success and result.failed_attempts == 0
+    moves = [entry for entry in robot.log if entry.startswith("relocate")]
+    assert len(moves) == 1 and moves[0].startswith("relocate wood_long_endPoint")
+    (recovery,) = trace.of("recovery")
+    assert recovery["moved"] == "wood_long_endPoint" and recovery["move_success"] is True
+    assert recovery["retried"] is True
+    x, y = recovery["spot"]
+    assert math.dist((x, y), (0.5, 0.405)) >= SPOT_CLEARANCE_M
+    # released, looked again, moved it, looked again, then the join's second try
+    first_join = robot.log.index(FOAM_JOIN)
+    after = robot.log[first_join + 1 :]
+    assert after[:5] == ["release", "capture", moves[0], "capture", FOAM_JOIN]
+
+
+def test_a_collision_with_nothing_perceived_near_it_only_retries() -> None:
+    blocked = "sliding the jaws: arm collides at (0.800, -0.500, 0.900) m"
+    robot = ScriptedRobot(outcomes={FOAM_JOIN: [(30, failed(blocked)), (48, ok())]})
+    result, trace = _run(robot)
+    assert result.success and not any(e.startswith("relocate") for e in robot.log)
+    (recovery,) = trace.of("recovery")
+    assert recovery["moved"] is None and recovery["why"] == "no perceived object near the collision"
+
+
+def test_collision_points_are_read_from_both_wordings() -> None:
+    at = collision_point("bringing the magnet: arm collides at (0.379, -0.423, 0.608) m")
+    near = collision_point("cannot descend onto x: line collides near (0.5, 0.1, 0.6) m")
+    assert at is not None and np.allclose(at, [0.379, -0.423, 0.608])
+    assert near is not None and np.allclose(near, [0.5, 0.1, 0.6])
+    assert collision_point("no grip on bowl: fingers feel 0.0 N / 0.0 N") is None
+
+
+def test_the_obstruction_is_the_nearest_object_not_in_the_construction() -> None:
+    places = {"a": (0.40, 0.0, 0.62), "b": (0.45, 0.0, 0.62), "c": (0.6, 0.3, 0.62)}
+    scene = {name: SceneObject.from_points(name, blob(xyz)) for name, xyz in places.items()}
+    point = np.array([0.41, 0.0, 0.62])
+    assert obstruction(point, scene, keep=()) == "a"
+    assert obstruction(point, scene, keep=("a",)) == "b"
+    assert obstruction(point, scene, keep=("a", "b")) is None  # c is 36 cm away
+
+
+def test_a_free_spot_is_in_reach_and_clear_of_everything_seen() -> None:
+    assert pytest.approx(WORKSPACE_RADIUS_M - 0.12) == SPOT_REACH_M
+    rng = np.random.default_rng(0)
+    occupied = np.column_stack([rng.uniform(0.3, 0.7, 400), rng.uniform(-0.5, 0.1, 400),
+                                np.full(400, 0.62)])  # fmt: skip
+    spot = free_spot(occupied, [np.array([0.5, 0.3, 0.7])])
+    assert spot is not None
+    assert SPOT_MIN_RADIUS_M <= math.hypot(*spot) <= SPOT_REACH_M
+    gaps = np.linalg.norm(occupied[:, :2] - np.asarray(spot), axis=1)
+    assert gaps.min() >= SPOT_CLEARANCE_M and math.dist(spot, (0.5, 0.3)) >= SPOT_CLEARANCE_M
+    x_min, x_max, y_min, y_max = table_top_bounds_m()
+    grid = np.array([(x, y, 0.62) for x in np.arange(x_min, x_max, 0.02)
+                     for y in np.arange(y_min, y_max, 0.02)])  # fmt: skip
+    assert free_spot(grid) is None  # the table is full

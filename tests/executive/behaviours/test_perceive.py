@@ -186,7 +186,9 @@ def test_looking_again_binds_each_object_to_where_and_how_big_it_was_last_seen()
     first = services.segmenter(None, services.declared)  # type: ignore[arg-type]
     scene = {o.name: o for o in first.scene_objects()}
     places.update(metal_square=(0.34, 0.0, 0.62), tongs=(0.31, 0.0, 0.62))
-    again = look_again(services, None, scene)  # type: ignore[arg-type]
+    sight = look_again(services, None, scene)  # type: ignore[arg-type]
+    again = sight.scene
+    assert len(sight.occupied) == 3 * 600  # every cluster's points
     assert float(np.ptp(again["metal_square"].points_world[:, 0])) > 0.05  # the big cube
     assert again["metal_square"].centroid[0] == pytest.approx(0.34, abs=0.005)
     assert again["tongs"].centroid[0] == pytest.approx(0.31, abs=0.005)

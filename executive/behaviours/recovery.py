@@ -1,0 +1,186 @@
+"""What a recovery does before a plan starts again: clear what the arm ran into.
+
+An execution failure that names where the arm collided ("arm collides at (x, y, z) m", "line
+collides near ...") is often an object in the way: one that earlier attempts left beside the
+handle, or one that was always there. From what the camera last saw, :func:`obstruction` finds
+the perceived object nearest that point (not a part of the construction being built), and
+:func:`free_spot` a free place on the reachable table for it, as far as possible from every
+point the camera sees above the table (objects and props). :class:`RecoveryMove` then moves it
+there with the robot's relocate skill and looks at the table again. Without a collision point,
+an object near it or a free spot, the recovery only starts the plan again, with the join taking
+the handle another way (``PlanOrRepair``).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from toolsmith.executive.behaviours.perceive import Sight, look_again
+from toolsmith.executive.behaviours.stepping import SkillRunner
+
+if TYPE_CHECKING:
+    from toolsmith.executive.behaviours.base import Services
+    from toolsmith.manipulation.skills.results import SkillResult
+    from toolsmith.perception.scene_object import SceneObject
+    from toolsmith.worlds.camera import CameraFrame
+
+OBSTRUCTION_RADIUS_M = 0.08
+"""An object is in the way when some point of it is this close (m, horizontally) to where the
+arm collided."""
+
+SPOT_CLEARANCE_M = 0.08
+"""A free spot keeps at least this far (m, horizontally) from everything the camera sees."""
+
+SPOT_STEP_M = 0.02
+"""The grid the free spots are searched on, m."""
+
+SPOT_REACH_M = 0.66
+"""A free spot lies within this distance of the robot's base (m), 12 cm inside the workspace
+radius (``worlds.layout.WORKSPACE_RADIUS_M``): the arm must put it there and take it again."""
+
+SPOT_MIN_RADIUS_M = 0.3
+"""And at least this far from the base (m), clear of the pedestal and the arm's home."""
+
+_POINT = re.compile(r"collides (?:at|near) \((-?[\d.]+), (-?[\d.]+), (-?[\d.]+)\) m")
+
+
+def collision_point(reason: str) -> NDArray[np.float64] | None:
+    """Return where a failed motion collided, (3,) world frame m, or None when it does not say."""
+    match = _POINT.search(reason)
+    if match is None:
+        return None
+    return np.array([float(v) for v in match.groups()], dtype=np.float64)
+
+
+def obstruction(
+    point: NDArray[np.float64], scene: Mapping[str, SceneObject], keep: Sequence[str]
+) -> str | None:
+    """Return the perceived object nearest ``point`` within :data:`OBSTRUCTION_RADIUS_M`.
+
+    Args:
+        point: Where the arm collided, (3,) m.
+        scene: The objects as last perceived.
+        keep: Objects never to move (the construction's parts).
+    """
+    best, best_gap = None, OBSTRUCTION_RADIUS_M
+    for name, obj in scene.items():
+        if name in keep:
+            continue
+        gap = float(np.min(np.linalg.norm(obj.points_world[:, :2] - point[:2], axis=1)))
+        if gap <= best_gap:
+            best, best_gap = name, gap
+    return best
+
+
+def free_spot(
+    occupied: NDArray[np.float64], avoid: Sequence[NDArray[np.float64]] = ()
+) -> tuple[float, float] | None:
+    """Return the reachable table spot farthest from every seen point, or None if none is free.
+
+    Args:
+        occupied: (N, 3) points the camera sees above the table (objects and props), m.
+        avoid: Further points to keep :data:`SPOT_CLEARANCE_M` from (where the arm collided).
+    """
+    from toolsmith.worlds.layout import ROBOT_BASE_POSITION_M, table_top_bounds_m
+
+    x_min, x_max, y_min, y_max = table_top_bounds_m()
+    margin = SPOT_CLEARANCE_M / 2
+    xs = np.arange(x_min + margin, x_max - margin, SPOT_STEP_M)
+    ys = np.arange(y_min + margin, y_max - margin, SPOT_STEP_M)
+    grid = np.array([(x, y) for x in xs for y in ys], dtype=np.float64)
+    base = np.asarray(ROBOT_BASE_POSITION_M[:2])
+    radius = np.linalg.norm(grid - base, axis=1)
+    grid = grid[(radius <= SPOT_REACH_M) & (radius >= SPOT_MIN_RADIUS_M)]
+    seen = [np.asarray(occupied, dtype=np.float64).reshape(-1, 3)[:, :2]]
+    seen += [np.asarray(a, dtype=np.float64)[:2].reshape(1, 2) for a in avoid]
+    points = np.concatenate(seen)
+    if grid.size == 0:
+        return None
+    if points.size == 0:
+        gaps = np.full(len(grid), math.inf)
+    else:
+        from scipy.spatial import cKDTree
+
+        gaps, _ = cKDTree(points).query(grid)
+    best = int(np.argmax(gaps))
+    if gaps[best] < SPOT_CLEARANCE_M:
+        return None
+    return float(grid[best][0]), float(grid[best][1])
+
+
+@dataclass(frozen=True)
+class Move:
+    """The move a recovery chose.
+
+    Attributes:
+        name: The object to move, or None (nothing in the way, or no free spot).
+        spot: Where to (x, y) m, or None.
+        why: In words, for the trace.
+    """
+
+    name: str | None
+    spot: tuple[float, float] | None
+    why: str
+
+
+def choose_move(reason: str, sight: Sight, keep: Sequence[str]) -> Move:
+    """Return what to move out of the way of a failed motion, from what the camera saw last."""
+    point = collision_point(reason)
+    if point is None:
+        return Move(None, None, "the failure names no collision point")
+    name = obstruction(point, sight.scene, keep)
+    if name is None:
+        return Move(None, None, "no perceived object near the collision")
+    others = [o.points_world for n, o in sight.scene.items() if n != name]
+    occupied = np.concatenate([sight.occupied, *others]) if others else sight.occupied
+    spot = free_spot(occupied, [point])
+    if spot is None:
+        return Move(name, None, f"{name} is in the way, but no free spot is in reach")
+    return Move(name, spot, f"{name} is in the way: moved to ({spot[0]:.2f}, {spot[1]:.2f}) m")
+
+
+class RecoveryMove:
+    """Moves an obstruction aside (the relocate skill), then looks again; polled by a behaviour.
+
+    Args:
+        services: The run's services.
+        move: What to move (:func:`choose_move`); with no name or spot nothing moves.
+        sight: The scene as last seen (looked at again after the move).
+    """
+
+    def __init__(self, services: Services, move: Move, sight: Sight) -> None:
+        self.services = services
+        self.move = move
+        self.sight = sight
+        self.result: SkillResult | None = None
+        self._runner: SkillRunner | None = None
+        self._frame: CameraFrame | None = None
+        if move.name is not None and move.spot is not None:
+            self._runner = SkillRunner(services.robot.relocate(move.name, move.spot), services)
+
+    def poll(self) -> bool:
+        """Step the move; True once it is done and the table has been looked at again."""
+        if self._runner is not None:
+            result = self._runner.poll()
+            if result is None:
+                return False
+            self._runner, self.result = None, result
+            self._frame = self.services.robot.capture()
+            return False
+        if self._frame is not None:
+            self.sight = look_again(self.services, self._frame, self.sight.scene)
+            self._frame = None
+        return True
+
+    def stop(self) -> None:
+        """Stop a move that is still running (an abort)."""
+        if self._runner is not None:
+            self._runner.stop()
+            self._runner = None

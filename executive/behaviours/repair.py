@@ -1,0 +1,181 @@
+"""Plan repair after a failed step: release, look again, then give the pair up or try it again.
+
+:class:`Repair` is polled by :class:`~executive.behaviours.planning.PlanOrRepair` once a plan
+step has failed, a bounded amount of work a tick:
+
+1. The release skill sets down what the hand holds and returns the arm home.
+2. The camera takes a frame, and the scene is bound to it by where and how big each object was
+   last seen (:func:`~executive.behaviours.perceive.look_again`); the believed state takes what
+   the world now reports (the tool is gone; facts achieved by other actions stay).
+3. A failure that is not an execution failure with retries left is recorded with the planner
+   (the pair is given up; trace ``repair``). An execution failure starts the same plan again,
+   after clearing what the arm ran into when the failure says where that was and the camera
+   sees an object there (:mod:`executive.behaviours.recovery`; trace ``recovery``); the join
+   then takes the handle another way (the plan's ``retry`` is its variant). A plan that no
+   longer reaches the goal from the reported state is given up instead.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import TYPE_CHECKING, Protocol
+
+from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours.perceive import look_again
+from toolsmith.executive.behaviours.recovery import RecoveryMove, choose_move
+from toolsmith.executive.behaviours.stepping import SkillRunner
+from toolsmith.executive.plan_mapping import replays
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    import py_trees
+
+    from toolsmith.executive.behaviours.base import Services
+    from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan
+    from toolsmith.manipulation.skills.results import SkillResult
+    from toolsmith.planner.construction import Outcome
+    from toolsmith.planner.replanning import FeatureGuidedPlanner
+    from toolsmith.worlds.camera import CameraFrame
+
+
+class RepairOwner(Protocol):
+    """The behaviour a repair works for (:class:`~executive.behaviours.planning.PlanOrRepair`)."""
+
+    bb: py_trees.blackboard.Client
+    planner: FeatureGuidedPlanner | None
+    feedback_message: str
+
+    @property
+    def services(self) -> Services:
+        """The run's services."""
+        ...
+
+    def record_attempt(
+        self,
+        plan: CurrentPlan,
+        outcome: Outcome,
+        reason: str,
+        measured: Mapping[str, float] | None = None,
+        kind: str = "",
+    ) -> None:
+        """Record the plan's attempt on the blackboard and in the trace."""
+        ...
+
+
+class Repair:
+    """One repair, from the release to the next plan (or the same one again).
+
+    Args:
+        owner: The behaviour that runs it (its blackboard, services and planner).
+    """
+
+    def __init__(self, owner: RepairOwner) -> None:
+        self.owner = owner
+        self._release: SkillRunner | None = SkillRunner(
+            owner.services.robot.release(), owner.services
+        )
+        self._released: SkillResult | None = None
+        self._frame: CameraFrame | None = None
+        self._move: RecoveryMove | None = None
+
+    def poll(self) -> bool:
+        """Do this tick's share; True once the repair is done."""
+        owner = self.owner
+        if self._release is not None:
+            released = self._release.poll()
+            if released is None:
+                owner.feedback_message = "releasing the parts and going home"
+                return False
+            self._release, self._released = None, released
+            self._frame = owner.services.robot.capture()
+            owner.feedback_message = "looking at the table again"
+            return False
+        if self._move is not None:
+            if not self._move.poll():
+                owner.feedback_message = f"recovering: {self._move.move.why}"
+                return False
+            return self._restart()
+        return self._decide()
+
+    def stop(self) -> None:
+        """Stop a motion that is still running (an abort)."""
+        if self._release is not None:
+            self._release.stop()
+            self._release = None
+        if self._move is not None:
+            self._move.stop()
+            self._move = None
+
+    def _decide(self) -> bool:
+        """Look at the new frame, take the world's report, then give up or start a recovery."""
+        owner, bb, services = self.owner, self.owner.bb, self.owner.services
+        assert self._released is not None and self._frame is not None
+        sight = look_again(services, self._frame, bb.get(keys.SCENE))
+        bb.set(keys.SCENE, sight.scene)
+        bb.set(keys.STATE, services.world_facts.reported(bb.get(keys.STATE)))
+        failure: ActionFailure = bb.get(keys.FAILURE)
+        plan: CurrentPlan | None = bb.get(keys.PLAN)
+        if failure.recover and plan is not None and plan.construction is not None:
+            indices = tuple(s.index for s in plan.steps)
+            if replays(services.grounded.task, bb.get(keys.STATE), indices):
+                keep = plan.construction.pair
+                self._move = RecoveryMove(services, choose_move(failure.reason, sight, keep), sight)
+                return False
+            owner.record_attempt(plan, failure.outcome, failure.reason, failure.measured,
+                                 failure.kind)  # fmt: skip
+            self._emit_recovery(plan, failure, retried=False)
+        self._give_up(plan, failure)
+        return True
+
+    def _give_up(self, plan: CurrentPlan | None, failure: ActionFailure) -> None:
+        """Record the failed construction with the planner and clear the plan."""
+        owner, bb = self.owner, self.owner.bb
+        released = self._released
+        assert released is not None
+        if owner.planner is not None and plan is not None and plan.op is not None:
+            owner.planner.record_failure(plan.op)
+        bb.set(keys.FAILURE, None)
+        # The failed plan is dead: its subtree's gate must not let it run again.
+        bb.set(keys.PLAN, None)
+        owner.services.trace.emit(
+            "repair", n=failure.n, released=released.success, reason=released.reason
+        )
+        owner.feedback_message = f"repaired: {released.reason}"
+
+    def _restart(self) -> bool:
+        """After the recovery's move: publish the same plan again, one retry on."""
+        owner, bb = self.owner, self.owner.bb
+        assert self._move is not None
+        bb.set(keys.SCENE, self._move.sight.scene)
+        plan: CurrentPlan = bb.get(keys.PLAN)
+        failure: ActionFailure = bb.get(keys.FAILURE)
+        retried = dataclasses.replace(plan, retry=plan.retry + 1)
+        self._emit_recovery(plan, failure, retried=True)
+        bb.set(keys.FAILURE, None)
+        bb.set(keys.PLAN, retried)
+        owner.feedback_message = f"retrying plan {plan.n} ({retried.retry}): {failure.reason}"
+        return True
+
+    def _emit_recovery(self, plan: CurrentPlan, failure: ActionFailure, retried: bool) -> None:
+        """Trace the recovery: what failed, what was moved, whether the plan starts again."""
+        released = self._released
+        assert released is not None
+        move = self._move.move if self._move is not None else None
+        moved = self._move.result if self._move is not None else None
+        self.owner.services.trace.emit(
+            "recovery",
+            n=plan.n,
+            retry=plan.retry + 1,
+            step=failure.step,
+            kind=failure.kind,
+            reason=failure.reason,
+            released=released.success,
+            release_reason=released.reason,
+            moved=move.name if move is not None and move.spot is not None else None,
+            spot=list(move.spot) if move is not None and move.spot is not None else None,
+            why=move.why if move is not None else "the plan no longer reaches the goal",
+            move_success=moved.success if moved is not None else None,
+            move_reason=moved.reason if moved is not None else None,
+            retried=retried,
+        )
