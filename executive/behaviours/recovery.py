@@ -1,14 +1,16 @@
 """What a recovery does before a plan starts again: clear what the arm ran into.
 
 An execution failure that names where the arm collided ("arm collides at (x, y, z) m", "line
-collides near ...") is often an object in the way: one that earlier attempts left beside the
-handle, or one that was always there. From what the camera last saw, :func:`obstruction` finds
-the perceived object nearest that point (not a part of the construction being built), and
-:func:`free_spot` a free place on the reachable table for it, as far as possible from every
-point the camera sees above the table (objects and props). :class:`RecoveryMove` then moves it
-there with the robot's relocate skill and looks at the table again. Without a collision point,
-an object near it or a free spot, the recovery only starts the plan again, with the join taking
-the handle another way (``PlanOrRepair``).
+collides near ...", "no collision-free IK solution for ...") is often an object in the way: one
+that earlier attempts left beside the handle, or one that was always there. From what the
+camera last saw, :func:`obstruction` finds the perceived object nearest that point (not a part
+of the construction being built), and :func:`free_spot` a free place on the reachable table for
+it, as far as possible from every point the camera sees above the table (objects and props).
+A join that could not reach a point near one of its own parts moves that part nearer the arm
+instead (:func:`choose_move`). :class:`RecoveryMove` then moves it with the robot's relocate
+skill and looks at the table again. Without such a point, an object near it or a free spot, the
+recovery only starts the plan again, with the join taking the handle another way
+(:class:`~executive.behaviours.repair.Repair`).
 """
 
 from __future__ import annotations
@@ -48,11 +50,25 @@ radius (``worlds.layout.WORKSPACE_RADIUS_M``): the arm must put it there and tak
 SPOT_MIN_RADIUS_M = 0.3
 """And at least this far from the base (m), clear of the pedestal and the arm's home."""
 
-_POINT = re.compile(r"collides (?:at|near) \((-?[\d.]+), (-?[\d.]+), (-?[\d.]+)\) m")
+COMFORT_XY_M = (0.45, 0.0)
+"""Where on the table the arm reaches best (m): a part too far to take is moved near here."""
+
+_NUMBER = r"(-?[\d.]+)"
+_POINT = re.compile(
+    rf"(?:collides (?:at|near)|no collision-free IK solution for|unreachable at) "
+    rf"\({_NUMBER}, {_NUMBER}, {_NUMBER}\) m"
+)
+_COLLIDED = re.compile(r"collides|collision-free")
+_OUT_OF_REACH = re.compile(r"unreachable|no collision-free IK|cannot reach")
 
 
 def collision_point(reason: str) -> NDArray[np.float64] | None:
-    """Return where a failed motion collided, (3,) world frame m, or None when it does not say."""
+    """Return where a failed motion collided or could not reach, (3,) world frame m, or None.
+
+    Args:
+        reason: The failing skill's reason ("arm collides at (x, y, z) m", "line collides near
+            ...", "no collision-free IK solution for ...", "hand pose unreachable at ...").
+    """
     match = _POINT.search(reason)
     if match is None:
         return None
@@ -80,13 +96,20 @@ def obstruction(
 
 
 def free_spot(
-    occupied: NDArray[np.float64], avoid: Sequence[NDArray[np.float64]] = ()
+    occupied: NDArray[np.float64],
+    avoid: Sequence[NDArray[np.float64]] = (),
+    near: tuple[float, float] | None = None,
 ) -> tuple[float, float] | None:
-    """Return the reachable table spot farthest from every seen point, or None if none is free.
+    """Return a free reachable table spot, or None if none is free.
+
+    A spot is free when it is :data:`SPOT_CLEARANCE_M` from every seen point and every point of
+    ``avoid``; of those, the one farthest from everything seen, or with ``near`` the one
+    nearest ``near``.
 
     Args:
         occupied: (N, 3) points the camera sees above the table (objects and props), m.
-        avoid: Further points to keep :data:`SPOT_CLEARANCE_M` from (where the arm collided).
+        avoid: Further points to keep clear of (where the arm collided).
+        near: Prefer the free spot nearest this (x, y), m.
     """
     from toolsmith.worlds.layout import ROBOT_BASE_POSITION_M, table_top_bounds_m
 
@@ -109,9 +132,14 @@ def free_spot(
         from scipy.spatial import cKDTree
 
         gaps, _ = cKDTree(points).query(grid)
-    best = int(np.argmax(gaps))
-    if gaps[best] < SPOT_CLEARANCE_M:
+    free = gaps >= SPOT_CLEARANCE_M
+    if not free.any():
         return None
+    if near is None:
+        best = int(np.argmax(gaps))
+    else:
+        distance = np.where(free, np.linalg.norm(grid - np.asarray(near), axis=1), np.inf)
+        best = int(np.argmin(distance))
     return float(grid[best][0]), float(grid[best][1])
 
 
@@ -130,20 +158,40 @@ class Move:
     why: str
 
 
-def choose_move(reason: str, sight: Sight, keep: Sequence[str]) -> Move:
-    """Return what to move out of the way of a failed motion, from what the camera saw last."""
+def choose_move(reason: str, sight: Sight, keep: Sequence[str], joining: bool = True) -> Move:
+    """Return what to move before a failed motion is tried again, from what the camera saw last.
+
+    A collision (or no collision-free pose) near a perceived object other than the
+    construction's parts: that object is in the way and goes to the free spot farthest from
+    everything seen. Otherwise, when a join could not reach a point near one of its own parts
+    (no inverse kinematics there): that part goes to the free spot nearest
+    :data:`COMFORT_XY_M`. A use's unreachable pose is the tool's and the prop's, and moves
+    nothing.
+
+    Args:
+        reason: The failing skill's reason.
+        sight: The table as last seen.
+        keep: The construction's parts (never in the way).
+        joining: Whether the join failed (else the use).
+    """
     point = collision_point(reason)
     if point is None:
-        return Move(None, None, "the failure names no collision point")
-    name = obstruction(point, sight.scene, keep)
+        return Move(None, None, "the failure names no point")
+    name = obstruction(point, sight.scene, keep) if _COLLIDED.search(reason) else None
+    near: tuple[float, float] | None = None
+    if name is None and joining and _OUT_OF_REACH.search(reason):
+        own = {n: o for n, o in sight.scene.items() if n in keep}
+        name = obstruction(point, own, ())
+        near = COMFORT_XY_M
     if name is None:
-        return Move(None, None, "no perceived object near the collision")
+        return Move(None, None, "no perceived object near that point")
     others = [o.points_world for n, o in sight.scene.items() if n != name]
     occupied = np.concatenate([sight.occupied, *others]) if others else sight.occupied
-    spot = free_spot(occupied, [point])
+    spot = free_spot(occupied, [point], near)
+    role = "is in the way" if near is None else "is out of reach"
     if spot is None:
-        return Move(name, None, f"{name} is in the way, but no free spot is in reach")
-    return Move(name, spot, f"{name} is in the way: moved to ({spot[0]:.2f}, {spot[1]:.2f}) m")
+        return Move(name, None, f"{name} {role}, but no free spot is in reach")
+    return Move(name, spot, f"{name} {role}: moved to ({spot[0]:.2f}, {spot[1]:.2f}) m")
 
 
 class RecoveryMove:

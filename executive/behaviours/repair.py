@@ -25,6 +25,7 @@ from toolsmith.executive.behaviours.perceive import look_again
 from toolsmith.executive.behaviours.recovery import RecoveryMove, choose_move
 from toolsmith.executive.behaviours.stepping import SkillRunner
 from toolsmith.executive.plan_mapping import replays
+from toolsmith.planner.construction import Outcome
 
 if TYPE_CHECKING:
     from collections.abc import Mapping
@@ -34,7 +35,6 @@ if TYPE_CHECKING:
     from toolsmith.executive.behaviours.base import Services
     from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan
     from toolsmith.manipulation.skills.results import SkillResult
-    from toolsmith.planner.construction import Outcome
     from toolsmith.planner.replanning import FeatureGuidedPlanner
     from toolsmith.worlds.camera import CameraFrame
 
@@ -120,7 +120,9 @@ class Repair:
             indices = tuple(s.index for s in plan.steps)
             if replays(services.grounded.task, bb.get(keys.STATE), indices):
                 keep = plan.construction.pair
-                self._move = RecoveryMove(services, choose_move(failure.reason, sight, keep), sight)
+                joining = failure.outcome is Outcome.ATTACH_FAILED
+                move = choose_move(failure.reason, sight, keep, joining)
+                self._move = RecoveryMove(services, move, sight)
                 return False
             owner.record_attempt(plan, failure.outcome, failure.reason, failure.measured,
                                  failure.kind)  # fmt: skip

@@ -26,6 +26,7 @@ from run_doubles import (
 
 from toolsmith.executive.behaviours.base import ExecutiveSettings
 from toolsmith.executive.behaviours.recovery import (
+    COMFORT_XY_M,
     SPOT_CLEARANCE_M,
     SPOT_MIN_RADIUS_M,
     SPOT_REACH_M,
@@ -192,7 +193,29 @@ def test_a_collision_with_nothing_perceived_near_it_only_retries() -> None:
     result, trace = _run(robot)
     assert result.success and not any(e.startswith("relocate") for e in robot.log)
     (recovery,) = trace.of("recovery")
-    assert recovery["moved"] is None and recovery["why"] == "no perceived object near the collision"
+    assert recovery["moved"] is None and recovery["why"] == "no perceived object near that point"
+
+
+def test_a_handle_the_join_cannot_reach_is_moved_nearer_the_arm() -> None:
+    far = (
+        "cannot reach screwdriver_small: no collision-free IK solution for (0.560, 0.070, 0.700) m"
+    )
+    robot = ScriptedRobot(outcomes={FOAM_JOIN: [(30, failed(far)), (48, ok())]})
+    result, trace = _run(robot)
+    assert result.success and result.failed_attempts == 0
+    (recovery,) = trace.of("recovery")
+    assert recovery["moved"] == "screwdriver_small"
+    assert recovery["why"].startswith("screwdriver_small is out of reach: moved to")
+    assert math.dist(recovery["spot"], COMFORT_XY_M) < math.dist((0.56, 0.07), COMFORT_XY_M)
+
+
+def test_a_use_that_cannot_reach_moves_nothing() -> None:
+    pose = "raising the head over the nail: hand pose unreachable at (0.506, 0.563, 1.004) m"
+    robot = ScriptedRobot(outcomes={USE: [(30, failed(pose)), (48, ok())]})
+    result, trace = _run(robot)
+    assert result.success and not any(e.startswith("relocate") for e in robot.log)
+    (recovery,) = trace.of("recovery")
+    assert recovery["moved"] is None
 
 
 def test_collision_points_are_read_from_both_wordings() -> None:
@@ -200,6 +223,10 @@ def test_collision_points_are_read_from_both_wordings() -> None:
     near = collision_point("cannot descend onto x: line collides near (0.5, 0.1, 0.6) m")
     assert at is not None and np.allclose(at, [0.379, -0.423, 0.608])
     assert near is not None and np.allclose(near, [0.5, 0.1, 0.6])
+    ik = collision_point("cannot reach x: no collision-free IK solution for (0.7, -0.1, 0.9) m")
+    pose = collision_point("turning: hand pose unreachable at (0.495, 0.331, 0.865) m")
+    assert ik is not None and np.allclose(ik, [0.7, -0.1, 0.9])
+    assert pose is not None and np.allclose(pose, [0.495, 0.331, 0.865])
     assert collision_point("no grip on bowl: fingers feel 0.0 N / 0.0 N") is None
 
 
@@ -219,6 +246,9 @@ def test_a_free_spot_is_in_reach_and_clear_of_everything_seen() -> None:
                                 np.full(400, 0.62)])  # fmt: skip
     spot = free_spot(occupied, [np.array([0.5, 0.3, 0.7])])
     assert spot is not None
+    near = free_spot(occupied, near=(0.45, 0.0))
+    assert near is not None and math.dist(near, (0.45, 0.0)) < math.dist(spot, (0.45, 0.0))
+    assert np.linalg.norm(occupied[:, :2] - np.asarray(near), axis=1).min() >= SPOT_CLEARANCE_M
     assert SPOT_MIN_RADIUS_M <= math.hypot(*spot) <= SPOT_REACH_M
     gaps = np.linalg.norm(occupied[:, :2] - np.asarray(spot), axis=1)
     assert gaps.min() >= SPOT_CLEARANCE_M and math.dist(spot, (0.5, 0.3)) >= SPOT_CLEARANCE_M
