@@ -30,6 +30,7 @@ from typing import Any
 from benchmarks.outputs import check_out, write_json
 from toolsmith.manipulation.skills import JoinSkill, ScanSkill, SkillContext, UseSkill, run_skill
 from toolsmith.manipulation.skills.results import SkillResult
+from toolsmith.manipulation.skills.scan import true_scan_target
 from toolsmith.worlds.scenario import builtin_scenarios, load_scenario
 from toolsmith.worlds.spectrometer import Spectrometer
 from toolsmith.worlds.world import World
@@ -60,7 +61,7 @@ def _once(name: str) -> dict[str, Any]:
     part, handle = scenario.truth.action_part, scenario.truth.handle
     with World.create(scenario) as world:
         ctx = SkillContext.from_world(world, spectrometer=Spectrometer(seed=scenario.seed))
-        scan = run_skill(ScanSkill(ctx, part))
+        scan = run_skill(ScanSkill(ctx, part, true_scan_target(ctx, part)))
     started = time.perf_counter()
     with World.create(scenario) as world:
         build_s = time.perf_counter() - started

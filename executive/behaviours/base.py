@@ -105,8 +105,12 @@ class Robot(Protocol):
         """Return one RGB-D frame of the fixed camera."""
         ...
 
-    def scan(self, name: str, offset_m: tuple[float, float]) -> Skill:
-        """Return a scan of object ``name`` with the hand ``offset_m`` from its centre."""
+    def scan(self, name: str, target_m: tuple[float, float, float]) -> Skill:
+        """Return a scan for object ``name`` over ``target_m``.
+
+        ``target_m`` is (x, y) on the object's seen surface and z the top of it as seen, world
+        frame, m.
+        """
         ...
 
     def skill(self, step: PlanStep, variant: int = 0) -> Skill:

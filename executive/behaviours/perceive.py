@@ -145,17 +145,26 @@ def _summary(obj: SceneObject) -> dict[str, object]:
     }
 
 
-def scan_offsets(obj: SceneObject) -> list[tuple[float, float]]:
-    """Return where to hold the spectrometer, relative to the object's centre (x, y in m).
+Target = tuple[float, float, float]
+"""Where a scan reads: (x, y) on the object's seen surface and z the top of it as seen, m."""
 
-    First over the centre, then over the highest perceived point (a rim, a top).
+
+def scan_targets(obj: SceneObject) -> list[Target]:
+    """Return where to hold the spectrometer over an object, from its perceived points.
+
+    First over the seen point nearest the middle of the object's footprint (a comb or a ring
+    has nothing at the middle itself), then over the highest seen point (a rim, a top); both at
+    the height of the highest point.
     """
     points = obj.points_world
     low, high = points.min(axis=0), points.max(axis=0)
-    centre = (low + high) / 2.0
+    middle = (low[:2] + high[:2]) / 2.0
+    nearest = points[int(np.argmin(np.linalg.norm(points[:, :2] - middle, axis=1)))]
     top = points[int(np.argmax(points[:, 2]))]
-    second = (round(float(top[0] - centre[0]), 4), round(float(top[1] - centre[1]), 4))
-    return [(0.0, 0.0), second] if second != (0.0, 0.0) else [(0.0, 0.0)]
+    z = round(float(high[2]), 4)
+    first = (round(float(nearest[0]), 4), round(float(nearest[1]), 4), z)
+    second = (round(float(top[0]), 4), round(float(top[1]), 4), z)
+    return [first, second] if second != first else [first]
 
 
 class ScanObjects(ExecutiveBehaviour):
@@ -171,8 +180,8 @@ class ScanObjects(ExecutiveBehaviour):
 
     def __init__(self, name: str = "Scan objects") -> None:
         super().__init__(name)
-        self._queue: list[tuple[str, tuple[float, float]]] = []
-        self._current: tuple[str, tuple[float, float]] | None = None
+        self._queue: list[tuple[str, Target]] = []
+        self._current: tuple[str, Target] | None = None
         self._runner: SkillRunner | None = None
         self._readings: dict[str, dict[str, object]] = {}
         self._homed = False
@@ -180,7 +189,7 @@ class ScanObjects(ExecutiveBehaviour):
     def initialise(self) -> None:
         """Queue the perceived objects, in declaration order."""
         scene: Mapping[str, SceneObject] = self.bb.get(keys.SCENE)
-        self._queue = [(name, scan_offsets(scene[name])[0]) for name in scene]
+        self._queue = [(name, scan_targets(scene[name])[0]) for name in scene]
         self._current, self._runner, self._readings = None, None, {}
         self._homed = False
 
@@ -198,31 +207,38 @@ class ScanObjects(ExecutiveBehaviour):
                 self._runner = SkillRunner(services.robot.release(), services)
             else:
                 self._current = self._queue.pop(0)
-                name, offset = self._current
-                self._runner = SkillRunner(services.robot.scan(name, offset), services)
+                name, target = self._current
+                self._runner = SkillRunner(services.robot.scan(name, target), services)
         result = self._runner.poll()
         if result is None:
             return Status.RUNNING
         if self._current is not None:
-            self._record(self._current, result.success, result.reason, result.spectrum)
+            self._record(self._current, result.success, result.reason, result.spectrum,
+                         result.measured)  # fmt: skip
         self._runner = None
         return Status.RUNNING
 
     def _record(
         self,
-        current: tuple[str, tuple[float, float]],
+        current: tuple[str, Target],
         ok: bool,
         reason: str,
         spectrum: SpectrumReading | None,
+        measured: Mapping[str, float] | None = None,
     ) -> None:
-        """Keep a reading in the scene, or queue the second place to scan from."""
-        name, offset = current
+        """Keep a reading in the scene, or queue the second place to scan from.
+
+        The trace's reading keeps the scan's measurements (``read_other_object`` scores whether
+        the aim from the cloud hit another object; the robot never reads it).
+        """
+        name, target = current
         scene: Mapping[str, SceneObject] = self.bb.get(keys.SCENE)
-        offsets = scan_offsets(scene[name])
-        if not ok and offset == offsets[0] and len(offsets) > 1:
-            self._queue.insert(0, (name, offsets[1]))
+        targets = scan_targets(scene[name])
+        if not ok and target == targets[0] and len(targets) > 1:
+            self._queue.insert(0, (name, targets[1]))
             return
-        self._readings[name] = {"scanned": ok, "reason": reason, "offset_m": list(offset)}
+        self._readings[name] = {"scanned": ok, "reason": reason, "target_m": list(target),
+                                "measured": dict(measured or {})}  # fmt: skip
         if ok:
             updated = dict(scene)
             updated[name] = dataclasses.replace(scene[name], spectrum=spectrum)

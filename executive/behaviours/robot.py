@@ -66,9 +66,9 @@ class SimRobot:
         """Return one frame of the fixed RGB-D camera."""
         return self.world.camera.capture()
 
-    def scan(self, name: str, offset_m: tuple[float, float]) -> Skill:
-        """Return a spectrometer scan of ``name``."""
-        return ScanSkill(self.ctx, name, offset_m)
+    def scan(self, name: str, target_m: tuple[float, float, float]) -> Skill:
+        """Return a spectrometer scan for ``name`` over ``target_m`` (from the camera's cloud)."""
+        return ScanSkill(self.ctx, name, target_m)
 
     def skill(self, step: PlanStep, variant: int = 0) -> Skill:
         """Return the join or use skill of a physical step.

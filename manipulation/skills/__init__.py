@@ -37,7 +37,7 @@ from toolsmith.manipulation.skills.context import SkillConfig, SkillContext
 from toolsmith.manipulation.skills.join import JoinSkill
 from toolsmith.manipulation.skills.release import Frame, ReleaseSkill, object_poses
 from toolsmith.manipulation.skills.results import CancelToken, Skill, SkillResult, run_skill
-from toolsmith.manipulation.skills.scan import ScanSkill
+from toolsmith.manipulation.skills.scan import ScanSkill, true_scan_target
 from toolsmith.manipulation.skills.tool import HeldTool, Join
 from toolsmith.manipulation.skills.use import TASK_PROPS, UseSkill
 
@@ -51,8 +51,12 @@ SKILLS: dict[str, type[ScanSkill] | type[JoinSkill] | type[UseSkill] | type[Rele
 
 
 def scan(ctx: SkillContext, name: str, token: CancelToken | None = None) -> SkillResult:
-    """Run :class:`ScanSkill` on object ``name`` to the end."""
-    return run_skill(ScanSkill(ctx, name), token)
+    """Run :class:`ScanSkill` on object ``name`` to the end, aimed from the simulator's truth.
+
+    For skill tests and benchmarks (:func:`~.scan.true_scan_target`); the robot aims its scans
+    from the camera's cloud.
+    """
+    return run_skill(ScanSkill(ctx, name, true_scan_target(ctx, name)), token)
 
 
 def join(

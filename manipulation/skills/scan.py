@@ -1,13 +1,17 @@
-"""``scan(object)``: hold the spectrometer over an object and read its spectrum.
+"""``scan(object, target)``: hold the spectrometer over a point of an object and read a spectrum.
 
 The spectrometer is modelled as a sensor in the hand looking straight down from the grasp
 frame. The arm moves (collision-free, timed by toppra) so the hand points down
-:data:`SCAN_STANDOFF_M` above the top of the object's bounding box, over a point of the object's
-own surface (the one nearest the centre of its bounding box: a comb or a ring has nothing at its
-centre), and holds still for :data:`DWELL_S`. A ray cast straight down from the hand must then
-hit the object within :data:`SCAN_RANGE_M`; the material of the body it hits (its catalogue
-spec's true material) is what the sensor reads: ``SpectrumSensor.read(material, name)``.
-Otherwise the scan fails with "spectrometer not over <object>".
+:data:`SCAN_STANDOFF_M` above the target: a point the caller chose on the object's seen surface
+(x, y) and the top of the object as seen (z); the executive takes both from the camera's cloud.
+The hand holds still for :data:`DWELL_S`, then a ray cast straight down from the hand reads the
+first body it hits within :data:`SCAN_RANGE_M`: a catalogue object's spectrum
+(``SpectrumSensor.read(material, name)`` of that body's true material, the simulated sensor)
+is the reading, attributed to the object the scan was for, whichever object it hit (a scan aimed
+off a small object reads its neighbour: ``measured["read_other_object"]`` is 1 then, for the
+outcome's scoring only). Over the table, a prop or nothing the scan fails with "spectrometer not
+over <object>". :func:`true_scan_target` is the target from the simulator's truth, for skill
+tests and benchmarks, not the robot.
 """
 
 from __future__ import annotations
@@ -16,7 +20,6 @@ from collections.abc import Generator
 
 import numpy as np
 import pybullet as p
-from numpy.typing import NDArray
 
 from toolsmith.manipulation.errors import ManipulationError
 from toolsmith.manipulation.kinematics import current_end_effector_pose
@@ -40,28 +43,28 @@ DWELL_S = 0.2
 
 
 class ScanSkill(SkillBase):
-    """Read the spectrum of object ``name``; the result carries the ``SpectrumReading``."""
+    """Read a spectrum over ``target_m`` for object ``name``; the result carries the reading."""
 
     name = "scan"
 
-    def __init__(
-        self, ctx: SkillContext, name: str, offset_m: tuple[float, float] = (0.0, 0.0)
-    ) -> None:
-        """Check the name and that the context has a spectrometer.
+    def __init__(self, ctx: SkillContext, name: str, target_m: tuple[float, float, float]) -> None:
+        """Check the name, the target and that the context has a spectrometer.
 
         Args:
             ctx: the world.
-            name: the object to scan.
-            offset_m: where the hand goes, relative to the object's centre in x and y (m);
-                (0, 0) is over it.
+            name: the object the reading is for.
+            target_m: where to read: (x, y) over the object's surface and z its top, world, m.
 
         Raises:
-            ManipulationError: on an unknown object or a context without a spectrometer.
+            ManipulationError: on an unknown object, a target that is not 3 finite numbers or a
+                context without a spectrometer.
         """
         super().__init__(ctx)
         self.body_id = ctx.body(name)
         self.target_name = name
-        self.offset_m = offset_m
+        if len(target_m) != 3 or not all(np.isfinite(v) for v in target_m):
+            raise ManipulationError(f"scan {name!r}: target_m: expected 3 finite numbers")
+        self.target_m = (float(target_m[0]), float(target_m[1]), float(target_m[2]))
         if ctx.spectrometer is None:
             raise ManipulationError("scan: the skill context has no spectrometer")
 
@@ -70,13 +73,8 @@ class ScanSkill(SkillBase):
         if ctx.held is not None:
             raise SkillFailed(f"the hand holds {ctx.held.handle_name}; cannot scan")
         self.phase(f"moving the spectrometer over {self.target_name}")
-        low, high = (
-            np.asarray(v) for v in p.getAABB(self.body_id, -1, physicsClientId=ctx.client_id)
-        )
-        centre = (low + high) / 2.0 + [self.offset_m[0], self.offset_m[1], 0.0]
-        if self.offset_m == (0.0, 0.0):
-            centre[:2] = self._surface_point(low, high)
-        hand = make_pose((centre[0], centre[1], high[2] + SCAN_STANDOFF_M), top_down(0.0))
+        x, y, top = self.target_m
+        hand = make_pose((x, y, top + SCAN_STANDOFF_M), top_down(0.0))
         plan = ctx.motion.to_pose(hand)
         if plan.trajectory is None:
             raise SkillFailed(f"cannot reach above {self.target_name}: {plan.reason}")
@@ -84,28 +82,6 @@ class ScanSkill(SkillBase):
         self.phase(f"reading {self.target_name}")
         yield from self.wait(DWELL_S)
         return self._read()
-
-    def _surface_point(
-        self, low: NDArray[np.float64], high: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """The grid point (xy, m, world) nearest the box's centre whose ray down hits the object.
-
-        Falls back to the centre when no grid ray hits it (the read then reports what it sees).
-        """
-        ctx = self.ctx
-        xs = np.linspace(low[0], high[0], SURFACE_GRID)
-        ys = np.linspace(low[1], high[1], SURFACE_GRID)
-        grid = np.array([(x, y) for x in xs for y in ys])
-        centre = (low[:2] + high[:2]) / 2.0
-        top, bottom = high[2] + SCAN_STANDOFF_M, low[2] - 0.01
-        starts = [(x, y, top) for x, y in grid]
-        ends = [(x, y, bottom) for x, y in grid]
-        hits = p.rayTestBatch(starts, ends, physicsClientId=ctx.client_id)
-        on_object = [i for i, hit in enumerate(hits) if hit[0] == self.body_id]
-        if not on_object:
-            return centre
-        best = min(on_object, key=lambda i: float(np.linalg.norm(grid[i] - centre)))
-        return np.asarray(grid[best], dtype=np.float64)
 
     def _read(self) -> SkillResult:
         """Cast the sensor's ray and read the body it hits."""
@@ -118,17 +94,42 @@ class ScanSkill(SkillBase):
         distance = float(fraction) * SCAN_RANGE_M
         self.measured["sensor_distance_m"] = distance if body >= 0 else SCAN_RANGE_M
         hit = ctx.name_of(body) if body >= 0 else None
-        if hit != self.target_name:
+        if hit is None:
             seen = "nothing" if body < 0 else ctx.describe(body)
             return self._outcome(
                 False, f"spectrometer not over {self.target_name} (it sees {seen})"
             )
         assert ctx.spectrometer is not None
-        material = ctx.spec(hit).material
-        reading = ctx.spectrometer.read(material, hit)
+        reading = ctx.spectrometer.read(ctx.spec(hit).material, hit)
         self.measured["spectrum_values"] = float(reading.values.size)
+        self.measured["read_other_object"] = float(hit != self.target_name)
         return self._outcome(
             True,
-            f"scanned {hit} from {100 * distance:.1f} cm: {reading.values.size} values",
+            f"scanned {self.target_name} from {100 * distance:.1f} cm: "
+            f"{reading.values.size} values",
             spectrum=reading,
         )
+
+
+def true_scan_target(ctx: SkillContext, name: str) -> tuple[float, float, float]:
+    """Return a scan target from the simulator's truth: for skill tests and benchmarks only.
+
+    The point of a grid over the body's bounding box nearest its centre whose ray down hits the
+    body (a comb or a ring has nothing at its centre; the centre when none does), at the box's
+    top.
+    """
+    body = ctx.body(name)
+    low, high = (np.asarray(v) for v in p.getAABB(body, -1, physicsClientId=ctx.client_id))
+    xs = np.linspace(low[0], high[0], SURFACE_GRID)
+    ys = np.linspace(low[1], high[1], SURFACE_GRID)
+    grid = np.array([(x, y) for x in xs for y in ys])
+    centre = (low[:2] + high[:2]) / 2.0
+    top, bottom = high[2] + SCAN_STANDOFF_M, low[2] - 0.01
+    starts = [(x, y, top) for x, y in grid]
+    ends = [(x, y, bottom) for x, y in grid]
+    hits = p.rayTestBatch(starts, ends, physicsClientId=ctx.client_id)
+    on_object = [i for i, hit in enumerate(hits) if hit[0] == body]
+    point = centre
+    if on_object:
+        point = grid[min(on_object, key=lambda i: float(np.linalg.norm(grid[i] - centre)))]
+    return float(point[0]), float(point[1]), float(high[2])

@@ -153,8 +153,8 @@ class ScriptedRobot:
         self.log.append("capture")
         return CameraFrame(np.zeros((2, 2, 3), np.uint8), np.ones((2, 2)), np.eye(3), np.eye(4))
 
-    def scan(self, name: str, offset_m: tuple[float, float]) -> ScriptedSkill:
-        self.log.append(f"scan {name} {offset_m}")
+    def scan(self, name: str, target_m: tuple[float, float, float]) -> ScriptedSkill:
+        self.log.append(f"scan {name} {target_m}")
         if name in self.scan_fails:
             return self._skill("scan", 30, failed("spectrometer not over it"))
         reading = SpectrumReading(WAVELENGTHS_NM, np.full(WAVELENGTHS_NM.shape, 0.5))

@@ -24,7 +24,7 @@ from toolsmith.executive.behaviours.perceive import (
     PerceiveScene,
     ScanObjects,
     look_again,
-    scan_offsets,
+    scan_targets,
 )
 from toolsmith.executive.behaviours.robot import told_positions
 from toolsmith.executive.behaviours.score import ScoreObjects
@@ -87,7 +87,7 @@ def test_perceive_captures_then_segments_into_named_objects() -> None:
 
 
 def test_scans_run_one_after_the_other_and_a_miss_is_retried_over_the_top() -> None:
-    robot = ScriptedRobot(scan_fails={"tongs"})
+    robot = ScriptedRobot(scan_fails={"metal_square", "tongs"})
     (perceive, scan, _), services, trace = _gather(robot)
     perceive.tick_once()
     perceive.tick_once()
@@ -97,17 +97,21 @@ def test_scans_run_one_after_the_other_and_a_miss_is_retried_over_the_top() -> N
         statuses.append(scan.status)
         if scan.status == Status.SUCCESS:
             break
-    # four scans (tongs twice) of 30 physics steps, 24 a tick: two ticks each; then the arm goes
-    # home (the release skill, 60 steps: three ticks), then done
+    # four scans (the square twice; the tongs' highest seen point is the one nearest the
+    # middle of their footprint, so they have one place to scan) of 30 physics steps, 24 a
+    # tick: two ticks each; then the arm goes home (the release skill, 60 steps: three ticks)
     assert statuses == [Status.RUNNING] * 11 + [Status.SUCCESS]
     assert robot.log[-1] == "release"
     scans = [line for line in robot.log if line.startswith("scan")]
-    assert [s.split()[1] for s in scans] == ["metal_square", "tongs", "tongs", "wood_comb"]
-    assert scans[1].endswith("(0.0, 0.0)") and not scans[2].endswith("(0.0, 0.0)")
+    assert [s.split()[1] for s in scans] == ["metal_square", "metal_square", "tongs", "wood_comb"]
     scene = blackboard().get(keys.SCENE)
-    assert scene["metal_square"].spectrum is not None and scene["tongs"].spectrum is None
+    first, second = scan_targets(scene["metal_square"])
+    assert scans[0].endswith(str(first)) and scans[1].endswith(str(second))
+    assert len(scan_targets(scene["tongs"])) == 1
+    assert scene["wood_comb"].spectrum is not None and scene["tongs"].spectrum is None
     readings = trace.of("perception")[-1]["scans"]
     assert readings["tongs"]["scanned"] is False and readings["wood_comb"]["scanned"] is True
+    assert readings["metal_square"]["target_m"] == list(second)
     assert services.clock.sim_s > 0
 
 
@@ -130,14 +134,17 @@ def test_score_takes_one_object_a_tick_and_publishes_the_live_scores() -> None:
     assert trace.of("scores")[0]["objects"]["tongs"]["seen"] is True
 
 
-def test_scan_offsets_point_at_the_highest_seen_point() -> None:
+def test_scan_targets_are_seen_points_the_middle_first_then_the_highest() -> None:
     points = blob((0.5, 0.2, 0.62))
     points[0] = (0.52, 0.21, 0.70)
     obj = SceneObject.from_points("cup", points)
-    first, second = scan_offsets(obj)
-    centre = (points.min(axis=0) + points.max(axis=0)) / 2
-    assert first == (0.0, 0.0)
-    assert second == (round(0.52 - centre[0], 4), round(0.21 - centre[1], 4))
+    first, second = scan_targets(obj)
+    low, high = points.min(axis=0), points.max(axis=0)
+    middle = (low[:2] + high[:2]) / 2
+    nearest = min(points, key=lambda q: float(np.linalg.norm(q[:2] - middle)))
+    assert first == (round(nearest[0], 4), round(nearest[1], 4), 0.7)
+    assert second == (0.52, 0.21, 0.7)
+    assert any(np.allclose(q[:2], first[:2], atol=1e-4) for q in points)  # on the object
 
 
 def test_interrupting_a_scan_brakes_it() -> None:

@@ -8,14 +8,15 @@ from skill_worlds import skill_world
 
 from toolsmith.manipulation.errors import ManipulationError
 from toolsmith.manipulation.skills import ScanSkill, run_skill
-from toolsmith.manipulation.skills.scan import SCAN_STANDOFF_M
+from toolsmith.manipulation.skills.scan import SCAN_STANDOFF_M, true_scan_target
 from toolsmith.worlds.spectrometer import WAVELENGTHS_NM
 
 
 def test_scan_over_the_object_reads_its_spectrum() -> None:
     with skill_world("cooking-flip-eggs", spectrometer=True) as (_, ctx):
-        result = run_skill(ScanSkill(ctx, "metal_square"))
+        result = run_skill(ScanSkill(ctx, "metal_square", true_scan_target(ctx, "metal_square")))
         assert result.success, result.reason
+        assert result.measured["read_other_object"] == 0.0
         reading = result.spectrum
         assert reading is not None
         assert reading.values.shape == (331,)
@@ -29,22 +30,35 @@ def test_scan_over_the_object_reads_its_spectrum() -> None:
 def test_scan_finds_the_surface_of_a_toothed_part() -> None:
     # The claw's bounding-box centre lies between its teeth: the hand must move over a tooth.
     with skill_world("cleaning-rake-blocks", spectrometer=True) as (_, ctx):
-        result = run_skill(ScanSkill(ctx, "plastic_claw"))
+        result = run_skill(ScanSkill(ctx, "plastic_claw", true_scan_target(ctx, "plastic_claw")))
         assert result.success, result.reason
         assert result.spectrum is not None and result.spectrum.values.shape == (331,)
 
 
 def test_scan_beside_the_object_fails_with_a_reason() -> None:
     with skill_world("cooking-flip-eggs", spectrometer=True) as (_, ctx):
-        result = run_skill(ScanSkill(ctx, "metal_square", offset_m=(0.0, -0.12)))
+        x, y, top = true_scan_target(ctx, "metal_square")
+        result = run_skill(ScanSkill(ctx, "metal_square", (x, y - 0.12, top)))
         assert not result.success
         assert result.spectrum is None
         assert result.reason == "spectrometer not over metal_square (it sees the table)"
 
 
+def test_a_scan_aimed_at_a_neighbour_reads_the_neighbour() -> None:
+    # What the sensor reads is what lies under it: aimed at the foam, the scan "for" the metal
+    # square reads foam, and says so only in its measurement.
+    with skill_world("cooking-flip-eggs", spectrometer=True) as (_, ctx):
+        foam = true_scan_target(ctx, "yellow_foam")
+        result = run_skill(ScanSkill(ctx, "metal_square", foam))
+        assert result.success and result.measured["read_other_object"] == 1.0
+        alone = run_skill(ScanSkill(ctx, "yellow_foam", foam))
+        assert result.spectrum is not None and alone.spectrum is not None
+        assert result.spectrum.values.shape == alone.spectrum.values.shape
+
+
 def test_scan_polls_one_step_at_a_time() -> None:
     with skill_world("cooking-flip-eggs", spectrometer=True) as (_, ctx):
-        skill = ScanSkill(ctx, "yellow_foam")
+        skill = ScanSkill(ctx, "yellow_foam", true_scan_target(ctx, "yellow_foam"))
         skill.start()
         steps = 0
         while not skill.step(1):
@@ -59,9 +73,9 @@ def test_scan_needs_a_spectrometer_and_a_known_object() -> None:
         skill_world("cooking-flip-eggs") as (_, ctx),
         pytest.raises(ManipulationError, match="no spectrometer"),
     ):
-        ScanSkill(ctx, "metal_square")
+        ScanSkill(ctx, "metal_square", (0.5, 0.0, 0.62))
     with (
         skill_world("cooking-flip-eggs", spectrometer=True) as (_, ctx),
         pytest.raises(ManipulationError, match=r"unknown object 'anvil'"),
     ):
-        ScanSkill(ctx, "anvil")
+        ScanSkill(ctx, "anvil", (0.5, 0.0, 0.62))
