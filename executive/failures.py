@@ -11,8 +11,14 @@ Every failed attempt gets a *cause* (:data:`CAUSES`, from the failing skill's re
 - ``execution``: the arm did not carry out a motion the pair may well allow: no inverse
   kinematics, a collision on the way, an unreachable pose, no room to swing, a move that did
   not settle, a skill that timed out, fingers that found no grip on the handle. A real robot
-  tries again another way before it gives up on the pair (:mod:`executive.behaviours.actions`
+  tries again another way before it gives up on the pair (:mod:`executive.behaviours.repair`
   recovers from these, up to ``ExecutiveSettings.recoveries`` times).
+
+Where this departs from issue 18's words: a part that slid, slipped or dropped out of the jaws
+or off a magnet is counted with the join (construction), since the skills say so only once the
+join carries a load; the skills never report a handle slipping in the fingers while carrying,
+nor a part knocked over, so neither is told apart yet. A symbolic step whose preconditions no
+longer hold is classified as the use (construction).
 - ``vetoed``: the operator refused the pair.
 
 The skills say what happened in words (``SkillResult.reason``); the patterns here read them.

@@ -154,7 +154,7 @@ class Runner:
         self.pace = pace
         self.ticks = 0
         self._statuses: dict[str, str] = {}
-        self._plan_n: tuple[int, int] = (0, 0)
+        self._published = -1
         self._bb = py_trees.blackboard.Client(name="runner")
         for key in keys.DEFAULTS:
             self._bb.register_key(key=key, access=keys.READ)
@@ -202,9 +202,9 @@ class Runner:
     def _swap(self) -> None:
         """Put the subtree of a newly published plan into the selector's plan slot."""
         plan: CurrentPlan | None = self._bb.get(keys.PLAN)
-        if plan is None or (plan.n, plan.retry) == self._plan_n:
+        if plan is None or plan.publication == self._published:
             return
-        self._plan_n = (plan.n, plan.retry)
+        self._published = plan.publication
         subtree = create_plan_tree(plan)
         for node in subtree.iterate():
             node.setup(services=self.services)

@@ -60,7 +60,8 @@ EVENTS: Mapping[str, str] = {
     "kind: rule | construction | execution | vetoed | '' (a success), recoveries: int",
     "repair": "n: int, released: bool, reason: str (after a failed attempt, before replanning)",
     "recovery": "n, retry: int, step: str, kind: execution, reason, released: bool, "
-    "release_reason, retried: bool (a plan started again after an execution failure)",
+    "release_reason, moved: str | None, spot: [x, y] | None, why: str, move_success, "
+    "move_reason, retried: bool (a plan started again after an execution failure)",
     "trajectory": "skill: str, duration_s: float",
     "summary": "success, reason, failed_attempts, nodes_expanded, wall_s, sim_s, complete",
 }

@@ -6,7 +6,8 @@ restarted when the selector ticks it again), then one behaviour per plan step.
 :class:`ApplySymbolicStep` applies a symbolic operator. After either, the step's
 :class:`~executive.monitor.ExpectedFactsMonitor` compares the operator's effects with the state
 the world reports; a failed skill or a mismatch marks the plan failed
-(:data:`~executive.blackboard_keys.FAILURE`) and records the attempt, and the selector's repair
+(:data:`~executive.blackboard_keys.FAILURE`) and records the attempt (unless it is an execution
+failure the repair will retry: it is recorded when the retries end), and the selector's repair
 behaviour takes over.
 """
 
@@ -29,17 +30,18 @@ class IsPlanCurrent(ExecutiveBehaviour):
 
     reads = (keys.PLAN, keys.FAILURE)
 
-    def __init__(self, n: int, retry: int = 0) -> None:
+    def __init__(self, n: int, retry: int = 0, publication: int = 0) -> None:
         super().__init__(f"Plan {n}{retry_suffix(retry)} current?")
         self.n = n
         self.retry = retry
+        self.publication = publication
 
     def poll(self) -> Status:
-        """SUCCESS while this plan (this try of it) is current and nothing failed."""
+        """SUCCESS while this plan (this publication of it) is current and nothing failed."""
         plan: CurrentPlan | None = self.bb.get(keys.PLAN)
         current = (
             plan is not None
-            and (plan.n, plan.retry) == (self.n, self.retry)
+            and plan.publication == self.publication
             and self.bb.get(keys.FAILURE) is None
         )
         return Status.SUCCESS if current else Status.FAILURE

@@ -20,6 +20,7 @@ import py_trees
 
 from toolsmith.executive.behaviours.records import AttemptRecord, CurrentPlan
 from toolsmith.executive.blackboard_keys import ATTEMPTS, register
+from toolsmith.executive.failures import classify
 from toolsmith.planner.construction import Outcome
 from toolsmith.planner.planning import SearchConfig
 from toolsmith.planner.rankings import Ranking
@@ -47,6 +48,23 @@ RECOVERIES = 2
 
 PRIOR_JITTER_M = 0.02
 """How far from its true place each object is declared to the robot, at most, by default (m)."""
+
+
+@dataclass(frozen=True)
+class Robustness:
+    """How a run copes with a world that is not as told (bench sim and run set these).
+
+    Attributes:
+        recoveries: :attr:`ExecutiveSettings.recoveries`.
+        prior_jitter_m: :attr:`ExecutiveSettings.prior_jitter_m`.
+    """
+
+    recoveries: int = RECOVERIES
+    prior_jitter_m: float = PRIOR_JITTER_M
+
+
+DEFAULT_ROBUSTNESS = Robustness()
+"""The defaults: :data:`RECOVERIES` retries, :data:`PRIOR_JITTER_M` of jitter."""
 
 
 @dataclass(frozen=True)
@@ -127,6 +145,10 @@ class Robot(Protocol):
 
     def relocate(self, name: str, xy_m: tuple[float, float]) -> Skill:
         """Return the skill that moves object ``name`` to ``xy_m`` on the table, then home."""
+        ...
+
+    def moved_to(self, name: str, xy_m: tuple[float, float]) -> None:
+        """Note that object ``name`` now lies at ``xy_m``: a later release puts it back there."""
         ...
 
     def held_pair(self) -> tuple[str, str] | None:
@@ -281,10 +303,13 @@ class ExecutiveBehaviour(py_trees.behaviour.Behaviour):
             outcome: How it ended.
             reason: Why, for people.
             measured: What the skills measured.
-            kind: A failure's kind (:data:`executive.failures.KINDS`); empty for a success.
+            kind: A failure's kind (:data:`executive.failures.KINDS`); by default it is
+                classified from the outcome and the reason (empty for a success).
         """
         if plan.construction is None:
             return
+        if not kind and outcome is not Outcome.SUCCESS:
+            kind = classify(outcome, reason).kind
         clock = self.services.clock
         record = AttemptRecord(
             n=plan.n,

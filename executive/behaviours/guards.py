@@ -11,7 +11,12 @@ from __future__ import annotations
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
-from toolsmith.executive.behaviours.records import RunOutcome, failed_count
+from toolsmith.executive.behaviours.records import (
+    ActionFailure,
+    CurrentPlan,
+    RunOutcome,
+    failed_count,
+)
 
 
 class _Guard(ExecutiveBehaviour):
@@ -120,16 +125,22 @@ class IsExhausted(_Guard):
 
 
 class IsTaskDone(ExecutiveBehaviour):
-    """The run's verdict: SUCCESS when the goal holds, else FAILURE with the reason."""
+    """The run's verdict: SUCCESS when the goal holds, else FAILURE with the reason.
 
-    reads = (keys.STATE,)
-    writes = (keys.OUTCOME,)
+    A run that ends while an execution failure is being recovered from (a timeout or an abort
+    during the release, the move or the retry) records that attempt first, as failed with its
+    last failure: an attempt is never lost because its recovery did not finish.
+    """
+
+    reads = (keys.STATE, keys.PLAN, keys.FAILURE)
+    writes = (keys.OUTCOME, keys.ATTEMPTS)
 
     def __init__(self, name: str = "Task done?") -> None:
         super().__init__(name)
 
     def poll(self) -> Status:
-        """Check the goal; say why not when it does not hold."""
+        """Record an unfinished recovery's attempt; check the goal; say why not."""
+        self._record_pending()
         grounded = self.services.grounded
         outcome = self.bb.get(keys.OUTCOME)
         if grounded.task.is_goal(self.bb.get(keys.STATE)):
@@ -139,6 +150,18 @@ class IsTaskDone(ExecutiveBehaviour):
             return Status.SUCCESS
         self.feedback_message = outcome.reason if outcome is not None else "the goal does not hold"
         return Status.FAILURE
+
+    def _record_pending(self) -> None:
+        """Record the current plan's attempt when an execution failure of it is unresolved."""
+        plan: CurrentPlan | None = self.bb.get(keys.PLAN)
+        if plan is None or any(a.n == plan.n for a in self.bb.get(keys.ATTEMPTS)):
+            return
+        failure: ActionFailure | None = self.bb.get(keys.FAILURE)
+        if failure is None or not failure.recover:
+            failure = plan.pending
+        if failure is not None:
+            self.record_attempt(plan, failure.outcome, failure.reason, failure.measured,
+                                failure.kind)  # fmt: skip
 
 
 class Idle(ExecutiveBehaviour):

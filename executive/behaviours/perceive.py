@@ -25,6 +25,7 @@ from toolsmith.executive.behaviours.stepping import SkillRunner
 if TYPE_CHECKING:
     from toolsmith.executive.behaviours.base import Services
     from toolsmith.perception.scene_object import SceneObject
+    from toolsmith.perception.segmentation import DeclaredObject, SceneSegmentation
     from toolsmith.worlds.camera import CameraFrame
     from toolsmith.worlds.spectrometer import SpectrumReading
 
@@ -83,51 +84,71 @@ class Sight(NamedTuple):
     occupied: NDArray[np.float64]
 
 
-def look_again(services: Services, frame: CameraFrame, scene: Mapping[str, SceneObject]) -> Sight:
+def look_again(
+    services: Services,
+    frame: CameraFrame,
+    scene: Mapping[str, SceneObject],
+    moved: Mapping[str, tuple[float, float]] | None = None,
+) -> Sight:
     """Return the scene as a new frame shows it, each object bound to where it was last seen.
 
     The clusters are bound by the last perceived positions and sizes
     (:func:`~toolsmith.perception.segmentation.seen_again`), not the declared ones; an object
-    keeps its spectrum, and an object the frame does not show keeps its last view. The trace
-    gets a ``perception`` event of stage ``again`` with how far each object moved.
+    keeps what was learnt of it (its spectrum, material, features) with its new points, and an
+    object the frame does not show keeps its last view. The trace gets a ``perception`` event
+    of stage ``again`` with how far each object moved.
 
     Args:
         services: The run's services (segmenter, declared objects, trace).
         frame: The new camera frame.
         scene: The objects as last perceived.
+        moved: Objects the robot has just moved, and where to (x, y, m): their prior is that
+            place (with the size last seen), not where they were seen.
     """
     from toolsmith.perception.errors import PerceptionError
-    from toolsmith.perception.segmentation import seen_again
 
     try:
-        segmentation = services.segmenter(
-            frame, seen_again(list(scene.values()), services.declared)
-        )
+        segmentation = services.segmenter(frame, _priors(services, scene, moved or {}))
     except PerceptionError as exc:
         services.trace.emit("perception", stage="again", error=str(exc))
         return Sight(scene, _points(o.points_world for o in scene.values()))
     updated = dict(scene)
-    moved = {}
+    shifts = {}
     for obj in segmentation.scene_objects():
         before = scene.get(obj.name)
-        spectrum = before.spectrum if before is not None else None
-        updated[obj.name] = dataclasses.replace(obj, spectrum=spectrum)
-        if before is not None:
-            moved[obj.name] = round(float(np.linalg.norm(obj.centroid - before.centroid)), 4)
-    services.trace.emit(
-        "perception",
-        stage="again",
-        moved_m=moved,
-        unmatched_objects=list(segmentation.unmatched_objects),
-        unnamed_clusters=len(segmentation.unmatched_clusters),
-    )
+        if before is None:
+            updated[obj.name] = obj
+            continue
+        updated[obj.name] = dataclasses.replace(before, points_world=obj.points_world,
+                                                pose=obj.pose)  # fmt: skip
+        shifts[obj.name] = round(float(np.linalg.norm(obj.centroid - before.centroid)), 4)
+    services.trace.emit("perception", stage="again", moved_m=shifts,
+                        unmatched_objects=list(segmentation.unmatched_objects),
+                        unnamed_clusters=len(segmentation.unmatched_clusters))  # fmt: skip
+    return Sight(MappingProxyType(updated), _seen(segmentation))
+
+
+def _priors(
+    services: Services, scene: Mapping[str, SceneObject], moved: Mapping[str, tuple[float, float]]
+) -> tuple[DeclaredObject, ...]:
+    """The binding's priors: where each object was last seen (or was just put), and its size."""
+    from toolsmith.perception.segmentation import seen_again
+
+    priors = seen_again(list(scene.values()), services.declared)
+    return tuple(
+        dataclasses.replace(d, position_m=(*moved[d.name], d.position_m[2]))
+        if d.name in moved else d
+        for d in priors
+    )  # fmt: skip
+
+
+def _seen(segmentation: SceneSegmentation) -> NDArray[np.float64]:
+    """Every point a segmentation saw above the table (its cloud, else its clusters), m."""
     if segmentation.cloud is not None:
-        occupied = segmentation.cloud.points
-    else:
-        clusters = [*(b.cluster for b in segmentation.bindings.values()),
-                    *segmentation.unmatched_clusters]  # fmt: skip
-        occupied = _points(c.points for c in clusters)
-    return Sight(MappingProxyType(updated), occupied)
+        return segmentation.cloud.points
+    clusters = [*(b.cluster for b in segmentation.bindings.values()),
+                *segmentation.unmatched_clusters]  # fmt: skip
+    return _points(c.points for c in clusters)
 
 
 def _points(arrays: Iterable[NDArray[np.float64]]) -> NDArray[np.float64]:

@@ -61,6 +61,7 @@ class PlanOrRepair(ExecutiveBehaviour):
         self.planner: FeatureGuidedPlanner | None = None
         self._repair: Repair | None = None
         self._searches = 0
+        self._published = 0
 
     def current_phase(self) -> str:
         """``plan`` for the first search, ``replan`` for the repair and every later search."""
@@ -198,9 +199,14 @@ class PlanOrRepair(ExecutiveBehaviour):
 
     def _adopt(self, plan: CurrentPlan) -> Status:
         """Publish the plan; the runner swaps its subtree in before the next tick."""
-        self.bb.set(keys.PLAN, plan)
+        self.publish(plan)
         self.feedback_message = f"plan {plan.n}: {' '.join(s.label for s in plan.steps)}"
         return Status.RUNNING
+
+    def publish(self, plan: CurrentPlan) -> None:
+        """Put ``plan`` on the blackboard with the next publication number (its subtree's key)."""
+        self._published += 1
+        self.bb.set(keys.PLAN, dataclasses.replace(plan, publication=self._published))
 
     def _veto(self, plan: CurrentPlan, reason: str) -> Status:
         """Record the proposed pair as failed (``vetoed``) and search again next tick."""

@@ -26,6 +26,10 @@ class CurrentPlan:
         expanded: Nodes the search expanded.
         retry: How many times the plan has been started again after an execution failure
             (0 the first time); the skills try another grasp on each (their ``variant``).
+        pending: On a retry, the execution failure it recovers from: the attempt's record if
+            the run ends before the retry does.
+        publication: Which plan the executive published, counting from 1 (every new plan
+            and every retry gets a new one; the runner swaps the subtree in by it).
     """
 
     n: int
@@ -34,6 +38,8 @@ class CurrentPlan:
     construction: Construction | None
     expanded: int = 0
     retry: int = 0
+    pending: ActionFailure | None = None
+    publication: int = 0
 
     def __post_init__(self) -> None:
         """Check that a construction comes with its operator and join step.

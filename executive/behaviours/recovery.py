@@ -126,12 +126,11 @@ def free_spot(
     points = np.concatenate(seen)
     if grid.size == 0:
         return None
-    if points.size == 0:
-        gaps = np.full(len(grid), math.inf)
-    else:
-        from scipy.spatial import cKDTree
-
-        gaps, _ = cKDTree(points).query(grid)
+    gaps = np.full(len(grid), math.inf)
+    for chunk in np.array_split(points, max(1, len(points) // 2048 + 1)):
+        if len(chunk):
+            nearest = np.linalg.norm(grid[:, None, :] - chunk[None, :, :], axis=2).min(axis=1)
+            gaps = np.minimum(gaps, nearest)
     free = gaps >= SPOT_CLEARANCE_M
     if not free.any():
         return None
@@ -162,22 +161,23 @@ def choose_move(reason: str, sight: Sight, keep: Sequence[str], joining: bool = 
     """Return what to move before a failed motion is tried again, from what the camera saw last.
 
     A collision (or no collision-free pose) near a perceived object other than the
-    construction's parts: that object is in the way and goes to the free spot farthest from
-    everything seen. Otherwise, when a join could not reach a point near one of its own parts
-    (no inverse kinematics there): that part goes to the free spot nearest
-    :data:`COMFORT_XY_M`. A use's unreachable pose is the tool's and the prop's, and moves
-    nothing.
+    construction's handle (its action part included: the join goes to wherever it lies): that
+    object is in the way and goes to the free spot farthest from everything seen. Otherwise,
+    when a join could not reach a point near one of its own parts (no inverse kinematics
+    there): that part goes to the free spot nearest :data:`COMFORT_XY_M`. A use's unreachable
+    pose is the tool's and the prop's, and moves nothing.
 
     Args:
         reason: The failing skill's reason.
         sight: The table as last seen.
-        keep: The construction's parts (never in the way).
+        keep: The construction's (action part, handle): the handle is never in the way.
         joining: Whether the join failed (else the use).
     """
     point = collision_point(reason)
     if point is None:
         return Move(None, None, "the failure names no point")
-    name = obstruction(point, sight.scene, keep) if _COLLIDED.search(reason) else None
+    # The action part may be in the way of its own handle: the join goes to wherever it lies.
+    name = obstruction(point, sight.scene, keep[1:]) if _COLLIDED.search(reason) else None
     near: tuple[float, float] | None = None
     if name is None and joining and _OUT_OF_REACH.search(reason):
         own = {n: o for n, o in sight.scene.items() if n in keep}
@@ -197,6 +197,10 @@ def choose_move(reason: str, sight: Sight, keep: Sequence[str], joining: bool = 
 class RecoveryMove:
     """Moves an obstruction aside (the relocate skill), then looks again; polled by a behaviour.
 
+    A move that fails is followed by the release skill (the hand may still hold the object);
+    a move that succeeds tells the robot where the object now lies (``moved_to``), and the new
+    frame is bound with the object expected at its new spot.
+
     Args:
         services: The run's services.
         move: What to move (:func:`choose_move`); with no name or spot nothing moves.
@@ -209,6 +213,7 @@ class RecoveryMove:
         self.sight = sight
         self.result: SkillResult | None = None
         self._runner: SkillRunner | None = None
+        self._releasing = False
         self._frame: CameraFrame | None = None
         if move.name is not None and move.spot is not None:
             self._runner = SkillRunner(services.robot.relocate(move.name, move.spot), services)
@@ -219,11 +224,22 @@ class RecoveryMove:
             result = self._runner.poll()
             if result is None:
                 return False
-            self._runner, self.result = None, result
+            self._runner = None
+            if not self._releasing:
+                self.result = result
+                if not result.success:  # set down whatever the hand still holds
+                    self._releasing = True
+                    self._runner = SkillRunner(self.services.robot.release(), self.services)
+                    return False
             self._frame = self.services.robot.capture()
             return False
         if self._frame is not None:
-            self.sight = look_again(self.services, self._frame, self.sight.scene)
+            moved = {}
+            if self.result is not None and self.result.success:
+                assert self.move.name is not None and self.move.spot is not None
+                self.services.robot.moved_to(self.move.name, self.move.spot)
+                moved = {self.move.name: self.move.spot}
+            self.sight = look_again(self.services, self._frame, self.sight.scene, moved)
             self._frame = None
         return True
 

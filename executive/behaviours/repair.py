@@ -10,9 +10,10 @@ step has failed, a bounded amount of work a tick:
 3. A failure that is not an execution failure with retries left is recorded with the planner
    (the pair is given up; trace ``repair``). An execution failure starts the same plan again,
    after clearing what the arm ran into when the failure says where that was and the camera
-   sees an object there (:mod:`executive.behaviours.recovery`; trace ``recovery``); the join
-   then takes the handle another way (the plan's ``retry`` is its variant). A plan that no
-   longer reaches the goal from the reported state is given up instead.
+   sees an object there (:mod:`executive.behaviours.recovery`; trace ``recovery``): the plan's
+   steps from its join on run again (those before it are done), and the join takes the handle
+   another way (the plan's ``retry`` is its variant). When those steps no longer reach the goal
+   from the reported state the pair is given up instead.
 """
 
 from __future__ import annotations
@@ -34,8 +35,10 @@ if TYPE_CHECKING:
 
     from toolsmith.executive.behaviours.base import Services
     from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan
+    from toolsmith.executive.plan_mapping import PlanStep
     from toolsmith.manipulation.skills.results import SkillResult
     from toolsmith.planner.replanning import FeatureGuidedPlanner
+    from toolsmith.planner.task import Task
     from toolsmith.worlds.camera import CameraFrame
 
 
@@ -62,6 +65,23 @@ class RepairOwner(Protocol):
         """Record the plan's attempt on the blackboard and in the trace."""
         ...
 
+    def publish(self, plan: CurrentPlan) -> None:
+        """Publish ``plan`` (the runner swaps its subtree in)."""
+        ...
+
+
+def _from_the_join(plan: CurrentPlan, task: Task, state: int) -> tuple[PlanStep, ...] | None:
+    """Return the plan's steps from its join on, if they reach the goal from ``state``.
+
+    The steps before the join are done (their effects are in the believed state); the join and
+    what follows it run again. None when they no longer reach the goal.
+    """
+    join = plan.join_step
+    if join is None:
+        return None
+    steps = plan.steps[plan.steps.index(join) :]
+    return steps if replays(task, state, tuple(s.index for s in steps)) else None
+
 
 class Repair:
     """One repair, from the release to the next plan (or the same one again).
@@ -78,6 +98,7 @@ class Repair:
         self._released: SkillResult | None = None
         self._frame: CameraFrame | None = None
         self._move: RecoveryMove | None = None
+        self._steps: tuple[PlanStep, ...] | None = None
 
     def poll(self) -> bool:
         """Do this tick's share; True once the repair is done."""
@@ -117,8 +138,8 @@ class Repair:
         failure: ActionFailure = bb.get(keys.FAILURE)
         plan: CurrentPlan | None = bb.get(keys.PLAN)
         if failure.recover and plan is not None and plan.construction is not None:
-            indices = tuple(s.index for s in plan.steps)
-            if replays(services.grounded.task, bb.get(keys.STATE), indices):
+            self._steps = _from_the_join(plan, services.grounded.task, bb.get(keys.STATE))
+            if self._steps is not None:
                 keep = plan.construction.pair
                 joining = failure.outcome is Outcome.ATTACH_FAILED
                 move = choose_move(failure.reason, sight, keep, joining)
@@ -152,10 +173,12 @@ class Repair:
         bb.set(keys.SCENE, self._move.sight.scene)
         plan: CurrentPlan = bb.get(keys.PLAN)
         failure: ActionFailure = bb.get(keys.FAILURE)
-        retried = dataclasses.replace(plan, retry=plan.retry + 1)
+        assert self._steps is not None
+        retried = dataclasses.replace(plan, steps=self._steps, retry=plan.retry + 1,
+                                      pending=failure)  # fmt: skip
         self._emit_recovery(plan, failure, retried=True)
         bb.set(keys.FAILURE, None)
-        bb.set(keys.PLAN, retried)
+        owner.publish(retried)
         owner.feedback_message = f"retrying plan {plan.n} ({retried.retry}): {failure.reason}"
         return True
 

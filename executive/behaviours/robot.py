@@ -95,13 +95,16 @@ class SimRobot:
         return ReleaseSkill(self.ctx, {**self.rest_poses, **self.moved})
 
     def relocate(self, name: str, xy_m: tuple[float, float]) -> Skill:
-        """Return the skill that moves ``name`` to ``xy_m`` (a recovery's move), then home.
+        """Return the skill that moves ``name`` to ``xy_m`` (a recovery's move), then home."""
+        return RelocateSkill(self.ctx, name, xy_m)
 
-        From then on the release sets ``name`` down there, not where it lay at first.
+    def moved_to(self, name: str, xy_m: tuple[float, float]) -> None:
+        """From now on the release sets ``name`` down at ``xy_m``, not where it lay at first.
+
+        It keeps the height and turn it had when the run began.
         """
         position, rotation = self.rest_poses[name]
         self.moved[name] = (np.array([xy_m[0], xy_m[1], float(position[2])]), rotation)
-        return RelocateSkill(self.ctx, name, xy_m)
 
     def held_pair(self) -> tuple[str, str] | None:
         """Return (action part, handle) of the joined, intact tool in the hand, or None."""

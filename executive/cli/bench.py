@@ -21,7 +21,7 @@ from toolsmith.executive.cli.options import (
     jobs_option,
     models_option,
     out_option,
-    recoveries_option,
+    robustness_options,
     seed_option,
 )
 
@@ -138,7 +138,7 @@ def _sim_parser(sub: Subcommands) -> None:
             jobs_option(),
             budget_option(),
             models_option(),
-            recoveries_option(),
+            robustness_options(),
             out_option("FILE.json", "results file (resumed)"),
         ],
     )
@@ -262,6 +262,7 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
         ExecutiveError: A bad ``--backend`` or ``--per-tool``.
         PerceptionError: The models are missing (checked before any worker starts).
     """
+    from toolsmith.executive.behaviours.base import Robustness
     from toolsmith.executive.errors import ExecutiveError
     from toolsmith.executive.lab.bench_sim import first_per_tool, list_scenes, memo_table, with_memo
     from toolsmith.executive.lab.sim_sweep import SimSweep
@@ -284,7 +285,8 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
     load_components(models)  # fail on missing models before any worker starts
     return SimSweep(listing, configs, models, Path(args.out), args.budget,
                     not args.no_escalate, args.backend, args.jobs, args.per_tool,
-                    args.restart, args.seeds, args.memo_from, args.recoveries)  # fmt: skip
+                    args.restart, args.seeds, args.memo_from,
+                    Robustness(args.recoveries, args.prior_jitter))  # fmt: skip
 
 
 def check_backend(backend: str) -> None:

@@ -35,6 +35,16 @@ RECOVERIES_HELP = (
 )
 """The words of ``--recoveries`` (bench sim, run)."""
 
+PRIOR_JITTER_M = 0.02
+"""``--prior-jitter``'s default, spelled out (``executive.behaviours.base.PRIOR_JITTER_M``)."""
+
+PRIOR_JITTER_HELP = (
+    "the robot is told each object's place up to M metres from the truth (seeded by the world; "
+    "the camera's clusters are bound to the names by it), so that the binding is exercised; "
+    "0 tells the true places; below the binding's 0.08 m gate"
+)
+"""The words of ``--prior-jitter`` (bench sim, run)."""
+
 MODELS_HELP = "trained perception models (default: perception/models, from toolsmith train)"
 """The words of ``--models``: its default is None, which means the shipped folder."""
 
@@ -131,12 +141,29 @@ def whole(text: str) -> int:
     return _at_least(text, 0)
 
 
-def recoveries_option() -> argparse.ArgumentParser:
-    """Return a parent parser with ``--recoveries N`` (default :data:`RECOVERIES`)."""
+def robustness_options() -> argparse.ArgumentParser:
+    """Return a parent parser with ``--recoveries N`` and ``--prior-jitter M``."""
     parent = _parent()
     parent.add_argument("--recoveries", type=whole, default=RECOVERIES, metavar="N",
                         help=RECOVERIES_HELP)  # fmt: skip
+    parent.add_argument("--prior-jitter", type=jitter, default=PRIOR_JITTER_M, metavar="M",
+                        help=PRIOR_JITTER_HELP)  # fmt: skip
     return parent
+
+
+def jitter(text: str) -> float:
+    """An argparse type: metres in [0, 0.08), the told positions' jitter.
+
+    Raises:
+        argparse.ArgumentTypeError: Not a number, or outside [0, 0.08).
+    """
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected metres in [0, 0.08), got {text!r}") from None
+    if not 0.0 <= value < 0.08:
+        raise argparse.ArgumentTypeError(f"expected metres in [0, 0.08), got {value}")
+    return value
 
 
 def _parent() -> argparse.ArgumentParser:

@@ -21,7 +21,7 @@ from toolsmith.executive.cli.options import (
     count,
     models_option,
     out_option,
-    recoveries_option,
+    robustness_options,
     seconds,
     seed_option,
 )
@@ -89,7 +89,7 @@ def _run_parser(commands: Subcommands) -> None:
                 "stop after N failed attempts, vetoes included (default: no limit)", count
             ),
             models_option(),
-            recoveries_option(),
+            robustness_options(),
         ],
     )
     run.add_argument(
@@ -192,6 +192,7 @@ def _prepare(args: argparse.Namespace) -> RunSetUp:
         run_timeout_s=args.timeout,
         action_timeout_s=args.action_timeout,
         recoveries=args.recoveries,
+        prior_jitter_m=args.prior_jitter,
     )
     return RunSetUp(scenario, seed, components, settings, _operator(args), trace_path)
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from toolsmith.executive.behaviours.base import RECOVERIES, ExecutiveSettings
+from toolsmith.executive.behaviours.base import DEFAULT_ROBUSTNESS, ExecutiveSettings, Robustness
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.suite_manifest import (
     MANIFEST_FILE,
@@ -241,13 +241,13 @@ def executive_settings(
     budget: int | None,
     escalate: bool = True,
     ranking: Ranking | None = None,
-    recoveries: int = RECOVERIES,
+    robustness: Robustness = DEFAULT_ROBUSTNESS,
 ) -> ExecutiveSettings:
     """Return the executive's settings for a benchmark config (its search from ``CONFIGS``).
 
     ``escalate=False`` keeps trusting the sensors (the paper's trusted columns); a baseline's
-    ``ranking`` replaces the feature score, with FS+H's search; ``recoveries`` is how many
-    times a plan is started again after an execution failure.
+    ``ranking`` replaces the feature score, with FS+H's search; ``robustness`` sets the
+    recoveries after execution failures and the told positions' jitter.
 
     Raises:
         PlannerError: Unknown config name (the known ones listed).
@@ -255,7 +255,8 @@ def executive_settings(
     search = dataclasses.replace(config_named(config_search(config_name)),
                                  time_limit_s=SEARCH_TIME_LIMIT_S)  # fmt: skip
     return ExecutiveSettings(budget=budget, search=search, escalate=escalate, ranking=ranking,
-                             recoveries=recoveries)  # fmt: skip
+                             recoveries=robustness.recoveries,
+                             prior_jitter_m=robustness.prior_jitter_m)  # fmt: skip
 
 
 @functools.lru_cache(maxsize=2)
@@ -272,7 +273,7 @@ def run_case(
     models: Path,
     budget: int | None = None,
     escalate: bool = True,
-    recoveries: int = RECOVERIES,
+    robustness: Robustness = DEFAULT_ROBUSTNESS,
 ) -> CaseRecord:
     """Run one scene under one config with the executive and return its case record.
 
@@ -283,7 +284,7 @@ def run_case(
         models: The ``toolsmith train`` folder of the perception models.
         budget: Failed attempts after which the case stops; None: no cap.
         escalate: Search the sensor-rejected pairs by shape once the trusted ones run out.
-        recoveries: Times a plan is started again after an execution failure.
+        robustness: The recoveries after execution failures and the told positions' jitter.
 
     Returns:
         ``bench real``'s case fields (tool, domain, case, config, success, trusted_success,
@@ -299,7 +300,7 @@ def run_case(
     result = run_scenario(
         scenario,
         _components(models),
-        executive_settings(config_name, budget, escalate, ranking, recoveries),
+        executive_settings(config_name, budget, escalate, ranking, robustness),
         handle_interrupts=False,
     )
     right = None

@@ -37,7 +37,7 @@ from pathlib import Path, PurePosixPath
 from types import ModuleType
 from typing import Any, NamedTuple
 
-from toolsmith.executive.behaviours.base import RECOVERIES
+from toolsmith.executive.behaviours.base import DEFAULT_ROBUSTNESS, Robustness
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.bench_sim import SuiteScene, run_case
 from toolsmith.perception.model_folder import MANIFEST_FILE, read_model_folder
@@ -159,7 +159,7 @@ def run_shipped_case(
     models: ShippedFiles,
     budget: int | None,
     escalate: bool,
-    recoveries: int = RECOVERIES,
+    robustness: Robustness = DEFAULT_ROBUSTNESS,
 ) -> WorkerRun:
     """Run one case on a worker from shipped bytes (the body of the Ray task).
 
@@ -173,7 +173,7 @@ def run_shipped_case(
         suite_scene = SuiteScene(scene.name, scene.tool, file, scene.truth, scene.working,
                                  scene.memo, scene.base)  # fmt: skip
         record = run_case(suite_scene, config_name, _models_folder(models), budget, escalate,
-                          recoveries)  # fmt: skip
+                          robustness)  # fmt: skip
     return WorkerRun(record, ray.get_runtime_context().get_node_id(), work)
 
 
@@ -183,7 +183,7 @@ def run_all_ray(
     budget: int | None,
     jobs: int,
     escalate: bool = True,
-    recoveries: int = RECOVERIES,
+    robustness: Robustness = DEFAULT_ROBUSTNESS,
 ) -> Generator[CaseRecord, None, None]:
     """Yield each case's record as its Ray task finishes.
 
@@ -193,7 +193,7 @@ def run_all_ray(
         budget: Failed attempts after which a case stops; None: no cap.
         jobs: CPUs of the local Ray started when ``RAY_ADDRESS`` is not set.
         escalate: Search the sensor-rejected pairs by shape once the trusted ones run out.
-        recoveries: Times a plan is started again after an execution failure.
+        robustness: The recoveries after execution failures and the told positions' jitter.
 
     Yields:
         The case records of :func:`executive.lab.bench_sim.run_case`, in finishing order.
@@ -215,7 +215,7 @@ def run_all_ray(
                                          scene.working, scene.memo, scene.base)  # fmt: skip
             pending.append(remote_case.remote(shipped_scene, scene_refs[scene.file], config,
                                               models_ref, budget, escalate,
-                                              recoveries))  # fmt: skip
+                                              robustness))  # fmt: skip
         with closing(as_finished(ray, pending)) as runs:
             for run in runs:
                 logger.debug("%s %s ran on node %s in %s", run.record.case, run.record.config,

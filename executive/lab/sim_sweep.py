@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from toolsmith.executive.behaviours.base import RECOVERIES
+from toolsmith.executive.behaviours.base import DEFAULT_ROBUSTNESS, Robustness
 from toolsmith.executive.lab.bench_sim import SuiteListing, SuiteScene, run_case
 from toolsmith.executive.lab.json_files import run_header, write_json_atomic
 from toolsmith.executive.lab.progress import CaseProgress
@@ -60,7 +60,7 @@ class SimSweep:
         restart: Start a fresh results file, whatever ``out`` holds (replaced at the first save).
         seeds: The perturbed copies each scene runs as.
         memo_from: The suite ``memo`` learned from, or None.
-        recoveries: Times a plan is started again after an execution failure.
+        robustness: The recoveries after execution failures and the told positions' jitter.
     """
 
     listing: SuiteListing
@@ -75,7 +75,7 @@ class SimSweep:
     restart: bool = False
     seeds: int = COPIES
     memo_from: str | None = None
-    recoveries: int = RECOVERIES
+    robustness: Robustness = DEFAULT_ROBUSTNESS
 
     def identity(self) -> RunIdentity:
         """Return what the results file belongs to.
@@ -89,7 +89,8 @@ class SimSweep:
             ("configs", self.configs),
             ("budget", self.budget),
             ("escalate", self.escalate),
-            ("recoveries", self.recoveries),
+            ("recoveries", self.robustness.recoveries),
+            ("prior_jitter_m", self.robustness.prior_jitter_m),
             ("per_tool", self.per_tool),
             ("seed", manifest.seed),
             ("seeds", self.seeds),
@@ -110,7 +111,8 @@ class SimSweep:
                 "configs": list(self.configs),
                 "budget": self.budget,
                 "escalate": self.escalate,
-                "recoveries": self.recoveries,
+                "recoveries": self.robustness.recoveries,
+                "prior_jitter_m": self.robustness.prior_jitter_m,
                 "backend": self.backend,
                 "jobs": self.jobs,
                 "per_tool": self.per_tool,
@@ -178,7 +180,7 @@ def run_sweep(sweep: SimSweep, start: SweepStart, console: Console) -> list[Case
     started = time.perf_counter()
     with CaseProgress(console, len(configs) * len(listing.scenes), len(start.done)) as advance:
         cases = run_all(start.todo, sweep.models, sweep.budget, sweep.jobs, sweep.escalate,
-                        sweep.backend, sweep.recoveries)  # fmt: skip
+                        sweep.backend, sweep.robustness)  # fmt: skip
         # Closed at once on an abort, so the workers (or Ray tasks) stop now, not at exit.
         with closing(cases):
             for record in cases:
@@ -198,24 +200,24 @@ def run_all(
     jobs: int,
     escalate: bool = True,
     backend: str = "local",
-    recoveries: int = RECOVERIES,
+    robustness: Robustness = DEFAULT_ROBUSTNESS,
 ) -> Generator[CaseRecord, None, None]:
     """Yield each case's record as it finishes (locally: in this process with one job)."""
     if backend == "ray":
         from toolsmith.executive.lab.ray_backend import run_all_ray
 
-        yield from run_all_ray(todo, models, budget, jobs, escalate, recoveries)
+        yield from run_all_ray(todo, models, budget, jobs, escalate, robustness)
         return
     if jobs <= 1 or len(todo) <= 1:
         for scene, config in todo:
-            yield run_case(scene, config, models, budget, escalate, recoveries)
+            yield run_case(scene, config, models, budget, escalate, robustness)
         return
     # Spawned, not forked: a forked child would inherit the parent's PyBullet state.
     # Its workers die with this process; an interrupt cancels the rest and kills them at once.
     context = multiprocessing.get_context("spawn")
     with worker_pool(min(jobs, len(todo)), context) as pool:
         futures: list[Future[CaseRecord]] = [
-            pool.submit(run_case, scene, config, models, budget, escalate, recoveries)
+            pool.submit(run_case, scene, config, models, budget, escalate, robustness)
             for scene, config in todo
         ]
         for future in as_completed(futures):

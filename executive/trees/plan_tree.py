@@ -26,7 +26,9 @@ def create_plan_tree(plan: CurrentPlan) -> py_trees.behaviour.Behaviour:
     believed state (:class:`ApplySymbolicStep`). Behaviour names carry the attempt number (and
     the retry), so they stay unique when the subtree is swapped for the next plan's.
     """
-    children: list[py_trees.behaviour.Behaviour] = [IsPlanCurrent(plan.n, plan.retry)]
+    children: list[py_trees.behaviour.Behaviour] = [
+        IsPlanCurrent(plan.n, plan.retry, plan.publication)
+    ]
     last = len(plan.steps)
     for position, step in enumerate(plan.steps, start=1):
         kind = ApplySymbolicStep if step.kind == SYMBOLIC else RunSkillStep

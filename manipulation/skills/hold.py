@@ -93,14 +93,17 @@ def grip_points(spec: ObjectSpec, feature: Vector | None) -> list[NDArray[np.flo
     return points
 
 
+VARIANT_SEED_STEP = 7919
+"""A variant's motion planner is seeded this much further on per variant (other IK solutions)."""
+
+
 def varied(points: Sequence[NDArray[np.float64]], variant: int) -> list[NDArray[np.float64]]:
     """Return the grasp points in the order ``variant`` tries them.
 
-    Variant 0 is :func:`grip_points`'s order; variant ``v`` starts from point ``v // 2`` (then
-    the rest in turn), so that odd and even variants share a first point and differ in the turn
-    of the hand (:func:`grasp_handle`).
+    Variant 0 is :func:`grip_points`'s order; variant ``v`` starts from point ``v`` (modulo their
+    number), then the rest in turn.
     """
-    start = (variant // 2) % len(points)
+    start = variant % len(points)
     return [*points[start:], *points[:start]]
 
 
@@ -110,9 +113,12 @@ def grasp_handle(
     """Approach, grasp and lift the handle ``name``; it is then ``skill.ctx.held``.
 
     When the fingers cannot descend at the first grasp point (they would touch a neighbour),
-    the next points of :func:`grip_points` are tried from above. ``variant`` > 0 is another way
-    to take the handle, for a try after an execution failure: the points in another order
-    (:func:`varied`) and, for odd variants, the hand turned half a turn first.
+    the next points of :func:`grip_points` are tried from above. ``variant`` > 0 is another way to
+    take the handle, for a try after an execution failure: the points in another order
+    (:func:`varied`; and when no motion reaches one, the next), for odd variants the hand turned
+    half a turn first, and the motion planner seeded on (other inverse-kinematics solutions and
+    paths); ``measured["grasp_variant"]`` records it. Variant 0 is the grasp the suites' truth
+    was found with.
 
     Raises (inside the body):
         SkillFailed: when no motion reaches the handle or the fingers feel no grip.
@@ -125,17 +131,24 @@ def grasp_handle(
         ctx.client_id, ctx.arm, ctx.obstacles, ctx.config.seed, TIME_STEP_S, margin_m=0.001
     )
     approach = ctx.grasper.config.approach_height_m
+    motion = ctx.motion
+    if variant:
+        seed = ctx.config.seed + VARIANT_SEED_STEP * variant
+        motion = MotionGenerator(ctx.client_id, ctx.arm, ctx.obstacles, seed, TIME_STEP_S)
+        skill.measured["grasp_variant"] = float(variant)
     blocked: list[str] = []
+    unreachable: list[str] = []
     for local in varied(grip_points(spec, feature), variant):
         grasp = _top_down_grasp(ctx.client_id, body, spec, local)
         skill.phase(f"approaching {name}")
         ctx.arm.open()
         turns = [grasp, _turned(grasp)]
-        plan = _first_plan(ctx.motion, turns[::-1] if variant % 2 else turns, approach)
+        plan = _first_plan(motion, turns[::-1] if variant % 2 else turns, approach)
         if isinstance(plan, str):
-            if blocked:
-                continue
-            raise SkillFailed(f"cannot reach {name}: {plan}")
+            if not blocked and not variant:  # the usual grasp gives up at its first point
+                raise SkillFailed(f"cannot reach {name}: {plan}")
+            unreachable.append(plan)
+            continue
         grasp, trajectory = plan
         yield from skill.execute(PlannedMotion(trajectory, None, "approach"))
         skill.phase(f"grasping {name}")
@@ -144,6 +157,8 @@ def grasp_handle(
             break
         blocked.append(descend.reason)
     else:
+        if not blocked:
+            raise SkillFailed(f"cannot reach {name}: {unreachable[0]}")
         raise SkillFailed(f"cannot descend onto {name}: {blocked[0]}")
     if blocked:
         skill.measured["regrip_points"] = float(len(blocked))

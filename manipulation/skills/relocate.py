@@ -5,8 +5,9 @@ to a free spot (the executive picks the spot from what the camera sees). The obj
 a handle is (:func:`~.hold.grasp_handle`: top-down, across its long axis, the next grasp points
 when the fingers cannot descend) and set down by the release's carry (:class:`~.release.
 ReleaseSkill`): turned as it was, moved to ``xy``, raised until its lowest point is 1 cm above
-the table, let go. The arm then returns home. Expected failures are results: an object the
-fingers cannot grip, or a spot the arm cannot carry it to (it is then let go where it is).
+the table, let go. The arm then returns home. The move succeeds when the object ends within
+:data:`ON_TARGET_M` of the spot and the arm is home. Expected failures are results: an object
+the fingers cannot grip, or a spot the arm cannot carry it to (it is then let go where it is).
 """
 
 from __future__ import annotations
@@ -22,6 +23,10 @@ from toolsmith.manipulation.skills.hold import grasp_handle
 from toolsmith.manipulation.skills.release import ReleaseSkill
 from toolsmith.manipulation.skills.results import SkillResult
 from toolsmith.manipulation.skills.tool import Frame
+
+ON_TARGET_M = 0.05
+"""The object must end within this distance of the spot (m, horizontally) for the move to
+count as done."""
 
 
 class RelocateSkill(ReleaseSkill):
@@ -58,6 +63,10 @@ class RelocateSkill(ReleaseSkill):
         notes = yield from self._set_down(held)
         home, at_home = yield from self._go_home()
         now = body_pose(self.ctx.client_id, self.ctx.body(name))[0]
+        off = float(np.linalg.norm(now[:2] - np.asarray(self.xy_m)))
         self.measured["moved_m"] = float(np.linalg.norm(now[:2] - position[:2]))
-        self.measured["off_target_m"] = float(np.linalg.norm(now[:2] - np.asarray(self.xy_m)))
-        return self._outcome(at_home, "; ".join([f"picked {name} up", *notes, home]))
+        self.measured["off_target_m"] = off
+        there = off <= ON_TARGET_M
+        where = "there" if there else f"{100 * off:.0f} cm off the spot"
+        return self._outcome(at_home and there,
+                             "; ".join([f"picked {name} up", *notes, where, home]))  # fmt: skip

@@ -34,6 +34,7 @@ from toolsmith.perception.segmentation import (
     DeclaredObject,
     ObjectCluster,
     SceneSegmentation,
+    bind_clusters,
     declared_objects,
 )
 from toolsmith.worlds.camera import CameraFrame
@@ -134,6 +135,7 @@ class ScriptedRobot:
         scan_fails: Objects whose scan misses (every offset).
         came_apart_on_use: Uses after which the tool has come apart.
         silent: Steps whose skill reports success while the world shows nothing of it.
+        relocate_fails: Objects a recovery's move cannot pick up.
     """
 
     outcomes: dict[str, tuple[int, SkillResult] | list[tuple[int, SkillResult]]] = field(
@@ -143,6 +145,7 @@ class ScriptedRobot:
     scan_fails: set[str] = field(default_factory=set)
     came_apart_on_use: set[str] = field(default_factory=set)
     silent: set[str] = field(default_factory=set)
+    relocate_fails: set[str] = field(default_factory=set)
     held: tuple[str, str] | None = None
     passed: bool = False
     broken: bool = False
@@ -178,7 +181,11 @@ class ScriptedRobot:
 
     def relocate(self, name: str, xy_m: tuple[float, float]) -> ScriptedSkill:
         self.log.append(f"relocate {name} ({xy_m[0]:.2f}, {xy_m[1]:.2f})")
-        return self._skill("relocate", 72, ok(f"moved {name}"))
+        result = failed(f"no grip on {name}") if name in self.relocate_fails else ok("moved")
+        return self._skill("relocate", 72, result)
+
+    def moved_to(self, name: str, xy_m: tuple[float, float]) -> None:
+        self.log.append(f"moved_to {name}")
 
     def held_pair(self) -> tuple[str, str] | None:
         return None if self.broken else self.held
@@ -267,6 +274,25 @@ def segmenter_for(
         }
         missing = tuple(d.name for d in declared if d.name in (hidden or set()))
         return SceneSegmentation(bindings, missing, ())
+
+    return segment
+
+
+def world_segmenter(
+    places: Mapping[str, tuple[float, float, float]], sizes: Mapping[str, float]
+) -> Callable[[CameraFrame, Sequence[DeclaredObject]], SceneSegmentation]:
+    """A segmenter that sees a cube of ``sizes[name]`` at ``places[name]`` for every object and
+    binds them with perception's own :func:`bind_clusters` (the names are not looked at);
+    ``places`` may change between frames (an object moved)."""
+
+    def segment(frame: CameraFrame, declared: Sequence[DeclaredObject]) -> SceneSegmentation:
+        clusters = []
+        for i, name in enumerate(sorted(places)):
+            rng = np.random.default_rng(i)
+            half = sizes[name] / 2
+            points = np.asarray(places[name]) + rng.uniform(-half, half, (600, 3))
+            clusters.append(ObjectCluster(i, points))
+        return bind_clusters(clusters, declared)
 
     return segment
 
@@ -370,7 +396,9 @@ def hit_scenario() -> Scenario:
 
 
 def run_hit(
-    robot: ScriptedRobot, settings: ExecutiveSettings | None = None
+    robot: ScriptedRobot,
+    settings: ExecutiveSettings | None = None,
+    segmenter: Callable[[CameraFrame, Sequence[DeclaredObject]], SceneSegmentation] | None = None,
 ) -> tuple[Runner, RecordingTrace]:
     """Run the tree to its end over ``robot`` in :func:`hit_scenario`, with scripted scores."""
     trace = RecordingTrace()
@@ -382,6 +410,8 @@ def run_hit(
         trace=trace,
         magnets=HIT_MAGNETS,
     )
+    if segmenter is not None:
+        services.segmenter = segmenter
     keys.reset_blackboard(services.grounded.task.initial_state)
     runner = Runner(create_run_tree(), services)
     runner.run()

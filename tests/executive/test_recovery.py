@@ -7,24 +7,34 @@ execution failure with retries left) or records the attempt and plans the next p
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
+import py_trees
 import pytest
 from run_doubles import (
     FOAM_JOIN,
     HIT_USE,
     RecordingTrace,
     ScriptedRobot,
+    blackboard,
     blob,
     failed,
     hit_scenario,
     ok,
     run_hit,
+    scripted_components,
+    scripted_services,
+    world_segmenter,
 )
 
+from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveSettings
+from toolsmith.executive.behaviours.guards import IsTaskDone
+from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan
 from toolsmith.executive.behaviours.recovery import (
     COMFORT_XY_M,
     SPOT_CLEARANCE_M,
@@ -34,11 +44,15 @@ from toolsmith.executive.behaviours.recovery import (
     free_spot,
     obstruction,
 )
+from toolsmith.executive.behaviours.repair import _from_the_join
 from toolsmith.executive.failures import classify
+from toolsmith.executive.plan_mapping import PlanStep, replays
 from toolsmith.executive.runner import RunResult
 from toolsmith.executive.trees.run_tree import PLAN_SLOT
 from toolsmith.perception.scene_object import SceneObject
-from toolsmith.planner.construction import Outcome
+from toolsmith.planner.construction import Construction, Outcome
+from toolsmith.planner.grounding import ground
+from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
 from toolsmith.worlds.layout import WORKSPACE_RADIUS_M, table_top_bounds_m
 
 SCENARIO = hit_scenario()
@@ -184,7 +198,9 @@ def test_an_object_in_the_way_is_moved_to_a_free_spot_before_the_retry() -> None
     # released, looked again, moved it, looked again, then the join's second try
     first_join = robot.log.index(FOAM_JOIN)
     after = robot.log[first_join + 1 :]
-    assert after[:5] == ["release", "capture", moves[0], "capture", FOAM_JOIN]
+    assert after[:6] == [
+        "release", "capture", moves[0], "capture", "moved_to wood_long_endPoint", FOAM_JOIN
+    ]  # fmt: skip
 
 
 def test_a_collision_with_nothing_perceived_near_it_only_retries() -> None:
@@ -256,3 +272,116 @@ def test_a_free_spot_is_in_reach_and_clear_of_everything_seen() -> None:
     grid = np.array([(x, y, 0.62) for x in np.arange(x_min, x_max, 0.02)
                      for y in np.arange(y_min, y_max, 0.02)])  # fmt: skip
     assert free_spot(grid) is None  # the table is full
+
+
+KITCHEN = """
+(define (domain kitchen)
+  (:requirements :strips :typing :equality :negative-preconditions)
+  (:types part item)
+  (:predicates (has-spatula) (cracked ?i - item) (fried ?i - item))
+  (:action crack :parameters (?i - item)
+    :precondition (not (cracked ?i)) :effect (cracked ?i))
+  (:action join-flip :parameters (?x - part ?y - part)
+    :precondition (and (not (= ?x ?y)) (not (has-spatula))) :effect (has-spatula))
+  (:action flip :parameters (?i - item)
+    :precondition (and (has-spatula) (cracked ?i)) :effect (fried ?i)))
+"""
+EGGS = """
+(define (problem eggs) (:domain kitchen)
+  (:objects obj0 obj1 - part egg - item) (:init) (:goal (fried egg)))
+"""
+
+
+def test_a_retry_runs_the_plan_from_its_join_the_steps_before_it_being_done(
+    tmp_path: Path,
+) -> None:
+    (tmp_path / "d.pddl").write_text(KITCHEN)
+    (tmp_path / "p.pddl").write_text(EGGS)
+    domain = parse_domain(tmp_path / "d.pddl")
+    task = ground(domain, parse_problem(tmp_path / "p.pddl", domain))
+    index = {(op.name, *op.args): i for i, op in enumerate(task.operators)}
+    crack, join, flip = (index[n] for n in (("crack", "egg"), ("join-flip", "obj0", "obj1"),
+                                            ("flip", "egg")))  # fmt: skip
+    steps = (
+        PlanStep(crack, "symbolic", "(crack egg)"),
+        PlanStep(join, "join", "(join-flip obj0 obj1)", "flip", "obj0", "obj1"),
+        PlanStep(flip, "use", "(flip egg)", "flip"),
+    )
+    plan = CurrentPlan(1, steps, join, Construction("flip", "obj0", "obj1", True, 1.0))
+    cracked = task.operators[crack].apply(task.initial_state)
+    assert not replays(task, cracked, tuple(s.index for s in steps))  # crack cannot run again
+    assert _from_the_join(plan, task, cracked) == steps[1:]
+    assert _from_the_join(plan, task, task.initial_state) is None  # the egg is not cracked
+
+
+class _Mover(ScriptedRobot):
+    """A scripted robot whose moves really move the object in the segmenter's world."""
+
+    places: dict[str, tuple[float, float, float]]
+
+    def relocate(self, name: str, xy_m: tuple[float, float]) -> Any:
+        skill = super().relocate(name, xy_m)
+        if name not in self.relocate_fails:
+            self.places[name] = (xy_m[0], xy_m[1], 0.62)
+        return skill
+
+
+BLOCKED = "cannot descend onto screwdriver_small: line collides near (0.500, 0.405, 0.606) m"
+
+
+def _mover(fails: set[str] | None = None) -> tuple[_Mover, dict[str, tuple[float, float, float]]]:
+    places = {o.name: (o.pose.position[0], o.pose.position[1], 0.62) for o in SCENARIO.objects}
+    robot = _Mover(outcomes={FOAM_JOIN: [(30, failed(BLOCKED)), (48, ok())]},
+                   relocate_fails=fails or set())  # fmt: skip
+    robot.places = places
+    return robot, places
+
+
+def test_the_moved_object_is_found_again_at_its_new_spot() -> None:
+    robot, places = _mover()
+    sizes = dict.fromkeys(places, 0.03)
+    _, trace = run_hit(robot, segmenter=world_segmenter(places, sizes))
+    (recovery,) = trace.of("recovery")
+    assert recovery["moved"] == "wood_long_endPoint"
+    agains = [e for e in trace.of("perception") if e["stage"] == "again"]
+    assert agains[1]["unmatched_objects"] == []  # bound at the spot it was put
+    stick = blackboard().get(keys.SCENE)["wood_long_endPoint"]
+    assert math.dist(stick.centroid[:2], recovery["spot"]) < 0.01
+
+
+def test_a_move_that_fails_is_released_and_the_plan_still_retried() -> None:
+    robot, places = _mover(fails={"wood_long_endPoint"})
+    _, trace = run_hit(robot, segmenter=world_segmenter(places, dict.fromkeys(places, 0.03)))
+    (recovery,) = trace.of("recovery")
+    assert recovery["move_success"] is False and recovery["retried"] is True
+    move = next(i for i, e in enumerate(robot.log) if e.startswith("relocate"))
+    assert robot.log[move + 1 : move + 3] == ["release", "capture"]
+    assert not any(e.startswith("moved_to") for e in robot.log)
+
+
+def test_a_run_that_ends_during_a_recovery_keeps_the_attempt() -> None:
+    steps = (PlanStep(2, "join", FOAM_JOIN, "hit", "yellow_foam", "screwdriver_small"),)
+    built = Construction("hit", "yellow_foam", "screwdriver_small", True, 1.0)
+    failure = ActionFailure(1, FOAM_JOIN, Outcome.ATTACH_FAILED, BLOCKED, "execution", True)
+    services = scripted_services(SCENARIO, ScriptedRobot(), scripted_components({}, {}))
+    for pending_in_failure in (True, False):
+        keys.reset_blackboard(services.grounded.task.initial_state)
+        bb = py_trees.blackboard.Client(name="setup")
+        for key in (keys.PLAN, keys.FAILURE):
+            bb.register_key(key=key, access=keys.WRITE)
+        plan = CurrentPlan(1, steps, 2, built, retry=1)
+        if pending_in_failure:  # the repair had not finished
+            bb.set(keys.FAILURE, failure)
+        else:  # the retried plan was running
+            plan = dataclasses.replace(plan, pending=failure)
+        bb.set(keys.PLAN, plan)
+        done = IsTaskDone()
+        done.setup(services=services)
+        done.tick_once()
+        assert done.status == py_trees.common.Status.FAILURE
+        (attempt,) = blackboard().get(keys.ATTEMPTS)
+        assert (attempt.outcome, attempt.kind, attempt.recoveries) == (
+            Outcome.ATTACH_FAILED, "execution", 1
+        )  # fmt: skip
+        done.tick_once()
+        assert len(blackboard().get(keys.ATTEMPTS)) == 1  # recorded once

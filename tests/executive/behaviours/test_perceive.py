@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 import py_trees
@@ -16,10 +15,11 @@ from run_doubles import (
     scripted_components,
     scripted_services,
     small_scenario,
+    world_segmenter,
 )
 
 from toolsmith.executive import blackboard_keys as keys
-from toolsmith.executive.behaviours.base import Segmenter, Services
+from toolsmith.executive.behaviours.base import Services
 from toolsmith.executive.behaviours.perceive import (
     PerceiveScene,
     ScanObjects,
@@ -31,9 +31,6 @@ from toolsmith.executive.behaviours.score import ScoreObjects
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import (
     DeclaredObject,
-    ObjectCluster,
-    SceneSegmentation,
-    bind_clusters,
     declared_objects,
 )
 from toolsmith.worlds.catalogue import load_catalogue
@@ -160,24 +157,6 @@ def test_interrupting_a_scan_brakes_it() -> None:
     assert skill.sim_time_s == 30 / 240
 
 
-def _world_segmenter(
-    places: dict[str, tuple[float, float, float]], sizes: dict[str, float]
-) -> Segmenter:
-    """A segmenter that sees a cube of ``sizes[name]`` at ``places[name]`` for every object and
-    binds them with perception's own :func:`bind_clusters` (the names are not looked at)."""
-
-    def segment(frame: object, declared: Sequence[DeclaredObject]) -> SceneSegmentation:
-        clusters = []
-        for i, name in enumerate(sorted(places)):
-            rng = np.random.default_rng(i)
-            half = sizes[name] / 2
-            points = np.asarray(places[name]) + rng.uniform(-half, half, (600, 3))
-            clusters.append(ObjectCluster(i, points))
-        return bind_clusters(clusters, declared)
-
-    return segment  # type: ignore[return-value]
-
-
 def test_looking_again_binds_each_object_to_where_and_how_big_it_was_last_seen() -> None:
     # The big metal square and the small tongs swap places (nearly) while the arm works; the
     # declared priors are where they first were. Bound by the last view's places alone they
@@ -188,7 +167,7 @@ def test_looking_again_binds_each_object_to_where_and_how_big_it_was_last_seen()
     trace = RecordingTrace()
     services = scripted_services(SCENARIO, ScriptedRobot(), scripted_components({}, {}),
                                  trace=trace)  # fmt: skip
-    services.segmenter = _world_segmenter(places, sizes)
+    services.segmenter = world_segmenter(places, sizes)
     services.declared = tuple(DeclaredObject(name, places[name]) for name in OBJECTS)
     first = services.segmenter(None, services.declared)  # type: ignore[arg-type]
     scene = {o.name: o for o in first.scene_objects()}

@@ -18,6 +18,7 @@ def test_names_match_the_registries() -> None:
     assert tuple(HEURISTICS) == HEURISTIC_NAMES
     assert tuple(CONFIGS) == CONFIG_NAMES
     assert options.RECOVERIES == base.RECOVERIES
+    assert options.PRIOR_JITTER_M == base.PRIOR_JITTER_M
 
 
 def test_starting_the_cli_imports_no_planner_search_code() -> None:

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from toolsmith.executive.behaviours.base import Robustness
 from toolsmith.executive.cli.main import main
 from toolsmith.executive.lab.bench_sim import executive_settings, list_scenes, without_wall_clock
 from toolsmith.planner.benchmark import CONFIGS
@@ -198,3 +199,17 @@ def test_per_tool_keeps_the_first_scenes_of_each_tool(tmp_path: Path) -> None:
     )
     kept = first_per_tool(SuiteListing("s", tmp_path, scenes), 2)
     assert [s.name for s in kept.scenes] == ["s-hit-0", "s-hit-1", "s-flip-0", "s-flip-1"]
+
+
+def test_the_recoveries_and_the_told_positions_jitter_reach_the_settings(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    default = executive_settings("fs+h", None)
+    assert (default.recoveries, default.prior_jitter_m) == (2, 0.02)
+    strict = executive_settings("fs+h", None, robustness=Robustness(0, 0.0))
+    assert (strict.recoveries, strict.prior_jitter_m) == (0, 0.0)
+    for bad in ("0.08", "-0.01", "far"):
+        with pytest.raises(SystemExit) as stop:
+            main(["bench", "sim", "--suite", "x", "--out", "y.json", "--prior-jitter", bad])
+        assert stop.value.code == 2
+        assert "--prior-jitter: expected metres in [0, 0.08)" in capsys.readouterr().err

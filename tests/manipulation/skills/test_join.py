@@ -252,7 +252,7 @@ def test_a_later_variant_takes_the_handle_the_other_way_round_and_the_join_still
 def test_variants_start_from_later_grip_points_in_turn() -> None:
     points = [np.array([float(i), 0.0, 0.0]) for i in range(3)]
     firsts = [float(varied(points, v)[0][0]) for v in range(7)]
-    assert firsts == [0.0, 0.0, 1.0, 1.0, 2.0, 2.0, 0.0]
+    assert firsts == [0.0, 1.0, 2.0, 0.0, 1.0, 2.0, 0.0]
     assert sorted(float(q[0]) for q in varied(points, 5)) == [0.0, 1.0, 2.0]
     with (
         skill_world("woodworking-hit-nail") as (_, ctx),
