@@ -30,6 +30,8 @@ from run_doubles import (
     scripted_services,
     world_segmenter,
 )
+from test_run_replanning import DOMAIN as KITCHEN
+from test_run_replanning import PROBLEM as EGGS
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveSettings
@@ -274,29 +276,11 @@ def test_a_free_spot_is_in_reach_and_clear_of_everything_seen() -> None:
     assert free_spot(grid) is None  # the table is full
 
 
-KITCHEN = """
-(define (domain kitchen)
-  (:requirements :strips :typing :equality :negative-preconditions)
-  (:types part item)
-  (:predicates (has-spatula) (cracked ?i - item) (fried ?i - item))
-  (:action crack :parameters (?i - item)
-    :precondition (not (cracked ?i)) :effect (cracked ?i))
-  (:action join-flip :parameters (?x - part ?y - part)
-    :precondition (and (not (= ?x ?y)) (not (has-spatula))) :effect (has-spatula))
-  (:action flip :parameters (?i - item)
-    :precondition (and (has-spatula) (cracked ?i)) :effect (fried ?i)))
-"""
-EGGS = """
-(define (problem eggs) (:domain kitchen)
-  (:objects obj0 obj1 - part egg - item) (:init) (:goal (fried egg)))
-"""
-
-
 def test_a_retry_runs_the_plan_from_its_join_the_steps_before_it_being_done(
     tmp_path: Path,
 ) -> None:
     (tmp_path / "d.pddl").write_text(KITCHEN)
-    (tmp_path / "p.pddl").write_text(EGGS)
+    (tmp_path / "p.pddl").write_text(EGGS)  # crack, join-flip, flip
     domain = parse_domain(tmp_path / "d.pddl")
     task = ground(domain, parse_problem(tmp_path / "p.pddl", domain))
     index = {(op.name, *op.args): i for i, op in enumerate(task.operators)}
