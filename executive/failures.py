@@ -49,7 +49,8 @@ _PRECHECK = re.compile(
     re.IGNORECASE,
 )
 _RULE = re.compile(r"no magnet on|has no tip|has no jaws", re.IGNORECASE)
-_BROKE = re.compile(r"came apart|slid|slipped|broke|dropped|lost", re.IGNORECASE)
+_BROKE = re.compile(r"came apart|\bslid\b|slipped|broke|dropped|\blost\b", re.IGNORECASE)
+"""Words of a join that did not hold (whole words: "sliding under the egg" is a use's phase)."""
 _MOTION = re.compile(
     r"infeasible under the joint limits|no room to swing|no joint motion|no grip on|timed out",
     re.IGNORECASE,

@@ -164,6 +164,8 @@ def test_construction_failures_are_not_retried(label: str, reason: str, kind: st
         (Outcome.USE_FAILED, "came apart: grasp join of coin loaded with 15 N > strength 14 N",
          "grasp", "construction"),
         (Outcome.USE_FAILED, SHORT, "use_short", "construction"),
+        (Outcome.USE_FAILED, "sliding under the egg: pancake_normal_z 1 (needs < -0.5)",
+         "use_short", "construction"),
         (Outcome.VETOED, "vetoed by the operator", "vetoed", "vetoed"),
     ],
 )  # fmt: skip

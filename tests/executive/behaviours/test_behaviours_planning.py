@@ -20,6 +20,7 @@ from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan
 from toolsmith.executive.live_scores import LiveScoreSource, ObjectEvidence
 from toolsmith.executive.operator import Operator, ScriptedOperator
 from toolsmith.perception.io.score_tables import SHAPE_OUTPUTS
+from toolsmith.planner.construction import Outcome
 
 Status = py_trees.common.Status
 OBJECTS = ["metal_square", "wood_long_endPoint", "screwdriver_small"]
@@ -198,3 +199,34 @@ def test_after_a_failure_it_releases_records_the_pair_and_replans_without_it() -
     assert behaviour.planner is not None and plan.op in behaviour.planner.failed
     behaviour.tick_once()
     assert _pair(bb.get(keys.PLAN)) == ("wood_long_endPoint", "metal_square")
+
+
+def test_after_an_execution_failure_it_releases_looks_moves_looks_and_republishes() -> None:
+    # The join of plan 1 could not descend because of an object where the hand was going; the
+    # repair is ticked one tick at a time.
+    robot = ScriptedRobot(held=("metal_square", "wood_long_endPoint"))
+    behaviour, services, trace = _planning(robot=robot)
+    behaviour.tick_once()
+    bb = blackboard()
+    plan = bb.get(keys.PLAN)
+    assert plan.publication == 1 and plan.retry == 0
+    x, y, _ = next(d.position_m for d in services.declared if d.name == "screwdriver_small")
+    reason = f"cannot descend onto wood_long_endPoint: line collides near ({x}, {y}, 0.65) m"
+    failure = ActionFailure(1, plan.steps[0].label, Outcome.ATTACH_FAILED, reason, "execution",
+                            True)  # fmt: skip
+    bb.set(keys.FAILURE, failure)
+    # release: 60 steps, three ticks (a frame in the third); the decision (the move starts);
+    # the relocate: 72 steps, three ticks (a frame in the third); then the restart
+    expected_logs = ["release", "release", "capture", "relocate", "relocate", "relocate",
+                     "capture", "moved_to"]  # fmt: skip
+    for tick, last in enumerate(expected_logs):
+        behaviour.tick_once()
+        assert behaviour.status == Status.RUNNING, tick
+        assert robot.log[-1].startswith(last), (tick, robot.log[-1])
+        assert bb.get(keys.PLAN).publication == (2 if last == "moved_to" else 1), tick
+    retried = bb.get(keys.PLAN)
+    assert retried.retry == 1 and retried.pending == failure and retried.steps == plan.steps
+    assert bb.get(keys.FAILURE) is None and bb.get(keys.ATTEMPTS) == ()
+    (recovery,) = trace.of("recovery")
+    assert recovery["moved"] == "screwdriver_small" and recovery["retried"] is True
+    assert behaviour.planner is not None and plan.op not in behaviour.planner.failed
