@@ -267,7 +267,8 @@ def metrics_table(
     of its 3 copies (the rule a pair works by). ``censored``: unsolved cases the run's
     ``--budget`` (``cap``) stopped. ``execution failures``: the physical failures of the arm,
     not the pair, that the executive's recoveries did not mend (mean a case); ``recoveries``:
-    plans started again after one, summed. None with a single config and no random.
+    plans started again after one, summed; ``truth lost to execution``: cases whose recorded
+    truth pair the arm gave up on. None with a single config and no random.
     """
     ordered = framed(configs)
     if len(ordered) < 2 and "random" not in ordered:
@@ -284,6 +285,7 @@ def metrics_table(
         "censored", "failed attempts [95% CI]", "physical failures [95% CI]", "rule checks",
         "vs random", "physical minus random, paired [95% CI]",
         "causes (jaw fit/reach/grasp/use)", "execution failures", "recoveries",
+        "truth lost to execution",
     ]  # fmt: skip
     rows = []
     for name in ordered:
@@ -302,7 +304,7 @@ def metrics_table(
                      paired.describe() if paired is not None else "-",
                      f"{c['jaw_fit']}/{c['reach']}/{c['grasp']}/{c['use_short']}",
                      f"{interval(m, 'execution_failures').mean:.2f}",
-                     str(m["recoveries"])])  # fmt: skip
+                     str(m["recoveries"]), str(m["truth_lost_to_execution"])])  # fmt: skip
     return _table(head, rows)
 
 

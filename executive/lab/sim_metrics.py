@@ -102,6 +102,27 @@ def execution_failures(case: CaseRecord) -> float:
     ))  # fmt: skip
 
 
+def truth_lost_to_execution(case: CaseRecord) -> bool:
+    """Return whether the case's recorded truth pair failed by the arm, not the pair.
+
+    The issue-18 check: a construction physics says works, given up after an execution failure
+    (and its recoveries). False for a case without a recorded truth.
+
+    Args:
+        case: The case.
+    """
+    truth = case.sim.truth if case.sim is not None else None
+    if truth is None:
+        return False
+    return any(
+        (a.action_part, a.handle) == truth
+        and a.sim is not None
+        and a.sim.outcome not in (Outcome.SUCCESS, Outcome.VETOED)
+        and classify(a.sim.outcome, a.sim.reason).execution
+        for a in case.attempts
+    )
+
+
 def recoveries(case: CaseRecord) -> int:
     """Return how many times the case's plans were started again after an execution failure.
 
@@ -205,8 +226,9 @@ def config_metrics(
         ``physical_failures``, ``rule_checks``, ``execution_failures`` (physical failures of the
         arm, not the pair, that its recoveries did not mend) and ``solved_fraction`` (each a
         mean with its 95 % interval over scenes), ``recoveries`` (plans started again after an
-        execution failure, summed over cases) and ``causes`` (failed attempts by
-        :data:`ATTEMPT_CAUSES`, summed over cases).
+        execution failure, summed over cases), ``truth_lost_to_execution`` (cases whose
+        recorded truth pair failed by the arm: :func:`truth_lost_to_execution`) and ``causes``
+        (failed attempts by :data:`ATTEMPT_CAUSES`, summed over cases).
     """
     group = [c for c in cases if c.config == config]
     if not group:
@@ -232,6 +254,7 @@ def config_metrics(
         "rule_checks": bootstrap_mean(by_scene(group, rule_checks)).to_json(),
         "execution_failures": bootstrap_mean(by_scene(group, execution_failures)).to_json(),
         "recoveries": sum(recoveries(c) for c in group),
+        "truth_lost_to_execution": sum(truth_lost_to_execution(c) for c in group),
         "causes": causes,
     }
 

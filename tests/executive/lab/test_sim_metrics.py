@@ -15,8 +15,9 @@ from toolsmith.executive.lab.sim_metrics import (
     physical_failures,
     recoveries,
     scene_of,
+    truth_lost_to_execution,
 )
-from toolsmith.planner.case_record import CaseAttempt, CaseRecord, SimAttempt
+from toolsmith.planner.case_record import CaseAttempt, CaseRecord, SimAttempt, SimCase
 from toolsmith.planner.construction import Outcome
 
 
@@ -119,6 +120,37 @@ def test_recoveries_are_summed_over_the_attempts_successful_ones_included() -> N
     retried_case = dataclasses.replace(base, attempts=(gave_up, worked), failed_attempts=1)
     assert recoveries(retried_case) == 4 and execution_failures(retried_case) == 1.0
     assert config_metrics([retried_case], "fs+h")["recoveries"] == 4
+    # the truth pair given up by the arm: the issue-18 count
+    assert base.sim is None and not truth_lost_to_execution(retried_case)
+
+
+def test_a_truth_pair_given_up_by_the_arm_is_counted() -> None:
+    lost = case("paper-sim-hit-00-copy0", "fs+h", [])
+    gave_up = CaseAttempt(
+        "foam",
+        "tongs",
+        True,
+        0.5,
+        3,
+        0.0,
+        SimAttempt(Outcome.ATTACH_FAILED, "cannot reach tongs", 1.0),
+    )
+    short = CaseAttempt(
+        "foam",
+        "tongs",
+        True,
+        0.5,
+        3,
+        0.0,
+        SimAttempt(Outcome.USE_FAILED, "nail_depth_mm 2 (needs 5)", 1.0),
+    )
+    sim = SimCase(
+        seed=0, truth=("foam", "tongs"), reason="", wall_s=0.0, sim_s=0.0, phases_wall_s={}
+    )
+    by_arm = dataclasses.replace(lost, attempts=(gave_up,), sim=sim)
+    by_pair = dataclasses.replace(lost, attempts=(short,), sim=sim)
+    assert truth_lost_to_execution(by_arm) and not truth_lost_to_execution(by_pair)
+    assert config_metrics([by_arm, by_pair], "fs+h")["truth_lost_to_execution"] == 1
 
 
 def test_the_paired_difference_pairs_the_same_copy_under_both_configs() -> None:
