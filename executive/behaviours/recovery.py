@@ -47,8 +47,11 @@ SPOT_REACH_M = 0.66
 """A free spot lies within this distance of the robot's base (m), 12 cm inside the workspace
 radius (``worlds.layout.WORKSPACE_RADIUS_M``): the arm must put it there and take it again."""
 
-SPOT_MIN_RADIUS_M = 0.3
-"""And at least this far from the base (m), clear of the pedestal and the arm's home."""
+SPOT_MIN_RADIUS_M = 0.45
+"""And at least this far from the base (m): the table in front of the base is where the arm's
+elbow and wrist pass on every motion. (A first faults-sim sweep with 0.3 m gave up designated
+handles after recovery moves with "no collision-free joint path to the goal configuration";
+objects set down near the base are the suspected cause, not yet shown.)"""
 
 COMFORT_XY_M = (0.45, 0.0)
 """Where on the table the arm reaches best (m): a part too far to take is moved near here."""
