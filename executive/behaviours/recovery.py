@@ -1,6 +1,7 @@
 """What a recovery does before a plan starts again: clear what the arm ran into.
 
-An execution failure that names where the arm collided ("arm collides at (x, y, z) m", "line
+An execution failure that names the hand pose its motion found colliding ("arm collides at (x, y,
+z) m", "line
 collides near ...", "no collision-free IK solution for ...") is often an object in the way: one
 that earlier attempts left beside the handle, or one that was always there. From what the
 camera last saw, :func:`obstruction` finds the perceived object nearest that point (not a part
@@ -34,8 +35,8 @@ if TYPE_CHECKING:
     from toolsmith.worlds.camera import CameraFrame
 
 OBSTRUCTION_RADIUS_M = 0.08
-"""An object is in the way when some point of it is this close (m, horizontally) to where the
-arm collided."""
+"""An object is in the way when some point of it is this close (m, horizontally) to the hand
+pose the failed motion named (the planner reports the hand's pose, not where the arm touched)."""
 
 SPOT_CLEARANCE_M = 0.08
 """A free spot keeps at least this far (m, horizontally) from everything the camera sees."""
@@ -84,7 +85,7 @@ def obstruction(
     """Return the perceived object nearest ``point`` within :data:`OBSTRUCTION_RADIUS_M`.
 
     Args:
-        point: Where the arm collided, (3,) m.
+        point: The hand pose the failed motion named, (3,) m.
         scene: The objects as last perceived.
         keep: Objects never to move (the construction's parts).
     """
@@ -111,7 +112,7 @@ def free_spot(
 
     Args:
         occupied: (N, 3) points the camera sees above the table (objects and props), m.
-        avoid: Further points to keep clear of (where the arm collided).
+        avoid: Further points to keep clear of (the failed motion's hand pose).
         near: Prefer the free spot nearest this (x, y), m.
     """
     from toolsmith.worlds.layout import ROBOT_BASE_POSITION_M, table_top_bounds_m
