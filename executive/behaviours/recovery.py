@@ -3,10 +3,10 @@
 An execution failure that names the hand pose its motion found colliding ("arm collides at
 (x, y, z) m", "line collides near ...", "no collision-free IK solution for ...") is often an
 object in the way: one that earlier attempts left beside the handle, or one that was always
-there. From what the
-camera last saw, :func:`obstruction` finds the perceived object nearest that point (never the
-construction's handle), and :func:`free_spot` a free place on the reachable table for
-it, as far as possible from every point the camera sees above the table (objects and props).
+there. From what the camera last saw, :func:`obstruction` finds the perceived object nearest
+that point (never the construction's handle), and :func:`free_spot` a free place on the
+reachable table for it, as far as possible from every point the camera sees above the table
+(objects and props).
 A join that could not reach a point near one of its own parts moves that part nearer the arm
 instead (:func:`choose_move`). :class:`RecoveryMove` then moves it with the robot's relocate
 skill and looks at the table again. Without such a point, an object near it or a free spot, the
