@@ -79,3 +79,19 @@ def test_scan_needs_a_spectrometer_and_a_known_object() -> None:
         pytest.raises(ManipulationError, match=r"unknown object 'anvil'"),
     ):
         ScanSkill(ctx, "anvil", (0.5, 0.0, 0.62))
+
+
+@pytest.mark.parametrize(("offset_m", "reads"), [(0.005, True), (0.01, True), (0.12, False)])
+def test_a_scan_aimed_off_by_a_perception_error_still_reads_within_the_object(
+    offset_m: float, reads: bool
+) -> None:
+    # The executive aims from the camera's cloud, which can be off by millimetres; within the
+    # object the reading is its own, beyond it the scan fails cleanly with the reason.
+    with skill_world("cooking-flip-eggs", spectrometer=True) as (_, ctx):
+        x, y, top = true_scan_target(ctx, "metal_square")
+        result = run_skill(ScanSkill(ctx, "metal_square", (x + offset_m, y, top)))
+        assert result.success is reads, result.reason
+        if reads:
+            assert result.measured["read_other_object"] == 0.0
+        else:
+            assert result.reason.startswith("spectrometer not over metal_square (it sees")
