@@ -49,6 +49,11 @@ RECOVERIES = 2
 PRIOR_JITTER_M = 0.02
 """How far from its true place each object is declared to the robot, at most, by default (m)."""
 
+BINDING_GATE_M = 0.08
+"""Perception's binding gate (``perception.segmentation.SegmentationConfig.gate_m``, spelled out
+so that the settings import no perception; a test keeps them equal): the told positions' jitter
+stays below it."""
+
 
 @dataclass(frozen=True)
 class Robustness:
@@ -103,9 +108,9 @@ class ExecutiveSettings:
         """Check the limits."""
         if self.recoveries < 0:
             raise ValueError(f"recoveries must be >= 0, got {self.recoveries}")
-        if not 0.0 <= self.prior_jitter_m < 0.08:
+        if not 0.0 <= self.prior_jitter_m < BINDING_GATE_M:
             raise ValueError(
-                "prior_jitter_m must be in [0, 0.08) m (the binding gate), "
+                f"prior_jitter_m must be in [0, {BINDING_GATE_M}) m (the binding gate), "
                 f"got {self.prior_jitter_m}"
             )
         if self.steps_per_tick < 1:

@@ -19,7 +19,7 @@ from run_doubles import (
 )
 
 from toolsmith.executive import blackboard_keys as keys
-from toolsmith.executive.behaviours.base import Services
+from toolsmith.executive.behaviours.base import BINDING_GATE_M, ExecutiveSettings, Services
 from toolsmith.executive.behaviours.perceive import (
     PerceiveScene,
     ScanObjects,
@@ -31,6 +31,7 @@ from toolsmith.executive.behaviours.score import ScoreObjects
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import (
     DeclaredObject,
+    SegmentationConfig,
     declared_objects,
 )
 from toolsmith.worlds.catalogue import load_catalogue
@@ -193,3 +194,10 @@ def test_the_robot_is_told_each_object_within_the_jitter_of_where_it_is() -> Non
     assert told == told_positions(declared, 0.02, seed=7)
     assert told != told_positions(declared, 0.02, seed=8)
     assert told_positions(declared, 0.0, seed=7) == declared
+
+
+def test_the_told_positions_jitter_stays_below_the_binding_gate() -> None:
+    assert SegmentationConfig().gate_m == BINDING_GATE_M
+    ExecutiveSettings(prior_jitter_m=0.079)
+    with pytest.raises(ValueError, match=r"prior_jitter_m must be in \[0, 0.08\) m"):
+        ExecutiveSettings(prior_jitter_m=BINDING_GATE_M)
