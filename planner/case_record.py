@@ -75,12 +75,15 @@ class SimAttempt:
         t_sim: Simulated time of the run when it ended, s.
         recoveries: Times the executive started the attempt's plan again after an execution
             failure (another grasp) before it ended this way; stored only when not 0.
+        kind: A failed attempt's kind as the executive judged it (rule, construction,
+            execution, vetoed); empty for a success or in older files.
     """
 
     outcome: Outcome
     reason: str
     t_sim: float
     recoveries: int = 0
+    kind: str = ""
 
 
 @dataclass(frozen=True)
@@ -120,6 +123,8 @@ class CaseAttempt:
             out["t_sim"] = self.sim.t_sim
             if self.sim.recoveries:
                 out["recoveries"] = self.sim.recoveries
+            if self.sim.kind:
+                out["kind"] = self.sim.kind
         return out
 
     @classmethod
@@ -149,7 +154,8 @@ class CaseAttempt:
                 raise CaseRecordError(f"{where}: field 'outcome': expected one of {known}")
             reason, t_sim = _typed(raw, "reason", str, where), _typed(raw, "t_sim", float, where)
             recoveries = _typed(raw, "recoveries", int, where) if "recoveries" in raw else 0
-            sim = SimAttempt(Outcome(outcome), reason, t_sim, recoveries)
+            kind = _typed(raw, "kind", str, where) if "kind" in raw else ""
+            sim = SimAttempt(Outcome(outcome), reason, t_sim, recoveries, kind)
         return cls(
             _typed(raw, "action_part", str, where),
             _typed(raw, "handle", str, where),

@@ -331,7 +331,7 @@ def case_record(
             a.construction.phi,
             searched[a.n].expanded if a.n in searched else 0,
             searched[a.n].seconds if a.n in searched else 0.0,
-            SimAttempt(a.outcome, a.reason, round(a.t_sim, 4), a.recoveries),
+            SimAttempt(a.outcome, a.reason, round(a.t_sim, 4), a.recoveries, a.kind),
         )
         for a in result.attempts
     )

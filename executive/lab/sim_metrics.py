@@ -87,6 +87,22 @@ def physical_failures(case: CaseRecord) -> float:
     return float(sum(attempt_cause(a) not in ("rule", "vetoed") for a in failed_attempts(case)))
 
 
+def attempt_kind(attempt: CaseAttempt) -> str:
+    """Return a failed attempt's kind: as recorded, else classified from its reason.
+
+    Older files hold no kind; :func:`executive.failures.classify` gives it from the outcome and
+    the reason, as the executive does.
+
+    Args:
+        attempt: A failed attempt of a ``bench sim`` case.
+    """
+    if attempt.sim is None:
+        return "rule"
+    if attempt.sim.kind:
+        return attempt.sim.kind
+    return classify(attempt.sim.outcome, attempt.sim.reason).kind
+
+
 def execution_failures(case: CaseRecord) -> float:
     """Return the case's failed attempts the arm, not the pair, failed (after its recoveries).
 
@@ -95,11 +111,7 @@ def execution_failures(case: CaseRecord) -> float:
     Args:
         case: The case.
     """
-    return float(sum(
-        a.sim is not None and a.sim.outcome is not Outcome.VETOED
-        and classify(a.sim.outcome, a.sim.reason).execution
-        for a in failed_attempts(case)
-    ))  # fmt: skip
+    return float(sum(attempt_kind(a) == "execution" for a in failed_attempts(case)))
 
 
 def truth_lost_to_execution(case: CaseRecord) -> bool:
@@ -115,11 +127,8 @@ def truth_lost_to_execution(case: CaseRecord) -> bool:
     if truth is None:
         return False
     return any(
-        (a.action_part, a.handle) == truth
-        and a.sim is not None
-        and a.sim.outcome not in (Outcome.SUCCESS, Outcome.VETOED)
-        and classify(a.sim.outcome, a.sim.reason).execution
-        for a in case.attempts
+        (a.action_part, a.handle) == truth and attempt_kind(a) == "execution"
+        for a in failed_attempts(case)
     )
 
 

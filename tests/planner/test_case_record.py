@@ -77,6 +77,10 @@ def test_recoveries_are_stored_only_when_there_were_some() -> None:
     assert retried.to_json()["attempts"][0]["recoveries"] == 2  # type: ignore[index]
     plain = CaseRecord.from_json(raw, "here")
     assert plain.attempts[0].sim is not None and plain.attempts[0].sim.recoveries == 0
+    assert plain.attempts[0].sim.kind == "" and "kind" not in plain.to_json()["attempts"][0]  # type: ignore[index]
+    judged = CaseRecord.from_json({**raw, "attempts": [{**first, "kind": "execution"}]}, "here")
+    assert judged.attempts[0].sim is not None and judged.attempts[0].sim.kind == "execution"
+    assert judged.to_json()["attempts"][0]["kind"] == "execution"  # type: ignore[index]
 
 
 def _case(**changes: object) -> dict[str, object]:

@@ -9,6 +9,7 @@ import pytest
 from toolsmith.executive.failures import failure_cause
 from toolsmith.executive.lab.sim_metrics import (
     attempt_cause,
+    attempt_kind,
     bootstrap_mean,
     config_metrics,
     execution_failures,
@@ -122,6 +123,13 @@ def test_recoveries_are_summed_over_the_attempts_successful_ones_included() -> N
     assert config_metrics([retried_case], "fs+h")["recoveries"] == 4
     # the truth pair given up by the arm: the issue-18 count
     assert base.sim is None and not truth_lost_to_execution(retried_case)
+
+
+def test_a_recorded_kind_wins_over_the_reasons_words() -> None:
+    words = attempt(Outcome.USE_FAILED, "nail_depth_mm 2 (needs 5)")
+    assert words.sim is not None and attempt_kind(words) == "construction"
+    judged = dataclasses.replace(words, sim=dataclasses.replace(words.sim, kind="execution"))
+    assert attempt_kind(judged) == "execution"
 
 
 def test_a_truth_pair_given_up_by_the_arm_is_counted() -> None:
