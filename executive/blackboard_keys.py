@@ -51,6 +51,9 @@ SEARCHES = f"{NAMESPACE}/searches"
 OUTCOME = f"{NAMESPACE}/outcome"
 """RunOutcome | None: why the run stopped, once it has."""
 
+PROP_AREAS = f"{NAMESPACE}/prop_areas"
+"""tuple[PropArea, ...]: where each prop stands and how far it reaches (the first frame)."""
+
 DEFAULTS: Mapping[str, object] = MappingProxyType(
     {
         SCENE: MappingProxyType({}),
@@ -65,6 +68,7 @@ DEFAULTS: Mapping[str, object] = MappingProxyType(
         EXPANDED: 0,
         SEARCHES: (),
         OUTCOME: None,
+        PROP_AREAS: (),
     }
 )
 """Every key and its value at the start of a run (STATE is set to the task's initial state)."""

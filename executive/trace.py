@@ -62,6 +62,7 @@ EVENTS: Mapping[str, str] = {
     "recovery": "n, retry: int, step: str, kind: execution, reason, released: bool, "
     "release_reason, moved: str | None, spot: [x, y] | None, why: str, move_success, "
     "move_reason, retried: bool (a plan started again after an execution failure)",
+    "neighbourhood": "n: int, objects: [{object, prop}] (perceived objects in a prop's area)",
     "trajectory": "skill: str, duration_s: float",
     "summary": "success, reason, failed_attempts, nodes_expanded, wall_s, sim_s, complete",
 }

@@ -223,6 +223,7 @@ class Services:
         magnets: Declared magnets per object (from the catalogue specs).
         jaws: The jaws of the pliers or tongs on the table, if any.
         viewpoint: The camera's position (3,), world frame, m.
+        props: The task's props as told to the robot: (kind, x, y), world frame, m.
         interrupted: Set by the runner on Ctrl-C (or SIGTERM, SIGHUP): stop smoothly.
         interrupted_by: What asked to stop: ``Ctrl-C``, ``SIGTERM`` or ``SIGHUP``.
     """
@@ -240,6 +241,7 @@ class Services:
     magnets: dict[str, int] = field(default_factory=dict)
     jaws: GraspTool | None = None
     viewpoint: NDArray[np.float64] | None = None
+    props: tuple[tuple[str, float, float], ...] = ()
     interrupted: bool = False
     interrupted_by: str = "Ctrl-C"
 

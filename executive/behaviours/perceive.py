@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
+from toolsmith.executive.behaviours.neighbourhood import prop_areas
 from toolsmith.executive.behaviours.records import RunOutcome
 from toolsmith.executive.behaviours.stepping import SkillRunner
 
@@ -34,7 +35,7 @@ class PerceiveScene(ExecutiveBehaviour):
     """Capture a camera frame and bind its clusters to the declared objects."""
 
     phase = "perceive"
-    writes = (keys.SCENE, keys.SUPPORT, keys.OUTCOME)
+    writes = (keys.SCENE, keys.SUPPORT, keys.OUTCOME, keys.PROP_AREAS)
 
     def __init__(self, name: str = "Perceive scene") -> None:
         super().__init__(name)
@@ -59,7 +60,10 @@ class PerceiveScene(ExecutiveBehaviour):
             self.bb.set(keys.OUTCOME, RunOutcome("perception_failed", self.feedback_message))
             return Status.FAILURE
         objects = segmentation.scene_objects()
-        self.bb.set(keys.SCENE, MappingProxyType({o.name: o for o in objects}))
+        scene = MappingProxyType({o.name: o for o in objects})
+        self.bb.set(keys.SCENE, scene)
+        areas = prop_areas(services.props, segmentation.unmatched_clusters, scene)
+        self.bb.set(keys.PROP_AREAS, areas)
         self.bb.set(keys.SUPPORT, segmentation.cloud.plane if segmentation.cloud else None)
         services.trace.emit(
             "perception",
@@ -67,6 +71,7 @@ class PerceiveScene(ExecutiveBehaviour):
             objects={o.name: _summary(o) for o in objects},
             unmatched_objects=list(segmentation.unmatched_objects),
             unnamed_clusters=len(segmentation.unmatched_clusters),
+            prop_areas={a.kind: round(a.radius_m, 4) for a in areas},
         )
         self.feedback_message = f"{len(objects)} of {len(services.declared)} objects found"
         return Status.SUCCESS

@@ -43,7 +43,7 @@ TOP_CANDIDATES = 20
 class PlanOrRepair(ExecutiveBehaviour):
     """Plan the first attempt, or repair a failed one and plan the next."""
 
-    reads = (keys.SCORES,)
+    reads = (keys.SCORES, keys.PROP_AREAS)
     writes = (
         keys.SCENE,
         keys.STATE,

@@ -14,6 +14,11 @@ step has failed, a bounded amount of work a tick:
    steps from its join on run again (those before it are done), and the join takes the handle
    another way (the plan's ``retry`` is its variant). When those steps no longer reach the goal
    from the reported state the pair is given up instead.
+
+Before deciding, the repair looks at the props' areas
+(:mod:`executive.behaviours.neighbourhood`): an object lying in one is reported (trace
+``neighbourhood``), and a use that fell short beside it is an execution failure (the
+neighbourhood was disturbed), recovered by moving that object away first.
 """
 
 from __future__ import annotations
@@ -21,10 +26,14 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING, Protocol
 
+import numpy as np
+
 from toolsmith.executive import blackboard_keys as keys
-from toolsmith.executive.behaviours.perceive import look_again
-from toolsmith.executive.behaviours.recovery import RecoveryMove, choose_move
+from toolsmith.executive.behaviours.neighbourhood import intruders
+from toolsmith.executive.behaviours.perceive import Sight, look_again
+from toolsmith.executive.behaviours.recovery import Move, RecoveryMove, choose_move, free_spot
 from toolsmith.executive.behaviours.stepping import SkillRunner
+from toolsmith.executive.failures import classify
 from toolsmith.executive.plan_mapping import replays
 from toolsmith.planner.construction import Outcome
 
@@ -137,12 +146,13 @@ class Repair:
         bb.set(keys.STATE, services.world_facts.reported(bb.get(keys.STATE)))
         failure: ActionFailure = bb.get(keys.FAILURE)
         plan: CurrentPlan | None = bb.get(keys.PLAN)
+        failure, disturbed = self._neighbourhood(failure, plan, sight)
         if failure.recover and plan is not None and plan.construction is not None:
             self._steps = _from_the_join(plan, services.grounded.task, bb.get(keys.STATE))
             if self._steps is not None:
                 keep = plan.construction.pair
                 joining = failure.outcome is Outcome.ATTACH_FAILED
-                move = choose_move(failure.reason, sight, keep, joining)
+                move = disturbed or choose_move(failure.reason, sight, keep, joining)
                 self._move = RecoveryMove(services, move, sight)
                 return False
             owner.record_attempt(plan, failure.outcome, failure.reason, failure.measured,
@@ -150,6 +160,40 @@ class Repair:
             self._emit_recovery(plan, failure, retried=False)
         self._give_up(plan, failure)
         return True
+
+    def _neighbourhood(
+        self, failure: ActionFailure, plan: CurrentPlan | None, sight: Sight
+    ) -> tuple[ActionFailure, Move | None]:
+        """Report what lies in a prop's area; a use short beside it is an execution failure.
+
+        Returns:
+            The failure (made recoverable when a use fell short with an object in a prop's
+            area and retries are left) and the move that clears the first such object.
+        """
+        owner, bb = self.owner, self.owner.bb
+        keep = plan.construction.pair if plan is not None and plan.construction else ()
+        found = intruders(bb.get(keys.PROP_AREAS), sight.scene, keep)
+        if not found:
+            return failure, None
+        owner.services.trace.emit(
+            "neighbourhood", n=failure.n, objects=[{"object": o, "prop": k} for o, k in found]
+        )
+        short = classify(failure.outcome, failure.reason).cause == "use_short"
+        retries = owner.services.settings.recoveries
+        if not short or failure.recover or plan is None or plan.retry >= retries:
+            return failure, None
+        name, kind = found[0]
+        others = [o.points_world for n, o in sight.scene.items() if n != name]
+        occupied = np.concatenate([sight.occupied, *others]) if others else sight.occupied
+        spot = free_spot(occupied)
+        why = f"{name} lies in the {kind}'s area"
+        move = Move(name, spot, f"{why}: moved to ({spot[0]:.2f}, {spot[1]:.2f}) m"
+                    if spot is not None else f"{why}, but no free spot is in reach")  # fmt: skip
+        disturbed = dataclasses.replace(
+            failure, kind="execution", recover=True, reason=f"{failure.reason} ({why})"
+        )
+        bb.set(keys.FAILURE, disturbed)
+        return disturbed, move
 
     def _give_up(self, plan: CurrentPlan | None, failure: ActionFailure) -> None:
         """Record the failed construction with the planner and clear the plan."""

@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     from toolsmith.executive.operator import Operator
     from toolsmith.executive.trace import Trace
     from toolsmith.perception.segmentation import DeclaredObject
+    from toolsmith.worlds.scenario import Scenario
 
 
 class SimRobot:
@@ -178,6 +179,14 @@ def told_positions(
     return tuple(out)
 
 
+def told_props(scenario: Scenario) -> tuple[tuple[str, float, float], ...]:
+    """Return the task's props as the robot is told them: (kind, x, y), m (the task names them)."""
+    return tuple(
+        (prop.kind, float(prop.pose.position[0]), float(prop.pose.position[1]))
+        for prop in scenario.props
+    )
+
+
 def build_services(
     world: World,
     components: ScoringComponents,
@@ -227,4 +236,5 @@ def build_services(
         magnets=robot.magnets(),
         jaws=robot.jaws(),
         viewpoint=np.asarray(world.camera.T_world_camera[:3, 3], dtype=np.float64),
+        props=told_props(world.scenario),
     )

@@ -16,6 +16,7 @@ import py_trees
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveSettings, RunClock, Services
+from toolsmith.executive.behaviours.robot import told_props
 from toolsmith.executive.live_scores import ScoringComponents
 from toolsmith.executive.monitor import WorldFacts
 from toolsmith.executive.operator import AutoApprove, Operator
@@ -374,6 +375,7 @@ def scripted_services(
         clock=RunClock(),
         magnets=dict(magnets or {}),
         jaws=jaws,
+        props=told_props(scenario),
     )
 
 
@@ -399,8 +401,12 @@ def run_hit(
     robot: ScriptedRobot,
     settings: ExecutiveSettings | None = None,
     segmenter: Callable[[CameraFrame, Sequence[DeclaredObject]], SceneSegmentation] | None = None,
+    declared: Sequence[DeclaredObject] | None = None,
 ) -> tuple[Runner, RecordingTrace]:
-    """Run the tree to its end over ``robot`` in :func:`hit_scenario`, with scripted scores."""
+    """Run the tree to its end over ``robot`` in :func:`hit_scenario`, with scripted scores.
+
+    ``segmenter`` and ``declared`` replace the scripted view and what the robot is told.
+    """
     trace = RecordingTrace()
     services = scripted_services(
         hit_scenario(),
@@ -412,6 +418,8 @@ def run_hit(
     )
     if segmenter is not None:
         services.segmenter = segmenter
+    if declared is not None:
+        services.declared = tuple(declared)
     keys.reset_blackboard(services.grounded.task.initial_state)
     runner = Runner(create_run_tree(), services)
     runner.run()

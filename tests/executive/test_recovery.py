@@ -36,6 +36,12 @@ from test_run_replanning import PROBLEM as EGGS
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveSettings
 from toolsmith.executive.behaviours.guards import IsTaskDone
+from toolsmith.executive.behaviours.neighbourhood import (
+    AREA_MARGIN_M,
+    MIN_AREA_M,
+    intruders,
+    prop_areas,
+)
 from toolsmith.executive.behaviours.records import ActionFailure, CurrentPlan
 from toolsmith.executive.behaviours.recovery import (
     COMFORT_XY_M,
@@ -52,6 +58,7 @@ from toolsmith.executive.plan_mapping import PlanStep, replays
 from toolsmith.executive.runner import RunResult
 from toolsmith.executive.trees.run_tree import PLAN_SLOT
 from toolsmith.perception.scene_object import SceneObject
+from toolsmith.perception.segmentation import DeclaredObject, ObjectCluster
 from toolsmith.planner.construction import Construction, Outcome
 from toolsmith.planner.grounding import ground
 from toolsmith.planner.pddl.parsing import parse_domain, parse_problem
@@ -371,3 +378,63 @@ def test_a_run_that_ends_during_a_recovery_keeps_the_attempt() -> None:
         )  # fmt: skip
         done.tick_once()
         assert len(blackboard().get(keys.ATTEMPTS)) == 1  # recorded once
+
+
+NAIL = next(p for p in SCENARIO.props if p.kind == "nail").pose.position
+
+
+class _Spiller(_Mover):
+    """A scripted robot whose first repair's release knocks the metal square onto the nail.
+
+    The square lies 10 cm from the nail at first (outside its area) and lands 4 cm from it, 6 cm
+    from where it was seen: within the binding's gate, so the next frame still names it.
+    """
+
+    def release(self) -> Any:
+        skill = super().release()
+        if self.log.count("release") == 2:  # the first repair's (the first is after the scans)
+            self.places["metal_square"] = (NAIL[0], NAIL[1] + 0.04, 0.62)
+        return skill
+
+
+def test_a_use_short_beside_an_object_on_the_prop_clears_the_prop_and_tries_again() -> None:
+    places = {o.name: (o.pose.position[0], o.pose.position[1], 0.62) for o in SCENARIO.objects}
+    places["metal_square"] = (NAIL[0], NAIL[1] + 0.10, 0.62)
+    robot = _Spiller(outcomes={USE: [(30, failed(SHORT)), (48, ok())]})
+    robot.places = places
+    told = [DeclaredObject(name, xyz) for name, xyz in places.items()]
+    view = world_segmenter(places, dict.fromkeys(places, 0.03))
+    _, trace = run_hit(robot, segmenter=view, declared=told)
+    (seen,) = trace.of("neighbourhood")
+    assert seen["objects"] == [{"object": "metal_square", "prop": "nail"}]
+    (recovery,) = trace.of("recovery")
+    assert recovery["kind"] == "execution" and recovery["moved"] == "metal_square"
+    assert recovery["why"].startswith("metal_square lies in the nail's area")
+    assert recovery["reason"].startswith(SHORT)
+    assert any(e.startswith("relocate metal_square") for e in robot.log)
+    assert _join_variants(robot, FOAM_JOIN) == [0, 1]
+
+
+def test_a_use_short_with_the_prop_clear_is_the_pairs() -> None:
+    places = {o.name: (o.pose.position[0], o.pose.position[1], 0.62) for o in SCENARIO.objects}
+    robot = _Mover(outcomes={USE: [(30, failed(SHORT)), (48, ok())]})
+    robot.places = places
+    result, trace = run_hit(robot, segmenter=world_segmenter(places, dict.fromkeys(places, 0.03)))
+    assert trace.of("neighbourhood") == [] and trace.of("recovery") == []
+    first = result.result(SCENARIO.name, SCENARIO.seed, None).attempts[0]
+    assert first.kind == "construction" and first.reason == SHORT
+
+
+def test_prop_areas_reach_as_far_as_the_unnamed_points_near_the_told_place() -> None:
+    near = ObjectCluster(0, np.array([[0.5, -0.3, 0.62], [0.58, -0.3, 0.62]]))
+    far = ObjectCluster(1, np.array([[0.9, 0.4, 0.62]]))
+    lying = SceneObject.from_points("coin", blob((0.52, -0.3, 0.62)))
+    (area,) = prop_areas([("nail", 0.5, -0.3)], [near, far], {"coin": lying})
+    assert area.radius_m == pytest.approx(0.08 + AREA_MARGIN_M)
+    assert area.already == ("coin",)  # there from the start: the scene put it there
+    assert intruders([area], {"coin": lying}, ()) == []
+    moved = SceneObject.from_points("stick", blob((0.55, -0.31, 0.62)))
+    assert intruders([area], {"stick": moved}, ()) == [("stick", "nail")]
+    assert intruders([area], {"stick": moved}, ("stick",)) == []
+    (bare,) = prop_areas([("pan", 0.2, 0.2)], [far], {})
+    assert bare.radius_m == pytest.approx(MIN_AREA_M + AREA_MARGIN_M)
