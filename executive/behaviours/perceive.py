@@ -175,17 +175,33 @@ Target = tuple[float, float, float]
 """Where a scan reads: (x, y) on the object's seen surface and z the top of it as seen, m."""
 
 
+TOP_BAND_M = 0.005
+"""Seen points this close below the highest are on a top face (m): a ray down from above one of
+them meets the object, where one on a side face, seen from the camera's slant, may miss it."""
+
+
+FACE_RADIUS_M = 0.006
+"""A top-face point deep inside its face has many top-face points within this distance (m)."""
+
+
 def scan_targets(obj: SceneObject) -> list[Target]:
     """Return where to hold the spectrometer over an object, from its perceived points.
 
-    First over the seen point nearest the middle of the object's footprint (a comb or a ring
-    has nothing at the middle itself), then over the highest seen point (a rim, a top); both at
-    the height of the highest point.
+    First over the top-face point (within :data:`TOP_BAND_M` of the highest) that lies deepest
+    inside the top face (the most top-face points within :data:`FACE_RADIUS_M`; of those, the
+    one nearest the middle of the footprint: a comb or a ring has nothing at the middle
+    itself, and an edge's point lets the ray slip past), then over the highest seen point (a
+    rim, a top); both at the height of the highest point.
     """
     points = obj.points_world
     low, high = points.min(axis=0), points.max(axis=0)
     middle = (low[:2] + high[:2]) / 2.0
-    nearest = points[int(np.argmin(np.linalg.norm(points[:, :2] - middle, axis=1)))]
+    tops = points[points[:, 2] >= high[2] - TOP_BAND_M][:, :2]
+    near = np.linalg.norm(tops[:, None, :] - tops[None, :, :], axis=2) <= FACE_RADIUS_M
+    depth = near.sum(axis=1)
+    best = np.flatnonzero(depth == depth.max())
+    centred = best[int(np.argmin(np.linalg.norm(tops[best] - middle, axis=1)))]
+    nearest = tops[centred]
     top = points[int(np.argmax(points[:, 2]))]
     z = round(float(high[2]), 4)
     first = (round(float(nearest[0]), 4), round(float(nearest[1]), 4), z)

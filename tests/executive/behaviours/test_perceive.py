@@ -11,7 +11,6 @@ from run_doubles import (
     RecordingTrace,
     ScriptedRobot,
     blackboard,
-    blob,
     scripted_components,
     scripted_services,
     small_scenario,
@@ -89,27 +88,28 @@ def test_scans_run_one_after_the_other_and_a_miss_is_retried_over_the_top() -> N
     (perceive, scan, _), services, trace = _gather(robot)
     perceive.tick_once()
     perceive.tick_once()
+    scene = blackboard().get(keys.SCENE)
+    places = {name: scan_targets(scene[name]) for name in OBJECTS}
+    assert len(places["metal_square"]) == 2  # its top-face point is not its highest
+    expected = [("metal_square", t) for t in places["metal_square"]]
+    expected += [("tongs", t) for t in places["tongs"]] + [("wood_comb", places["wood_comb"][0])]
     statuses = []
-    for _ in range(16):
+    for _ in range(20):
         scan.tick_once()
         statuses.append(scan.status)
         if scan.status == Status.SUCCESS:
             break
-    # four scans (the square twice; the tongs' highest seen point is the one nearest the
-    # middle of their footprint, so they have one place to scan) of 30 physics steps, 24 a
-    # tick: two ticks each; then the arm goes home (the release skill, 60 steps: three ticks)
-    assert statuses == [Status.RUNNING] * 11 + [Status.SUCCESS]
+    # each scan is 30 physics steps, 24 a tick: two ticks; then the arm goes home (the release
+    # skill, 60 steps: three ticks), then done
+    assert statuses == [Status.RUNNING] * (2 * len(expected) + 3) + [Status.SUCCESS]
     assert robot.log[-1] == "release"
     scans = [line for line in robot.log if line.startswith("scan")]
-    assert [s.split()[1] for s in scans] == ["metal_square", "metal_square", "tongs", "wood_comb"]
+    assert scans == [f"scan {name} {target}" for name, target in expected]
     scene = blackboard().get(keys.SCENE)
-    first, second = scan_targets(scene["metal_square"])
-    assert scans[0].endswith(str(first)) and scans[1].endswith(str(second))
-    assert len(scan_targets(scene["tongs"])) == 1
     assert scene["wood_comb"].spectrum is not None and scene["tongs"].spectrum is None
     readings = trace.of("perception")[-1]["scans"]
     assert readings["tongs"]["scanned"] is False and readings["wood_comb"]["scanned"] is True
-    assert readings["metal_square"]["target_m"] == list(second)
+    assert readings["metal_square"]["target_m"] == list(places["metal_square"][1])
     assert services.clock.sim_s > 0
 
 
@@ -132,17 +132,19 @@ def test_score_takes_one_object_a_tick_and_publishes_the_live_scores() -> None:
     assert trace.of("scores")[0]["objects"]["tongs"]["seen"] is True
 
 
-def test_scan_targets_are_seen_points_the_middle_first_then_the_highest() -> None:
-    points = blob((0.5, 0.2, 0.62))
-    points[0] = (0.52, 0.21, 0.70)
-    obj = SceneObject.from_points("cup", points)
+def test_scan_targets_are_inside_the_top_face_first_then_the_highest_point() -> None:
+    # A plate's top face at 0.62 m seen as a grid, its near edge seen lower (a side face),
+    # and one high point (a rim).
+    xs, ys = np.meshgrid(np.arange(0.48, 0.52, 0.002), np.arange(0.18, 0.22, 0.002))
+    top = np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.62)])
+    edge = np.arange(0.48, 0.52, 0.002)
+    side = np.column_stack([edge, np.full(edge.size, 0.178), np.full(edge.size, 0.61)])
+    rim = np.array([[0.521, 0.221, 0.624]])
+    obj = SceneObject.from_points("plate", np.concatenate([top, side, rim]))
     first, second = scan_targets(obj)
-    low, high = points.min(axis=0), points.max(axis=0)
-    middle = (low[:2] + high[:2]) / 2
-    nearest = min(points, key=lambda q: float(np.linalg.norm(q[:2] - middle)))
-    assert first == (round(nearest[0], 4), round(nearest[1], 4), 0.7)
-    assert second == (0.52, 0.21, 0.7)
-    assert any(np.allclose(q[:2], first[:2], atol=1e-4) for q in points)  # on the object
+    assert first[2] == second[2] == 0.624  # the height of the highest point
+    assert abs(first[0] - 0.50) <= 0.004 and abs(first[1] - 0.20) <= 0.004  # inside the face
+    assert second[:2] == (0.521, 0.221)
 
 
 def test_interrupting_a_scan_brakes_it() -> None:
