@@ -62,10 +62,12 @@ class Robustness:
     Attributes:
         recoveries: :attr:`ExecutiveSettings.recoveries`.
         prior_jitter_m: :attr:`ExecutiveSettings.prior_jitter_m`.
+        moves: :attr:`ExecutiveSettings.recovery_moves`.
     """
 
     recoveries: int = RECOVERIES
     prior_jitter_m: float = PRIOR_JITTER_M
+    moves: bool = True
 
 
 DEFAULT_ROBUSTNESS = Robustness()
@@ -92,6 +94,9 @@ class ExecutiveSettings:
             position is moved by up to this much (m, uniformly over a disc, seeded by the
             world's seed), so that binding the camera's clusters to names is tested on every
             run; 0 tells the true positions.
+        recovery_moves: Whether a recovery may move objects (an obstruction, a part out of
+            reach, an object in a prop's area) before the plan starts again; without, it only
+            takes the handle another way (and reports what lies in a prop's area).
     """
 
     steps_per_tick: int = 24
@@ -103,6 +108,7 @@ class ExecutiveSettings:
     ranking: Ranking | None = None
     recoveries: int = RECOVERIES
     prior_jitter_m: float = PRIOR_JITTER_M
+    recovery_moves: bool = True
 
     def __post_init__(self) -> None:
         """Check the limits."""

@@ -153,6 +153,8 @@ class Repair:
                 keep = plan.construction.pair
                 joining = failure.outcome is Outcome.ATTACH_FAILED
                 move = disturbed or choose_move(failure.reason, sight, keep, joining)
+                if not services.settings.recovery_moves:
+                    move = Move(None, None, "recovery moves are off")
                 self._move = RecoveryMove(services, move, sight)
                 return False
             owner.record_attempt(plan, failure.outcome, failure.reason, failure.measured,

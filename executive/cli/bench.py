@@ -286,7 +286,8 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
     return SimSweep(listing, configs, models, Path(args.out), args.budget,
                     not args.no_escalate, args.backend, args.jobs, args.per_tool,
                     args.restart, args.seeds, args.memo_from,
-                    Robustness(args.recoveries, args.prior_jitter))  # fmt: skip
+                    Robustness(args.recoveries, args.prior_jitter,
+                               not args.no_recovery_moves))  # fmt: skip
 
 
 def check_backend(backend: str) -> None:

@@ -45,6 +45,12 @@ PRIOR_JITTER_HELP = (
 )
 """The words of ``--prior-jitter`` (bench sim, run)."""
 
+NO_MOVES_HELP = (
+    "recoveries only take the handle another way: they move no object (an obstruction, a part "
+    "out of reach, one lying in a prop's area)"
+)
+"""The words of ``--no-recovery-moves`` (bench sim, run)."""
+
 MODELS_HELP = "trained perception models (default: perception/models, from toolsmith train)"
 """The words of ``--models``: its default is None, which means the shipped folder."""
 
@@ -142,12 +148,13 @@ def whole(text: str) -> int:
 
 
 def robustness_options() -> argparse.ArgumentParser:
-    """Return a parent parser with ``--recoveries N`` and ``--prior-jitter M``."""
+    """Return a parent parser with the recoveries, the told jitter and the recovery moves."""
     parent = _parent()
     parent.add_argument("--recoveries", type=whole, default=RECOVERIES, metavar="N",
                         help=RECOVERIES_HELP)  # fmt: skip
     parent.add_argument("--prior-jitter", type=jitter, default=PRIOR_JITTER_M, metavar="M",
                         help=PRIOR_JITTER_HELP)  # fmt: skip
+    parent.add_argument("--no-recovery-moves", action="store_true", help=NO_MOVES_HELP)
     return parent
 
 

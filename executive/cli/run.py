@@ -193,6 +193,7 @@ def _prepare(args: argparse.Namespace) -> RunSetUp:
         action_timeout_s=args.action_timeout,
         recoveries=args.recoveries,
         prior_jitter_m=args.prior_jitter,
+        recovery_moves=not args.no_recovery_moves,
     )
     return RunSetUp(scenario, seed, components, settings, _operator(args), trace_path)
 

@@ -256,7 +256,8 @@ def executive_settings(
                                  time_limit_s=SEARCH_TIME_LIMIT_S)  # fmt: skip
     return ExecutiveSettings(budget=budget, search=search, escalate=escalate, ranking=ranking,
                              recoveries=robustness.recoveries,
-                             prior_jitter_m=robustness.prior_jitter_m)  # fmt: skip
+                             prior_jitter_m=robustness.prior_jitter_m,
+                             recovery_moves=robustness.moves)  # fmt: skip
 
 
 @functools.lru_cache(maxsize=2)

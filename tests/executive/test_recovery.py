@@ -438,3 +438,12 @@ def test_prop_areas_reach_as_far_as_the_unnamed_points_near_the_told_place() -> 
     assert intruders([area], {"stick": moved}, ("stick",)) == []
     (bare,) = prop_areas([("pan", 0.2, 0.2)], [far], {})
     assert bare.radius_m == pytest.approx(MIN_AREA_M + AREA_MARGIN_M)
+
+
+def test_with_moves_off_a_recovery_only_takes_the_handle_another_way() -> None:
+    robot = ScriptedRobot(outcomes={FOAM_JOIN: [(30, failed(BLOCKED)), (48, ok())]})
+    result, trace = _run(robot, ExecutiveSettings(recovery_moves=False))
+    assert result.success and not any(e.startswith("relocate") for e in robot.log)
+    (recovery,) = trace.of("recovery")
+    assert recovery["moved"] is None and recovery["why"] == "recovery moves are off"
+    assert _join_variants(robot, FOAM_JOIN) == [0, 1]

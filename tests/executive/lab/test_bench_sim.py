@@ -206,8 +206,9 @@ def test_the_recoveries_and_the_told_positions_jitter_reach_the_settings(
 ) -> None:
     default = executive_settings("fs+h", None)
     assert (default.recoveries, default.prior_jitter_m) == (2, 0.02)
-    strict = executive_settings("fs+h", None, robustness=Robustness(0, 0.0))
-    assert (strict.recoveries, strict.prior_jitter_m) == (0, 0.0)
+    strict = executive_settings("fs+h", None, robustness=Robustness(0, 0.0, moves=False))
+    assert (strict.recoveries, strict.prior_jitter_m, strict.recovery_moves) == (0, 0.0, False)
+    assert default.recovery_moves
     for bad in ("0.08", "-0.01", "far"):
         with pytest.raises(SystemExit) as stop:
             main(["bench", "sim", "--suite", "x", "--out", "y.json", "--prior-jitter", bad])
