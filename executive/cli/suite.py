@@ -183,15 +183,12 @@ def suite_build_command(args: argparse.Namespace) -> int:
     """
     from rich.console import Console
 
-    from toolsmith.executive.lab.frozen_parameters import check_parameters, frozen_parameters
     from toolsmith.executive.lab.progress import progress_bar
-    from toolsmith.executive.lab.suite_build import build_suite
-    from toolsmith.executive.lab.suite_manifest import check_suite_folder
+    from toolsmith.executive.lab.suite_build import build_suite, check_build_folder
     from toolsmith.worlds.suites import get_suite
 
     config = _config(args, get_suite(args.suite))
-    check_suite_folder(config.out, config.suite.name, config.seed)  # before the progress bar
-    check_parameters(config.out, frozen_parameters())
+    check_build_folder(config)  # before the progress bar
     with progress_bar(Console(stderr=True)) as progress:
         bar = progress.add_task("scenes", total=len(config.tools) * config.per_tool)
         on_event = _on_scene_event(progress, bar, ("pair",), ("scene", "skipped", "failed"))

@@ -32,6 +32,11 @@ from toolsmith.executive.lab.results_identity import code_version
 PARAMETERS_FILE = "parameters.json"
 """The frozen parameters' file inside a suite folder."""
 
+UPDATING = "updating"
+"""The key ``suite verify --update --new-parameters`` sets (to when it started) until every scene
+is verified under the new parameters: while set, the record names code that did not yet write
+all of the suite's truth, and builds and updates refuse the folder."""
+
 _MODULES = ("toolsmith.worlds.suites", "toolsmith.executive.lab.scene_verification")
 """Modules whose constants decide how scenes are drawn and judged, besides the skills."""
 
@@ -195,6 +200,12 @@ def check_parameters(
         return
     if not isinstance(held, dict):
         raise ExecutiveError(f"{option}: {path}: expected an object, got {type(held).__name__}")
+    if held.get(UPDATING):
+        raise ExecutiveError(
+            f"{option}: {folder}: its verification under new parameters did not finish ({path} "
+            f"records '{UPDATING}' since {held[UPDATING]}); run toolsmith suite verify {folder} "
+            "--update --new-parameters again"
+        )
     now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
     for section in COMPARED:
         differs = _first_difference(held.get(section), now.get(section), section)

@@ -23,7 +23,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
+from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.frozen_parameters import (
+    PARAMETERS_FILE,
     check_parameters,
     frozen_parameters,
     write_parameters,
@@ -131,12 +133,13 @@ def build_suite(config: BuildConfig, on_event: BuildCallback | None = None) -> S
         The manifest (also written to ``manifest.json``).
 
     Raises:
-        ExecutiveError: ``config.out`` holds another suite (or this one with another seed),
+        ExecutiveError: ``config.out`` holds another suite (or this one with another seed), a
+            manifest with scenes this build would drop, or verified scenes whose parameters
+            were never recorded;
             refused before any work.
     """
-    check_suite_folder(config.out, config.suite.name, config.seed)
+    check_build_folder(config)
     parameters = frozen_parameters()
-    check_parameters(config.out, parameters)
     emit = on_event or (lambda event: None)
     config.out.mkdir(parents=True, exist_ok=True)
     write_build_stamp(config.out, config.suite.name, config.seed)
@@ -163,6 +166,72 @@ def build_suite(config: BuildConfig, on_event: BuildCallback | None = None) -> S
     if work.is_dir() and not any(work.iterdir()):
         work.rmdir()
     return manifest
+
+
+def check_build_folder(config: BuildConfig) -> None:
+    """Refuse, before any work, an output folder the build must not write into.
+
+    Raises:
+        ExecutiveError: The folder holds another suite (or this one with another seed), a
+            manifest with scenes this build would drop, verified scenes whose parameters were
+            never recorded, or scenes built under other parameters.
+    """
+    check_suite_folder(config.out, config.suite.name, config.seed)
+    _check_nothing_dropped(config)
+    _check_parameters_recorded(config.out)
+    check_parameters(config.out, frozen_parameters())
+
+
+def _check_nothing_dropped(config: BuildConfig) -> None:
+    """Refuse a build whose manifest would leave out scenes the folder's manifest lists.
+
+    A build writes its manifest from ``--tools`` and ``--per-tool`` alone, so a smaller build
+    into a folder of the same suite would drop the other scenes from ``bench sim``.
+
+    Raises:
+        ExecutiveError: One line naming how many scenes would drop out and the build that
+            keeps them.
+    """
+    path = config.out / MANIFEST_FILE
+    if not path.is_file():
+        return
+    held = SuiteManifest.read(path)
+    planned = {
+        scene_name(config.suite.name, tool, index)
+        for tool in config.tools
+        for index in range(config.per_tool)
+    }
+    dropped = [entry.scenario for entry in held.scenes if entry.scenario not in planned]
+    if not dropped:
+        return
+    keeps = ""
+    if held.tools is not None and held.per_tool is not None:
+        keeps = f"--tools {','.join(held.tools)} --per-tool {held.per_tool}, or "
+    raise ExecutiveError(
+        f"--out: {config.out} holds {len(held.scenes)} scenes of suite {held.name_or(config.out)}"
+        f" and this build (--tools {','.join(config.tools)} --per-tool {config.per_tool}) would "
+        f"drop {len(dropped)} of them from its manifest (first {dropped[0]}); build with "
+        f"{keeps}give another --out folder"
+    )
+
+
+def _check_parameters_recorded(folder: Path) -> None:
+    """Refuse to build into a folder holding scenes but no record of their parameters.
+
+    Writing this code's ``parameters.json`` there would claim that code built them (a retired
+    suite predates the record).
+
+    Raises:
+        ExecutiveError: One line naming the folder and what to do instead.
+    """
+    if (folder / PARAMETERS_FILE).is_file() or not folder.is_dir():
+        return
+    if any(folder.glob("*.verification.json")):
+        raise ExecutiveError(
+            f"--out: {folder} holds verified scenes but no {PARAMETERS_FILE}, so nothing says "
+            "which code built them; verify them under this code first (toolsmith suite verify "
+            f"{folder} --update --new-parameters) or give another --out folder"
+        )
 
 
 @contextmanager

@@ -23,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.frozen_parameters import UPDATING
 from toolsmith.executive.lab.progress import SceneEvent
 from toolsmith.executive.lab.scene_records import (
     RejectedDraws,
@@ -113,14 +114,27 @@ def _replace_parameters(folder: Path, parameters: Mapping[str, Any]) -> None:
     from toolsmith.executive.lab.json_files import read_json_if_any
 
     held = read_json_if_any(folder / PARAMETERS_FILE, "SUITE")
+    now = datetime.now(UTC).isoformat(timespec="seconds")
     history = []
     if isinstance(held, dict):
-        history = [*held.pop("history", []), {
-            "replaced": datetime.now(UTC).isoformat(timespec="seconds"),
-            "by": "toolsmith suite verify --update --new-parameters",
-            "parameters": held,
-        }]  # fmt: skip
-    write_parameters(folder, {**parameters, "history": history})
+        history = held.pop("history", [])
+        if not held.pop(UPDATING, None):  # an unfinished update's record is replaced, not kept
+            history = [*history, {
+                "replaced": now,
+                "by": "toolsmith suite verify --update --new-parameters",
+                "parameters": held,
+            }]  # fmt: skip
+    write_parameters(folder, {**parameters, "history": history, UPDATING: now})
+
+
+def _finish_parameters(folder: Path) -> None:
+    """Mark ``parameters.json`` whole: every scene is verified under its parameters now."""
+    from toolsmith.executive.lab.frozen_parameters import PARAMETERS_FILE, write_parameters
+    from toolsmith.executive.lab.json_files import read_json_if_any
+
+    held = read_json_if_any(folder / PARAMETERS_FILE, "SUITE")
+    if isinstance(held, dict) and held.pop(UPDATING, None) is not None:
+        write_parameters(folder, held)
 
 
 def reverify_suite(
@@ -187,6 +201,8 @@ def reverify_suite(
                 manifest.write(folder / MANIFEST_FILE)
             if save is not None and len(scenes) < len(entries):
                 save(_report(folder, scenes, update, started, complete=False))
+    if update and new_parameters:
+        _finish_parameters(folder)
     return _report(folder, scenes, update, started, complete=True)
 
 

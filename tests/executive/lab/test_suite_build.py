@@ -711,3 +711,59 @@ def test_an_unfinished_build_is_resumed_only_with_its_own_suite_and_seed(
     with pytest.raises(KeyboardInterrupt):
         build_suite(config)  # the same suite and seed resume
     assert built == [("hit", 0), ("hit", 0)]
+
+
+def test_a_smaller_build_of_the_same_suite_is_refused_before_it_drops_scenes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def no_work(*args: object) -> None:
+        raise AssertionError("a scene was built")
+
+    monkeypatch.setattr("toolsmith.executive.lab.suite_build._build_scene", no_work)
+    out = tmp_path / "paper"
+    out.mkdir()
+    scenes = [
+        {"scenario": f"paper-sim-{tool}-{i:02d}", "tool": tool,
+         "file": f"paper-sim-{tool}-{i:02d}.json", "accepted": True}
+        for tool in ("hit", "screw") for i in range(2)
+    ]  # fmt: skip
+    manifest = {"suite": "paper-sim", "seed": 0, "tools": ["hit", "screw"], "per_tool": 2,
+                "scenes": scenes}  # fmt: skip
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    (out / "parameters.json").write_text("{}")
+    before = (out / "manifest.json").read_bytes()
+    argv = ["suite", "build", "--tools", "hit", "--per-tool", "1", "--out", str(out)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == (
+        f"toolsmith: error: --out: {out} holds 4 scenes of suite paper-sim and this build "
+        "(--tools hit --per-tool 1) would drop 3 of them from its manifest (first "
+        "paper-sim-hit-01); build with --tools hit,screw --per-tool 2, or give another --out folder"
+    )
+    assert (out / "manifest.json").read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "parameters.json"]
+    # a build that keeps every listed scene goes on (and, here, reaches the first scene)
+    bigger = BuildConfig(SUITES["paper-sim"], ("hit", "screw", "flip"), 2, seed=0, out=out)
+    monkeypatch.setattr("toolsmith.executive.lab.suite_build.check_parameters", lambda *a: None)
+    with pytest.raises(AssertionError, match="a scene was built"):
+        build_suite(bigger)
+
+
+def test_scenes_without_a_parameters_record_are_not_stamped_with_this_code(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    def no_work(*args: object) -> None:
+        raise AssertionError("a scene was built")
+
+    monkeypatch.setattr("toolsmith.executive.lab.suite_build._build_scene", no_work)
+    out = tmp_path / "retired"
+    _held_by(out, "paper-sim")
+    (out / "paper-sim-hit-00.verification.json").write_text("{}")
+    assert main(["suite", "build", "--tools", "hit", "--per-tool", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == (
+        f"toolsmith: error: --out: {out} holds verified scenes but no parameters.json, so "
+        "nothing says which code built them; verify them under this code first (toolsmith "
+        f"suite verify {out} --update --new-parameters) or give another --out folder"
+    )
+    assert not (out / "parameters.json").exists()

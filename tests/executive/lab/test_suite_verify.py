@@ -252,5 +252,35 @@ def test_new_parameters_verify_the_whole_suite_and_record_the_code_that_did(
     assert now["props"] == json.loads(json.dumps(frozen_parameters()["props"]))
     (replaced,) = now["history"]
     assert replaced["parameters"] == old and replaced["by"].endswith("--new-parameters")
+    assert "updating" not in now  # every scene was verified under them
     # Now the folder's parameters are this code's: a plain --update is allowed again.
     assert reverify_suite(folder, update=True)["changed_pairs"] == 0
+
+
+def test_an_interrupted_new_parameters_update_is_recorded_and_refused_until_it_is_redone(
+    built: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import toolsmith.executive.lab.suite_verify as suite_verify
+    from toolsmith.executive.lab.frozen_parameters import check_parameters, frozen_parameters
+
+    folder, old = _built_under_other_parameters(built, tmp_path)
+    real = suite_verify._reverify_scene
+
+    def stopped(*args: Any, **kwargs: Any) -> Any:
+        raise KeyboardInterrupt  # as a Ctrl-C in the first scene
+
+    monkeypatch.setattr(suite_verify, "_reverify_scene", stopped)
+    with pytest.raises(KeyboardInterrupt):
+        reverify_suite(folder, update=True, new_parameters=True)
+    held = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
+    assert held["updating"]  # the record says the new parameters did not write everything yet
+    with pytest.raises(ExecutiveError, match="did not finish.*--update --new-parameters again"):
+        check_parameters(folder, frozen_parameters())  # what a build and --update check
+    with pytest.raises(ExecutiveError, match="did not finish"):
+        reverify_suite(folder, update=True)
+    monkeypatch.setattr(suite_verify, "_reverify_scene", real)
+    assert reverify_suite(folder, update=True, new_parameters=True)["kept"] == 1
+    now = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
+    assert "updating" not in now
+    (replaced,) = now["history"]  # the unfinished record is not kept as a version of its own
+    assert replaced["parameters"] == old
