@@ -274,7 +274,7 @@ def test_an_interrupted_new_parameters_update_is_recorded_and_refused_until_it_i
         reverify_suite(folder, update=True, new_parameters=True)
     held = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
     assert held["updating"]  # the record says the new parameters did not write everything yet
-    with pytest.raises(ExecutiveError, match="did not finish.*--update --new-parameters again"):
+    with pytest.raises(ExecutiveError, match=r"did not finish.*--update --new-parameters again"):
         check_parameters(folder, frozen_parameters())  # what a build and --update check
     with pytest.raises(ExecutiveError, match="did not finish"):
         reverify_suite(folder, update=True)
