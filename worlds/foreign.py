@@ -50,6 +50,35 @@ _FIELDS = ("name", "family", "urdf", "kind", "material", "pierceable", "magnets"
 _RANDOM_URDF = re.compile(r"random_urdfs/(\d{3})/")
 
 
+_SHIPPED: dict[str, Path] = {}
+"""Families this process reads from a folder of shipped copies (:func:`use_shipped_family`)."""
+
+SHIPPED_FAMILIES = ("ycb",)
+"""Families whose files live outside the installed package (``pybullet_data`` comes with the
+pybullet wheel): a worker without the project's shared disk gets them shipped."""
+
+
+def use_shipped_family(family: str, folder: Path) -> None:
+    """Read ``family``'s files from ``folder`` from now on in this process.
+
+    For a worker on a machine without ``../shared``: the driver ships the family's files and the
+    worker writes them to ``folder``. Cached foreign objects are dropped, so the next
+    :func:`load_foreign` reads them there.
+
+    Args:
+        family: One of :data:`SHIPPED_FAMILIES`.
+        folder: Where the family's files were written (its ``urdf`` paths are relative to it).
+
+    Raises:
+        ScenarioError: On a family that is not shipped.
+    """
+    if family not in SHIPPED_FAMILIES:
+        raise ScenarioError(f"family: expected one of {SHIPPED_FAMILIES}, got {family!r}")
+    if _SHIPPED.get(family) != folder:
+        _SHIPPED[family] = folder
+        load_foreign.cache_clear()
+
+
 def family_folder(family: str) -> Path:
     """Return the folder a family's ``urdf`` paths are relative to.
 
@@ -60,7 +89,7 @@ def family_folder(family: str) -> Path:
         ScenarioError: On a family that is not foreign.
     """
     if family == "ycb":
-        return YCB_FOLDER.resolve()
+        return _SHIPPED.get(family, YCB_FOLDER).resolve()
     if family == "pybullet_data":
         return Path(pybullet_data.getDataPath())
     raise ScenarioError(f"family: expected ycb or pybullet_data, got {family!r}")

@@ -5,8 +5,9 @@ With ``RAY_ADDRESS`` set the cases run on that existing cluster (Ray's own defau
 
 Nothing on a worker reads a path of the driver, so the nodes need no shared disk (only
 toolsmith installed, the same version): the perception models (the files the model folder's
-manifest names, plus the manifest) go into Ray's object store once, as a dict of file name to
-bytes, and each scene's scenario file once as bytes. A task writes the scene into a fresh
+manifest names, plus the manifest) and the YCB meshes of ``../shared`` (:func:`foreign_files`)
+go into Ray's object store once, as dicts of file name to bytes, and each scene's scenario file
+once as bytes. A task writes the scene into a fresh
 :class:`tempfile.TemporaryDirectory` on its worker and runs
 :func:`executive.lab.bench_sim.run_case` on it, so the records are the local pool's (minus the
 wall-clock fields): a record names its scene by the suite's name for it, never by a file. The
@@ -41,6 +42,7 @@ from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.bench_sim import SuiteScene, run_case
 from toolsmith.perception.model_folder import MANIFEST_FILE, read_model_folder
 from toolsmith.planner.case_record import CaseRecord
+from toolsmith.worlds.foreign import SHIPPED_FAMILIES, family_folder, use_shipped_family
 
 logger = logging.getLogger(__name__)
 
@@ -92,11 +94,13 @@ class WorkerRun(NamedTuple):
         record: The case record.
         node: The Ray node's id.
         folder: The temporary working folder the scene was written to (gone by now).
+        ycb: The folder the worker read the YCB meshes from.
     """
 
     record: CaseRecord
     node: str
     folder: str
+    ycb: str = ""
 
 
 def shipped(files: Mapping[str, bytes]) -> ShippedFiles:
@@ -135,20 +139,45 @@ def materialise(folder: Path, files: Mapping[str, bytes]) -> None:
         path.write_bytes(data)
 
 
-_worker_models: dict[str, tempfile.TemporaryDirectory[str]] = {}
-"""Per worker process: the models written from the shipped bytes, by digest (kept one)."""
+def foreign_files() -> dict[str, ShippedFiles]:
+    """Return the files of each foreign family that lives outside the package, when present here.
+
+    Those are the YCB meshes in ``../shared/data/meshes/ycb`` (:data:`worlds.foreign.
+    SHIPPED_FAMILIES`): a worker on another machine has toolsmith installed, and so the pybullet
+    wheel's meshes, but not the project's shared disk. A family absent here is not shipped (a
+    suite that needs it is refused before it runs).
+    """
+    found = {}
+    for family in SHIPPED_FAMILIES:
+        folder = family_folder(family)
+        if folder.is_dir():
+            paths = sorted(p for p in folder.rglob("*") if p.is_file())
+            files = {p.relative_to(folder).as_posix(): p.read_bytes() for p in paths}
+            found[family] = shipped(files)
+    return found
 
 
-def _models_folder(models: ShippedFiles) -> Path:
-    """Return this worker's folder holding ``models``, writing it the first time."""
-    if models.digest not in _worker_models:
-        for old in _worker_models.values():
-            old.cleanup()
-        _worker_models.clear()
-        held = tempfile.TemporaryDirectory(prefix="toolsmith-models-")
-        materialise(Path(held.name), models.files)
-        _worker_models[models.digest] = held
-    return Path(_worker_models[models.digest].name)
+_worker_folders: dict[str, tuple[str, tempfile.TemporaryDirectory[str]]] = {}
+"""Per worker process: what kind of files (``models``, a foreign family) -> the digest of the
+copy written from the shipped bytes and its folder (one copy of each kind is kept)."""
+
+
+def _worker_folder(kind: str, files: ShippedFiles) -> Path:
+    """Return this worker's folder holding ``files`` of ``kind``, writing it the first time."""
+    held = _worker_folders.get(kind)
+    if held is None or held[0] != files.digest:
+        if held is not None:
+            held[1].cleanup()
+        folder = tempfile.TemporaryDirectory(prefix=f"toolsmith-{kind}-")
+        materialise(Path(folder.name), files.files)
+        held = _worker_folders[kind] = (files.digest, folder)
+    return Path(held[1].name)
+
+
+def use_shipped_foreign(foreign: Mapping[str, ShippedFiles]) -> None:
+    """Make this worker read each shipped foreign family from its written copy."""
+    for family, files in foreign.items():
+        use_shipped_family(family, _worker_folder(family, files))
 
 
 def run_shipped_case(
@@ -158,20 +187,26 @@ def run_shipped_case(
     models: ShippedFiles,
     budget: int | None,
     escalate: bool,
+    foreign: Mapping[str, ShippedFiles] | None = None,
 ) -> WorkerRun:
     """Run one case on a worker from shipped bytes (the body of the Ray task).
 
-    The scene is written into a fresh temporary folder, removed when the case is done.
+    The scene is written into a fresh temporary folder, removed when the case is done; the
+    models and the foreign families' files (:func:`foreign_files`) into folders of this worker
+    process, once per content.
     """
     import ray
 
+    use_shipped_foreign(foreign or {})
     with tempfile.TemporaryDirectory(prefix="toolsmith-case-") as work:
         file = Path(work) / scene.file_name
         file.write_bytes(scene_bytes)
         suite_scene = SuiteScene(scene.name, scene.tool, file, scene.truth, scene.working,
                                  scene.memo, scene.base)  # fmt: skip
-        record = run_case(suite_scene, config_name, _models_folder(models), budget, escalate)
-    return WorkerRun(record, ray.get_runtime_context().get_node_id(), work)
+        record = run_case(suite_scene, config_name, _worker_folder("models", models), budget,
+                          escalate)  # fmt: skip
+    return WorkerRun(record, ray.get_runtime_context().get_node_id(), work,
+                     str(family_folder("ycb")))  # fmt: skip
 
 
 def run_all_ray(
@@ -202,6 +237,7 @@ def run_all_ray(
     shipped_models = model_files(models)
     with ray_session(jobs) as ray:
         models_ref = ray.put(shipped_models)
+        foreign_ref = ray.put(foreign_files())
         scene_refs = {s.file: ray.put(s.file.read_bytes()) for s in {s for s, _ in todo}}
         remote_case = ray.remote(run_shipped_case).options(scheduling_strategy="SPREAD")
         pending = []
@@ -209,11 +245,12 @@ def run_all_ray(
             shipped_scene = ShippedScene(scene.name, scene.tool, scene.truth, scene.file.name,
                                          scene.working, scene.memo, scene.base)  # fmt: skip
             pending.append(remote_case.remote(shipped_scene, scene_refs[scene.file], config,
-                                              models_ref, budget, escalate))  # fmt: skip
+                                              models_ref, budget, escalate,
+                                              foreign_ref))  # fmt: skip
         with closing(as_finished(ray, pending)) as runs:
             for run in runs:
-                logger.debug("%s %s ran on node %s in %s", run.record.case, run.record.config,
-                             run.node, run.folder)  # fmt: skip
+                logger.debug("%s %s ran on node %s in %s, YCB meshes from %s", run.record.case,
+                             run.record.config, run.node, run.folder, run.ycb)  # fmt: skip
                 yield run.record
 
 

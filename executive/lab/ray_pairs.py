@@ -5,8 +5,9 @@
 pool: each :func:`~toolsmith.executive.lab.scene_verification.verify_pair` call becomes a Ray task
 on the cluster at ``RAY_ADDRESS`` (else on a local Ray with ``--jobs`` CPUs). The draft scene
 file a pair names is a path on the driver, so its bytes go into Ray's object store (once per
-content) and the task writes them into a fresh :class:`tempfile.TemporaryDirectory` on its
-worker, under the same file name, and verifies the pair there: no node needs the driver's disk.
+content, as do the YCB meshes of ``../shared``) and the task writes them into a fresh
+:class:`tempfile.TemporaryDirectory` on its worker, under the same file name, and verifies the
+pair there: no node needs the driver's disk.
 A pair's outcome holds no path, and every pair runs in a fresh seeded world, so the outcomes, and
 the suite, are the local pool's.
 
@@ -19,14 +20,19 @@ from __future__ import annotations
 import hashlib
 import inspect
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from concurrent.futures import Executor, Future, InvalidStateError
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from types import ModuleType
 from typing import Any
 
-from toolsmith.executive.lab.ray_backend import ray_session
+from toolsmith.executive.lab.ray_backend import (
+    ShippedFiles,
+    foreign_files,
+    ray_session,
+    use_shipped_foreign,
+)
 from toolsmith.executive.lab.scene_verification import PairOutcome, verify_pair
 
 
@@ -38,8 +44,14 @@ def verify_shipped_pair(
     tool: str | None,
     settle_s: float,
     copy: int = 0,
+    foreign: Mapping[str, ShippedFiles] | None = None,
 ) -> PairOutcome:
-    """Verify one pair of a scene (copy ``copy``) shipped as bytes (the body of the Ray task)."""
+    """Verify one pair of a scene (copy ``copy``) shipped as bytes (the body of the Ray task).
+
+    ``foreign``: the foreign families' files (:func:`~toolsmith.executive.lab.ray_backend.
+    foreign_files`), written once per worker process.
+    """
+    use_shipped_foreign(foreign or {})
     with tempfile.TemporaryDirectory(prefix="toolsmith-pair-") as work:
         file = Path(work) / file_name
         file.write_bytes(scene_bytes)
@@ -90,6 +102,7 @@ class RayPairPool(Executor):
         self._ray = ray
         self._remote = ray.remote(verify_shipped_pair).options(scheduling_strategy="SPREAD")
         self._scene: tuple[str, Any] | None = None
+        self._foreign = ray.put(foreign_files())
         self._futures: list[RayPairFuture] = []
 
     def submit(  # type: ignore[override]
@@ -109,7 +122,7 @@ class RayPairPool(Executor):
         file = Path(given["scenario_file"])
         ref = self._remote.remote(file.name, self._scene_ref(file), given["action_part"],
                                   given["handle"], given["tool"], given["settle_s"],
-                                  given["copy"])  # fmt: skip
+                                  given["copy"], self._foreign)  # fmt: skip
         future = RayPairFuture(self._ray, ref)
         self._futures = [f for f in self._futures if not f.done()] + [future]
         return future

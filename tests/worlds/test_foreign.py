@@ -13,6 +13,7 @@ from toolsmith.worlds.catalogue import load_catalogue
 from toolsmith.worlds.errors import ScenarioError
 from toolsmith.worlds.foreign import (
     YCB_FOLDER,
+    family_folder,
     held_out_names,
     load_foreign,
     training_may_see,
@@ -111,3 +112,30 @@ def test_a_mesh_object_rests_on_the_table_and_the_camera_sees_it() -> None:
         seen = segment_scene(world.camera.capture(), declared_objects(scene)).scene_objects()
     assert {o.name for o in seen} == set(names)
     assert all(len(o.points_world) > 100 for o in seen)
+
+
+def test_a_shipped_copy_of_the_ycb_folder_is_read_in_place_of_the_shared_one(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import shutil
+
+    from toolsmith.worlds import foreign
+
+    if not YCB_FOLDER.is_dir():
+        pytest.skip("../shared/data/meshes/ycb is absent")
+    with pytest.raises(ScenarioError, match="expected one of \\('ycb',\\), got 'pybullet_data'"):
+        foreign.use_shipped_family("pybullet_data", tmp_path)
+    monkeypatch.setattr(foreign, "_SHIPPED", {})
+    monkeypatch.setattr(foreign, "YCB_FOLDER", tmp_path / "no-shared")  # a machine without it
+    load_foreign.cache_clear()
+    try:
+        assert "ycb_banana" not in load_foreign()
+        copy = tmp_path / "shipped"
+        shutil.copytree(YCB_FOLDER.resolve(), copy)
+        foreign.use_shipped_family("ycb", copy)
+        assert family_folder("ycb") == copy.resolve()
+        banana = load_foreign()["ycb_banana"]  # the cache was dropped: read from the copy
+        assert banana.mesh is not None
+        assert Path(banana.mesh.collision_file).is_relative_to(copy.resolve())
+    finally:
+        load_foreign.cache_clear()
