@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import pybullet as p
 
+from benchmarks.outputs import check_out
 from toolsmith.worlds import foreign
 from toolsmith.worlds.bodies import resting_pose, spawn_object
 from toolsmith.worlds.files import write_atomic
@@ -68,6 +69,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--rounds", type=int, default=6, help="drop rounds at most")
     parser.add_argument("--write", action="store_true", help="write the file back")
     args = parser.parse_args(argv)
+    if args.write:
+        check_out(parser, foreign.FOREIGN_FILE, "--write")
     document = json.loads(foreign.FOREIGN_FILE.read_text(encoding="utf-8"))
     with tempfile.TemporaryDirectory() as scratch:
         # Each round drops the rotations found so far: the declarations as they stand in

@@ -95,6 +95,34 @@ def _build_into_another_suite(fx: Fixtures, folder: Path) -> Case:
     return _refusal(argv, folder, "paper-sim", check_unchanged(built))
 
 
+def _smaller_build_of_the_same_suite(fx: Fixtures, folder: Path) -> Case:
+    """``suite build`` of other scenes into a paper-sim folder (its manifest would lose them)."""
+    built = Path(shutil.copytree(fx.built_suite(), folder / "paper-sim"))
+    argv = args("suite build --suite paper-sim --tools screw --per-tool 1 --max-attempts 1 "
+                "--out {out}", out=built)  # fmt: skip
+    return _refusal(argv, folder, "would drop", check_unchanged(built))
+
+
+def _scenes_without_parameters(fx: Fixtures, folder: Path) -> Case:
+    """``suite build`` into a folder of verified scenes with no ``parameters.json`` (retired)."""
+    built = Path(shutil.copytree(fx.built_suite(), folder / "paper-sim"))
+    (built / "parameters.json").unlink()
+    argv = args("suite build --suite paper-sim --tools hit --per-tool 1 --max-attempts 1 "
+                "--out {out}", out=built)  # fmt: skip
+    return _refusal(argv, folder, "parameters.json", check_unchanged(built))
+
+
+def _unfinished_new_parameters(fx: Fixtures, folder: Path) -> Case:
+    """``suite build`` into a folder whose ``--update --new-parameters`` was interrupted."""
+    built = Path(shutil.copytree(fx.built_suite(), folder / "paper-sim"))
+    parameters = json.loads((built / "parameters.json").read_text(encoding="utf-8"))
+    parameters["updating"] = "2026-12-21T06:00:00+00:00"
+    (built / "parameters.json").write_text(json.dumps(parameters), encoding="utf-8")
+    argv = args("suite build --suite paper-sim --tools hit --per-tool 1 --max-attempts 1 "
+                "--out {out}", out=built)  # fmt: skip
+    return _refusal(argv, folder, "did not finish", check_unchanged(built))
+
+
 def _workers_up(count: int) -> Callable[[int], bool]:
     """Return a readiness test: the command has ``count`` descendant processes."""
     return lambda pid: len(descendants(pid)) >= count
@@ -330,6 +358,21 @@ def specs() -> list[Spec]:
         Spec("resume", "bench sim: another benchmark's results file", _another_benchmarks_file),
         Spec("resume", "bench sim: a stored case without success", _case_without_success),
         Spec("resume", "suite build: adapt-sim into a paper-sim folder", _build_into_another_suite),
+        Spec(
+            "resume",
+            "suite build: fewer scenes into the same suite's folder",
+            _smaller_build_of_the_same_suite,
+        ),
+        Spec(
+            "resume",
+            "suite build: verified scenes without parameters.json",
+            _scenes_without_parameters,
+        ),
+        Spec(
+            "resume",
+            "suite build: an interrupted --update --new-parameters",
+            _unfinished_new_parameters,
+        ),
         *processes,
         *_encodings(),
         *[Spec("pipes", f"closed stdout: {command}", pipe_case(command)) for command in PRINTERS],

@@ -186,6 +186,15 @@ def _score(which: str) -> Build:
     return build
 
 
+def _memo_source(fx: Fixtures, folder: Path, damage: Damage) -> tuple[list[str], Path]:
+    """``bench sim --config memo`` whose ``--memo-from`` suite has its manifest damaged."""
+    memo = _copy_folder(fx.built_suite(), folder, "memo")
+    manifest = damage(memo / "manifest.json", memo / "manifest.json")
+    template = ("bench sim --suite {suite} --config memo --memo-from {memo} --budget 1 "
+                "--out {folder}/sim.json")  # fmt: skip
+    return args(template, suite=fx.suite1(), memo=memo, folder=folder), manifest
+
+
 def _features(fx: Fixtures, folder: Path, damage: Damage) -> tuple[list[str], Path]:
     clouds = _copy_folder(fx.clouds2(), folder, "clouds")
     file = damage(clouds / "donut.ply", clouds / "donut.ply")
@@ -221,6 +230,7 @@ READERS: tuple[Reader, ...] = (
     Reader("suite manifest", "bench sim", _manifest(SIM)),
     Reader("suite manifest", "suite faults", _manifest(FAULTS)),
     Reader("suite manifest", "suite verify", _manifest(VERIFY), bom=True),
+    Reader("memo source manifest", "bench sim --config memo", _memo_source),
     Reader("results file", "report", _report, bom=True),
     Reader("results file", "bench sim (resume)", _resume, bom=True),
     Reader("PDDL domain", "plan", _plan("domain"), bom=True, anchor=DOMAIN),

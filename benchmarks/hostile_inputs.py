@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import os
 import platform
 import shlex
@@ -35,7 +34,7 @@ from typing import Any
 from benchmarks.hostile_cases import CLASSES, Spec, specs
 from benchmarks.hostile_judge import Case, Outcome, exit_code, judge
 from benchmarks.hostile_setup import REPO, Fixtures, Skip, alive, descendants, toolsmith_env
-from toolsmith.worlds.files import write_atomic
+from benchmarks.outputs import check_out, write_json
 
 __all__ = ["main", "run_case", "tally"]
 
@@ -243,7 +242,9 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the selected cases, print a line each and the table, and write the tally."""
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
+    check_out(parser, args.out)  # before the cases, not after minutes of them
     chosen = [s for s in specs() if (not args.only or s.klass in args.only)]
     chosen = [s for s in chosen if args.case is None or args.case in s.name]
     shared = SHARED_DATA if SHARED_DATA.is_dir() else None
@@ -278,7 +279,7 @@ def main(argv: list[str] | None = None) -> int:
         **counts,
         "cases": rows,
     }
-    write_atomic(args.out, json.dumps(record, indent=1) + "\n")
+    write_json(args.out, record)
     print(f"wrote {args.out}")
     if args.keep:
         print(f"kept {work}")

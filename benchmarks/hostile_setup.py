@@ -326,16 +326,25 @@ class Fixtures:
         return self._once("suite2", lambda out: _cut_suite(SUITES / "paper-sim", names, out, {}))
 
     def built_suite(self) -> Path:
-        """A folder `suite build --suite paper-sim --tools hit --per-tool 1` finds complete."""
-        return self._once(
-            "built",
-            lambda out: _cut_suite(
-                SUITES / "paper-sim",
-                ["paper-sim-hit-00"],
-                out,
-                {"tools": ["hit"], "per_tool": 1},
-            ),
-        )
+        """A folder `suite build --suite paper-sim --tools hit --per-tool 1` finds complete.
+
+        Its scene is cut from the shipped suite, and its ``parameters.json`` is this code's, as
+        a build by this code would have written it (a folder of verified scenes without one is
+        refused by `suite build`).
+        """
+
+        def make(out: Path) -> Path:
+            from toolsmith.executive.lab.frozen_parameters import (
+                frozen_parameters,
+                write_parameters,
+            )
+
+            cut = _cut_suite(SUITES / "paper-sim", ["paper-sim-hit-00"], out,
+                             {"tools": ["hit"], "per_tool": 1})  # fmt: skip
+            write_parameters(cut, frozen_parameters())
+            return cut
+
+        return self._once("built", make)
 
     def sim_results(self) -> Path:
         """A real `bench sim --budget 1` results file of :meth:`suite2` (two cases)."""

@@ -16,7 +16,6 @@ Prints the table and writes the JSON (default ``benchmarks/results/suite_stats_<
 from __future__ import annotations
 
 import argparse
-import json
 import statistics
 import sys
 from collections import Counter
@@ -24,9 +23,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from benchmarks.outputs import check_out, write_json
 from toolsmith.executive.lab.scene_records import read_rejected, read_verification
 from toolsmith.worlds.catalogue import load_catalogue
-from toolsmith.worlds.files import write_atomic
 
 
 def _tool(name: str) -> str:
@@ -142,6 +141,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="JSON file (default benchmarks/results/suite_stats_<folder>.json)",
     )
     args = parser.parse_args(argv)
+    out = args.out or Path("benchmarks/results") / f"suite_stats_{args.suite.name}.json"
+    check_out(parser, out)
+    if not args.suite.is_dir():
+        parser.error(f"{args.suite}: no such folder (a suite folder, built or being built)")
+    if not any(args.suite.glob("*.json")):
+        parser.error(f"{args.suite}: no manifest, scene or verification file: not a suite folder")
     stats = summarise(args.suite)
     if args.seen:
         for tool, row in seen_share(args.suite).items():
@@ -154,8 +159,7 @@ def main(argv: Sequence[str] | None = None) -> int:
               f"min {r['working_pairs_min']}, {r['working_with_foreign']} with a foreign object, "
               f"{r['trials']} trials {r['causes']}, draws rejected {r['rejections']} (a "
               f"build still drawing or given up on {r['unfinished']} scenes)")  # fmt: skip
-    out = args.out or Path("benchmarks/results") / f"suite_stats_{args.suite.name}.json"
-    write_atomic(out, json.dumps({"suite": str(args.suite), "tools": stats}, indent=1) + "\n")
+    write_json(out, {"suite": str(args.suite), "tools": stats})
     return 0
 
 

@@ -17,6 +17,8 @@ only the standard library, so every package above ``worlds`` (and a planner call
 from __future__ import annotations
 
 import ctypes
+import fcntl
+import io
 import logging
 import os
 import signal
@@ -26,8 +28,10 @@ import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 from contextlib import contextmanager
-from multiprocessing.context import BaseContext
-from typing import ParamSpec, TypeVar
+from multiprocessing import popen_spawn_posix, reduction, spawn, util
+from multiprocessing.context import BaseContext, SpawnContext, SpawnProcess, set_spawning_popen
+from multiprocessing.process import BaseProcess
+from typing import Any, ParamSpec, TypeVar
 
 logger = logging.getLogger(__name__)
 
@@ -137,6 +141,90 @@ def stop_pool(pool: ProcessPoolExecutor) -> None:
         manager.join(JOIN_TIMEOUT_S)
 
 
+class _PreloadedSpawnPopen(popen_spawn_posix.Popen):
+    """The spawn start method with the child's bootstrap written before the child exists.
+
+    multiprocessing's spawn starts the child and then writes what it needs to run (the
+    preparation data and the pickled process) into its pipe: a parent killed between the two
+    (SIGKILL, at any moment) leaves the child to read an empty pipe and print an ``EOFError``
+    traceback. Here the bytes go into the pipe first (grown to fit when they exceed its
+    capacity), so a started child always finds them; only bootstrap bytes larger than the
+    largest pipe the kernel allows are written after the start, as multiprocessing does.
+    """
+
+    def _launch(self, process_obj: BaseProcess) -> None:
+        from multiprocessing import resource_tracker
+
+        # multiprocessing's private parts, which typeshed leaves out: the fds the child keeps
+        # (pickled queues and locks add theirs through duplicate_for_child) and the name.
+        fds: list[int] = self._fds  # type: ignore[attr-defined]
+        tracker_fd = resource_tracker.getfd()
+        if tracker_fd is None:
+            raise OSError("multiprocessing's resource tracker did not start")
+        fds.append(tracker_fd)
+        data = io.BytesIO()
+        set_spawning_popen(self)
+        try:
+            name = process_obj._name  # type: ignore[attr-defined]
+            reduction.dump(spawn.get_preparation_data(name), data)
+            reduction.dump(process_obj, data)
+        finally:
+            set_spawning_popen(None)
+        payload = data.getvalue()
+        parent_r, child_w = os.pipe()  # the parent's sentinel: readable once the child exits
+        child_r, parent_w = os.pipe()  # the bootstrap, and the child's sentinel of its parent
+        try:
+            preloaded = _fit_pipe(parent_w, len(payload))
+            if preloaded:
+                _write_all(parent_w, payload)
+            command = spawn.get_command_line(tracker_fd=tracker_fd, pipe_handle=child_r)
+            fds.extend([child_r, child_w])
+            executable: Any = spawn.get_executable()  # a str; typeshed says bytes
+            self.pid = util.spawnv_passfds(executable, command, fds)
+            self.sentinel = parent_r
+            if not preloaded:
+                _write_all(parent_w, payload)
+        finally:
+            close_fds: Callable[..., None] = util.close_fds  # type: ignore[attr-defined]
+            self.finalizer = util.Finalize(self, close_fds, (parent_r, parent_w))
+            os.close(child_r)
+            os.close(child_w)
+
+
+def _fit_pipe(fd: int, size: int) -> bool:
+    """Grow the pipe at ``fd`` to hold ``size`` bytes if it can; return whether they fit."""
+    try:
+        if fcntl.fcntl(fd, fcntl.F_GETPIPE_SZ) >= size:
+            return True
+        return int(fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, size)) >= size
+    except (OSError, AttributeError):  # above the kernel's pipe-max-size, or not Linux
+        return False
+
+
+def _write_all(fd: int, payload: bytes) -> None:
+    """Write every byte of ``payload`` to ``fd``."""
+    view = memoryview(payload)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+class _PreloadedSpawnProcess(SpawnProcess):
+    """A spawned process started by :class:`_PreloadedSpawnPopen`."""
+
+    @staticmethod
+    def _Popen(process_obj: BaseProcess) -> _PreloadedSpawnPopen:
+        return _PreloadedSpawnPopen(process_obj)
+
+
+class PreloadedSpawnContext(SpawnContext):
+    """The spawn context whose children never start before their bootstrap is in their pipe.
+
+    :func:`worker_pool` uses it in place of ``get_context("spawn")`` (POSIX).
+    """
+
+    Process = _PreloadedSpawnProcess
+
+
 class _Pool(ProcessPoolExecutor):
     """An executor that starts its workers with the group signals blocked.
 
@@ -170,6 +258,8 @@ def worker_pool(jobs: int, context: BaseContext | None = None) -> Iterator[Proce
     Yields:
         The executor.
     """
+    if context is not None and context.get_start_method() == "spawn" and os.name == "posix":
+        context = PreloadedSpawnContext()
     pool = _Pool(
         max_workers=jobs, mp_context=context, initializer=watch_parent, initargs=(os.getpid(),)
     )

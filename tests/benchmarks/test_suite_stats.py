@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from benchmarks.suite_stats import summarise
 from toolsmith.executive.lab.scene_records import (
     RejectedDraws,
@@ -56,6 +58,28 @@ def test_the_command_writes_the_json_it_prints(tmp_path: Path, capsys: object) -
 
     from benchmarks.suite_stats import main
 
+    folder = tmp_path / "suite"
+    folder.mkdir()
+    write_rejected(folder / "s-hit-01.rejected.json",
+                   RejectedDraws("s-hit-01", ("attempt 0: does not build: x",)))  # fmt: skip
     out = tmp_path / "stats.json"
-    assert main([str(tmp_path), "--out", str(out)]) == 0
-    assert json.loads(out.read_text(encoding="utf-8")) == {"suite": str(tmp_path), "tools": {}}
+    assert main([str(folder), "--out", str(out)]) == 0
+    written = json.loads(out.read_text(encoding="utf-8"))
+    assert written["suite"] == str(folder) and written["tools"]["hit"]["unfinished"] == 1
+
+
+def test_bad_outputs_and_folders_are_refused_before_any_work(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from benchmarks.suite_stats import main
+
+    for argv, says in (
+        ([str(tmp_path), "--out", str(tmp_path)], "is a folder; expected a file name"),
+        ([str(tmp_path / "absent"), "--out", str(tmp_path / "s.json")], "absent: no such folder"),
+        ([str(tmp_path), "--out", str(tmp_path / "s.json")], "not a suite folder"),
+    ):
+        with pytest.raises(SystemExit) as stopped:
+            main(argv)
+        assert stopped.value.code == 2
+        assert says in capsys.readouterr().err
+    assert not (tmp_path / "s.json").exists()

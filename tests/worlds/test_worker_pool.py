@@ -186,3 +186,49 @@ def test_a_ctrl_c_while_the_workers_start_reaches_none_of_them() -> None:
         out, err = process.communicate(timeout=45)
         assert process.returncode == 130 and out.split() == ["INTERRUPTED"], err
         assert "KeyboardInterrupt" not in err and "Traceback" not in err, err
+
+
+# A parent that starts one spawned child (which makes the folder argv[2]) and dies the moment the
+# child exists, before multiprocessing's own spawn would have written the child's bootstrap.
+DIES_AT_SPAWN_SCRIPT = """
+import multiprocessing, os, sys
+import multiprocessing.util as util
+from multiprocessing import resource_tracker
+from toolsmith.worlds.worker_pool import PreloadedSpawnContext
+resource_tracker.ensure_running()  # started with spawnv_passfds too: before the patch
+real = util.spawnv_passfds
+def spawn_then_die(*args):
+    real(*args)
+    os._exit(0)
+util.spawnv_passfds = spawn_then_die
+if __name__ == "__main__":
+    preloaded = sys.argv[1] == "preloaded"
+    context = PreloadedSpawnContext() if preloaded else multiprocessing.get_context("spawn")
+    context.Process(target=os.mkdir, args=(sys.argv[2],)).start()
+"""
+
+
+def _dies_at_spawn(kind: str, marker: Path) -> str:
+    """Run :data:`DIES_AT_SPAWN_SCRIPT`; return what the parent and the child wrote to stderr."""
+    done = subprocess.run(
+        [sys.executable, "-c", DIES_AT_SPAWN_SCRIPT, kind, str(marker)],
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
+        capture_output=True,
+        text=True,
+        timeout=120,  # the child holds the stderr pipe until it exits
+        check=False,
+    )
+    return done.stderr
+
+
+@pytest.mark.skipif(not LINUX, reason="the spawn start method's POSIX launcher")
+def test_a_child_spawned_just_before_its_parent_dies_still_finds_its_bootstrap(
+    tmp_path: Path,
+) -> None:
+    # multiprocessing's own spawn writes the bootstrap after the child starts: the child of a
+    # parent killed in between reads an empty pipe (this is what the preloaded launcher fixes).
+    err = _dies_at_spawn("stdlib", tmp_path / "stdlib")
+    assert "EOFError" in err and not (tmp_path / "stdlib").exists()
+    err = _dies_at_spawn("preloaded", tmp_path / "preloaded")
+    assert "Traceback" not in err, err
+    assert (tmp_path / "preloaded").is_dir()  # the child ran its target
