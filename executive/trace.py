@@ -390,6 +390,9 @@ def load_trace(path: Path) -> TraceContents:
         if raw.strip():
             numbered.append((i + 1, offset, raw))
         offset += len(raw) + 1
+    # Only a last line without its newline can be a write cut short; a finished line that does
+    # not parse is damage, wherever it is.
+    unfinished = len(raw_lines)
     events: list[dict[str, object]] = []
     lines: list[int] = []
     truncated: int | None = None
@@ -397,7 +400,7 @@ def load_trace(path: Path) -> TraceContents:
         try:
             event = _parse_line(raw, start)
         except ValueError as exc:
-            if position < len(numbered) - 1:
+            if position < len(numbered) - 1 or number != unfinished:
                 raise TraceError(f"{path}:{number}: corrupt trace line: {exc}") from exc
             logger.warning("%s:%d: skipped a truncated last line", path, number)
             truncated = number

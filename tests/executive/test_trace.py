@@ -356,12 +356,19 @@ def test_a_bad_byte_in_a_middle_line_names_the_line_and_byte_offset(tmp_path: Pa
     assert "\n" not in str(info.value)
 
 
-def test_a_bad_byte_in_the_last_line_is_a_damaged_last_line(tmp_path: Path) -> None:
+def test_a_bad_byte_in_an_unfinished_last_line_is_a_write_cut_short(tmp_path: Path) -> None:
     path = tmp_path / "run.jsonl"
-    path.write_bytes(b'{"event": "tick", "tick": 0}\n{"event": "t\xffck"}\n')
+    path.write_bytes(b'{"event": "tick", "tick": 0}\n{"event": "t\xffck"')  # no newline yet
     contents = load_trace(path)
     assert [e["event"] for e in contents.events] == ["tick"]
     assert contents.truncated_line == 2
+
+
+def test_a_bad_byte_in_a_finished_last_line_is_damage(tmp_path: Path) -> None:
+    path = tmp_path / "run.jsonl"
+    path.write_bytes(b'{"event": "tick", "tick": 0}\n{"event": "t\xffck"}\n')
+    with pytest.raises(TraceError, match=r"run\.jsonl:2: corrupt trace line: .*at byte offset 41"):
+        load_trace(path)
 
 
 def test_a_newer_partial_beside_the_trace_is_pointed_out(

@@ -1,17 +1,21 @@
-"""Fuzzing fast commands with hostile inputs and outputs: one line, the right code, no leftovers.
+"""Fuzzing every command with hostile inputs and outputs: one line, the right code, no leftovers.
 
-Each example draws a command (``plan``, ``tree``, ``report``, ``bench sets``, ``bench real``,
-``features``) on
-copies of real inputs, and one hostile change: a byte that is not UTF-8 at a random offset of an
-input file, a UTF-8 byte-order mark (which must be accepted), the file cut at a random offset,
-the output path a folder (or a file where a folder is meant) or under a file, or a NaN, 0.5 or
--1 in a random cell of a score table. The command must answer without a traceback, with an exit
-code a clean answer has, a refusal as exactly one line ``toolsmith: error: ...`` naming the file
-(the field's table for a bad cell), and leave no temporary file in its folder.
+Every command that reads a file or writes one gets its own examples (``plan``, ``tree``,
+``report``, ``replay``, ``snapshot``, ``try``, ``run``, ``features``, ``score``, ``train``,
+``bench sets|real|sim``, ``suite build|faults|verify``), each on copies of real inputs with one
+hostile change: a byte that is not UTF-8 at a random offset of an input file, a UTF-8 byte-order
+mark (which must be accepted), the file cut at a random offset, the output path a folder (or a
+file where a folder is meant) or under a file, or a NaN, 0.5 or -1 in a random cell of a score
+table.
+The command must answer without a traceback, with an exit code a clean answer has, a refusal as
+exactly one line ``toolsmith: error: ...`` naming the file (the field's table for a bad cell),
+and leave no temporary file in its folder. Commands whose accepted input means a long run (a
+simulation, a training) draw only the changes that must be refused before any work.
 """
 
 from __future__ import annotations
 
+import json
 import shutil
 import tempfile
 from dataclasses import dataclass
@@ -23,10 +27,12 @@ from hypothesis import strategies as st
 
 from benchmarks.hostile_judge import Outcome, judge
 from benchmarks.hostile_setup import BOM, TEMP_NAME, args
+from tests.executive.cli.test_replay import EVENTS, write_trace
 from toolsmith.executive.cli.main import main
 
 REPO = Path(__file__).resolve().parents[3]
 SCENARIO = REPO / "worlds" / "data" / "scenarios" / "cooking-flip-eggs.json"
+HIT = REPO / "worlds" / "data" / "scenarios" / "woodworking-hit-nail.json"
 RESULTS = REPO / "benchmarks" / "results" / "sim_bench_sample.json"
 TABLES = ("shape", "material_class", "pierce", "grasp", "magnets")
 
@@ -46,6 +52,7 @@ class Command:
         out: Its output, relative to the folder (None: it prints only).
         out_is_folder: Whether the output is a folder.
         scored: Whether it reads the score tables (``scores/<table>.csv``).
+        long: Whether an accepted input runs long (only refused changes are drawn).
     """
 
     template: str
@@ -53,6 +60,7 @@ class Command:
     out: str | None = None
     out_is_folder: bool = False
     scored: bool = False
+    long: bool = False
 
     def argv(self, folder: Path) -> list[str]:
         """Return the arguments for the copies in ``folder``."""
@@ -60,6 +68,9 @@ class Command:
 
 
 SCORES = tuple(f"scores/{table}.csv" for table in TABLES)
+SUITE = REPO / "worlds" / "data" / "suites" / "paper-sim"
+SUITE_SCENE = "paper-sim-hit-00"
+"""The one scene of the suite the suite commands read (cut from the shipped paper-sim)."""
 COMMANDS: dict[str, Command] = {
     "plan": Command(
         "plan {d}/domain.pddl {d}/task01.pddl --scores {d}/scores --set {d}/flip_example.json "
@@ -96,6 +107,53 @@ COMMANDS: dict[str, Command] = {
         ("clouds/donut.ply",),
         out="esf.csv",
     ),
+    "replay": Command("replay {d}/run.jsonl", ("run.jsonl",)),
+    "snapshot": Command(
+        "snapshot {d}/scenario.json --out {d}/snap.png", ("scenario.json",), out="snap.png"
+    ),
+    "try": Command("try {d}/hit.json metal_square wood_long_endPoint", ("hit.json",), long=True),
+    "run": Command(
+        "run {d}/scenario.json --budget 1 --trace {d}/run-out.jsonl",
+        ("scenario.json",),
+        out="run-out.jsonl",
+        long=True,
+    ),
+    "score": Command(
+        "score --clouds {d}/clouds --spectra {d}/scio_sample.csv --out {d}/scored",
+        ("clouds/donut.ply", "scio_sample.csv"),
+        out="scored",
+        out_is_folder=True,
+        long=True,
+    ),
+    "train": Command(
+        "train --config fast --out {d}/models", (), out="models", out_is_folder=True, long=True
+    ),
+    "bench sim": Command(
+        "bench sim --suite {d}/suite --budget 1 --out {d}/sim.json",
+        ("suite/manifest.json",),
+        out="sim.json",
+        long=True,
+    ),
+    "suite build": Command(
+        "suite build --suite paper-sim --tools hit --per-tool 1 --max-attempts 1 --out {d}/built",
+        (),
+        out="built",
+        out_is_folder=True,
+        long=True,
+    ),
+    "suite faults": Command(
+        "suite faults --from {d}/suite --out {d}/faults",
+        ("suite/manifest.json",),
+        out="faults",
+        out_is_folder=True,
+        long=True,
+    ),
+    "suite verify": Command(
+        "suite verify {d}/suite --out {d}/verify.json",
+        ("suite/manifest.json", f"suite/{SUITE_SCENE}.verification.json"),
+        out="verify.json",
+        long=True,
+    ),
 }
 
 
@@ -112,12 +170,26 @@ def _copy_inputs(shared: Path, folder: Path) -> None:
     (folder / "clouds").mkdir()
     shutil.copy2(shared / "real_scans" / "donut.ply", folder / "clouds" / "donut.ply")
     shutil.copy2(SCENARIO, folder / "scenario.json")
+    shutil.copy2(HIT, folder / "hit.json")
     shutil.copy2(RESULTS, folder / "results.json")
+    shutil.copy2(shared / "real_scans" / "scio_sample.csv", folder / "scio_sample.csv")
+    write_trace(folder / "run.jsonl", EVENTS)
+    suite = folder / "suite"
+    suite.mkdir()
+    manifest = json.loads((SUITE / "manifest.json").read_text(encoding="utf-8"))
+    manifest["scenes"] = [e for e in manifest["scenes"] if e["scenario"] == SUITE_SCENE]
+    manifest.update(accepted=1, tools=["hit"], per_tool=1)
+    for entry in manifest["scenes"]:
+        for key in ("file", "verification"):
+            shutil.copy2(SUITE / entry[key], suite / entry[key])
+    (suite / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
 
 
 def _hostile_classes(command: Command) -> list[str]:
     """Return the hostile changes that apply to ``command``."""
-    classes = ["bad byte", "bom", "truncated"]
+    classes = []
+    if command.inputs:
+        classes = ["bad byte"] if command.long else ["bad byte", "bom", "truncated"]
     if command.out is not None:
         classes += ["out is the wrong kind", "out under a file"]
     if command.scored:
@@ -197,17 +269,17 @@ def _temp_files(folder: Path) -> list[str]:
     return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if TEMP_NAME.search(p.name))
 
 
+@pytest.mark.parametrize("name", sorted(COMMANDS))
 @settings(
-    max_examples=40,
+    max_examples=6,
     deadline=None,
     derandomize=True,
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 @given(data=st.data())
 def test_fast_commands_answer_hostile_inputs_in_one_line(
-    data: st.DataObject, shared_data: Path, capsys: pytest.CaptureFixture[str]
+    name: str, data: st.DataObject, shared_data: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    name = data.draw(st.sampled_from(sorted(COMMANDS)), label="command")
     command = COMMANDS[name]
     how = data.draw(st.sampled_from(_hostile_classes(command)), label="hostile")
     with tempfile.TemporaryDirectory() as temporary:
@@ -238,7 +310,13 @@ def test_fast_commands_answer_hostile_inputs_in_one_line(
 def test_the_copied_inputs_are_accepted_as_they_are(
     shared_data: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
+    from toolsmith.executive.lab.suite_manifest import read_suite_folder
+
     _copy_inputs(shared_data, tmp_path)
     for name, command in COMMANDS.items():
+        if command.long:  # a simulation or a training: its inputs are checked below
+            continue
         assert main(command.argv(tmp_path)) == 0, name
         assert "toolsmith: error" not in capsys.readouterr().err, name
+    _, entries = read_suite_folder(tmp_path / "suite", "SUITE", ("scenario", "file"))
+    assert [entry.scenario for _, entry in entries] == [SUITE_SCENE]
