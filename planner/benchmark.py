@@ -30,6 +30,7 @@ from toolsmith.planner.scene_sets import SceneSet, check_scene_for_task, check_s
 from toolsmith.planner.score_table import TableScoreSource
 from toolsmith.planner.search.space import OperatorGroups
 from toolsmith.planner.task import Task
+from toolsmith.planner.time_limit import TimeLimit, TimeLimitReached
 
 logger = logging.getLogger(__name__)
 
@@ -81,21 +82,38 @@ def task_files(pddl_root: Path, domain: str, tool: str) -> tuple[Path, Path]:
 
 
 class TaskCache:
-    """Parses and grounds each (domain, tool) task once, and shares heuristics between cases."""
+    """Parses and grounds each (domain, tool) task once, and shares heuristics between cases.
 
-    def __init__(self, pddl_root: Path) -> None:
+    Args:
+        pddl_root: Folder with ``<domain>/domain.pddl`` and ``<domain>/<tool>/task01.pddl``.
+        time_limit_s: Wall-clock limit of each task's parsing and grounding (None: none).
+    """
+
+    def __init__(self, pddl_root: Path, time_limit_s: float | None = None) -> None:
         self.pddl_root = pddl_root
+        self.time_limit_s = time_limit_s
         self._tasks: dict[tuple[str, str], Task] = {}
         self.groups: dict[tuple[str, str], OperatorGroups] = {}
         self.heuristics: dict[tuple[str, str, str], dict[frozenset[int], Heuristic]] = {}
 
     def task(self, domain: str, tool: str) -> Task:
-        """Return the grounded task for ``domain``/``tool``."""
+        """Return the grounded task for ``domain``/``tool``.
+
+        Raises:
+            PlannerError: Its parsing and grounding ran past the time limit (the file and the
+                stage named).
+        """
         key = (domain, tool)
         if key not in self._tasks:
             domain_file, problem_file = task_files(self.pddl_root, domain, tool)
-            parsed = parse_domain(domain_file)
-            self._tasks[key] = ground(parsed, parse_problem(problem_file, parsed))
+            limit = TimeLimit(self.time_limit_s)
+            try:
+                parsed = parse_domain(domain_file)
+                self._tasks[key] = ground(parsed, parse_problem(problem_file, parsed, limit),
+                                          limit=limit)  # fmt: skip
+            except TimeLimitReached as reached:
+                why = "--time-limit bounds each task's parsing and grounding, and each search"
+                raise PlannerError(f"{problem_file}: {reached} ({why})") from None
             self.groups[key] = OperatorGroups(self._tasks[key])
         return self._tasks[key]
 
@@ -219,7 +237,7 @@ def _run_unit(
     scenes: list[SceneSet], config_name: str, options: BenchmarkOptions
 ) -> list[CaseRecord]:
     """Run the cases of one (domain, tool, config) unit in this process."""
-    cache = TaskCache(options.pddl_root)
+    cache = TaskCache(options.pddl_root, options.time_limit_s)
     scores = TableScoreSource(options.scores)
     return [run_case(s, config_name, options, cache, scores) for s in scenes]
 
@@ -243,7 +261,7 @@ def check_benchmark_inputs(
     for name in options.configs:
         known_config(name)
     scores = TableScoreSource(options.scores)
-    cache = TaskCache(options.pddl_root)
+    cache = TaskCache(options.pddl_root, options.time_limit_s)
     for scene in scenes:
         task_files(options.pddl_root, scene.domain, scene.tool)
         name = f"the {scene.tool} task ({scene.domain}/{scene.tool}/task01.pddl)"

@@ -115,8 +115,9 @@ def _real_parser(sub: Subcommands) -> None:
         type=float,
         default=120.0,
         metavar="S",
-        help="wall-clock limit in seconds of each planning call (its searches, the escalated "
-        "one included; the tasks are grounded once before, unbounded)",
+        help="wall-clock limit in seconds of each task's parsing and grounding (done once, "
+        "before the first case) and of each planning call (its searches, the escalated one "
+        "included)",
     )
     real.add_argument("--restart", action="store_true", help=RESTART_HELP)
     real.set_defaults(handler=bench_real_command)

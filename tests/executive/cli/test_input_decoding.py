@@ -175,3 +175,31 @@ def test_json_nested_deeper_than_python_reads_is_one_line(
     path.write_text(deep + "\n" + ('{"event": "x"}\n' if command == "replay" else ""))
     argv = [command, str(path)] + (["--out", str(tmp_path / "r.md")] if command == "report" else [])
     _one_line_error(capsys, main(argv), r"deep\.json.*: .*nested too deeply")
+
+
+def test_bench_real_time_limit_covers_grounding_before_any_case(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], shared_data: Path
+) -> None:
+    import shutil
+
+    pddl = Path(shutil.copytree(shared_data / "robogyver" / "pddl", tmp_path / "pddl"))
+    problem = pddl / "cooking" / "flip" / "task01.pddl"
+    extra = " ".join(f"extra{i}" for i in range(1000))
+    problem.write_text(
+        problem.read_text(encoding="utf-8").replace("obj0 obj1", f"{extra} obj0 obj1", 1),
+        encoding="utf-8",
+    )
+    sets = tmp_path / "sets"
+    sets.mkdir()
+    shutil.copy2(shared_data / "examples" / "flip_example.json", sets / "flip.json")
+    out = tmp_path / "real.json"
+    scores = shared_data / "robogyver" / "scores"
+    argv = ["bench", "real", "--sets", str(sets), "--pddl", str(pddl), "--scores", str(scores),
+            "--time-limit", "2", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        f"toolsmith: error: {problem}: ran out of time while"
+    )
+    assert "--time-limit bounds each task's parsing and grounding" in err[0]
+    assert not out.exists()  # refused before any case
