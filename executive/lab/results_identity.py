@@ -101,8 +101,12 @@ class CodeVersion:
     commit: str | None
 
     def describe(self) -> str:
-        """Return ``toolsmith 0.1.0 (commit 1a2b3c4d)`` or without the commit."""
-        return f"toolsmith {self.version}" + (f" (commit {self.commit[:8]})" if self.commit else "")
+        """Return ``toolsmith 0.1.0 (commit 1a2b3c4d)``, its uncommitted edits named, or less."""
+        if not self.commit:
+            return f"toolsmith {self.version}"
+        commit, _, edits = self.commit.partition("+dirty.")
+        more = f" with uncommitted edits {edits}" if edits else ""
+        return f"toolsmith {self.version} (commit {commit[:8]}{more})"
 
 
 @dataclass(frozen=True)
@@ -383,12 +387,30 @@ def code_version() -> CodeVersion:
 
 
 def _git_commit(root: Path) -> str | None:
-    """Return ``git rev-parse HEAD`` of the checkout at ``root``, or None."""
+    """Return ``git rev-parse HEAD`` of the checkout at ``root``, or None.
+
+    A checkout whose tracked files differ from that commit gets ``+dirty.<digest>`` after it,
+    the digest being of ``git diff HEAD``: the same edits give the same version, other edits
+    (or none) another, so a resume does not mix records of code that differs.
+    """
     if not (root / ".git").exists():
         return None
+    commit = _git(root, "rev-parse", "HEAD")
+    if not commit:
+        return None
+    diff = _git(root, "diff", "HEAD", "--no-ext-diff", "--binary")
+    if diff is None:
+        return None
+    if diff:
+        return f"{commit}+dirty.{hashlib.sha256(diff.encode('utf-8')).hexdigest()[:12]}"
+    return commit
+
+
+def _git(root: Path, *command: str) -> str | None:
+    """Return the stripped output of ``git -C root <command>``, or None when git fails."""
     try:
         done = subprocess.run(
-            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            ["git", "-C", str(root), *command],
             capture_output=True,
             text=True,
             timeout=10,
@@ -396,8 +418,7 @@ def _git_commit(root: Path) -> str | None:
         )
     except (OSError, subprocess.SubprocessError):
         return None
-    commit = done.stdout.strip()
-    return commit if done.returncode == 0 and commit else None
+    return done.stdout.strip() if done.returncode == 0 else None
 
 
 def _shown(value: OptionValue) -> str:

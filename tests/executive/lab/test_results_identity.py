@@ -252,3 +252,27 @@ def test_the_code_version_needs_no_git(tmp_path: Path, monkeypatch: pytest.Monke
 
     monkeypatch.setattr(subprocess, "run", no_git)
     assert results_identity._git_commit(tmp_path) is None
+
+
+def test_uncommitted_edits_give_another_code_version(tmp_path: Path) -> None:
+    def git(*command: str) -> None:
+        subprocess.run(["git", "-C", str(tmp_path), *command], check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "a.py").write_text("x = 1\n")
+    git("add", "a.py")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "a")
+    clean = results_identity._git_commit(tmp_path)
+    assert clean is not None and len(clean) == 40
+    (tmp_path / "a.py").write_text("x = 2\n")
+    edited = results_identity._git_commit(tmp_path)
+    assert edited is not None and edited.startswith(clean + "+dirty.")
+    assert results_identity._git_commit(tmp_path) == edited  # the same edits, the same version
+    (tmp_path / "a.py").write_text("x = 3\n")
+    assert results_identity._git_commit(tmp_path) not in (clean, edited)
+    described = results_identity.CodeVersion("0.1.0", edited).describe()
+    assert (
+        described == f"toolsmith 0.1.0 (commit {clean[:8]} with uncommitted edits {edited[-12:]})"
+    )
+    (tmp_path / "a.py").write_text("x = 1\n")
+    assert results_identity._git_commit(tmp_path) == clean
