@@ -363,9 +363,10 @@ def load_trace(path: Path) -> TraceContents:
         The events with their line numbers.
 
     Raises:
-        TraceError: when the file cannot be read, or a line before the last is not UTF-8 (the
-            byte offset in the file named) or not a JSON object with a string ``event`` (file
-            and line named).
+        TraceError: when the file cannot be read, or a line that ends in its newline (every
+            line but an unfinished last one, a write cut short, which is skipped) is not UTF-8
+            (the byte offset in the file named) or not a JSON object with a string ``event``
+            (file and line named).
     """
     path = Path(path)
     live = partial_path(path)

@@ -108,7 +108,7 @@ class TaskCache:
             domain_file, problem_file = task_files(self.pddl_root, domain, tool)
             limit = TimeLimit(self.time_limit_s)
             try:
-                parsed = parse_domain(domain_file)
+                parsed = parse_domain(domain_file, limit)
                 self._tasks[key] = ground(parsed, parse_problem(problem_file, parsed, limit),
                                           limit=limit)  # fmt: skip
             except TimeLimitReached as reached:
@@ -237,7 +237,9 @@ def _run_unit(
     scenes: list[SceneSet], config_name: str, options: BenchmarkOptions
 ) -> list[CaseRecord]:
     """Run the cases of one (domain, tool, config) unit in this process."""
-    cache = TaskCache(options.pddl_root, options.time_limit_s)
+    # The driver's check_benchmark_inputs grounded every task within the limit already: a
+    # worker grounds it again unbounded, so a loaded worker does not stop a run under way.
+    cache = TaskCache(options.pddl_root)
     scores = TableScoreSource(options.scores)
     return [run_case(s, config_name, options, cache, scores) for s in scenes]
 

@@ -17,7 +17,6 @@ only the standard library, so every package above ``worlds`` (and a planner call
 from __future__ import annotations
 
 import ctypes
-import fcntl
 import io
 import logging
 import os
@@ -171,9 +170,10 @@ class _PreloadedSpawnPopen(popen_spawn_posix.Popen):
         finally:
             set_spawning_popen(None)
         payload = data.getvalue()
-        parent_r, child_w = os.pipe()  # the parent's sentinel: readable once the child exits
-        child_r, parent_w = os.pipe()  # the bootstrap, and the child's sentinel of its parent
+        parent_r = child_w = child_r = parent_w = -1
         try:
+            parent_r, child_w = os.pipe()  # the parent's sentinel: readable once the child exits
+            child_r, parent_w = os.pipe()  # the bootstrap, and the child's sentinel of its parent
             preloaded = _fit_pipe(parent_w, len(payload))
             if preloaded:
                 _write_all(parent_w, payload)
@@ -186,18 +186,22 @@ class _PreloadedSpawnPopen(popen_spawn_posix.Popen):
                 _write_all(parent_w, payload)
         finally:
             close_fds: Callable[..., None] = util.close_fds  # type: ignore[attr-defined]
-            self.finalizer = util.Finalize(self, close_fds, (parent_r, parent_w))
-            os.close(child_r)
-            os.close(child_w)
+            kept = tuple(fd for fd in (parent_r, parent_w) if fd >= 0)
+            self.finalizer = util.Finalize(self, close_fds, kept)
+            for fd in (child_r, child_w):
+                if fd >= 0:
+                    os.close(fd)
 
 
 def _fit_pipe(fd: int, size: int) -> bool:
     """Grow the pipe at ``fd`` to hold ``size`` bytes if it can; return whether they fit."""
     try:
+        import fcntl  # POSIX only; F_GETPIPE_SZ and F_SETPIPE_SZ are Linux's
+
         if fcntl.fcntl(fd, fcntl.F_GETPIPE_SZ) >= size:
             return True
         return int(fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, size)) >= size
-    except (OSError, AttributeError):  # above the kernel's pipe-max-size, or not Linux
+    except (ImportError, OSError, AttributeError):  # above pipe-max-size, or not Linux
         return False
 
 

@@ -12,9 +12,11 @@ value, and :func:`resume_cases` is the one reader of a results file for a resume
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import json
+import os
 import subprocess
 from collections import Counter
 from collections.abc import Iterable, Mapping, Sequence
@@ -386,39 +388,54 @@ def code_version() -> CodeVersion:
     return CodeVersion(installed, _git_commit(Path(__file__).resolve().parents[2]))
 
 
+CODE_PATHS = ("toolsmith", "planner", "perception", "manipulation", "worlds", "executive",
+              "pyproject.toml", "constraints.txt")  # fmt: skip
+"""What the code version's uncommitted edits are looked for in (not results, docs or tests)."""
+
+_PLAIN_DIFF = ("-c", "core.quotepath=off", "-c", "diff.noprefix=false", "-c", "diff.renames=false",
+               "-c", "diff.algorithm=myers", "-c", "diff.mnemonicprefix=false")  # fmt: skip
+"""git settings pinned so that the same edits give the same diff under anyone's git config."""
+
+
 def _git_commit(root: Path) -> str | None:
     """Return ``git rev-parse HEAD`` of the checkout at ``root``, or None.
 
-    A checkout whose tracked files differ from that commit gets ``+dirty.<digest>`` after it,
-    the digest being of ``git diff HEAD``: the same edits give the same version, other edits
-    (or none) another, so a resume does not mix records of code that differs.
+    A checkout whose code (:data:`CODE_PATHS`) differs from that commit, in tracked files or by
+    files git does not track yet, gets ``+dirty.<digest>`` after it, the digest being of those
+    edits: the same edits give the same version, other edits (or none) another, so a resume does
+    not mix records of code that differs. Results files, docs and tests are left out, so a run
+    interrupted while writing a tracked results file still resumes.
     """
     if not (root / ".git").exists():
         return None
     commit = _git(root, "rev-parse", "HEAD")
     if not commit:
         return None
-    diff = _git(root, "diff", "HEAD", "--no-ext-diff", "--binary")
-    if diff is None:
+    commit_text = commit.decode("utf-8", errors="replace").strip()
+    diff = _git(root, *_PLAIN_DIFF, "diff", "HEAD", "--no-color", "--no-ext-diff",
+                "--no-textconv", "--binary", "--", *CODE_PATHS)  # fmt: skip
+    others = _git(root, "ls-files", "-z", "--others", "--exclude-standard", "--", *CODE_PATHS)
+    if diff is None or others is None:
         return None
-    if diff:
-        return f"{commit}+dirty.{hashlib.sha256(diff.encode('utf-8')).hexdigest()[:12]}"
-    return commit
+    if not diff and not others:
+        return commit_text
+    digest = hashlib.sha256(diff)
+    for name in sorted(n for n in others.split(b"\0") if n):
+        digest.update(b"\0" + name + b"\0")
+        with contextlib.suppress(OSError):  # gone since git listed it
+            digest.update(hashlib.sha256((root / os.fsdecode(name)).read_bytes()).digest())
+    return f"{commit_text}+dirty.{digest.hexdigest()[:12]}"
 
 
-def _git(root: Path, *command: str) -> str | None:
-    """Return the stripped output of ``git -C root <command>``, or None when git fails."""
+def _git(root: Path, *command: str) -> bytes | None:
+    """Return the output of ``git -C root <command>`` as bytes, or None when git fails."""
     try:
         done = subprocess.run(
-            ["git", "-C", str(root), *command],
-            capture_output=True,
-            text=True,
-            timeout=10,
-            check=False,
+            ["git", "-C", str(root), *command], capture_output=True, timeout=10, check=False
         )
     except (OSError, subprocess.SubprocessError):
         return None
-    return done.stdout.strip() if done.returncode == 0 else None
+    return done.stdout if done.returncode == 0 else None
 
 
 def _shown(value: OptionValue) -> str:

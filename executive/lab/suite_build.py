@@ -204,14 +204,14 @@ def _check_nothing_dropped(config: BuildConfig) -> None:
     dropped = [entry.scenario for entry in held.scenes if entry.scenario not in planned]
     if not dropped:
         return
-    keeps = ""
+    keeps = "build the tools and scene counts it lists"
     if held.tools is not None and held.per_tool is not None:
-        keeps = f"--tools {','.join(held.tools)} --per-tool {held.per_tool}, or "
+        keeps = f"build with --tools {','.join(held.tools)} --per-tool {held.per_tool}"
     raise ExecutiveError(
         f"--out: {config.out} holds {len(held.scenes)} scenes of suite {held.name_or(config.out)}"
         f" and this build (--tools {','.join(config.tools)} --per-tool {config.per_tool}) would "
-        f"drop {len(dropped)} of them from its manifest (first {dropped[0]}); build with "
-        f"{keeps}give another --out folder"
+        f"drop {len(dropped)} of them from its manifest (first {dropped[0]}); {keeps}, or give "
+        "another --out folder"
     )
 
 

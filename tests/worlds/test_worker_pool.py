@@ -232,3 +232,32 @@ def test_a_child_spawned_just_before_its_parent_dies_still_finds_its_bootstrap(
     err = _dies_at_spawn("preloaded", tmp_path / "preloaded")
     assert "Traceback" not in err, err
     assert (tmp_path / "preloaded").is_dir()  # the child ran its target
+
+
+@pytest.mark.skipif(not LINUX, reason="F_SETPIPE_SZ is Linux's")
+def test_a_bootstrap_larger_than_a_pipe_grows_the_pipe_and_one_too_large_is_left_for_later() -> (
+    None
+):
+    from toolsmith.worlds.worker_pool import _fit_pipe, _write_all
+
+    read_end, write_end = os.pipe()
+    try:
+        assert _fit_pipe(write_end, 200_000)  # above the default 64 KiB
+        payload = bytes(range(256)) * 781
+        _write_all(write_end, payload)  # fits: does not block with nobody reading
+        os.close(write_end)
+        write_end = -1
+        got = b""
+        while chunk := os.read(read_end, 65536):
+            got += chunk
+        assert got == payload
+        probe_r, probe_w = os.pipe()
+        try:
+            assert not _fit_pipe(probe_w, 2**40)  # beyond any pipe-max-size: written after start
+        finally:
+            os.close(probe_r)
+            os.close(probe_w)
+    finally:
+        os.close(read_end)
+        if write_end >= 0:
+            os.close(write_end)

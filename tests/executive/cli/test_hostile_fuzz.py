@@ -310,13 +310,24 @@ def test_fast_commands_answer_hostile_inputs_in_one_line(
 def test_the_copied_inputs_are_accepted_as_they_are(
     shared_data: Path, capsys: pytest.CaptureFixture[str], tmp_path: Path
 ) -> None:
+    from toolsmith.executive.lab.scene_records import read_verification
     from toolsmith.executive.lab.suite_manifest import read_suite_folder
+    from toolsmith.perception.material.spectra import read_scio_csv
+    from toolsmith.worlds.scenario import load_scenario
 
     _copy_inputs(shared_data, tmp_path)
     for name, command in COMMANDS.items():
-        if command.long:  # a simulation or a training: its inputs are checked below
+        if command.long:  # a simulation or a training: their inputs are read below instead
             continue
         assert main(command.argv(tmp_path)) == 0, name
         assert "toolsmith: error" not in capsys.readouterr().err, name
+    long_inputs = {i for c in COMMANDS.values() if c.long for i in c.inputs}
+    suite_files = {"suite/manifest.json", f"suite/{SUITE_SCENE}.verification.json"}
+    plain = {"hit.json", "scenario.json", "clouds/donut.ply", "scio_sample.csv"}
+    assert long_inputs == plain | suite_files
+    assert load_scenario(tmp_path / "hit.json").name == "woodworking-hit-nail"
+    assert len(read_scio_csv(tmp_path / "scio_sample.csv").object_names) > 0
     _, entries = read_suite_folder(tmp_path / "suite", "SUITE", ("scenario", "file"))
     assert [entry.scenario for _, entry in entries] == [SUITE_SCENE]
+    verification = read_verification(tmp_path / "suite" / f"{SUITE_SCENE}.verification.json")
+    assert verification.verification.scenario == SUITE_SCENE

@@ -258,21 +258,30 @@ def test_uncommitted_edits_give_another_code_version(tmp_path: Path) -> None:
     def git(*command: str) -> None:
         subprocess.run(["git", "-C", str(tmp_path), *command], check=True, capture_output=True)
 
+    code = tmp_path / "planner" / "a.py"
+    code.parent.mkdir()
+    code.write_text("x = 1\n")
+    (tmp_path / "results.json").write_text("{}\n")
     git("init", "-q")
-    (tmp_path / "a.py").write_text("x = 1\n")
-    git("add", "a.py")
+    git("add", "planner/a.py", "results.json")
     git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "a")
     clean = results_identity._git_commit(tmp_path)
     assert clean is not None and len(clean) == 40
-    (tmp_path / "a.py").write_text("x = 2\n")
+    (tmp_path / "results.json").write_bytes(b"{} \xe9\n")  # a results file is not code
+    assert results_identity._git_commit(tmp_path) == clean
+    code.write_bytes(b"x = 2  # caf\xe9\n")  # not UTF-8: hashed as bytes
     edited = results_identity._git_commit(tmp_path)
     assert edited is not None and edited.startswith(clean + "+dirty.")
     assert results_identity._git_commit(tmp_path) == edited  # the same edits, the same version
-    (tmp_path / "a.py").write_text("x = 3\n")
+    code.write_text("x = 3\n")
     assert results_identity._git_commit(tmp_path) not in (clean, edited)
     described = results_identity.CodeVersion("0.1.0", edited).describe()
-    assert (
-        described == f"toolsmith 0.1.0 (commit {clean[:8]} with uncommitted edits {edited[-12:]})"
-    )
-    (tmp_path / "a.py").write_text("x = 1\n")
+    edits = edited[-12:]
+    assert described == f"toolsmith 0.1.0 (commit {clean[:8]} with uncommitted edits {edits})"
+    code.write_text("x = 1\n")
     assert results_identity._git_commit(tmp_path) == clean
+    (tmp_path / "planner" / "new.py").write_text("y = 1\n")  # a module git does not track yet
+    added = results_identity._git_commit(tmp_path)
+    assert added is not None and added.startswith(clean + "+dirty.")
+    (tmp_path / "planner" / "new.py").write_text("y = 2\n")
+    assert results_identity._git_commit(tmp_path) not in (clean, added)

@@ -742,6 +742,17 @@ def test_a_smaller_build_of_the_same_suite_is_refused_before_it_drops_scenes(
     )
     assert (out / "manifest.json").read_bytes() == before
     assert sorted(p.name for p in out.iterdir()) == ["manifest.json", "parameters.json"]
+    manifest.pop("tools"), manifest.pop("per_tool")  # a hand-written manifest
+    (out / "manifest.json").write_text(json.dumps(manifest))
+    assert main(argv) == 2
+    assert (
+        capsys.readouterr()
+        .err.strip()
+        .endswith(
+            "(first paper-sim-hit-01); build the tools and scene counts it lists, or give another "
+            "--out folder"
+        )
+    )
     # a build that keeps every listed scene goes on (and, here, reaches the first scene)
     bigger = BuildConfig(SUITES["paper-sim"], ("hit", "screw", "flip"), 2, seed=0, out=out)
     monkeypatch.setattr("toolsmith.executive.lab.suite_build.check_parameters", lambda *a: None)
