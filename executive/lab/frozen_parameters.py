@@ -28,14 +28,7 @@ from typing import Any
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.json_files import read_json_if_any, write_json_atomic
 from toolsmith.executive.lab.results_identity import code_version
-
-PARAMETERS_FILE = "parameters.json"
-"""The frozen parameters' file inside a suite folder."""
-
-UPDATING = "updating"
-"""The key ``suite verify --update --new-parameters`` sets (to when it started) until every scene
-is verified under the new parameters: while set, the record names code that did not yet write
-all of the suite's truth, and builds and updates refuse the folder."""
+from toolsmith.executive.lab.suite_manifest import PARAMETERS_FILE, check_not_updating
 
 _MODULES = ("toolsmith.worlds.suites", "toolsmith.executive.lab.scene_verification")
 """Modules whose constants decide how scenes are drawn and judged, besides the skills."""
@@ -200,12 +193,7 @@ def check_parameters(
         return
     if not isinstance(held, dict):
         raise ExecutiveError(f"{option}: {path}: expected an object, got {type(held).__name__}")
-    if held.get(UPDATING):
-        raise ExecutiveError(
-            f"{option}: {folder}: its verification under new parameters did not finish ({path} "
-            f"records '{UPDATING}' since {held[UPDATING]}); run toolsmith suite verify {folder} "
-            "--update --new-parameters again"
-        )
+    check_not_updating(folder, option)
     now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
     for section in COMPARED:
         differs = _first_difference(held.get(section), now.get(section), section)

@@ -390,8 +390,37 @@ class SuiteManifest:
         write_json_atomic(path, self.to_json())
 
 
+PARAMETERS_FILE = "parameters.json"
+"""The frozen parameters' file inside a suite folder
+(:mod:`~toolsmith.executive.lab.frozen_parameters`)."""
+
+UPDATING = "updating"
+"""The key ``suite verify --update --new-parameters`` sets in ``parameters.json`` (to when it
+started) until every scene is verified under the new parameters: while set, the record names
+code that did not yet write all of the suite's truth, and the suite is refused."""
+
+
+def check_not_updating(folder: Path, option: str) -> None:
+    """Refuse a suite whose ``--update --new-parameters`` did not finish.
+
+    Raises:
+        ExecutiveError: One line naming the folder, since when, and the command that finishes it.
+    """
+    path = folder / PARAMETERS_FILE
+    held = read_json_if_any(path, option)
+    if isinstance(held, dict) and held.get(UPDATING):
+        raise ExecutiveError(
+            f"{option}: {folder}: its verification under new parameters did not finish ({path} "
+            f"records '{UPDATING}' since {held[UPDATING]}); run toolsmith suite verify {folder} "
+            "--update --new-parameters again"
+        )
+
+
 def read_suite_folder(
-    folder: Path, option: str, required: tuple[str, ...] = ("scenario", "tool", "file")
+    folder: Path,
+    option: str,
+    required: tuple[str, ...] = ("scenario", "tool", "file"),
+    updating_allowed: bool = False,
 ) -> tuple[SuiteManifest, list[tuple[str, SceneEntry]]]:
     """Read a suite folder's manifest; return it and its accepted entries.
 
@@ -401,10 +430,15 @@ def read_suite_folder(
         folder: The suite folder.
         option: The option that named it, at the start of every message (``--suite``).
         required: The entry fields every accepted entry must have.
+        updating_allowed: Read a suite whose ``--update --new-parameters`` did not finish (only
+            ``suite verify``, which finishes or inspects it, does).
 
     Raises:
-        ExecutiveError: No folder or manifest, a malformed manifest or entry.
+        ExecutiveError: No folder or manifest, a malformed manifest or entry, or (unless
+            ``updating_allowed``) an unfinished update (:func:`check_not_updating`).
     """
+    if not updating_allowed:
+        check_not_updating(folder, option)
     manifest_file = folder / MANIFEST_FILE
     if not manifest_file.is_file():
         raise ExecutiveError(

@@ -23,7 +23,6 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
-from toolsmith.executive.lab.frozen_parameters import UPDATING
 from toolsmith.executive.lab.progress import SceneEvent
 from toolsmith.executive.lab.scene_records import (
     RejectedDraws,
@@ -41,6 +40,7 @@ from toolsmith.executive.lab.scene_verification import (
 from toolsmith.executive.lab.suite_build import stale_files
 from toolsmith.executive.lab.suite_manifest import (
     MANIFEST_FILE,
+    UPDATING,
     SceneEntry,
     SuiteManifest,
     WorkingPair,
@@ -169,7 +169,8 @@ def reverify_suite(
             ``only`` that is not an accepted scene of the suite.
     """
     emit = on_event or (lambda event: None)
-    manifest, entries = read_suite_folder(folder, "SUITE", ("scenario", "file", "verification"))
+    manifest, entries = read_suite_folder(folder, "SUITE", ("scenario", "file", "verification"),
+                                          updating_allowed=True)  # fmt: skip
     if new_parameters and not update:
         raise ExecutiveError("--new-parameters: only with --update")
     if only is not None:

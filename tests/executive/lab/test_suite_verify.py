@@ -278,7 +278,12 @@ def test_an_interrupted_new_parameters_update_is_recorded_and_refused_until_it_i
         check_parameters(folder, frozen_parameters())  # what a build and --update check
     with pytest.raises(ExecutiveError, match="did not finish"):
         reverify_suite(folder, update=True)
+    from toolsmith.executive.lab.bench_sim import list_scenes
+
+    with pytest.raises(ExecutiveError, match=r"--suite: .*did not finish"):
+        list_scenes(folder)  # bench sim, suite faults and memo read the suite through it
     monkeypatch.setattr(suite_verify, "_reverify_scene", real)
+    assert reverify_suite(folder)["complete"]  # looking (without --update) is allowed
     assert reverify_suite(folder, update=True, new_parameters=True)["kept"] == 1
     now = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
     assert "updating" not in now
