@@ -6,8 +6,8 @@
   (we run as root, so ``chmod`` would not stop a write); when mounting is not permitted the
   case is skipped, never counted clean.
 - :class:`Fixtures` builds, once and only when a case needs them, the small inputs the cases
-  share: one- and two-scene suite folders cut from ``worlds/data/suites/paper-sim``, a results
-  file and a trace of real runs, scene sets and score tables from ``../shared/data``.
+  share: one- and two-scene suite folders cut from ``worlds/data/suites/retired/paper-sim``, a
+  results file and a trace of real runs, scene sets and score tables from ``../shared/data``.
 - The ``check_*`` functions make the looks after a run that say what was lost.
 """
 
@@ -48,7 +48,8 @@ __all__ = [
 ]
 
 REPO = Path(__file__).resolve().parent.parent
-SUITES = REPO / "worlds" / "data" / "suites"
+SUITES = REPO / "worlds" / "data" / "suites" / "retired"
+"""The retired fixed-pair suites: small, fast scenes whose cases take seconds."""
 SCENARIOS = REPO / "worlds" / "data" / "scenarios"
 BOM = b"\xef\xbb\xbf"
 BAD_BYTE = b"\xff"

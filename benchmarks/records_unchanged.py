@@ -40,6 +40,29 @@ DEFAULT_RESULTS = (
 )
 """The files compared by default: both real-data runs and the two FS+H sweeps."""
 
+RETIRED_SUITES = "worlds/data/suites/"
+"""Where the stored sweeps' ``--suite`` pointed before issue 17 retired the fixed-pair suites."""
+
+RETIRED_FOLDER = "worlds/data/suites/retired/"
+"""Where the retired suites are kept: a stored sweep of one is rerun on it there."""
+
+
+def retired_suite(argv: list[str], stored: dict[str, Any]) -> list[str]:
+    """Return ``argv`` with a retired suite's ``--suite`` moved to :data:`RETIRED_FOLDER`.
+
+    A results file measured on a fixed-pair suite names ``worlds/data/suites/<name>``, which now
+    holds the open-world rebuild. Its cases name no copy (``-copyN``) and its options no
+    ``seeds``; such a run's suite is read from the retired folder, where it was kept unchanged.
+    """
+    suite = _option(argv, "--suite")
+    if suite is None or not suite.startswith(RETIRED_SUITES) or suite.startswith(RETIRED_FOLDER):
+        return argv
+    options = stored.get("options") or {}
+    if options.get("seeds") is not None or any("-copy" in str(c["case"]) for c in stored["cases"]):
+        return argv
+    return _replace(argv, "--suite", RETIRED_FOLDER + suite.removeprefix(RETIRED_SUITES))
+
+
 WALL_CLOCK_KEYS = frozenset({"search_seconds", "seconds", "wall_s", "phases_wall_s"})
 """Case and attempt fields that measure wall-clock time, not behaviour."""
 
@@ -136,6 +159,7 @@ def rerun(name: str, jobs: int, per_tool: int | None) -> dict[str, Any]:
             argv = _sets_for(stored, argv, Path(tmp))
         elif per_tool is not None:
             argv = _replace(argv, "--per-tool", str(per_tool))
+        argv = retired_suite(argv, stored)
         started = time.perf_counter()
         _toolsmith(argv)
         seconds = time.perf_counter() - started

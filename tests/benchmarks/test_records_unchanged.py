@@ -9,9 +9,11 @@ from pathlib import Path
 import pytest
 
 from benchmarks.records_unchanged import (
+    REPO,
     RESULTS,
     compare,
     first_difference,
+    retired_suite,
     without_wall_clock,
 )
 from tests.conftest import SHARED_DATA
@@ -62,3 +64,16 @@ def test_real_benchmark_cases_match_the_stored_records(tmp_path: Path) -> None:
     result = compare([c for c in stored if c["config"] == "fs+h"], now)
     assert result["compared"] == 6 and result["extra_now"] == []
     assert result["differing"] == {}
+
+
+def test_a_sweep_of_a_retired_suite_is_rerun_on_the_retired_folder() -> None:
+    argv = ["bench", "sim", "--suite", "worlds/data/suites/paper-sim", "--config", "fs+h"]
+    retired = {"options": {}, "cases": [{"case": "paper-sim-hit-00"}]}
+    moved = retired_suite(argv, retired)
+    assert moved[moved.index("--suite") + 1] == "worlds/data/suites/retired/paper-sim"
+    assert Path(REPO / "worlds/data/suites/retired/paper-sim/manifest.json").is_file()
+    built = {"options": {"seeds": 3}, "cases": [{"case": "paper-sim-hit-00-copy1"}]}
+    assert retired_suite(argv, built) == argv
+    assert retired_suite(argv, {"options": {}, "cases": [{"case": "x-copy0"}]}) == argv
+    elsewhere = ["bench", "sim", "--suite", "/tmp/ps20", "--config", "fs+h"]
+    assert retired_suite(elsewhere, retired) == elsewhere

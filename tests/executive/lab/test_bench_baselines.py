@@ -115,7 +115,7 @@ def test_memo_counts_another_suites_working_pairs_and_needs_one(
 def test_a_retired_suites_designated_pair_is_the_oracles_working_pair() -> None:
     from toolsmith.worlds.scenario import DATA
 
-    listing = list_scenes(DATA / "suites" / "paper-sim", seeds=3)
+    listing = list_scenes(DATA / "suites" / "retired" / "paper-sim", seeds=3)
     first = listing.scenes[0]
     assert first.name == "paper-sim-hit-00" and first.base == ""  # no copies: run once
     assert first.working == (("hit", "metal_square", "wood_long_endPoint", 1.0),)

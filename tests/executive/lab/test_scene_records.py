@@ -23,11 +23,25 @@ from toolsmith.planner.construction import Outcome
 from toolsmith.worlds.scenario import Construction
 
 SUITES = Path(__file__).resolve().parents[3] / "worlds" / "data" / "suites"
-SHIPPED = sorted(SUITES.glob("*/*.verification.json"))
+BUILT = sorted(SUITES.glob("*/*.verification.json"))
+"""The open-world suites' verification files (every pair's trials over the copies)."""
+SHIPPED = sorted((SUITES / "retired").glob("*/*.verification.json"))
+"""The retired fixed-pair suites' files (each pair tried once, in the scene itself)."""
 
 
 def test_there_are_shipped_verification_files() -> None:
     assert len(SHIPPED) >= 100
+    assert len(BUILT) >= 100
+
+
+@pytest.mark.parametrize("path", BUILT, ids=lambda p: p.name)
+def test_a_built_suites_file_is_written_back_as_it_was_read(path: Path) -> None:
+    raw = _raw(path)
+    record = read_verification(path)
+    assert record.to_json() == raw
+    assert record.verification.copies and record.verification.accepted == raw["accepted"]
+    for pair in record.verification.pairs:
+        assert [t.copy for t in pair.trials] == sorted(t.copy for t in pair.trials)
 
 
 def _raw(path: Path) -> dict[str, Any]:
@@ -72,7 +86,7 @@ def test_a_retired_file_whose_pairs_name_no_tool_takes_the_designated_ones(
     tmp_path: Path,
 ) -> None:
     """Files written before adaptability suites name the tool only in ``designated``."""
-    document = _raw(SUITES / "paper-sim" / "paper-sim-hit-00.verification.json")
+    document = _raw(SUITES / "retired" / "paper-sim" / "paper-sim-hit-00.verification.json")
     for pair in document["pairs"]:
         del pair["tool"]
     path = tmp_path / "old.verification.json"

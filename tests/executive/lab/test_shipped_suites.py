@@ -1,8 +1,10 @@
-"""The shipped suites' stored verdicts agree with the task props as they are now.
+"""The shipped suites' stored truth agrees with the task props as they are now, and with itself.
 
 A suite's ground truth is what physics measured when it was verified; the verdict on each
 measurement is the prop's threshold. When a threshold changes, the suites must be verified
-again (``toolsmith suite verify``); these tests fail until they are.
+again (``toolsmith suite verify``); these tests fail until they are. The manifest's working pairs
+are the verification's, each scene holds the foreign objects the issue asks for, and the retired
+fixed-pair suites (``retired/``) are checked by the same rule.
 """
 
 from __future__ import annotations
@@ -10,69 +12,105 @@ from __future__ import annotations
 import json
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import pytest
 
-from toolsmith.executive.lab.suite_manifest import SuiteManifest
+from toolsmith.executive.lab.scene_records import read_verification
+from toolsmith.executive.lab.scene_verification import PairOutcome
+from toolsmith.executive.lab.suite_manifest import SceneEntry, SuiteManifest
 from toolsmith.manipulation.skills.use import TASK_PROPS
+from toolsmith.worlds.catalogue import load_catalogue
+from toolsmith.worlds.foreign import training_may_see
 from toolsmith.worlds.props import PotParams
 from toolsmith.worlds.scenario import DATA, load_scenario
+from toolsmith.worlds.suites import FOREIGN_PER_SCENE
 from toolsmith.worlds.world import World
 
 SUITES = DATA / "suites"
-SUITE_NAMES = ("paper-sim", "adapt-sim", "faults-sim")
+BUILT = ("paper-sim", "adapt-sim", "faults-sim")
+"""The open-world suites (drawn scenes, truth over perturbed copies)."""
+RETIRED = tuple(f"retired/{name}" for name in BUILT)
+"""The fixed-pair suites issue 17 retired, kept for the results measured on them."""
 
 
-def _scenes(suite: str) -> list[tuple[Path, dict[str, Any]]]:
-    """Return (scenario file, verification document) of every accepted scene of ``suite``."""
+def _scenes(suite: str) -> list[tuple[Path, SceneEntry]]:
+    """Return (suite folder, manifest entry) of every accepted scene of ``suite``."""
     folder = SUITES / suite
     manifest = SuiteManifest.read(folder / "manifest.json")
-    scenes = []
-    for _, entry in manifest.accepted_scenes():
-        document = json.loads((folder / str(entry.verification)).read_text(encoding="utf-8"))
-        scenes.append((folder / str(entry.file), document))
-    return scenes
+    return [(folder, entry) for _, entry in manifest.accepted_scenes()]
 
 
-def _used_pairs(document: dict[str, Any]) -> Iterator[dict[str, Any]]:
-    """Yield every stored pair (and the settled-world run) whose use was measured."""
-    pairs = [*document["pairs"], *([document["settled"]] if document.get("settled") else [])]
-    for pair in pairs:
-        if pair["outcome"] != "attach_failed" and pair.get("use_reason"):
-            yield pair
+def _used_trials(folder: Path, entry: SceneEntry) -> Iterator[PairOutcome]:
+    """Yield every stored trial whose use was measured."""
+    record = read_verification(folder / str(entry.verification))
+    for pair in record.verification.pairs:
+        for trial in pair.trials:
+            if trial.outcome != "attach_failed" and trial.use_reason:
+                yield trial
 
 
-def _use_measured(pair: dict[str, Any]) -> dict[str, float]:
-    """Return a stored pair's use measurements under the prop's own names."""
-    return {k.removeprefix("use."): v for k, v in pair["measured"].items() if k.startswith("use.")}
+def _use_measured(trial: PairOutcome) -> dict[str, float]:
+    """Return a stored trial's use measurements under the prop's own names."""
+    return {k.removeprefix("use."): v for k, v in trial.measured.items() if k.startswith("use.")}
 
 
-@pytest.mark.parametrize("suite", SUITE_NAMES)
+@pytest.mark.parametrize("suite", BUILT + RETIRED)
 def test_every_stored_use_verdict_is_the_props_verdict_now(suite: str) -> None:
     scenes = _scenes(suite)
     checked = 0
-    for scenario_file, document in scenes:
+    for folder, entry in scenes:
+        scenario_file = folder / str(entry.file)
         with World.create(load_scenario(scenario_file)) as world:
             props = {prop.kind: prop for prop in world.props}
-            for pair in _used_pairs(document):
-                verdict = props[TASK_PROPS[pair["tool"]]].judge(_use_measured(pair))
-                where = f"{scenario_file.name}: {pair['action_part']} on {pair['handle']}"
-                assert f"(needs {verdict.threshold})" in pair["use_reason"], where
-                assert verdict.success is (pair["outcome"] == "success"), where
+            for trial in _used_trials(folder, entry):
+                verdict = props[TASK_PROPS[trial.tool]].judge(_use_measured(trial))
+                where = f"{scenario_file.name}: {trial.action_part} on {trial.handle}"
+                assert f"(needs {verdict.threshold})" in str(trial.use_reason), where
+                assert verdict.success is (trial.outcome == "success"), where
                 checked += 1
     assert checked > len(scenes)
 
 
-def test_the_pots_threshold_lies_between_working_and_failing_ladles() -> None:
-    """Every designated ladle lands more spheres than needed, every other scoop use fewer."""
+@pytest.mark.parametrize("suite", BUILT)
+def test_a_manifests_working_pairs_are_its_verifications(suite: str) -> None:
+    scenes = _scenes(suite)
+    assert len(scenes) >= 25
+    for folder, entry in scenes:
+        verification = read_verification(folder / str(entry.verification)).verification
+        stored = {(p.tool, p.action_part, p.handle): p.success_rate for p in entry.working_pairs}
+        physics = {
+            (p.construction.tool, p.construction.action_part, p.construction.handle): p.success_rate
+            for p in verification.working
+        }
+        assert stored == physics and stored, entry.scenario
+        assert len(entry.copies) == len(verification.copies) == 3, entry.scenario
+
+
+@pytest.mark.parametrize("suite", ("paper-sim", "adapt-sim"))
+def test_every_scene_draws_test_only_foreign_objects(suite: str) -> None:
+    catalogue = load_catalogue(foreign=True)
+    for folder, entry in _scenes(suite):
+        scenario = load_scenario(folder / str(entry.file))
+        foreign = [o for o in entry.objects if o.family != "catalogue"]
+        assert len(foreign) >= FOREIGN_PER_SCENE, entry.scenario
+        assert {o.name for o in entry.objects} == set(scenario.object_names), entry.scenario
+        for item in foreign:
+            spec = catalogue.spec(item.name)
+            assert spec.family == item.family, item.name
+            assert not training_may_see(spec.family, spec.source), item.name
+
+
+def test_the_retired_pots_threshold_lies_between_working_and_failing_ladles() -> None:
+    """In the retired suites every designated ladle landed more spheres than needed, every other
+    scoop use fewer (the threshold was moved to 2 after measuring them: issue 17's point)."""
     needed = PotParams().min_spheres
     designated, others = [], []
-    for suite in ("paper-sim", "adapt-sim"):
-        for _, document in _scenes(suite):
-            for pair in _used_pairs(document):
-                if pair["tool"] == "scoop":
-                    count = _use_measured(pair)["spheres_in_bowl"]
+    for suite in ("retired/paper-sim", "retired/adapt-sim"):
+        for folder, entry in _scenes(suite):
+            document = json.loads((folder / str(entry.verification)).read_text(encoding="utf-8"))
+            for pair in document["pairs"]:
+                if pair["tool"] == "scoop" and pair.get("use_reason"):
+                    count = pair["measured"]["use.spheres_in_bowl"]
                     (designated if pair.get("designated") else others).append(count)
     assert len(designated) >= 20 and others
     assert min(designated) > needed > max(others)

@@ -15,22 +15,43 @@ from toolsmith.worlds.scenario import DATA, Construction, SensorFaults
 SUITES = DATA / "suites"
 
 
-@pytest.mark.parametrize("suite", ["paper-sim", "adapt-sim", "faults-sim"])
+SHIPPED = ["paper-sim", "adapt-sim", "faults-sim"]
+RETIRED = [f"retired/{name}" for name in SHIPPED]
+
+
+@pytest.mark.parametrize("suite", SHIPPED + RETIRED)
 def test_a_shipped_manifest_is_written_back_byte_for_byte(suite: str, tmp_path: Path) -> None:
     source = SUITES / suite / "manifest.json"
     manifest = SuiteManifest.read(source)
-    assert manifest.suite == suite and manifest.accepted == manifest.accepted_count > 0
+    assert manifest.suite == suite.removeprefix("retired/")
+    assert manifest.accepted == manifest.accepted_count > 0
     manifest.write(tmp_path / "manifest.json")
     assert (tmp_path / "manifest.json").read_bytes() == source.read_bytes()
 
 
 def test_the_shipped_entries_are_typed() -> None:
     faults = SuiteManifest.read(SUITES / "faults-sim" / "manifest.json")
+    paper = SuiteManifest.read(SUITES / "paper-sim" / "manifest.json")
+    sources = {e.scenario: e for e in paper.scenes}
+    for entry in faults.scenes:
+        assert entry.source_scenario is not None and entry.faults is not None
+        source = sources[entry.source_scenario]
+        assert entry.scenario == entry.source_scenario.replace("paper-sim", "faults-sim", 1)
+        assert entry.working_pairs == source.working_pairs and entry.objects == source.objects
+        assert isinstance(entry.faults, SensorFaults)
+        assert entry.faults.undeclared_magnets or entry.faults.spectra
+    adapt = SuiteManifest.read(SUITES / "adapt-sim" / "manifest.json")
+    assert adapt.tools == ("fasten", "cook", "clean")
+    assert adapt.scenes[0].task == "fasten" and adapt.scenes[0].tool in ("hit", "screw")
+
+
+def test_the_retired_entries_are_typed() -> None:
+    faults = SuiteManifest.read(SUITES / "retired" / "faults-sim" / "manifest.json")
     first = faults.scenes[0]
     assert first.source_scenario == "paper-sim-hit-00" and first.candidates_tried == 1
     assert first.faults == SensorFaults(undeclared_magnets=("wood_long_endPoint",))
     assert first.truth == Construction("metal_square", "wood_long_endPoint", "hit")
-    adapt = SuiteManifest.read(SUITES / "adapt-sim" / "manifest.json")
+    adapt = SuiteManifest.read(SUITES / "retired" / "adapt-sim" / "manifest.json")
     assert adapt.tools == ("fasten", "cook", "clean")
     assert adapt.scenes[0].task == "fasten" and adapt.scenes[0].tool == "screw"
 

@@ -21,7 +21,8 @@ from toolsmith.worlds.suites import attachable_pairs, generate_scene
 
 NAME = "tiny-sim-hit-00"
 
-SHIPPED = Path(__file__).resolve().parents[3] / "worlds" / "data" / "suites" / "paper-sim"
+SHIPPED = Path(__file__).resolve().parents[3] / "worlds" / "data" / "suites" / "retired"
+SHIPPED = SHIPPED / "paper-sim"
 
 
 @pytest.fixture(scope="module")
