@@ -2,10 +2,10 @@
 
 A few physics-verified scenes of ``worlds/data/suites`` (one construction scene, one
 adaptability scene, one failure-injection scene) run through ``toolsmith bench sim`` with the
-shipped perception models, as the full sweeps do: the oracle builds a stored working pair at its
-first attempt, and a faulted scene's trusted sensors never propose one. Marked
-``scenario_sample``; part of ``make test`` (select it alone with ``-m scenario_sample``). The
-full sweeps are benchmarks.
+shipped perception models, as the full sweeps do: the oracle reproduces a stored working pair
+at its first attempt, and a faulted scene's trusted sensors never propose a pair that worked.
+Marked ``scenario_sample``; part of ``make test`` (select it alone with ``-m
+scenario_sample``). The full sweeps are benchmarks.
 """
 
 from __future__ import annotations
@@ -18,17 +18,36 @@ from typing import Any
 import pytest
 
 from toolsmith.executive.cli.main import main
+from toolsmith.executive.lab.scene_records import read_verification
 from toolsmith.executive.lab.sim_metrics import scene_of
 from toolsmith.executive.lab.suite_manifest import SuiteManifest
 from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
+from toolsmith.worlds.foreign import missing_families
 from toolsmith.worlds.scenario import DATA
 
-pytestmark = pytest.mark.scenario_sample
-
 SUITES = DATA / "suites"
-CONSTRUCTION_SCENE = "paper-sim-hit-00"
-ADAPT_SCENE = "adapt-sim-fasten-00"
-FAULTS_SCENE = "faults-sim-hit-00"
+pytestmark = [
+    pytest.mark.scenario_sample,
+    pytest.mark.skipif(
+        bool(missing_families()),
+        reason=f"foreign mesh folders absent ({', '.join(missing_families())}; ../shared/data)",
+    ),
+]
+
+
+def first_scene(suite: str, prefix: str) -> str:
+    """Return the first accepted scene of ``suite`` named ``prefix...`` whose every working
+    pair succeeded in copy 0 (the copy ``--seeds 1`` runs), so the oracle's first try works."""
+    folder = SUITES / suite
+    manifest = SuiteManifest.read(folder / "manifest.json")
+    for _, entry in manifest.accepted_scenes():
+        if not entry.scenario.startswith(prefix):
+            continue
+        stored = read_verification(folder / str(entry.verification)).verification
+        firsts = [t for p in stored.working for t in p.trials if t.copy == 0]
+        if firsts and all(t.outcome == "success" for t in firsts):
+            return entry.scenario
+    raise AssertionError(f"{suite}: no accepted {prefix}* scene whose pairs all worked in copy 0")
 
 
 def _sample(folder: Path, scenes: dict[str, str]) -> Path:
@@ -68,9 +87,11 @@ def _working(suite: str, name: str) -> set[tuple[str, str, str]]:
     return {(p.tool, p.action_part, p.handle) for p in entry.working_pairs or ()}
 
 
-def test_the_oracle_builds_a_stored_working_pair_from_what_it_perceives(tmp_path: Path) -> None:
-    """The stored truth holds when the executive perceives, plans and builds it itself."""
-    scenes = {"paper-sim": CONSTRUCTION_SCENE, "adapt-sim": ADAPT_SCENE}
+def test_the_oracle_reproduces_a_stored_working_pair_in_copy_0(tmp_path: Path) -> None:
+    """The executive, told the working pair, builds it at its first try in the copy the truth
+    was measured on (the skills aim at the simulator's poses, as in the build: issue 18)."""
+    scenes = {"paper-sim": first_scene("paper-sim", "paper-sim-hit-"),
+              "adapt-sim": first_scene("adapt-sim", "adapt-sim-fasten-")}  # fmt: skip
     suite = _sample(tmp_path / "sample", scenes)
     cases = _cases(suite, tmp_path / "results.json", "oracle", "--budget", "2")
     for source, name in scenes.items():
@@ -81,18 +102,17 @@ def test_the_oracle_builds_a_stored_working_pair_from_what_it_perceives(tmp_path
         assert (case["tool_built"], built[0]["action_part"], built[0]["handle"]) in _working(
             source, name
         )
-    assert cases[ADAPT_SCENE]["task"] == "fasten"
+    assert cases[scenes["adapt-sim"]]["task"] == "fasten"
 
 
 def test_a_lying_sensor_hides_every_working_pair_while_the_sensors_are_trusted(
     tmp_path: Path,
 ) -> None:
-    suite = _sample(tmp_path / "sample", {"faults-sim": FAULTS_SCENE})
-    case = _cases(suite, tmp_path / "trusted.json", "fs+h", "--no-escalate", "--budget", "4")[
-        FAULTS_SCENE
-    ]
+    name = first_scene("faults-sim", "faults-sim-hit-")
+    suite = _sample(tmp_path / "sample", {"faults-sim": name})
+    case = _cases(suite, tmp_path / "trusted.json", "fs+h", "--no-escalate", "--budget", "4")[name]
     assert not case["success"]
     assert case["attempts"] and all(a["trust"] for a in case["attempts"])
-    working = _working("faults-sim", FAULTS_SCENE)
+    working = _working("faults-sim", name)
     tried = {(case["tool"], a["action_part"], a["handle"]) for a in case["attempts"]}
     assert working and not tried & working

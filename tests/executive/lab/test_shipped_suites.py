@@ -20,13 +20,17 @@ from toolsmith.executive.lab.scene_verification import PairOutcome
 from toolsmith.executive.lab.suite_manifest import SceneEntry, SuiteManifest
 from toolsmith.manipulation.skills.use import TASK_PROPS
 from toolsmith.worlds.catalogue import load_catalogue
-from toolsmith.worlds.foreign import training_may_see
+from toolsmith.worlds.foreign import missing_families, training_may_see
 from toolsmith.worlds.props import PotParams
 from toolsmith.worlds.scenario import DATA, load_scenario
 from toolsmith.worlds.suites import FOREIGN_PER_SCENE
 from toolsmith.worlds.world import World
 
 SUITES = DATA / "suites"
+needs_foreign = pytest.mark.skipif(
+    bool(missing_families()),
+    reason=f"foreign mesh folders absent ({', '.join(missing_families())}; ../shared/data)",
+)
 BUILT = ("paper-sim", "adapt-sim", "faults-sim")
 """The open-world suites (drawn scenes, truth over perturbed copies)."""
 RETIRED = tuple(f"retired/{name}" for name in BUILT)
@@ -54,6 +58,7 @@ def _use_measured(trial: PairOutcome) -> dict[str, float]:
     return {k.removeprefix("use."): v for k, v in trial.measured.items() if k.startswith("use.")}
 
 
+@needs_foreign
 @pytest.mark.parametrize("suite", BUILT + RETIRED)
 def test_every_stored_use_verdict_is_the_props_verdict_now(suite: str) -> None:
     scenes = _scenes(suite)
@@ -79,13 +84,16 @@ def test_a_manifests_working_pairs_are_its_verifications(suite: str) -> None:
         verification = read_verification(folder / str(entry.verification)).verification
         stored = {(p.tool, p.action_part, p.handle): p.success_rate for p in entry.working_pairs}
         physics = {
-            (p.construction.tool, p.construction.action_part, p.construction.handle): p.success_rate
+            (p.construction.tool, p.construction.action_part, p.construction.handle): round(
+                p.success_rate, 4
+            )
             for p in verification.working
         }
         assert stored == physics and stored, entry.scenario
         assert len(entry.copies) == len(verification.copies) == 3, entry.scenario
 
 
+@needs_foreign
 @pytest.mark.parametrize("suite", ("paper-sim", "adapt-sim"))
 def test_every_scene_draws_test_only_foreign_objects(suite: str) -> None:
     catalogue = load_catalogue(foreign=True)

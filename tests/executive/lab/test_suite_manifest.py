@@ -34,15 +34,20 @@ def test_the_shipped_entries_are_typed() -> None:
     paper = SuiteManifest.read(SUITES / "paper-sim" / "manifest.json")
     sources = {e.scenario: e for e in paper.scenes}
     for entry in faults.scenes:
-        assert entry.source_scenario is not None and entry.faults is not None
+        assert entry.source_scenario is not None and isinstance(entry.faults, SensorFaults)
         source = sources[entry.source_scenario]
         assert entry.scenario == entry.source_scenario.replace("paper-sim", "faults-sim", 1)
         assert entry.working_pairs == source.working_pairs and entry.objects == source.objects
-        assert isinstance(entry.faults, SensorFaults)
-        assert entry.faults.undeclared_magnets or entry.faults.spectra
+        if entry.accepted:
+            assert entry.faults.undeclared_magnets or entry.faults.spectra
+        else:
+            assert str(entry.reason).startswith("no fault rejects")
     adapt = SuiteManifest.read(SUITES / "adapt-sim" / "manifest.json")
     assert adapt.tools == ("fasten", "cook", "clean")
-    assert adapt.scenes[0].task == "fasten" and adapt.scenes[0].tool in ("hit", "screw")
+    first = adapt.scenes[0]
+    # An adaptability scene is named by its task; its working pairs say which tools work.
+    assert first.tool == first.task == "fasten"
+    assert first.working_pairs and {p.tool for p in first.working_pairs} <= {"hit", "screw"}
 
 
 def test_the_retired_entries_are_typed() -> None:
