@@ -48,19 +48,21 @@ RETIRED_FOLDER = "worlds/data/suites/retired/"
 
 
 def retired_suite(argv: list[str], stored: dict[str, Any]) -> list[str]:
-    """Return ``argv`` with a retired suite's ``--suite`` moved to :data:`RETIRED_FOLDER`.
+    """Return ``argv`` with a retired suite's ``--suite`` (and ``--memo-from``) moved to
+    :data:`RETIRED_FOLDER`.
 
     A results file measured on a fixed-pair suite names ``worlds/data/suites/<name>``, which now
     holds the open-world rebuild. Its cases name no copy (``-copyN``) and its options no
     ``seeds``; such a run's suite is read from the retired folder, where it was kept unchanged.
     """
-    suite = _option(argv, "--suite")
-    if suite is None or not suite.startswith(RETIRED_SUITES) or suite.startswith(RETIRED_FOLDER):
-        return argv
     options = stored.get("options") or {}
     if options.get("seeds") is not None or any("-copy" in str(c["case"]) for c in stored["cases"]):
         return argv
-    return _replace(argv, "--suite", RETIRED_FOLDER + suite.removeprefix(RETIRED_SUITES))
+    for name in ("--suite", "--memo-from"):
+        folder = _option(argv, name) or ""
+        if folder.startswith(RETIRED_SUITES) and not folder.startswith(RETIRED_FOLDER):
+            argv = _replace(argv, name, RETIRED_FOLDER + folder.removeprefix(RETIRED_SUITES))
+    return argv
 
 
 WALL_CLOCK_KEYS = frozenset({"search_seconds", "seconds", "wall_s", "phases_wall_s"})

@@ -77,3 +77,5 @@ def test_a_sweep_of_a_retired_suite_is_rerun_on_the_retired_folder() -> None:
     assert retired_suite(argv, {"options": {}, "cases": [{"case": "x-copy0"}]}) == argv
     elsewhere = ["bench", "sim", "--suite", "/tmp/ps20", "--config", "fs+h"]
     assert retired_suite(elsewhere, retired) == elsewhere
+    memo = [*argv, "--memo-from", "worlds/data/suites/adapt-sim"]
+    assert retired_suite(memo, retired)[-1] == "worlds/data/suites/retired/adapt-sim"
