@@ -116,14 +116,15 @@ def _faults_parser(sub: Subcommands) -> None:
         "faults",
         help="derive a failure-injection suite whose sensors lie about the working pairs",
         description="Copy every accepted scene of a `toolsmith suite build` folder (and its "
-        "perturbed copies) with sensor faults that make every working pair (a retired suite's "
+        "perturbed copies) with sensor faults that make every pair that succeeded in any of "
+        "its trials (the working pairs, and those that worked in 1 of 3; a retired suite's "
         "designated pair) rejected while the sensors are trusted, one pair after another: a "
         "magnetic pair's handle gets its magnets undeclared, any other pair's action part a "
         "lying spectrum of a material its tool cannot use. Each fault is checked by "
-        "perceiving and scoring the faulted scene (no join or use): the pair's trusted score "
-        "must be -inf and its trust = false score finite, else the next fault is tried. The "
-        "physics truth is the source scene's. Exit code 0 when every scene was "
-        "accepted, 1 when some was not, 2 on bad input.",
+        "perceiving and scoring every faulted copy that bench sim runs (no join or use): the "
+        "pair's trusted score must be -inf and its trust = false score finite in each, else "
+        "the next fault is tried. The physics truth is the source scene's. Exit code 0 when "
+        "every scene was accepted, 1 when some was not, 2 on bad input.",
         epilog="example: toolsmith suite faults --from worlds/data/suites/paper-sim "
         "--out suites/faults-sim",
         parents=[out_option("DIR", "folder to write"), models_option()],
@@ -146,7 +147,10 @@ def _verify_parser(sub: Subcommands) -> None:
         "whether the suite's truth still holds. Writes a report (default "
         "SUITE/reverification.json). With --update, kept scenes get the new verification and "
         "scenes no longer accepted are moved aside (<name>.stale.json) so that `toolsmith suite "
-        "build` draws them again. Exit code 0 when every scene is still accepted, 1 when some "
+        "build` draws them again; a suite built under other parameters (its parameters.json) "
+        "is updated only with --new-parameters, for the whole suite, which records this "
+        "code's parameters and keeps the old ones in the file's history; a fault suite is "
+        "derived again instead. Exit code 0 when every scene is still accepted, 1 when some "
         "is not, 2 on bad input.",
         epilog="example: toolsmith suite verify worlds/data/suites/paper-sim --jobs 2 --update",
         parents=[
@@ -158,7 +162,12 @@ def _verify_parser(sub: Subcommands) -> None:
     verify.add_argument("--scenes", default=None, metavar="NAME,NAME",
                         help="only these scenes (default: every accepted scene)")  # fmt: skip
     verify.add_argument("--update", action="store_true",
-                        help="rewrite kept verifications; move rejected scenes aside")  # fmt: skip
+                        help="rewrite kept verifications; move rejected scenes aside (refused "
+                             "when parameters.json records other parameters)")  # fmt: skip
+    verify.add_argument("--new-parameters", action="store_true",
+                        help="with --update: verify the whole suite under this code although it "
+                             "was built with other parameters, and record this code's in "
+                             "parameters.json (the old ones in its history)")  # fmt: skip
     verify.set_defaults(handler=suite_verify_command)
 
 
@@ -254,7 +263,8 @@ def suite_verify_command(args: argparse.Namespace) -> int:
         only = frozenset(n.strip() for n in args.scenes.split(",")) if args.scenes else None
         # Saved after every scene (complete: false), so a Ctrl-C keeps the scenes verified.
         report = reverify_suite(folder, args.jobs, args.update, on_event, only,
-                                lambda partial: write_json_atomic(out, partial))  # fmt: skip
+                                lambda partial: write_json_atomic(out, partial),
+                                args.new_parameters)  # fmt: skip
     write_json_atomic(out, report)
     total = len(report["scenes"])
     print(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import shutil
 from pathlib import Path
+from typing import Any
 
 import pytest
 from test_suite_build import TINY, TINY_SEED, build_tiny, every_pair, fake_physics, no_pair
@@ -203,3 +204,54 @@ def test_scenes_limits_the_check_and_names_an_unknown_scene(
     ]
     assert main(["suite", "verify", str(folder), "--scenes", f"{NAME},tiny-sim-hit-99"]) == 2
     assert "--scenes: not accepted scenes of" in capsys.readouterr().err
+
+
+def _built_under_other_parameters(built: Path, tmp_path: Path) -> tuple[Path, dict[str, Any]]:
+    """A copy of the built suite whose parameters.json records another nail threshold."""
+    folder = _suite(built, tmp_path)
+    parameters = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
+    parameters["props"]["nail"]["depth_threshold_mm"] = 4.0
+    (folder / "parameters.json").write_text(json.dumps(parameters), encoding="utf-8")
+    return folder, parameters
+
+
+def test_update_refuses_to_rewrite_a_truth_built_under_other_parameters(
+    built: Path, tmp_path: Path
+) -> None:
+    folder, _ = _built_under_other_parameters(built, tmp_path)
+    check = folder / f"{NAME}.verification.json"
+    before = check.read_bytes()
+    with pytest.raises(ExecutiveError, match=r"props\.nail\.depth_threshold_mm.*--update would"):
+        reverify_suite(folder, update=True)
+    assert check.read_bytes() == before
+
+
+def test_update_refuses_a_fault_suite_whose_truth_is_its_sources(
+    built: Path, tmp_path: Path
+) -> None:
+    folder = _suite(built, tmp_path)
+    manifest = json.loads((folder / "manifest.json").read_text(encoding="utf-8"))
+    manifest["source_suite"] = "tiny"
+    (folder / "manifest.json").write_text(json.dumps(manifest), encoding="utf-8")
+    with pytest.raises(ExecutiveError, match=r"derived from tiny \(suite faults\): verify"):
+        reverify_suite(folder, update=True)
+
+
+def test_new_parameters_verify_the_whole_suite_and_record_the_code_that_did(
+    built: Path, tmp_path: Path
+) -> None:
+    from toolsmith.executive.lab.frozen_parameters import frozen_parameters
+
+    folder, old = _built_under_other_parameters(built, tmp_path)
+    with pytest.raises(ExecutiveError, match="not some --scenes"):
+        reverify_suite(folder, update=True, only=frozenset({NAME}), new_parameters=True)
+    with pytest.raises(ExecutiveError, match="only with --update"):
+        reverify_suite(folder, new_parameters=True)
+    report = reverify_suite(folder, update=True, new_parameters=True)
+    assert report["complete"] and report["kept"] == 1
+    now = json.loads((folder / "parameters.json").read_text(encoding="utf-8"))
+    assert now["props"] == json.loads(json.dumps(frozen_parameters()["props"]))
+    (replaced,) = now["history"]
+    assert replaced["parameters"] == old and replaced["by"].endswith("--new-parameters")
+    # Now the folder's parameters are this code's: a plain --update is allowed again.
+    assert reverify_suite(folder, update=True)["changed_pairs"] == 0
