@@ -2,7 +2,7 @@
 
 Run from the repository root with the project's virtual environment::
 
-    .venv/bin/python -m benchmarks.flip_robustness [--suite worlds/data/suites/paper-sim]
+    .venv/bin/python -m benchmarks.flip_robustness [--suite worlds/data/suites/retired/paper-sim]
         [--tries 6] [--radius-m 0.03] [--seed 0] [--jobs 2]
         [--out benchmarks/results/flip_robustness.json]
 
@@ -42,7 +42,9 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 
-DEFAULT_SUITE = REPO / "worlds" / "data" / "suites" / "paper-sim"
+DEFAULT_SUITE = REPO / "worlds" / "data" / "suites" / "retired" / "paper-sim"
+"""The retired fixed-pair paper-sim, whose scenes each have one designated flip (the stored
+results were measured on it)."""
 DEFAULT_OUT = REPO / "benchmarks" / "results" / "flip_robustness.json"
 SETTLE_STEPS = 60
 """Steps (0.25 s) the moved egg is left to settle before the join."""
