@@ -363,9 +363,10 @@ def load_trace(path: Path) -> TraceContents:
         The events with their line numbers.
 
     Raises:
-        TraceError: when the file cannot be read, or a line before the last is not UTF-8 (the
-            byte offset in the file named) or not a JSON object with a string ``event`` (file
-            and line named).
+        TraceError: when the file cannot be read, or a line that ends in its newline (every
+            line but an unfinished last one, a write cut short, which is skipped) is not UTF-8
+            (the byte offset in the file named) or not a JSON object with a string ``event``
+            (file and line named).
     """
     path = Path(path)
     live = partial_path(path)
@@ -390,6 +391,9 @@ def load_trace(path: Path) -> TraceContents:
         if raw.strip():
             numbered.append((i + 1, offset, raw))
         offset += len(raw) + 1
+    # Only a last line without its newline can be a write cut short; a finished line that does
+    # not parse is damage, wherever it is.
+    unfinished = len(raw_lines)
     events: list[dict[str, object]] = []
     lines: list[int] = []
     truncated: int | None = None
@@ -397,7 +401,7 @@ def load_trace(path: Path) -> TraceContents:
         try:
             event = _parse_line(raw, start)
         except ValueError as exc:
-            if position < len(numbered) - 1:
+            if position < len(numbered) - 1 or number != unfinished:
                 raise TraceError(f"{path}:{number}: corrupt trace line: {exc}") from exc
             logger.warning("%s:%d: skipped a truncated last line", path, number)
             truncated = number
