@@ -40,6 +40,31 @@ DEFAULT_RESULTS = (
 )
 """The files compared by default: both real-data runs and the two FS+H sweeps."""
 
+RETIRED_SUITES = "worlds/data/suites/"
+"""Where the stored sweeps' ``--suite`` pointed before issue 17 retired the fixed-pair suites."""
+
+RETIRED_FOLDER = "worlds/data/suites/retired/"
+"""Where the retired suites are kept: a stored sweep of one is rerun on it there."""
+
+
+def retired_suite(argv: list[str], stored: dict[str, Any]) -> list[str]:
+    """Return ``argv`` with a retired suite's ``--suite`` (and ``--memo-from``) moved to
+    :data:`RETIRED_FOLDER`.
+
+    A results file measured on a fixed-pair suite names ``worlds/data/suites/<name>``, which now
+    holds the open-world rebuild. Its cases name no copy (``-copyN``) and its options no
+    ``seeds``; such a run's suite is read from the retired folder, where it was kept unchanged.
+    """
+    options = stored.get("options") or {}
+    if options.get("seeds") is not None or any("-copy" in str(c["case"]) for c in stored["cases"]):
+        return argv
+    for name in ("--suite", "--memo-from"):
+        folder = _option(argv, name) or ""
+        if folder.startswith(RETIRED_SUITES) and not folder.startswith(RETIRED_FOLDER):
+            argv = _replace(argv, name, RETIRED_FOLDER + folder.removeprefix(RETIRED_SUITES))
+    return argv
+
+
 WALL_CLOCK_KEYS = frozenset({"search_seconds", "seconds", "wall_s", "phases_wall_s"})
 """Case and attempt fields that measure wall-clock time, not behaviour."""
 
@@ -136,6 +161,7 @@ def rerun(name: str, jobs: int, per_tool: int | None) -> dict[str, Any]:
             argv = _sets_for(stored, argv, Path(tmp))
         elif per_tool is not None:
             argv = _replace(argv, "--per-tool", str(per_tool))
+        argv = retired_suite(argv, stored)
         started = time.perf_counter()
         _toolsmith(argv)
         seconds = time.perf_counter() - started
