@@ -658,13 +658,19 @@ def _held_by(folder: Path, suite: str, seed: int = 0) -> bytes:
     return (folder / "manifest.json").read_bytes()
 
 
-def test_building_into_another_suites_folder_is_refused_before_any_work(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
-) -> None:
+def _no_scene_built(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Make building any scene fail the test: a refusal must come before any work."""
+
     def no_work(*args: object) -> None:
         raise AssertionError("a scene was built")
 
     monkeypatch.setattr("toolsmith.executive.lab.suite_build._build_scene", no_work)
+
+
+def test_building_into_another_suites_folder_is_refused_before_any_work(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    _no_scene_built(monkeypatch)
     out = tmp_path / "paper"
     before = _held_by(out, "paper-sim")
     assert main(["suite", "build", "--suite", "adapt-sim", "--out", str(out)]) == 2
@@ -716,10 +722,7 @@ def test_an_unfinished_build_is_resumed_only_with_its_own_suite_and_seed(
 def test_a_smaller_build_of_the_same_suite_is_refused_before_it_drops_scenes(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    def no_work(*args: object) -> None:
-        raise AssertionError("a scene was built")
-
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build._build_scene", no_work)
+    _no_scene_built(monkeypatch)
     out = tmp_path / "paper"
     out.mkdir()
     scenes = [
@@ -763,10 +766,7 @@ def test_a_smaller_build_of_the_same_suite_is_refused_before_it_drops_scenes(
 def test_scenes_without_a_parameters_record_are_not_stamped_with_this_code(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    def no_work(*args: object) -> None:
-        raise AssertionError("a scene was built")
-
-    monkeypatch.setattr("toolsmith.executive.lab.suite_build._build_scene", no_work)
+    _no_scene_built(monkeypatch)
     out = tmp_path / "retired"
     _held_by(out, "paper-sim")
     (out / "paper-sim-hit-00.verification.json").write_text("{}")
