@@ -28,9 +28,7 @@ from typing import Any
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.json_files import read_json_if_any, write_json_atomic
 from toolsmith.executive.lab.results_identity import code_version
-
-PARAMETERS_FILE = "parameters.json"
-"""The frozen parameters' file inside a suite folder."""
+from toolsmith.executive.lab.suite_manifest import PARAMETERS_FILE, check_not_updating
 
 _MODULES = ("toolsmith.worlds.suites", "toolsmith.executive.lab.scene_verification")
 """Modules whose constants decide how scenes are drawn and judged, besides the skills."""
@@ -195,6 +193,7 @@ def check_parameters(
         return
     if not isinstance(held, dict):
         raise ExecutiveError(f"{option}: {path}: expected an object, got {type(held).__name__}")
+    check_not_updating(folder, option)
     now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
     for section in COMPARED:
         differs = _first_difference(held.get(section), now.get(section), section)

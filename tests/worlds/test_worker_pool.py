@@ -186,3 +186,78 @@ def test_a_ctrl_c_while_the_workers_start_reaches_none_of_them() -> None:
         out, err = process.communicate(timeout=45)
         assert process.returncode == 130 and out.split() == ["INTERRUPTED"], err
         assert "KeyboardInterrupt" not in err and "Traceback" not in err, err
+
+
+# A parent that starts one spawned child (which makes the folder argv[2]) and dies the moment the
+# child exists, before multiprocessing's own spawn would have written the child's bootstrap.
+DIES_AT_SPAWN_SCRIPT = """
+import multiprocessing, os, sys
+import multiprocessing.util as util
+from multiprocessing import resource_tracker
+from toolsmith.worlds.worker_pool import PreloadedSpawnContext
+resource_tracker.ensure_running()  # started with spawnv_passfds too: before the patch
+real = util.spawnv_passfds
+def spawn_then_die(*args):
+    real(*args)
+    os._exit(0)
+util.spawnv_passfds = spawn_then_die
+if __name__ == "__main__":
+    preloaded = sys.argv[1] == "preloaded"
+    context = PreloadedSpawnContext() if preloaded else multiprocessing.get_context("spawn")
+    context.Process(target=os.mkdir, args=(sys.argv[2],)).start()
+"""
+
+
+def _dies_at_spawn(kind: str, marker: Path) -> str:
+    """Run :data:`DIES_AT_SPAWN_SCRIPT`; return what the parent and the child wrote to stderr."""
+    done = subprocess.run(
+        [sys.executable, "-c", DIES_AT_SPAWN_SCRIPT, kind, str(marker)],
+        env={**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)},
+        capture_output=True,
+        text=True,
+        timeout=120,  # the child holds the stderr pipe until it exits
+        check=False,
+    )
+    return done.stderr
+
+
+@pytest.mark.skipif(not LINUX, reason="the spawn start method's POSIX launcher")
+def test_a_child_spawned_just_before_its_parent_dies_still_finds_its_bootstrap(
+    tmp_path: Path,
+) -> None:
+    # multiprocessing's own spawn writes the bootstrap after the child starts: the child of a
+    # parent killed in between reads an empty pipe (this is what the preloaded launcher fixes).
+    err = _dies_at_spawn("stdlib", tmp_path / "stdlib")
+    assert "EOFError" in err and not (tmp_path / "stdlib").exists()
+    err = _dies_at_spawn("preloaded", tmp_path / "preloaded")
+    assert "Traceback" not in err, err
+    assert (tmp_path / "preloaded").is_dir()  # the child ran its target
+
+
+@pytest.mark.skipif(not LINUX, reason="F_SETPIPE_SZ is Linux's")
+def test_a_bootstrap_larger_than_a_pipe_grows_the_pipe_and_one_too_large_is_left_for_later() -> (
+    None
+):
+    from toolsmith.worlds.worker_pool import _fit_pipe, _write_all
+
+    read_end, write_end = os.pipe()
+    try:
+        assert _fit_pipe(write_end, 200_000)  # above the default 64 KiB
+        payload = bytes(range(256)) * 781
+        _write_all(write_end, payload)  # fits: does not block with nobody reading
+        os.close(write_end)
+        write_end = -1
+        got = b""
+        while chunk := os.read(read_end, 65536):
+            got += chunk
+        assert got == payload
+        probe_r, probe_w = os.pipe()
+        try:
+            assert not _fit_pipe(probe_w, 2**40)  # beyond any pipe-max-size: written after start
+        finally:
+            os.close(probe_r)
+            os.close(probe_w)
+    finally:
+        os.close(read_end)
+        if write_end >= 0:
+            os.close(write_end)
