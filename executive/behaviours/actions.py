@@ -14,6 +14,7 @@ behaviour takes over.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import ClassVar
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
@@ -55,7 +56,7 @@ def retry_suffix(retry: int) -> str:
 class _PlanStepBehaviour(ExecutiveBehaviour):
     """What the physical and symbolic steps share: judging the outcome, recording attempts."""
 
-    reads = (keys.PLAN,)
+    reads: ClassVar[tuple[str, ...]] = (keys.PLAN,)
     writes = (keys.STATE, keys.FAILURE, keys.ATTEMPTS)
 
     def __init__(self, n: int, position: int, step: PlanStep, last: bool, retry: int = 0) -> None:
@@ -124,7 +125,12 @@ class _PlanStepBehaviour(ExecutiveBehaviour):
 
 
 class RunSkillStep(_PlanStepBehaviour):
-    """Run a join or a use with the robot's skill, then check its effects in the world."""
+    """Run a join or a use with the robot's skill, then check its effects in the world.
+
+    The skill aims at the objects as last perceived (the scene on the blackboard).
+    """
+
+    reads = (*_PlanStepBehaviour.reads, keys.SCENE)
 
     def __init__(self, n: int, position: int, step: PlanStep, last: bool, retry: int = 0) -> None:
         if step.kind not in (JOIN, USE):
@@ -140,6 +146,7 @@ class RunSkillStep(_PlanStepBehaviour):
         """Start the skill (another variant of it when the plan is a retry)."""
         plan: CurrentPlan | None = self.bb.get(keys.PLAN)
         variant = plan.retry if plan is not None else 0
+        self.services.robot.believe(self.bb.get(keys.SCENE) or {})
         self._runner = SkillRunner(self.services.robot.skill(self.step, variant), self.services)
 
     def poll(self) -> Status:

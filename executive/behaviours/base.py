@@ -36,6 +36,7 @@ if TYPE_CHECKING:
     from toolsmith.executive.scenario_task import ScenarioTask
     from toolsmith.executive.trace import Trace
     from toolsmith.manipulation.skills.results import Skill
+    from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject, SceneSegmentation
     from toolsmith.worlds.camera import CameraFrame
     from toolsmith.worlds.object_spec import GraspTool
@@ -140,6 +141,10 @@ class Robot(Protocol):
         ``target_m`` is (x, y) on the object's seen surface and z the top of it as seen, world
         frame, m.
         """
+        ...
+
+    def believe(self, scene: Mapping[str, SceneObject]) -> None:
+        """Aim the skills made from now on at the objects as ``scene`` perceived them."""
         ...
 
     def skill(self, step: PlanStep, variant: int = 0) -> Skill:

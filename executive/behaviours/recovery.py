@@ -220,6 +220,7 @@ class RecoveryMove:
         self._releasing = False
         self._frame: CameraFrame | None = None
         if move.name is not None and move.spot is not None:
+            services.robot.believe(sight.scene)
             self._runner = SkillRunner(services.robot.relocate(move.name, move.spot), services)
 
     def poll(self) -> bool:

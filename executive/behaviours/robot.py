@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from toolsmith.executive.behaviours.base import ExecutiveSettings, RunClock, Segmenter, Services
+from toolsmith.executive.estimates import Estimator
 from toolsmith.executive.monitor import WorldFacts
 from toolsmith.executive.plan_mapping import JOIN, USE, PlanStep
 from toolsmith.executive.scenario_task import ground_scenario
@@ -30,7 +32,6 @@ from toolsmith.manipulation.skills import (
     SkillContext,
     UseSkill,
 )
-from toolsmith.manipulation.skills.geometry import body_pose
 from toolsmith.manipulation.skills.relocate import RelocateSkill
 from toolsmith.manipulation.skills.results import Skill
 from toolsmith.manipulation.skills.use import TASK_PROPS
@@ -43,6 +44,7 @@ if TYPE_CHECKING:
     from toolsmith.executive.live_scores import ScoringComponents
     from toolsmith.executive.operator import Operator
     from toolsmith.executive.trace import Trace
+    from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject
     from toolsmith.worlds.scenario import Scenario
 
@@ -55,12 +57,14 @@ class SimRobot:
         ctx: Its skill context (with a spectrometer for scans).
     """
 
-    def __init__(self, world: World, ctx: SkillContext) -> None:
+    def __init__(
+        self, world: World, ctx: SkillContext, told_yaws: Mapping[str, float] | None = None
+    ) -> None:
         self.world = world
         self.ctx = ctx
-        self.rest_poses: MappingProxyType[str, Frame] = MappingProxyType(
-            {name: body_pose(world.client_id, body) for name, body in world.bodies.items()}
-        )
+        self.estimator = Estimator(ctx.specs, told_yaws or {})
+        self.scene: Mapping[str, SceneObject] = MappingProxyType({})
+        self.seen_at: dict[str, Frame] = {}
         self.moved: dict[str, Frame] = {}
 
     def capture(self) -> CameraFrame:
@@ -71,8 +75,25 @@ class SimRobot:
         """Return a spectrometer scan for ``name`` over ``target_m`` (from the camera's cloud)."""
         return ScanSkill(self.ctx, name, target_m)
 
+    def believe(self, scene: Mapping[str, SceneObject]) -> None:
+        """Aim the skills from now on at the objects as ``scene`` shows them (the latest look)."""
+        self.scene = scene
+
+    def _aim(self, *names: str) -> None:
+        """Give the skills the estimates of ``names`` (those perceived) and of nothing else.
+
+        An object not in the believed scene has no estimate; a skill then fails at it, or aims
+        at the simulator's truth where the skills allow it (:mod:`manipulation.skills.estimate`).
+        """
+        self.ctx.estimates.clear()
+        for name in names:
+            if name in self.scene:
+                estimate = self.estimator.estimate(self.scene[name])
+                self.ctx.estimates[name] = estimate
+                self.seen_at[name] = estimate.frame
+
     def skill(self, step: PlanStep, variant: int = 0) -> Skill:
-        """Return the join or use skill of a physical step.
+        """Return the join or use skill of a physical step, aimed at the believed scene.
 
         Args:
             step: The step.
@@ -83,6 +104,7 @@ class SimRobot:
             ValueError: The step is symbolic.
         """
         if step.kind == JOIN:
+            self._aim(step.action_part, step.handle)
             return JoinSkill(self.ctx, step.action_part, step.handle, variant)
         if step.kind == USE:
             return UseSkill(self.ctx, None, step.tool)
@@ -91,20 +113,22 @@ class SimRobot:
     def release(self) -> Skill:
         """Return the skill that sets down what the hand holds and goes home.
 
-        A part goes back where it lay when the run began, or where a recovery moved it.
+        A part goes back where it was seen before the hand took it (the estimate the skill was
+        aimed at), or where a recovery moved it.
         """
-        return ReleaseSkill(self.ctx, {**self.rest_poses, **self.moved})
+        return ReleaseSkill(self.ctx, {**self.seen_at, **self.moved})
 
     def relocate(self, name: str, xy_m: tuple[float, float]) -> Skill:
         """Return the skill that moves ``name`` to ``xy_m`` (a recovery's move), then home."""
+        self._aim(name)
         return RelocateSkill(self.ctx, name, xy_m)
 
     def moved_to(self, name: str, xy_m: tuple[float, float]) -> None:
         """From now on the release sets ``name`` down at ``xy_m``, not where it lay at first.
 
-        It keeps the height and turn it had when the run began.
+        It keeps the height and turn it was seen with before the move.
         """
-        position, rotation = self.rest_poses[name]
+        position, rotation = self.seen_at[name]
         self.moved[name] = (np.array([xy_m[0], xy_m[1], float(position[2])]), rotation)
 
     def held_pair(self) -> tuple[str, str] | None:
@@ -179,6 +203,27 @@ def told_positions(
     return tuple(out)
 
 
+PRIOR_JITTER_RAD = math.radians(15.0)
+"""The largest error of the turn the robot is told of each object, when positions are jittered."""
+
+
+def told_yaws(scenario: Scenario, jitter_m: float, seed: int) -> dict[str, float]:
+    """Return each object's turn about the vertical as the robot is told it (rad).
+
+    Only a prior: it breaks the tie between model fits that look alike both ways round
+    (:class:`~toolsmith.executive.estimates.Estimator`). Off by up to :data:`PRIOR_JITTER_RAD`
+    (uniform, seeded by the world's seed) when ``jitter_m`` > 0, as the told positions are.
+    """
+    rng = np.random.default_rng([seed, 4111])
+    told = {}
+    for obj in scenario.objects:
+        x, y, z, w = obj.pose.quaternion
+        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+        jitter = float(rng.uniform(-PRIOR_JITTER_RAD, PRIOR_JITTER_RAD)) if jitter_m else 0.0
+        told[obj.name] = yaw + jitter
+    return told
+
+
 def told_props(scenario: Scenario) -> tuple[tuple[str, float, float], ...]:
     """Return the task's props as the robot is told them: (kind, x, y), m (the task names them)."""
     return tuple(
@@ -215,7 +260,7 @@ def build_services(
     ctx = SkillContext.from_world(
         world, spectrometer=spectrometer, config=SkillConfig(seed=world.seed)
     )
-    robot = SimRobot(world, ctx)
+    robot = SimRobot(world, ctx, told_yaws(world.scenario, settings.prior_jitter_m, world.seed))
     grounded = ground_scenario(world.scenario)
     facts = WorldFacts(
         grounded.task, grounded.binding, robot.held_pair, robot.prop_check, robot.use_actions()

@@ -13,12 +13,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pybullet as p
+from numpy.typing import NDArray
 
 from toolsmith.manipulation.arm import PandaArm
 from toolsmith.manipulation.errors import ManipulationError
 from toolsmith.manipulation.execution import TrajectoryExecutor
 from toolsmith.manipulation.grasping import GraspConfig, Grasper
 from toolsmith.manipulation.motion_generator import MotionGenerator
+from toolsmith.manipulation.skills.estimate import ObjectEstimate
+from toolsmith.manipulation.skills.geometry import Frame, body_pose
 from toolsmith.worlds.object_spec import ObjectSpec
 from toolsmith.worlds.props.base import Prop
 from toolsmith.worlds.spectrometer import SpectrumSensor
@@ -91,6 +94,9 @@ class SkillContext:
         config: shared settings.
         obstacles: static bodies and objects the arm must avoid in free motion.
         held: the tool in the hand, if any (set by ``join``).
+        estimates: object name -> where perception last saw it (set by the executive before
+            each skill); the skills aim their first contact with an object at its estimate, and
+            at the simulator's truth only when it has none (:mod:`~.estimate`).
     """
 
     client_id: int
@@ -106,6 +112,7 @@ class SkillContext:
     config: SkillConfig
     obstacles: tuple[int, ...] = ()
     held: HeldTool | None = field(default=None)
+    estimates: dict[str, ObjectEstimate] = field(default_factory=dict)
 
     @classmethod
     def from_world(
@@ -160,6 +167,49 @@ class SkillContext:
         if name not in self.bodies:
             raise ManipulationError(f"unknown object {name!r} (known: {', '.join(self.bodies)})")
         return self.bodies[name]
+
+    def frame_of(self, name: str) -> Frame:
+        """Return where object ``name`` lies: its estimate's frame, else the simulator's truth.
+
+        Raises:
+            ManipulationError: for an unknown name.
+        """
+        body = self.body(name)
+        estimate = self.estimates.get(name)
+        return estimate.frame if estimate is not None else body_pose(self.client_id, body)
+
+    def top_z_of(self, name: str) -> float:
+        """Return the height of object ``name``'s top (the highest seen point, else the truth's)."""
+        body = self.body(name)
+        estimate = self.estimates.get(name)
+        if estimate is not None:
+            return estimate.top_z_m
+        return float(p.getAABB(body, -1, physicsClientId=self.client_id)[1][2])
+
+    def low_z_of(self, name: str) -> float:
+        """Return the height of object ``name``'s lowest point (its model at :meth:`frame_of`)."""
+        position, rotation = self.frame_of(name)
+        low, high = self.spec(name).aabb_local
+        corners = np.array([[x, y, z] for x in (low[0], high[0]) for y in (low[1], high[1])
+                            for z in (low[2], high[2])])  # fmt: skip
+        return float((corners @ rotation.T + position)[:, 2].min())
+
+    def surface_above(self, name: str, point: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Return object ``name``'s top surface straight above ``point`` (3,), world, m.
+
+        From the estimate, the highest seen point near there; from the truth, a ray cast down
+        onto the body. When neither finds the object there, ``point`` itself.
+        """
+        body = self.body(name)
+        estimate = self.estimates.get(name)
+        if estimate is not None:
+            seen = estimate.surface_above(point)
+            return point if seen is None else seen
+        low, high = p.getAABB(body, -1, physicsClientId=self.client_id)
+        start = [float(point[0]), float(point[1]), high[2] + 0.002]
+        end = [float(point[0]), float(point[1]), low[2] - 0.01]
+        hit, _, _, position, _ = p.rayTest(start, end, physicsClientId=self.client_id)[0]
+        return np.asarray(position, dtype=np.float64) if hit == body else point
 
     def spec(self, name: str) -> ObjectSpec:
         """Return the catalogue spec of object ``name`` (raises like :meth:`body`)."""

@@ -15,6 +15,9 @@ from numpy.typing import NDArray
 
 from toolsmith.worlds.pose import Pose
 
+Frame = tuple[NDArray[np.float64], NDArray[np.float64]]
+"""A pose as (position (3,) m, rotation (3, 3)), world frame."""
+
 Quat = tuple[float, float, float, float]
 Vec3 = tuple[float, float, float]
 Vector = Sequence[float] | NDArray[np.float64]

@@ -21,8 +21,8 @@ from numpy.typing import NDArray
 from toolsmith.manipulation.grasping import TopDownGrasp
 from toolsmith.manipulation.motion_generator import MotionGenerator
 from toolsmith.manipulation.skills.base import SkillBase, SkillFailed
-from toolsmith.manipulation.skills.context import TIME_STEP_S
-from toolsmith.manipulation.skills.geometry import Vector, body_pose, to_world
+from toolsmith.manipulation.skills.context import TIME_STEP_S, SkillContext
+from toolsmith.manipulation.skills.geometry import Vector, to_world
 from toolsmith.manipulation.skills.keyframes import PlannedMotion
 from toolsmith.manipulation.skills.tool import HeldTool
 from toolsmith.manipulation.trajectory import Trajectory
@@ -139,7 +139,7 @@ def grasp_handle(
     blocked: list[str] = []
     unreachable: list[str] = []
     for local in varied(grip_points(spec, feature), variant):
-        grasp = _top_down_grasp(ctx.client_id, body, spec, local)
+        grasp = _top_down_grasp(ctx, name, spec, local)
         skill.phase(f"approaching {name}")
         ctx.arm.open()
         turns = [grasp, _turned(grasp)]
@@ -178,15 +178,18 @@ def grasp_handle(
 
 
 def _top_down_grasp(
-    client_id: int, body: int, spec: ObjectSpec, local: NDArray[np.float64]
+    ctx: SkillContext, name: str, spec: ObjectSpec, local: NDArray[np.float64]
 ) -> TopDownGrasp:
-    """The grasp at ``local`` (handle frame) with the fingers across the handle's long axis."""
-    frame = body_pose(client_id, body)
+    """The grasp at ``local`` (handle frame) with the fingers across the handle's long axis.
+
+    Aimed where the handle is believed to lie (:meth:`SkillContext.frame_of`): its estimate
+    when perception gave one, below the top it was seen at.
+    """
+    frame = ctx.frame_of(name)
     axis = frame[1][:, int(np.argmax(spec.dimensions_m))]
     point = to_world(frame, local)
-    _, high = p.getAABB(body, -1, physicsClientId=client_id)
     lowest = TABLE_TOP_Z_M + FINGERTIP_BELOW_M + TIP_CLEARANCE_M
-    z = min(max(float(point[2]), lowest), float(high[2]) - 0.002)
+    z = min(max(float(point[2]), lowest), ctx.top_z_of(name) - 0.002)
     return TopDownGrasp((float(point[0]), float(point[1]), z), math.atan2(axis[1], axis[0]))
 
 

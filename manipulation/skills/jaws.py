@@ -26,6 +26,7 @@ from toolsmith.manipulation.skills import attachments as rules
 from toolsmith.manipulation.skills.base import PairSkill, SkillFailed
 from toolsmith.manipulation.skills.geometry import (
     DOWN,
+    Frame,
     body_pose,
     horizontal,
     rotation_angle,
@@ -125,8 +126,8 @@ def clamp(skill: PairSkill, held: HeldTool) -> Generator[None, None, str]:
 
 def _approach(skill: PairSkill, held: HeldTool, jaws: rules.Jaws) -> _Approach:
     """Choose the grip and slide direction and turn the tool for them."""
-    frame = body_pose(skill.ctx.client_id, skill.part_id)
-    centre = _part_centre(skill)
+    frame = skill.ctx.frame_of(skill.part_name)
+    centre = _part_centre(skill, frame)
     grip_to_mouth = jaws.mouth - np.asarray(held.grip_position)
     reach = float(np.linalg.norm(grip_to_mouth[:2]))
     grips = rules.jaw_grips(skill.part_spec, jaws)
@@ -141,10 +142,10 @@ def _approach(skill: PairSkill, held: HeldTool, jaws: rules.Jaws) -> _Approach:
     return _Approach(grip, slide, rotation, centre - slide * grip.length_m / 2.0)
 
 
-def _part_centre(skill: PairSkill) -> NDArray[np.float64]:
-    """The centre of the part's bounding box in the world, m."""
+def _part_centre(skill: PairSkill, frame: Frame) -> NDArray[np.float64]:
+    """The centre of the part's bounding box in the world when its frame is ``frame``, m."""
     low, high = skill.part_spec.aabb_local
-    return to_world(body_pose(skill.ctx.client_id, skill.part_id), (low + high) / 2.0)
+    return to_world(frame, (low + high) / 2.0)
 
 
 def _slide(
@@ -161,14 +162,38 @@ def _slide(
     over = edge + slide * approach.grip.cover_m
     yield from skill.move([placed(rotation, mouth, over, skill.keyframe().yaw)], speed=0.08)
     reached = world_point(skill.ctx.client_id, held.handle_id, jaws.mouth)
-    new_edge = _part_centre(skill) - slide * approach.grip.length_m / 2.0
+    truth = body_pose(skill.ctx.client_id, skill.part_id)  # where it went: physics scores the cover
+    new_edge = _part_centre(skill, truth) - slide * approach.grip.length_m / 2.0
     cover = float((reached - new_edge) @ slide)
     skill.measured["jaw_cover_mm"] = 1000 * cover
+    beside = _mouth_outside(skill, truth, reached, approach.grip.thin_axis, jaws.width_m)
+    if beside > 0.0:
+        yield from skill.move([skill.keyframe().moved(up(0.04))], speed=0.1)
+        raise SkillFailed(f"the jaws missed {skill.part_name} ({1000 * beside:.0f} mm beside it)")
     if cover < rules.MIN_JAW_COVER * jaws.depth_m:
         raise SkillFailed(
             f"{skill.part_name} slid away from the jaws (covered {1000 * cover:.0f} mm)"
         )
     return cover
+
+
+MOUTH_MARGIN_M = 0.003
+"""A mouth this close outside the part's box (across its thin axis) still holds the part, m."""
+
+
+def _mouth_outside(
+    skill: PairSkill, truth: Frame, mouth: NDArray[np.float64], thin_axis: int, width_m: float
+) -> float:
+    """How far (m) the jaws' mouth truly is outside the part (0 when the jaws are around it).
+
+    Along the part's thin axis the jaws straddle it: half their width counts as around it.
+    """
+    local = truth[1].T @ (mouth - truth[0])
+    low, high = skill.part_spec.aabb_local
+    margin = np.full(3, MOUTH_MARGIN_M)
+    margin[thin_axis] = width_m / 2.0
+    outside = np.maximum(low - margin - local, local - high - margin)
+    return float(np.linalg.norm(np.maximum(outside, 0.0)))
 
 
 def _square_up(

@@ -32,8 +32,10 @@ from toolsmith.manipulation.skills.base import PairSkill, SkillFailed
 from toolsmith.manipulation.skills.context import SkillContext
 from toolsmith.manipulation.skills.geometry import (
     DOWN,
+    Vector,
     body_pose,
     rotation_between,
+    to_world,
     up,
 )
 from toolsmith.manipulation.skills.hold import grasp_handle
@@ -56,6 +58,9 @@ if TYPE_CHECKING:
 
 APPROACH_M = 0.05
 """The feature stops this far above (or before) its target before the slow final move, m."""
+
+TIP_MARGIN_M = 0.002
+"""A tip this close outside the part's box still counts as in it (the box is the part's extent)."""
 
 CONTACT_SPEED = 0.15
 """Share of the joint limits for the final contact moves."""
@@ -156,16 +161,20 @@ class JoinSkill(PairSkill):
         return f"{self.handle_name}'s magnet holds {self.part_name}'s, {1000 * gap:.1f} mm apart"
 
     def _magnet_target(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The part's surface above its most accessible magnet, and that magnet (world)."""
-        best: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None
+        """The surface above the part's most accessible magnet, and that magnet (world).
+
+        The surface is where the part is believed to lie (its estimate); the magnet is where it
+        truly is, since the magnets hold by where they are (physics scores the gap).
+        """
+        best: tuple[float, NDArray[np.float64], tuple[float, float, float]] | None = None
         for magnet in self.part_spec.magnets:
-            point = world_point(self.ctx.client_id, self.part_id, magnet)
-            surface = self._surface_above(point)
+            point = to_world(self.ctx.frame_of(self.part_name), magnet)
+            surface = self.ctx.surface_above(self.part_name, point)
             depth = float(np.linalg.norm(surface - point))
             if best is None or depth < best[0]:
-                best = (depth, surface, point)
+                best = (depth, surface, magnet)
         assert best is not None
-        return best[1], best[2]
+        return best[1], world_point(self.ctx.client_id, self.part_id, best[2])
 
     # -- pierce ----------------------------------------------------------------------------
 
@@ -173,8 +182,8 @@ class JoinSkill(PairSkill):
         self.phase(f"pressing the tip onto {self.part_name}")
         tip = rules.tip_of(self.handle_spec)
         assert tip is not None
-        centre = body_pose(self.ctx.client_id, self.part_id)[0]
-        target = self._surface_above(centre)
+        centre = self.ctx.frame_of(self.part_name)[0]
+        target = self.ctx.surface_above(self.part_name, centre)
         rotation = comfortable(
             self._pointing(held, tip.axis, DOWN), ideal_point(held, tip.point), target
         )
@@ -189,7 +198,7 @@ class JoinSkill(PairSkill):
         )
         if not self.part_spec.pierceable:
             return (yield from self._blocked_tip(held, rotation, point, target))
-        low = p.getAABB(self.part_id, -1, physicsClientId=self.ctx.client_id)[0][2]
+        low = self.ctx.low_z_of(self.part_name)
         depth = min(rules.PIERCE_DEPTH_M, rules.PIERCE_SHARE * (float(target[2]) - low))
         held.ignore_pair(held.handle_id, self.part_id)
         yield from self.move(
@@ -197,6 +206,11 @@ class JoinSkill(PairSkill):
         )
         yield from self.wait(0.2)
         self.measured["pierce_depth_mm"] = 1000 * depth
+        missed = self._tip_outside(held, tip.point)
+        if missed > 0.0:
+            held.restore_pair(held.handle_id, self.part_id)
+            yield from self.move([self.keyframe().moved((0, 0, APPROACH_M))], speed=0.3)
+            raise SkillFailed(f"the tip missed {self.part_name} ({1000 * missed:.0f} mm beside it)")
         strength = rules.pierce_strength(self.part_spec)
         tip_world = world_point(self.ctx.client_id, held.handle_id, tip.point)
         held.attach("pierce", self.part_name, self.part_id, strength, tip_world)
@@ -204,6 +218,14 @@ class JoinSkill(PairSkill):
             f"{self.handle_name}'s tip is {1000 * depth:.0f} mm into {self.part_name} "
             f"({self.part_spec.material})"
         )
+
+    def _tip_outside(self, held: HeldTool, tip: Vector) -> float:
+        """How far (m) the tip truly is outside the part's box (0 inside): physics scores it."""
+        position, rotation = body_pose(self.ctx.client_id, self.part_id)
+        local = rotation.T @ (world_point(self.ctx.client_id, held.handle_id, tip) - position)
+        low, high = self.part_spec.aabb_local
+        outside = np.maximum(low - TIP_MARGIN_M - local, local - high - TIP_MARGIN_M)
+        return float(np.linalg.norm(np.maximum(outside, 0.0)))
 
     def _blocked_tip(
         self,
@@ -243,18 +265,6 @@ class JoinSkill(PairSkill):
         long_axis = rotation[:, int(np.argmax(self.handle_spec.dimensions_m))]
         turn = rotation_between(rotation @ local_axis, world_dir, fallback_axis=long_axis)
         return frame_for_handle(held, turn @ rotation)
-
-    def _surface_above(self, point: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Return the part's top surface straight above ``point``.
-
-        A ray is cast down from over the part; when it misses the part, ``point`` itself.
-        """
-        cid = self.ctx.client_id
-        low, high = p.getAABB(self.part_id, -1, physicsClientId=cid)
-        start = [float(point[0]), float(point[1]), high[2] + 0.002]
-        end = [float(point[0]), float(point[1]), low[2] - 0.01]
-        body, _, _, position, _ = p.rayTest(start, end, physicsClientId=cid)[0]
-        return np.asarray(position, dtype=np.float64) if body == self.part_id else point
 
 
 def _strength(held: HeldTool) -> float:

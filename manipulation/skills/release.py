@@ -27,11 +27,11 @@ import numpy as np
 
 from toolsmith.manipulation.skills.base import SkillBase, SkillFailed
 from toolsmith.manipulation.skills.context import TIME_STEP_S, SkillContext
-from toolsmith.manipulation.skills.geometry import body_pose
+from toolsmith.manipulation.skills.geometry import Frame, body_pose
 from toolsmith.manipulation.skills.keyframes import Keyframe, PlannedMotion, plan_joint_move
 from toolsmith.manipulation.skills.results import SkillResult
 from toolsmith.manipulation.skills.shape import tool_points
-from toolsmith.manipulation.skills.tool import Frame, HeldTool
+from toolsmith.manipulation.skills.tool import HeldTool
 from toolsmith.manipulation.skills.transport import carry
 from toolsmith.worlds.layout import TABLE_TOP_Z_M
 

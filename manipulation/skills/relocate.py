@@ -18,11 +18,10 @@ from collections.abc import Generator
 import numpy as np
 
 from toolsmith.manipulation.skills.context import SkillContext
-from toolsmith.manipulation.skills.geometry import body_pose
+from toolsmith.manipulation.skills.geometry import Frame, body_pose
 from toolsmith.manipulation.skills.hold import grasp_handle
 from toolsmith.manipulation.skills.release import ReleaseSkill
 from toolsmith.manipulation.skills.results import SkillResult
-from toolsmith.manipulation.skills.tool import Frame
 
 ON_TARGET_M = 0.05
 """The object must end within this distance of the spot (m, horizontally) for the move to
@@ -56,7 +55,7 @@ class RelocateSkill(ReleaseSkill):
         if self.ctx.held is not None:
             return self._outcome(False, f"the hand holds {self.ctx.held.handle_name}")
         name = self.target_name
-        position, rotation = body_pose(self.ctx.client_id, self.ctx.body(name))
+        position, rotation = self.ctx.frame_of(name)
         goal: Frame = (np.array([*self.xy_m, float(position[2])]), rotation)
         self.rest_poses = {name: goal}
         held = yield from grasp_handle(self, name)

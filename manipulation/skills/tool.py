@@ -42,6 +42,7 @@ from numpy.typing import NDArray
 from toolsmith.manipulation.arm import PandaArm
 from toolsmith.manipulation.skills.geometry import (
     IDENTITY_QUAT,
+    Frame,
     Quat,
     Vec3,
     Vector,
@@ -55,9 +56,6 @@ LOAD_WINDOW_STEPS = 12
 
 SOLVER_MARGIN = 3.0
 """The join constraint's ``maxForce`` is this many times its strength."""
-
-Frame = tuple[NDArray[np.float64], NDArray[np.float64]]
-"""A pose as (position (3,) m, rotation (3, 3)), world frame."""
 
 
 @dataclass(frozen=True)

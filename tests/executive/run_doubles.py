@@ -137,6 +137,7 @@ class ScriptedRobot:
         came_apart_on_use: Uses after which the tool has come apart.
         silent: Steps whose skill reports success while the world shows nothing of it.
         relocate_fails: Objects a recovery's move cannot pick up.
+        believed: The scenes the skills were aimed at, in order (``believe``'s calls).
     """
 
     outcomes: dict[str, tuple[int, SkillResult] | list[tuple[int, SkillResult]]] = field(
@@ -152,6 +153,7 @@ class ScriptedRobot:
     broken: bool = False
     skills: list[ScriptedSkill] = field(default_factory=list)
     log: list[str] = field(default_factory=list)
+    believed: list[dict[str, SceneObject]] = field(default_factory=list)
 
     def capture(self) -> CameraFrame:
         self.log.append("capture")
@@ -163,6 +165,9 @@ class ScriptedRobot:
             return self._skill("scan", 30, failed("spectrometer not over it"))
         reading = SpectrumReading(WAVELENGTHS_NM, np.full(WAVELENGTHS_NM.shape, 0.5))
         return self._skill("scan", 30, SkillResult(True, "scanned", {}, spectrum=reading))
+
+    def believe(self, scene: Mapping[str, SceneObject]) -> None:
+        self.believed.append(dict(scene))
 
     def skill(self, step: PlanStep, variant: int = 0) -> ScriptedSkill:
         self.log.append(step.label)
