@@ -3,11 +3,12 @@
 Perception sees an object as the points of its cluster (:class:`~perception.scene_object.
 SceneObject`); a skill needs the pose of the object's model, because its grasp points and join
 features are given in the model's frame. :class:`Estimator` registers the named object's model
-(its catalogue spec's parts) to the cluster's points (:func:`perception.registration.fit_model`)
-and hands the skills a :class:`~manipulation.skills.estimate.ObjectEstimate`. Fits are remembered
-per view: a skill after a look the object did not change in reuses it. The turn a fit ends on
-is the prior of the next, which breaks the ties of objects that look alike both ways round;
-the first prior is the turn the robot was told.
+(its catalogue spec's parts, or a foreign object's visual mesh) to the cluster's points
+(:func:`perception.registration.fit_model`) and hands the skills a
+:class:`~manipulation.skills.estimate.ObjectEstimate`. Fits are remembered per view: a skill
+after a look the object did not change in reuses it. The turn a fit ends on is the prior of the
+next, which breaks the ties of objects that look alike both ways round; the first prior is the
+turn the robot was told.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from toolsmith.manipulation.skills.estimate import ObjectEstimate
-from toolsmith.perception.registration import ModelFit, fit_model, model_points
+from toolsmith.perception.registration import ModelFit, fit_model, object_model
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.worlds.object_spec import ObjectSpec
 
@@ -56,7 +57,7 @@ class Estimator:
             return held[1]
         model = self._models.get(obj.name)
         if model is None:
-            model = self._models[obj.name] = model_points(self._specs[obj.name].parts)
+            model = self._models[obj.name] = object_model(self._specs[obj.name])
         fit = fit_model(obj.points_world, model, self._yaws.get(obj.name))
         logger.debug("%s fitted: rms %.1f mm, %.0f %% of its points on the model", obj.name,
                      1000 * fit.rms_m, 100 * fit.inlier_share)  # fmt: skip

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,7 +26,9 @@ from scipy.spatial import cKDTree
 
 from toolsmith.perception.errors import PerceptionError
 from toolsmith.perception.point_cloud import as_points
-from toolsmith.worlds.parts import Box, Cylinder, Part, Sphere
+from toolsmith.worlds.meshes import MeshGeometry, read_obj_triangles
+from toolsmith.worlds.object_spec import ObjectSpec
+from toolsmith.worlds.parts import Box, Cylinder, Part, Sphere, rotation_matrix
 
 MODEL_SPACING_M = 0.003
 """Spacing of the points sampled on a model's surface (m)."""
@@ -126,6 +129,45 @@ def model_points(parts: Sequence[Part], spacing_m: float = MODEL_SPACING_M) -> N
         local = _surface(part, spacing_m)
         sampled.append(local @ part.rotation().T + np.asarray(part.position))
     return np.concatenate(sampled)
+
+
+MESH_POINTS = 4000
+"""Points sampled on a mesh object's visual surface for its model."""
+
+
+def object_model(spec: ObjectSpec) -> NDArray[np.float64]:
+    """Return the model points (N, 3) of an object, in its object frame (m).
+
+    A catalogue object's are on its parts (:func:`model_points`); a foreign object's on the
+    visual mesh the camera sees (its stand-in boxes bound it, but its surface is the mesh's).
+    """
+    if spec.mesh is None:
+        return model_points(spec.parts)
+    return mesh_points(spec.mesh)
+
+
+def mesh_points(mesh: MeshGeometry, count: int = MESH_POINTS) -> NDArray[np.float64]:
+    """Return ``count`` points spread over a mesh's triangles by area, in the object frame (m).
+
+    Placed as the body is built: scaled, turned by the mesh's orientation, moved to its origin.
+    The spread is seeded, so the same mesh gives the same points.
+
+    Raises:
+        PerceptionError: A mesh without area.
+    """
+    vertices, triangles = read_obj_triangles(Path(mesh.visual_file))
+    placed = (vertices * np.asarray(mesh.scale)) @ rotation_matrix(mesh.orientation).T
+    placed += np.asarray(mesh.origin)
+    a, b, c = (placed[triangles[:, k]] for k in range(3))
+    areas = np.linalg.norm(np.cross(b - a, c - a), axis=1) / 2.0
+    if not areas.sum() > 0:
+        raise PerceptionError(f"mesh_points: {mesh.visual_file} has no area")
+    rng = np.random.default_rng(0)
+    picks = rng.choice(len(areas), size=count, p=areas / areas.sum())
+    u, v = rng.uniform(size=(2, count))
+    flip = u + v > 1.0
+    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
+    return a[picks] + u[:, None] * (b - a)[picks] + v[:, None] * (c - a)[picks]
 
 
 def fit_model(

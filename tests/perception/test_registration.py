@@ -15,7 +15,10 @@ from toolsmith.perception.registration import (
     _top,
     fit_model,
     model_points,
+    object_model,
 )
+from toolsmith.worlds.catalogue import load_catalogue
+from toolsmith.worlds.foreign import missing_families
 from toolsmith.worlds.parts import Box, Cylinder, Sphere
 
 HAMMER = (
@@ -92,3 +95,13 @@ def test_bad_input_is_an_error_naming_it() -> None:
         RegistrationConfig(seeds=0)
     with pytest.raises(PerceptionError, match="position_m"):
         ModelFit(np.array([0.0, math.nan, 0.0]), 0.0, 0.0, 1.0, 0.0)
+
+
+@pytest.mark.skipif(bool(missing_families()), reason="foreign mesh folders absent (../shared/data)")
+def test_a_foreign_objects_model_is_its_visual_mesh_inside_its_stand_in_boxes() -> None:
+    spec = load_catalogue()["ycb_foam_brick"]
+    points = object_model(spec)
+    assert np.array_equal(points, object_model(spec))  # seeded
+    low, high = spec.aabb_local
+    assert np.all(points >= low - 0.002) and np.all(points <= high + 0.002)
+    assert np.all(points.max(axis=0) - points.min(axis=0) > 0.5 * (high - low))
