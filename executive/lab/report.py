@@ -19,6 +19,7 @@ from typing import Any
 from toolsmith.executive.errors import ExecutiveError
 from toolsmith.executive.lab.sim_metrics import (
     BUDGET,
+    PAIRED_VALUES,
     bootstrap_mean,
     by_scene,
     config_metrics,
@@ -302,6 +303,53 @@ def metrics_table(
     return _table(head, rows)
 
 
+PAIRED_COLUMNS = (
+    ("failed_attempts", "failed attempts"),
+    ("physical_failures", "physical failures"),
+    ("physical_failures_both_solved", "physical failures, cases both solved"),
+    ("solved_within_budget", f"solved within {BUDGET}"),
+    ("solved_first_try", "solved at the first try"),
+)
+"""The paired table's columns: :data:`~executive.lab.sim_metrics.PAIRED_VALUES` key, heading."""
+
+
+def paired_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | None:
+    """Return each config's paired differences from random, or None without random.
+
+    Every cell is the mean per-case difference (config minus random, the same copy of the
+    same scene) with its 95 % interval over scenes, and the number of pairs it is over; an
+    interval that holds 0 does not tell the two apart.
+    """
+    if "random" not in configs:
+        return None
+    rows = []
+    for name in framed(configs):
+        if name == "random":
+            continue
+        row = [name]
+        for key, _ in PAIRED_COLUMNS:
+            value, only = PAIRED_VALUES[key]
+            delta = paired_difference(cases, name, "random", value, only)
+            pairs = _pairs(cases, name, only)
+            row.append("-" if delta is None else f"{delta.describe()} ({pairs})")
+        rows.append(row)
+    if not rows:
+        return None
+    return _table(["config", *(head for _, head in PAIRED_COLUMNS)], rows)
+
+
+def _pairs(
+    cases: Sequence[CaseRecord],
+    config: str,
+    only: Callable[[CaseRecord, CaseRecord], bool] | None,
+) -> int:
+    """How many cases ran under both ``config`` and random (and pass ``only``)."""
+    first = {c.case: c for c in cases if c.config == config}
+    second = {c.case: c for c in cases if c.config == "random"}
+    both = set(first) & set(second)
+    return sum(1 for n in both if only is None or only(first[n], second[n]))
+
+
 def _real_metrics(
     cases: Sequence[CaseRecord], ordered: Sequence[str], metrics: Mapping[str, Any]
 ) -> str:
@@ -462,6 +510,16 @@ def render_body(
         )
         key += censoring_note(cap)
         section("metrics", "Metrics beside the oracle and random", key, "", metrics)
+    paired = paired_table(cases, configs) if metrics is not None else None
+    if paired is not None and any(c.sim is not None for c in cases):
+        key = (
+            "Each config minus random on the same cases: mean per-case difference [95 % "
+            "bootstrap interval over scenes] (pairs). An interval that holds 0 does not tell "
+            "the config from random. Under a `--budget` cap the counts are capped (see above); "
+            "the column of the cases both solved has no capped count, but its cases are chosen "
+            "by their outcome."
+        )
+        section("paired", "Paired with random", key, "", paired)
     if table1:
         table = means_table([c for c in cases if c.config in table1], table1)
         section("table1", "Table 1: mean failed attempts and nodes expanded", table)

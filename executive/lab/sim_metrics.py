@@ -178,9 +178,9 @@ def config_metrics(
         ``scenes_solved_within_budget`` (scenes solved within it in as many of their copies as
         a pair needs to work: 2 of 3), ``run_budget`` (``cap``) and ``censored`` (unsolved
         cases the cap stopped: their counts are lower bounds), ``failed_attempts``,
-        ``physical_failures``, ``rule_checks`` and ``solved_fraction`` (each a mean with its 95 %
-        interval over scenes), and ``causes`` (failed attempts by :data:`ATTEMPT_CAUSES`, summed
-        over cases).
+        ``physical_failures``, ``rule_checks``, ``solved_fraction`` and ``solved_first_try``
+        (each a mean with its 95 % interval over scenes), and ``causes`` (failed attempts by
+        :data:`ATTEMPT_CAUSES`, summed over cases).
     """
     group = [c for c in cases if c.config == config]
     if not group:
@@ -204,28 +204,66 @@ def config_metrics(
         "failed_attempts": bootstrap_mean(by_scene(group, lambda c: c.failed_attempts)).to_json(),
         "physical_failures": bootstrap_mean(by_scene(group, physical_failures)).to_json(),
         "rule_checks": bootstrap_mean(by_scene(group, rule_checks)).to_json(),
+        "solved_first_try": bootstrap_mean(by_scene(group, _solved_first)).to_json(),
         "causes": causes,
     }
 
 
 def paired_difference(
-    cases: Sequence[CaseRecord], config: str, baseline: str, value: CaseValue = physical_failures
+    cases: Sequence[CaseRecord],
+    config: str,
+    baseline: str,
+    value: CaseValue = physical_failures,
+    only: Callable[[CaseRecord, CaseRecord], bool] | None = None,
 ) -> Interval | None:
     """Return the mean per-case difference ``config - baseline`` and its 95 % interval.
 
     Cases are paired by name (the same copy of the same scene ran under both); the scenes are
-    resampled, every pair of a scene with it. None when no case ran under both.
+    resampled, every pair of a scene with it. ``only`` keeps the pairs it accepts (the
+    config's case first). None when no pair is left.
     """
     first = {c.case: c for c in cases if c.config == config}
     second = {c.case: c for c in cases if c.config == baseline}
     both = sorted(set(first) & set(second))
-    if not both:
-        return None
     differences: dict[str, list[float]] = {}
     for name in both:
+        if only is not None and not only(first[name], second[name]):
+            continue
         delta = float(value(first[name])) - float(value(second[name]))
         differences.setdefault(scene_of(name), []).append(delta)
-    return bootstrap_mean(differences)
+    return bootstrap_mean(differences) if differences else None
+
+
+def _solved_within(case: CaseRecord) -> float:
+    """1 when the case was solved within :data:`BUDGET` failed attempts, else 0."""
+    return float(case.success and case.failed_attempts <= BUDGET)
+
+
+def _solved_first(case: CaseRecord) -> float:
+    """1 when the case's first construction did the job, else 0."""
+    return float(case.success and case.failed_attempts == 0)
+
+
+PAIRED_VALUES: dict[str, tuple[CaseValue, Callable[[CaseRecord, CaseRecord], bool] | None]] = {
+    "failed_attempts": (lambda c: float(c.failed_attempts), None),
+    "physical_failures": (physical_failures, None),
+    "physical_failures_both_solved": (physical_failures, lambda a, b: a.success and b.success),
+    "solved_within_budget": (_solved_within, None),
+    "solved_first_try": (_solved_first, None),
+}
+"""What :func:`paired_vs` compares: name -> (the value read off each case, which pairs count).
+
+``physical_failures_both_solved`` keeps the cases both configs solved: no count there is
+capped by the run's ``--budget``, but the cases are chosen by their outcome."""
+
+
+def paired_vs(cases: Sequence[CaseRecord], config: str, baseline: str) -> dict[str, Any]:
+    """Return each :data:`PAIRED_VALUES` difference ``config - baseline`` (None: no pairs)."""
+    out: dict[str, Any] = {}
+    for key, (value, only) in PAIRED_VALUES.items():
+        delta = paired_difference(cases, config, baseline, value, only)
+        out[key] = None if delta is None else delta.to_json()
+    return out
 
 
 def summary(
@@ -234,9 +272,10 @@ def summary(
     """Return every config's metrics (configs without cases left out).
 
     With ``random`` among them, each other config also gets ``physical_vs_random``: the paired
-    per-case difference in physical failures, with its 95 % interval over scenes. Under a
-    ``cap`` (the run's ``--budget``) every count is capped at it, so the means are restricted
-    means (capped at ``cap``) and the difference is theirs.
+    per-case difference in physical failures, with its 95 % interval over scenes, and
+    ``vs_random``: every paired difference of :func:`paired_vs`. Under a ``cap`` (the run's
+    ``--budget``) every count is capped at it, so the means are restricted means (capped at
+    ``cap``) and the differences are theirs, but for ``physical_failures_both_solved``.
 
     Args:
         cases: The run's cases.
@@ -250,6 +289,7 @@ def summary(
             if name != "random":
                 delta = paired_difference(cases, name, "random")
                 out[name]["physical_vs_random"] = delta.to_json() if delta is not None else None
+                out[name]["vs_random"] = paired_vs(cases, name, "random")
     return out
 
 

@@ -142,3 +142,32 @@ def test_the_metrics_table_frames_each_config_by_the_oracle_and_random() -> None
     assert fsh[6].startswith("1.50 [") and fsh[7] == "0.50" and fsh[8] == "0.75"
     assert fsh[9].startswith("-0.50 [") and fsh[10] == "0/0/0/3"
     assert [cell.strip() for cell in rows[2].split("|")[1:-1]][10] == "1/1/0/2"
+
+
+def test_paired_values_beside_the_physical_failures_compare_totals_successes_and_first_tries() -> (
+    None
+):
+    from toolsmith.executive.lab.report import paired_table
+    from toolsmith.executive.lab.sim_metrics import paired_vs, summary
+
+    short = "nail_depth_mm 2 (needs 5)"
+    cases = [
+        case("s-hit-00-copy0", "fs+h", []),
+        case("s-hit-00-copy0", "random", [short] * 2),
+        case("s-hit-01-copy0", "fs+h", ["no magnet on coin"] * 3, False),  # capped, unsolved
+        case("s-hit-01-copy0", "random", [short]),
+    ]
+    vs = paired_vs(cases, "fs+h", "random")
+    assert vs["failed_attempts"]["mean"] == pytest.approx(0.0)  # (0 - 2) and (3 - 1)
+    assert vs["physical_failures"]["mean"] == pytest.approx(-1.5)  # (0 - 2) and (0 - 1)
+    # only s-hit-00 was solved by both: its difference alone, no interval to speak of
+    assert vs["physical_failures_both_solved"] == {"mean": -2.0, "ci95": [-2.0, -2.0]}
+    assert vs["solved_within_budget"]["mean"] == pytest.approx(-0.5)
+    assert vs["solved_first_try"]["mean"] == pytest.approx(0.5)
+    assert summary(cases, ("fs+h", "random"))["fs+h"]["vs_random"] == vs
+    assert summary(cases, ("fs+h", "random"))["fs+h"]["solved_first_try"]["mean"] == 0.5
+    table = paired_table(cases, ["fs+h", "random"])
+    assert table is not None
+    row = [cell.strip() for cell in table.splitlines()[2].split("|")[1:-1]]
+    assert row[0] == "fs+h" and row[3] == "-2.00 [-2.00, -2.00] (1)" and row[1].endswith("(2)")
+    assert paired_table(cases, ["fs+h"]) is None
