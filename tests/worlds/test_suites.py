@@ -12,7 +12,7 @@ import pytest
 
 from toolsmith.worlds.catalogue import Catalogue, load_catalogue
 from toolsmith.worlds.errors import ScenarioError
-from toolsmith.worlds.foreign import training_may_see
+from toolsmith.worlds.foreign import missing_families, training_may_see
 from toolsmith.worlds.layout import is_on_table, is_reachable
 from toolsmith.worlds.placement import MIN_CLEARANCE_M
 from toolsmith.worlds.scenario import Construction, Scenario, load_scenario
@@ -36,6 +36,11 @@ from toolsmith.worlds.suites import (
 from toolsmith.worlds.world import World
 
 PAPER = SUITES["paper-sim"]
+
+pytestmark = pytest.mark.skipif(
+    bool(missing_families()),
+    reason=f"foreign mesh folders absent ({', '.join(missing_families())}; ../shared/data)",
+)
 
 
 @pytest.fixture(scope="module")

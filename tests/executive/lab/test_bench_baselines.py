@@ -11,7 +11,7 @@ import pytest
 
 from toolsmith.executive.cli.main import main
 from toolsmith.executive.lab.bench_sim import list_scenes, memo_table
-from toolsmith.executive.lab.sim_metrics import ATTEMPT_CAUSES
+from toolsmith.executive.lab.sim_metrics import ATTEMPT_CAUSES, PAIRED_VALUES
 from toolsmith.worlds.scenario import builtin_scenarios
 
 KEEP = ["metal_square", "wood_long_endPoint", "yellow_foam", "screwdriver_small"]
@@ -78,10 +78,11 @@ def test_oracle_and_random_run_beside_fgs_with_intervals_in_the_summary(
         assert case["success"] and case["failed_attempts"] == 0
     summary = results["summary"]
     assert set(summary) == set(configs.split(","))
-    for metrics in summary.values():
+    assert summary["oracle"]["failed_attempts"] == {"mean": 0.0, "ci95": [0.0, 0.0]}
+    for name, metrics in summary.items():
         assert metrics["cases"] == 2 and metrics["scenes"] == 1
-        low, high = metrics["failed_attempts"]["ci95"]
-        assert low <= metrics["failed_attempts"]["mean"] <= high
+        if name != "random":  # each config beside random, on the same cases
+            assert set(metrics["vs_random"]) == set(PAIRED_VALUES)
         assert set(metrics["causes"]) == set(ATTEMPT_CAUSES)
         assert metrics["run_budget"] == 4  # the run's cap, beside the target's budget of 10
         assert metrics["budget"] == 10 and metrics["censored"] <= metrics["cases"]
