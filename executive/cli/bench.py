@@ -245,6 +245,7 @@ def bench_sim_command(args: argparse.Namespace) -> int:
     sweep = _sweep(args)
     start = start_sweep(sweep)
     err = Console(stderr=True)
+    warn_parameters(sweep, err)
     if start.done:
         err.print(f"resuming {sweep.out}: {len(start.done)} cases done, {len(start.todo)} to run")
     started = time.perf_counter()
@@ -263,6 +264,7 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
     """
     from toolsmith.executive.errors import ExecutiveError
     from toolsmith.executive.lab.bench_sim import first_per_tool, list_scenes, memo_table, with_memo
+    from toolsmith.executive.lab.frozen_parameters import frozen_parameters, parameter_differences
     from toolsmith.executive.lab.sim_sweep import SimSweep
     from toolsmith.executive.live_scores import load_components
     from toolsmith.perception.model_folder import DEFAULT_MODELS_DIR
@@ -281,9 +283,23 @@ def _sweep(args: argparse.Namespace) -> SimSweep:
         listing = first_per_tool(listing, args.per_tool)
     models = Path(args.models) if args.models else DEFAULT_MODELS_DIR
     load_components(models)  # fail on missing models before any worker starts
+    differences = parameter_differences(Path(args.suite), frozen_parameters())
     return SimSweep(listing, configs, models, Path(args.out), args.budget,
                     not args.no_escalate, args.backend, args.jobs, args.per_tool,
-                    args.restart, args.seeds, args.memo_from)  # fmt: skip
+                    args.restart, args.seeds, args.memo_from,
+                    None if differences is None else tuple(differences))  # fmt: skip
+
+
+def warn_parameters(sweep: SimSweep, err: Console) -> None:
+    """Say when the suite's truth was verified under parameters other than this code's."""
+    where = sweep.listing.folder
+    if sweep.suite_parameters is None:
+        err.print(f"note: {where} records no parameters.json: under which code and meshes its "
+                  "truth was verified is not known", highlight=False)  # fmt: skip
+    elif sweep.suite_parameters:
+        err.print(f"note: {where}'s truth was verified under other parameters than this code's "
+                  f"({'; '.join(sweep.suite_parameters)}): its working pairs are that code's "
+                  "physics (recorded in the results' options)", highlight=False)  # fmt: skip
 
 
 def check_backend(backend: str) -> None:

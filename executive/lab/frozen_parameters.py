@@ -205,6 +205,36 @@ def check_parameters(
             )
 
 
+def parameter_differences(folder: Path, parameters: Mapping[str, Any]) -> list[str] | None:
+    """Return how a suite's recorded parameters differ from ``parameters``, section by section.
+
+    What ``bench sim`` tells its user: a suite whose truth was verified under other code or
+    other meshes may hold working pairs this code's physics would not find.
+
+    Args:
+        folder: The suite folder.
+        parameters: The code's :func:`frozen_parameters`.
+
+    Returns:
+        None when the folder records no parameters; else the first difference of each
+        :data:`COMPARED` section (empty: they match).
+
+    Raises:
+        ExecutiveError: An unreadable or malformed ``parameters.json``.
+    """
+    path = folder / PARAMETERS_FILE
+    held = read_json_if_any(path, "--suite")
+    if held is None:
+        return None
+    if not isinstance(held, dict):
+        raise ExecutiveError(f"--suite: {path}: expected an object, got {type(held).__name__}")
+    now = json.loads(json.dumps(dict(parameters)))
+    found = (
+        _first_difference(held.get(section), now.get(section), section) for section in COMPARED
+    )
+    return [differs for differs in found if differs is not None]
+
+
 def _first_difference(held: Any, now: Any, where: str) -> str | None:
     """Return the path of the first difference between two JSON-like values, or None."""
     if isinstance(held, dict) and isinstance(now, dict):

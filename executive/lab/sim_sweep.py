@@ -59,6 +59,8 @@ class SimSweep:
         restart: Start a fresh results file, whatever ``out`` holds (replaced at the first save).
         seeds: The perturbed copies each scene runs as.
         memo_from: The suite ``memo`` learned from, or None.
+        suite_parameters: How the suite's recorded parameters differ from this code's
+            (:func:`~executive.lab.frozen_parameters.parameter_differences`; None: none recorded).
     """
 
     listing: SuiteListing
@@ -73,6 +75,7 @@ class SimSweep:
     restart: bool = False
     seeds: int = COPIES
     memo_from: str | None = None
+    suite_parameters: tuple[str, ...] | None = ()
 
     def identity(self) -> RunIdentity:
         """Return what the results file belongs to.
@@ -111,6 +114,10 @@ class SimSweep:
                 "per_tool": self.per_tool,
                 "seeds": self.seeds,
                 "memo_from": self.memo_from,
+                "suite_parameters": {
+                    "recorded": self.suite_parameters is not None,
+                    "differences": list(self.suite_parameters or ()),
+                },
             },
             identity.to_json(),
         )

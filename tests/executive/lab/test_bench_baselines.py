@@ -79,6 +79,8 @@ def test_oracle_and_random_run_beside_fgs_with_intervals_in_the_summary(
     summary = results["summary"]
     assert set(summary) == set(configs.split(","))
     assert summary["oracle"]["failed_attempts"] == {"mean": 0.0, "ci95": [0.0, 0.0]}
+    # the hand-made suite records no parameters: the results say so
+    assert results["options"]["suite_parameters"] == {"recorded": False, "differences": []}
     for name, metrics in summary.items():
         assert metrics["cases"] == 2 and metrics["scenes"] == 1
         if name != "random":  # each config beside random, on the same cases

@@ -76,3 +76,20 @@ def test_the_foreign_meshes_the_versions_and_the_verification_are_frozen_too(
     (tmp_path / PARAMETERS_FILE).write_text(json.dumps(held), encoding="utf-8")
     with pytest.raises(ExecutiveError, match=r"environment\.numpy was '?0'?, is"):
         check_parameters(tmp_path, recorded)
+
+
+def test_bench_is_told_each_section_in_which_a_suites_parameters_differ(tmp_path: Path) -> None:
+    from toolsmith.executive.lab.frozen_parameters import parameter_differences
+
+    now = frozen_parameters()
+    assert parameter_differences(tmp_path, now) is None  # nothing recorded
+    write_parameters(tmp_path, now)
+    assert parameter_differences(tmp_path, now) == []
+    held = json.loads((tmp_path / PARAMETERS_FILE).read_text(encoding="utf-8"))
+    held["props"]["pot"]["min_spheres"] = 3
+    del held["meshes"]
+    (tmp_path / PARAMETERS_FILE).write_text(json.dumps(held), encoding="utf-8")
+    differences = parameter_differences(tmp_path, now)
+    assert differences is not None and len(differences) == 2
+    assert "props.pot.min_spheres was 3, is 2" in differences[0]
+    assert differences[1].startswith("meshes")
