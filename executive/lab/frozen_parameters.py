@@ -245,6 +245,8 @@ def _first_difference(held: Any, now: Any, where: str) -> str | None:
             if found is not None:
                 return found
         return None
+    if held is None and isinstance(now, dict):
+        return f"{where} not recorded in the folder"
     if held != now:
         return f"{where} was {held!r}, is {now!r}"
     return None

@@ -92,4 +92,4 @@ def test_bench_is_told_each_section_in_which_a_suites_parameters_differ(tmp_path
     differences = parameter_differences(tmp_path, now)
     assert differences is not None and len(differences) == 2
     assert "props.pot.min_spheres was 3, is 2" in differences[0]
-    assert differences[1].startswith("meshes")
+    assert differences[1] == "meshes not recorded in the folder"
