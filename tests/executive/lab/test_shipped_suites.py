@@ -122,3 +122,35 @@ def test_the_retired_pots_threshold_lies_between_working_and_failing_ladles() ->
                     (designated if pair.get("designated") else others).append(count)
     assert len(designated) >= 20 and others
     assert min(designated) > needed > max(others)
+
+
+KNOWN_DIFFERENCES = {
+    "paper-sim": [
+        # built before the verification's own source was digested, and before the meshes and
+        # the package versions were recorded (both added the same day, no physics changed)
+        "sources.executive/lab/scene_verification.py only in the code",
+        "meshes not recorded in the folder",
+        "environment not recorded in the folder",
+    ],
+    # suite_build.py changed after the build only in what it refuses (issue 16: dropping
+    # scenes, stamping unrecorded folders), not in how a scene or a trial runs
+    "adapt-sim": ["sources.executive/lab/suite_build.py"],
+}
+"""How the shipped suites' recorded parameters differ from this code's, and why it is harmless.
+
+A change to a skill, a prop, the drawing or the meshes adds a difference and fails the test
+below: the suites' truth must then be verified again (``suite verify --update``), or the
+difference added here with the reason it changes no trial."""
+
+
+@needs_foreign
+@pytest.mark.parametrize("suite", sorted(KNOWN_DIFFERENCES))
+def test_the_shipped_truth_was_verified_under_this_codes_physics(suite: str) -> None:
+    from toolsmith.executive.lab.frozen_parameters import frozen_parameters, parameter_differences
+
+    differences = parameter_differences(SUITES / suite, frozen_parameters())
+    assert differences is not None
+    known = KNOWN_DIFFERENCES[suite]
+    assert len(differences) == len(known), differences
+    for found, expected in zip(differences, known, strict=True):
+        assert found.startswith(expected), differences
