@@ -1,9 +1,8 @@
 """A sample of the shipped suites' stored truth, checked again by physics in ``make test``.
 
-For the first accepted scene of the first and the last tool of paper-sim and adapt-sim, and of
-faults-sim's first tool, the trials of the best working pair and of one pair that does not work
-(and ran physics) are run again (:func:`verify_pair` on the copy each trial ran in) and must give
-the stored outcomes.
+One scene of every paper-sim tool and adapt-sim task, spread over the suites: the trial of its
+best working pair and of the failing pair that came nearest to working are run again
+(:func:`verify_pair` on the copy the trial ran in) and must give the stored outcomes.
 """
 
 from __future__ import annotations
@@ -19,9 +18,9 @@ from toolsmith.worlds.foreign import missing_families
 from toolsmith.worlds.scenario import DATA
 
 SUITES = DATA / "suites"
-SAMPLED = {"paper-sim": 2, "adapt-sim": 2, "faults-sim": 1}
-"""Scenes re-verified per suite: the first accepted scene of the first and the last tool
-(a fault suite's trials are its source's, run again on its faulted copies: sensors only lie)."""
+SAMPLED = ("paper-sim", "adapt-sim")
+"""The suites re-verified: one scene of every tool (or adapt task) each. faults-sim is left out:
+its trials are paper-sim's, run again on faulted copies, where only the sensors lie."""
 
 pytestmark = pytest.mark.skipif(
     bool(missing_families()),
@@ -30,30 +29,37 @@ pytestmark = pytest.mark.skipif(
 
 
 def _sample(suite: str) -> list[tuple[Path, PairOutcome]]:
-    """Return (the file it ran in, stored trial) for the sampled trials of the sampled scenes."""
+    """Return (the file it ran in, stored trial) for the sampled trials of the sampled scenes.
+
+    For the i-th tool, its accepted scene number 3i (modulo their count), so the sample is
+    spread over the suite rather than its first scenes; in that scene, the best working pair's
+    trial and the trial of the failing pair that came nearest to working (among those that
+    ran physics), both in copy i modulo the copies.
+    """
     folder = SUITES / suite
     manifest = SuiteManifest.read(folder / "manifest.json")
-    firsts: dict[str, SceneEntry] = {}
+    by_tool: dict[str, list[SceneEntry]] = {}
     for _, entry in manifest.accepted_scenes():
-        firsts.setdefault(str(entry.tool), entry)
-    tools = list(firsts)
-    chosen = [firsts[t] for t in dict.fromkeys([tools[0], tools[-1]][: SAMPLED[suite]])]
+        by_tool.setdefault(str(entry.tool), []).append(entry)
     sample = []
-    for entry in chosen:
+    for i, entries in enumerate(by_tool[tool] for tool in sorted(by_tool)):
+        entry = entries[(3 * i) % len(entries)]
         stored = read_verification(folder / str(entry.verification)).verification
-        working = sorted((p for p in stored.pairs if p.works), key=lambda p: -p.success_rate)
-        # A failing pair whose trials ran physics (not one an instant check stops).
-        failing = [p for p in stored.pairs
-                   if not p.works and all(t.sim_seconds > 0 for t in p.trials)]  # fmt: skip
-        assert working and failing, f"{entry.scenario}: nothing to check on both sides"
         files = [folder / c for c in stored.copies] or [folder / str(entry.file)]
-        sample += [(files[t.copy], t) for pair in (working[0], failing[0]) for t in pair.trials]
+        copy = i % len(files)
+        working = sorted((p for p in stored.pairs if p.works), key=lambda p: -p.success_rate)
+        ran = [p for p in stored.pairs if not p.works and p.trials[copy].sim_seconds > 0]
+        failing = sorted(ran, key=lambda p: -p.success_rate)
+        assert working and failing, f"{entry.scenario}: nothing to check on both sides"
+        for pair in (working[0], failing[0]):
+            sample.append((files[pair.trials[copy].copy], pair.trials[copy]))
     return sample
 
 
 @pytest.mark.parametrize("suite", SAMPLED)
 def test_a_sample_of_the_stored_truth_is_what_physics_says_now(suite: str) -> None:
     sample = _sample(suite)
+    assert len(sample) == 2 * (6 if suite == "paper-sim" else 3)
     assert any(t.outcome == "success" for _, t in sample), f"{suite}: no working pair stored"
     for file, trial in sample:
         now = verify_pair(str(file), trial.action_part, trial.handle, trial.tool, 0.0, trial.copy)
