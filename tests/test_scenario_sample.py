@@ -116,3 +116,17 @@ def test_a_lying_sensor_hides_every_working_pair_while_the_sensors_are_trusted(
     working = _working("faults-sim", name)
     tried = {(case["tool"], a["action_part"], a["handle"]) for a in case["attempts"]}
     assert working and not tried & working
+
+
+def test_once_the_trusted_pairs_run_out_escalation_builds_a_tool_that_does_the_job(
+    tmp_path: Path,
+) -> None:
+    """The same faulted scene with escalation: a construction the sensors rejected (trusted
+    no more) does the job within 30 failed attempts, and no trusted one did."""
+    name = first_scene("faults-sim", "faults-sim-hit-")
+    suite = _sample(tmp_path / "sample", {"faults-sim": name})
+    case = _cases(suite, tmp_path / "escalated.json", "fs+h", "--budget", "30")[name]
+    assert case["success"], case["reason"]
+    built = [a for a in case["attempts"] if a["outcome"] == "success"]
+    assert len(built) == 1 and not built[0]["trust"]
+    assert all(a["outcome"] != "success" for a in case["attempts"] if a["trust"])
