@@ -152,7 +152,8 @@ def _verify_parser(sub: Subcommands) -> None:
         "code's parameters and keeps the old ones in the file's history; a fault suite is "
         "derived again instead. Exit code 0 when every scene is still accepted, 1 when some "
         "is not, 2 on bad input.",
-        epilog="example: toolsmith suite verify worlds/data/suites/paper-sim --jobs 2 --update",
+        epilog="example: toolsmith suite verify worlds/data/suites/paper-sim --jobs 2 "
+        "(checks the stored truth; --update rewrites it, under the same parameters only)",
         parents=[
             jobs_option(),
             out_option("FILE", "report file (default: SUITE/reverification.json)", required=False),
