@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.scene_verification import works_needed
 from toolsmith.executive.lab.sim_metrics import (
     BUDGET,
     PAIRED_VALUES,
@@ -25,6 +26,7 @@ from toolsmith.executive.lab.sim_metrics import (
     config_metrics,
     interval,
     paired_difference,
+    physical_failures,
 )
 from toolsmith.planner.case_record import (
     TABLE3_TITLE,
@@ -261,7 +263,8 @@ def metrics_table(
 
     Means are over cases with 95 % bootstrap intervals over scenes. For simulated cases the
     physical failures leave out the rule checks (a part that does not fit the jaws counts:
-    that check reads its true size), ``vs random`` is their mean over random's, and the paired
+    that check reads its true size), ``vs random`` is their mean over random's on the same cases,
+    and the paired
     column is the per-case difference from random in physical failures; for ``bench real``
     cases (an oracle judges every construction, so there is no physics) the paired column is the
     difference in failed attempts. A scene counts as solved within the budget when it is in 2
@@ -289,8 +292,9 @@ def metrics_table(
         m = metrics[name]
         physical = interval(m, "physical_failures")
         ratio = "-"
-        if random_physical is not None and random_physical.mean > 0:
-            ratio = f"{physical.mean / random_physical.mean:.2f}"
+        baseline = _random_mean_on(cases, name) if random_physical is not None else None
+        if baseline is not None and baseline > 0:
+            ratio = f"{physical.mean / baseline:.2f}"
         c = m["causes"]
         paired = paired_difference(cases, name, "random") if name != "random" else None
         n = m["cases"]
@@ -348,6 +352,21 @@ def _pairs(
     second = {c.case: c for c in cases if c.config == "random"}
     both = set(first) & set(second)
     return sum(1 for n in both if only is None or only(first[n], second[n]))
+
+
+def _copies_rule(cases: Sequence[CaseRecord]) -> str:
+    """Say how many of a scene's copies must be solved, from the copies the cases ran."""
+    one = [c for c in cases if cases and c.config == cases[0].config]
+    copies = max((len(v) for v in by_scene(one, lambda c: 0.0).values()), default=1)
+    needed = works_needed(copies)
+    return f"{needed} of its {copies} copies" if copies > 1 else "its one copy"
+
+
+def _random_mean_on(cases: Sequence[CaseRecord], config: str) -> float | None:
+    """Random's mean physical failures over the cases ``config`` ran too (None: no such case)."""
+    names = {c.case for c in cases if c.config == config}
+    values = [physical_failures(c) for c in cases if c.config == "random" and c.case in names]
+    return sum(values) / len(values) if values else None
 
 
 def _real_metrics(
@@ -505,7 +524,7 @@ def render_body(
             "resampled with it); rule checks are the instant checks of what the robot is given "
             "(no magnet, no tip, no jaws), no physics spent; a part that does not fit the jaws "
             "is a physical failure (the check reads its true size); a scene is solved within "
-            f"{BUDGET} when it is in 2 of its 3 copies; paired: the same cases under both "
+            f"{BUDGET} when it is in {_copies_rule(cases)}; paired: the same cases under both "
             "configs."
         )
         key += censoring_note(cap)

@@ -171,3 +171,17 @@ def test_paired_values_beside_the_physical_failures_compare_totals_successes_and
     row = [cell.strip() for cell in table.splitlines()[2].split("|")[1:-1]]
     assert row[0] == "fs+h" and row[3] == "-2.00 [-2.00, -2.00] (1)" and row[1].endswith("(2)")
     assert paired_table(cases, ["fs+h"]) is None
+
+
+def test_the_report_says_the_copies_rule_and_the_ratio_on_the_cases_both_ran() -> None:
+    from toolsmith.executive.lab.report import _copies_rule, _random_mean_on
+
+    short = "nail_depth_mm 2 (needs 5)"
+    one_copy = [case("s-hit-00-copy0", "fs+h", []), case("s-hit-00-copy0", "random", [short])]
+    assert _copies_rule(one_copy) == "its one copy"
+    three = [case(f"s-hit-00-copy{k}", "fs+h", []) for k in range(3)]
+    assert _copies_rule(three) == "2 of its 3 copies"
+    # random ran two scenes, fs+h one: the ratio's baseline is random's mean on that one
+    cases = [*one_copy, case("s-hit-01-copy0", "random", [short] * 5)]
+    assert _random_mean_on(cases, "fs+h") == 1.0
+    assert _random_mean_on(cases, "oracle") is None
