@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import io
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.lab.report import PLOTS, configs_of, success_by_budget
-from toolsmith.executive.lab.sim_metrics import bootstrap_mean, by_scene
+from toolsmith.executive.lab.sim_metrics import bootstrap_mean, by_scene, physical_failures
 from toolsmith.planner.case_record import CaseRecord
 from toolsmith.worlds.files import write_atomic
 
@@ -35,25 +35,21 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
 
     configs = configs_of(cases)
     tools = sorted({c.tool for c in cases})
+    simulated = any(c.sim is not None for c in cases)
     fig, ax = plt.subplots(figsize=(8, 4.5))
     width = 0.8 / len(configs)
     for i, name in enumerate(configs):
-        means, low, high = [], [], []
-        for tool in tools:
-            group = [c for c in cases if c.tool == tool and c.config == name]
-            if not group:  # no bar, not a bar at 0 (which would read "no failed attempt")
-                means.append(math.nan)
-                low.append(0.0)
-                high.append(0.0)
-                continue
-            ci = bootstrap_mean(by_scene(group, lambda c: float(c.failed_attempts)))
-            means.append(ci.mean)
-            low.append(ci.mean - ci.low)
-            high.append(ci.high - ci.mean)
         xs = [j + (i - (len(configs) - 1) / 2) * width for j in range(len(tools))]
-        ax.bar(xs, means, width, yerr=[low, high], capsize=2, label=name)
+        groups = [[c for c in cases if c.tool == tool and c.config == name] for tool in tools]
+        value = physical_failures if simulated else failed_count
+        means, errors = _bars(groups, value)
+        bars = ax.bar(xs, means, width, yerr=errors, capsize=2, label=name)
+        if simulated:  # every failed attempt, rule checks too, as a mark over the bar
+            totals, _ = _bars(groups, failed_count)
+            ax.scatter(xs, totals, marker="x", color=bars.patches[0].get_facecolor(), zorder=3)
     ax.set_xticks(range(len(tools)), tools)
-    ax.set(ylabel="mean failed attempts (95% CI over scenes)", title=PLOTS["failed_attempts"])
+    what = "physical failures (x: every failed attempt)" if simulated else "failed attempts"
+    ax.set(ylabel=f"mean {what}\n(95% CI over scenes)", title=PLOTS["failed_attempts"])
     ax.legend()
     _save(fig, plots["failed_attempts"])
     fig, ax = plt.subplots(figsize=(8, 4.5))
@@ -85,6 +81,32 @@ def write_plots(cases: Sequence[CaseRecord], plots: dict[str, Path]) -> None:
     ax.set_yscale("log")
     ax.set(ylabel="nodes expanded", title=PLOTS["nodes_expanded"])
     _save(fig, plots["nodes_expanded"])
+
+
+def failed_count(case: CaseRecord) -> float:
+    """A case's failed attempts (rule checks and physical failures together)."""
+    return float(case.failed_attempts)
+
+
+def _bars(
+    groups: Sequence[Sequence[CaseRecord]], value: Callable[[CaseRecord], float]
+) -> tuple[list[float], list[list[float]]]:
+    """Each group's mean of ``value`` and its error bars (below, above); no bar for no cases.
+
+    A group without cases gets NaN (no bar, not a bar at 0, which would read "no failure").
+    """
+    means, low, high = [], [], []
+    for group in groups:
+        if not group:
+            means.append(math.nan)
+            low.append(0.0)
+            high.append(0.0)
+            continue
+        ci = bootstrap_mean(by_scene(group, value))
+        means.append(ci.mean)
+        low.append(ci.mean - ci.low)
+        high.append(ci.high - ci.mean)
+    return means, [low, high]
 
 
 def budget_band(cases: Sequence[CaseRecord], config: str, points: int) -> list[tuple[float, float]]:
