@@ -61,6 +61,8 @@ def attempt_cause(attempt: CaseAttempt) -> str:
     """
     if attempt.sim is None:
         return "rule"
+    # An attempt's wording decides, not its time: the executive's checks are all worded, and
+    # the verification's fallback for a motionless failure (no time spent) must not apply.
     cause = failure_cause(attempt.sim.outcome, attempt.sim.reason, math.inf)
     if cause == "precheck":
         return "rule" if _RULE.search(attempt.sim.reason) else "jaw_fit"
