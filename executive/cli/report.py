@@ -55,6 +55,14 @@ def register(commands: Subcommands) -> None:
     report.add_argument(
         "results", metavar="FILE.json", nargs="+", help="results files of benchmark runs"
     )
+    report.add_argument(
+        "--title-prefix",
+        default="",
+        metavar="TEXT",
+        help="words put before every section title of a several-file report (e.g. 'retired' "
+        "for results of suites that have since been replaced; the PNG names follow) "
+        "(default: none)",
+    )
     report.set_defaults(handler=report_command)
 
 
@@ -140,7 +148,8 @@ def report_command(args: argparse.Namespace) -> int:
         plots = [plot_paths(out)]
         text = render_markdown(loaded[0], plots[0], _uses_trust) + "\n"
     else:
-        titles = _unique([_title(results) for results in loaded])
+        prefix = f"{args.title_prefix.strip()} " if args.title_prefix.strip() else ""
+        titles = _unique([prefix + _title(results) for results in loaded])
         plots = [plot_paths(out, title) for title in titles]
         text = render_report(list(zip(titles, loaded, plots, strict=True)), _uses_trust)
     for path in (p for paths in plots for p in paths.values()):

@@ -49,3 +49,13 @@ def test_the_default_report_goes_to_the_current_folder(
     assert main(["report", "sample.json"]) == 0
     assert (tmp_path / "report.md").is_file() and not (tmp_path / "docs").exists()
     assert "wrote report.md" in capsys.readouterr().out
+
+
+def test_a_title_prefix_names_every_section_and_its_plots(tmp_path: Path) -> None:
+    files = [RESULTS / "sim_paper_fsh.json", RESULTS / "sim_adapt.json"]
+    out = tmp_path / "r.md"
+    assert main(["report", *map(str, files), "--title-prefix", "retired", "--out", str(out)]) == 0
+    text = out.read_text()
+    assert "## retired paper-sim" in text and "## retired adapt-sim" in text
+    assert "**retired paper-sim**" in text
+    assert (tmp_path / "r_retired-paper-sim_failed_attempts.png").is_file()
