@@ -60,8 +60,7 @@ def register(commands: Subcommands) -> None:
         default="",
         metavar="TEXT",
         help="words put before every section title of a several-file report (e.g. 'retired' "
-        "for results of suites that have since been replaced; the PNG names follow) "
-        "(default: none)",
+        "for results of suites that have since been replaced; the PNG names follow)",
     )
     report.set_defaults(handler=report_command)
 
