@@ -17,13 +17,16 @@ from pathlib import Path
 from typing import Any
 
 from toolsmith.executive.errors import ExecutiveError
+from toolsmith.executive.lab.scene_verification import works_needed
 from toolsmith.executive.lab.sim_metrics import (
     BUDGET,
+    PAIRED_VALUES,
     bootstrap_mean,
     by_scene,
     config_metrics,
     interval,
     paired_difference,
+    physical_failures,
 )
 from toolsmith.planner.case_record import (
     TABLE3_TITLE,
@@ -260,7 +263,8 @@ def metrics_table(
 
     Means are over cases with 95 % bootstrap intervals over scenes. For simulated cases the
     physical failures leave out the rule checks (a part that does not fit the jaws counts:
-    that check reads its true size), ``vs random`` is their mean over random's, and the paired
+    that check reads its true size), ``vs random`` is their mean over random's on the same cases,
+    and the paired
     column is the per-case difference from random in physical failures; for ``bench real``
     cases (an oracle judges every construction, so there is no physics) the paired column is the
     difference in failed attempts. A scene counts as solved within the budget when it is in 2
@@ -292,8 +296,9 @@ def metrics_table(
         m = metrics[name]
         physical = interval(m, "physical_failures")
         ratio = "-"
-        if random_physical is not None and random_physical.mean > 0:
-            ratio = f"{physical.mean / random_physical.mean:.2f}"
+        baseline = _random_mean_on(cases, name) if random_physical is not None else None
+        if baseline is not None and baseline > 0:
+            ratio = f"{physical.mean / baseline:.2f}"
         c = m["causes"]
         paired = paired_difference(cases, name, "random") if name != "random" else None
         n = m["cases"]
@@ -306,6 +311,68 @@ def metrics_table(
                      f"{interval(m, 'execution_failures').mean:.2f}",
                      str(m["recoveries"]), str(m["truth_lost_to_execution"])])  # fmt: skip
     return _table(head, rows)
+
+
+PAIRED_COLUMNS = (
+    ("failed_attempts", "failed attempts"),
+    ("physical_failures", "physical failures"),
+    ("physical_failures_both_solved", "physical failures, cases both solved"),
+    ("solved_within_budget", f"solved within {BUDGET}"),
+    ("solved_first_try", "solved at the first try"),
+)
+"""The paired table's columns: :data:`~executive.lab.sim_metrics.PAIRED_VALUES` key, heading."""
+
+
+def paired_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | None:
+    """Return each config's paired differences from random, or None without random.
+
+    Every cell is the mean per-case difference (config minus random, the same copy of the
+    same scene) with its 95 % interval over scenes, and the number of pairs it is over; an
+    interval that holds 0 does not tell the two apart.
+    """
+    if "random" not in configs:
+        return None
+    rows = []
+    for name in framed(configs):
+        if name == "random":
+            continue
+        row = [name]
+        for key, _ in PAIRED_COLUMNS:
+            value, only = PAIRED_VALUES[key]
+            delta = paired_difference(cases, name, "random", value, only)
+            pairs = _pairs(cases, name, only)
+            row.append("-" if delta is None else f"{delta.describe()} ({pairs})")
+        rows.append(row)
+    if not rows:
+        return None
+    return _table(["config", *(head for _, head in PAIRED_COLUMNS)], rows)
+
+
+def _pairs(
+    cases: Sequence[CaseRecord],
+    config: str,
+    only: Callable[[CaseRecord, CaseRecord], bool] | None,
+) -> int:
+    """How many cases ran under both ``config`` and random (and pass ``only``)."""
+    first = {c.case: c for c in cases if c.config == config}
+    second = {c.case: c for c in cases if c.config == "random"}
+    both = set(first) & set(second)
+    return sum(1 for n in both if only is None or only(first[n], second[n]))
+
+
+def _copies_rule(cases: Sequence[CaseRecord]) -> str:
+    """Say how many of a scene's copies must be solved, from the copies the cases ran."""
+    one = [c for c in cases if cases and c.config == cases[0].config]
+    copies = max((len(v) for v in by_scene(one, lambda c: 0.0).values()), default=1)
+    needed = works_needed(copies)
+    return f"{needed} of its {copies} copies" if copies > 1 else "its one copy"
+
+
+def _random_mean_on(cases: Sequence[CaseRecord], config: str) -> float | None:
+    """Random's mean physical failures over the cases ``config`` ran too (None: no such case)."""
+    names = {c.case for c in cases if c.config == config}
+    values = [physical_failures(c) for c in cases if c.config == "random" and c.case in names]
+    return sum(values) / len(values) if values else None
 
 
 def _real_metrics(
@@ -463,11 +530,21 @@ def render_body(
             "resampled with it); rule checks are the instant checks of what the robot is given "
             "(no magnet, no tip, no jaws), no physics spent; a part that does not fit the jaws "
             "is a physical failure (the check reads its true size); a scene is solved within "
-            f"{BUDGET} when it is in 2 of its 3 copies; paired: the same cases under both "
+            f"{BUDGET} when it is in {_copies_rule(cases)}; paired: the same cases under both "
             "configs."
         )
         key += censoring_note(cap)
         section("metrics", "Metrics beside the oracle and random", key, "", metrics)
+    paired = paired_table(cases, configs) if metrics is not None else None
+    if paired is not None and any(c.sim is not None for c in cases):
+        key = (
+            "Each config minus random on the same cases: mean per-case difference [95 % "
+            "bootstrap interval over scenes] (pairs). An interval that holds 0 does not tell "
+            "the config from random. Under a `--budget` cap the counts are capped (see above); "
+            "the column of the cases both solved has no capped count, but its cases are chosen "
+            "by their outcome."
+        )
+        section("paired", "Paired with random", key, "", paired)
     if table1:
         table = means_table([c for c in cases if c.config in table1], table1)
         section("table1", "Table 1: mean failed attempts and nodes expanded", table)

@@ -61,6 +61,8 @@ class SimSweep:
         seeds: The perturbed copies each scene runs as.
         memo_from: The suite ``memo`` learned from, or None.
         robustness: The recoveries after execution failures and the told positions' jitter.
+        suite_parameters: How the suite's recorded parameters differ from this code's
+            (:func:`~executive.lab.frozen_parameters.parameter_differences`; None: none recorded).
     """
 
     listing: SuiteListing
@@ -76,6 +78,7 @@ class SimSweep:
     seeds: int = COPIES
     memo_from: str | None = None
     robustness: Robustness = DEFAULT_ROBUSTNESS
+    suite_parameters: tuple[str, ...] | None = ()
 
     def identity(self) -> RunIdentity:
         """Return what the results file belongs to.
@@ -120,6 +123,10 @@ class SimSweep:
                 "per_tool": self.per_tool,
                 "seeds": self.seeds,
                 "memo_from": self.memo_from,
+                "suite_parameters": {
+                    "recorded": self.suite_parameters is not None,
+                    "differences": list(self.suite_parameters or ()),
+                },
             },
             identity.to_json(),
         )
