@@ -25,6 +25,7 @@ from toolsmith.executive.lab.sim_metrics import (
     by_scene,
     config_metrics,
     interval,
+    paired_cases,
     paired_difference,
     physical_failures,
 )
@@ -263,9 +264,9 @@ def metrics_table(
 
     Means are over cases with 95 % bootstrap intervals over scenes. For simulated cases the
     physical failures leave out the rule checks (a part that does not fit the jaws counts:
-    that check reads its true size), ``vs random`` is their mean over random's on the same cases,
-    and the paired
-    column is the per-case difference from random in physical failures; for ``bench real``
+    that check reads its true size), ``vs random`` is their mean over random's on the same
+    cases, and the paired column is the per-case difference from random in physical failures;
+    for ``bench real``
     cases (an oracle judges every construction, so there is no physics) the paired column is the
     difference in failed attempts. A scene counts as solved within the budget when it is in 2
     of its 3 copies (the rule a pair works by). ``censored``: unsolved cases the run's
@@ -334,7 +335,7 @@ def paired_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | N
         for key, _ in PAIRED_COLUMNS:
             value, only = PAIRED_VALUES[key]
             delta = paired_difference(cases, name, "random", value, only)
-            pairs = _pairs(cases, name, only)
+            pairs = len(paired_cases(cases, name, "random", only))
             row.append("-" if delta is None else f"{delta.describe()} ({pairs})")
         rows.append(row)
     if not rows:
@@ -342,21 +343,9 @@ def paired_table(cases: Sequence[CaseRecord], configs: Sequence[str]) -> str | N
     return _table(["config", *(head for _, head in PAIRED_COLUMNS)], rows)
 
 
-def _pairs(
-    cases: Sequence[CaseRecord],
-    config: str,
-    only: Callable[[CaseRecord, CaseRecord], bool] | None,
-) -> int:
-    """How many cases ran under both ``config`` and random (and pass ``only``)."""
-    first = {c.case: c for c in cases if c.config == config}
-    second = {c.case: c for c in cases if c.config == "random"}
-    both = set(first) & set(second)
-    return sum(1 for n in both if only is None or only(first[n], second[n]))
-
-
 def _copies_rule(cases: Sequence[CaseRecord]) -> str:
     """Say how many of a scene's copies must be solved, from the copies the cases ran."""
-    one = [c for c in cases if cases and c.config == cases[0].config]
+    one = [c for c in cases if c.config == cases[0].config] if cases else []
     copies = max((len(v) for v in by_scene(one, lambda c: 0.0).values()), default=1)
     needed = works_needed(copies)
     return f"{needed} of its {copies} copies" if copies > 1 else "its one copy"
@@ -529,8 +518,9 @@ def render_body(
         )
         key += censoring_note(cap)
         section("metrics", "Metrics beside the oracle and random", key, "", metrics)
-    paired = paired_table(cases, configs) if metrics is not None else None
-    if paired is not None and any(c.sim is not None for c in cases):
+    simulated = any(c.sim is not None for c in cases)
+    paired = paired_table(cases, configs) if metrics is not None and simulated else None
+    if paired is not None:
         key = (
             "Each config minus random on the same cases: mean per-case difference [95 % "
             "bootstrap interval over scenes] (pairs). An interval that holds 0 does not tell "

@@ -211,28 +211,39 @@ def config_metrics(
     }
 
 
+Pairing = Callable[[CaseRecord, CaseRecord], bool]
+"""Which pairs of cases count (the config's case first, then the baseline's)."""
+
+
+def paired_cases(
+    cases: Sequence[CaseRecord], config: str, baseline: str, only: Pairing | None = None
+) -> list[tuple[CaseRecord, CaseRecord]]:
+    """Return (config's case, baseline's case) for every case name that ran under both.
+
+    Sorted by name; ``only`` keeps the pairs it accepts.
+    """
+    first = {c.case: c for c in cases if c.config == config}
+    second = {c.case: c for c in cases if c.config == baseline}
+    pairs = [(first[name], second[name]) for name in sorted(set(first) & set(second))]
+    return [pair for pair in pairs if only is None or only(*pair)]
+
+
 def paired_difference(
     cases: Sequence[CaseRecord],
     config: str,
     baseline: str,
     value: CaseValue = physical_failures,
-    only: Callable[[CaseRecord, CaseRecord], bool] | None = None,
+    only: Pairing | None = None,
 ) -> Interval | None:
     """Return the mean per-case difference ``config - baseline`` and its 95 % interval.
 
-    Cases are paired by name (the same copy of the same scene ran under both); the scenes are
-    resampled, every pair of a scene with it. ``only`` keeps the pairs it accepts (the
-    config's case first). None when no pair is left.
+    Cases are paired by name (:func:`paired_cases`: the same copy of the same scene ran under
+    both); the scenes are resampled, every pair of a scene with it. None when no pair is left.
     """
-    first = {c.case: c for c in cases if c.config == config}
-    second = {c.case: c for c in cases if c.config == baseline}
-    both = sorted(set(first) & set(second))
     differences: dict[str, list[float]] = {}
-    for name in both:
-        if only is not None and not only(first[name], second[name]):
-            continue
-        delta = float(value(first[name])) - float(value(second[name]))
-        differences.setdefault(scene_of(name), []).append(delta)
+    for ours, theirs in paired_cases(cases, config, baseline, only):
+        delta = float(value(ours)) - float(value(theirs))
+        differences.setdefault(scene_of(ours.case), []).append(delta)
     return bootstrap_mean(differences) if differences else None
 
 
@@ -246,7 +257,7 @@ def _solved_first(case: CaseRecord) -> float:
     return float(case.success and case.failed_attempts == 0)
 
 
-PAIRED_VALUES: dict[str, tuple[CaseValue, Callable[[CaseRecord, CaseRecord], bool] | None]] = {
+PAIRED_VALUES: dict[str, tuple[CaseValue, Pairing | None]] = {
     "failed_attempts": (lambda c: float(c.failed_attempts), None),
     "physical_failures": (physical_failures, None),
     "physical_failures_both_solved": (physical_failures, lambda a, b: a.success and b.success),
