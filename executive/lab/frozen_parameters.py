@@ -187,25 +187,22 @@ def check_parameters(
     Raises:
         ExecutiveError: One line naming the first differing parameter; or an unreadable file.
     """
-    path = folder / PARAMETERS_FILE
-    held = read_json_if_any(path, option)
-    if held is None:
+    differences = parameter_differences(folder, parameters, option)
+    if differences is None:
         return
-    if not isinstance(held, dict):
-        raise ExecutiveError(f"{option}: {path}: expected an object, got {type(held).__name__}")
     check_not_updating(folder, option)
-    now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
-    for section in COMPARED:
-        differs = _first_difference(held.get(section), now.get(section), section)
-        if differs is not None:
-            advice = hint or f"nothing may change during a build; give another {option} folder"
-            raise ExecutiveError(
-                f"{option}: {folder} was built with other parameters ({differs}; see {path}): "
-                f"{advice}"
-            )
+    if differences:
+        path = folder / PARAMETERS_FILE
+        advice = hint or f"nothing may change during a build; give another {option} folder"
+        raise ExecutiveError(
+            f"{option}: {folder} was built with other parameters ({differences[0]}; see "
+            f"{path}): {advice}"
+        )
 
 
-def parameter_differences(folder: Path, parameters: Mapping[str, Any]) -> list[str] | None:
+def parameter_differences(
+    folder: Path, parameters: Mapping[str, Any], option: str = "--suite"
+) -> list[str] | None:
     """Return how a suite's recorded parameters differ from ``parameters``, section by section.
 
     What ``bench sim`` tells its user: a suite whose truth was verified under other code or
@@ -214,6 +211,7 @@ def parameter_differences(folder: Path, parameters: Mapping[str, Any]) -> list[s
     Args:
         folder: The suite folder.
         parameters: The code's :func:`frozen_parameters`.
+        option: The option that named the folder, for an error's message.
 
     Returns:
         None when the folder records no parameters; else the first difference of each
@@ -223,12 +221,12 @@ def parameter_differences(folder: Path, parameters: Mapping[str, Any]) -> list[s
         ExecutiveError: An unreadable or malformed ``parameters.json``.
     """
     path = folder / PARAMETERS_FILE
-    held = read_json_if_any(path, "--suite")
+    held = read_json_if_any(path, option)
     if held is None:
         return None
     if not isinstance(held, dict):
-        raise ExecutiveError(f"--suite: {path}: expected an object, got {type(held).__name__}")
-    now = json.loads(json.dumps(dict(parameters)))
+        raise ExecutiveError(f"{option}: {path}: expected an object, got {type(held).__name__}")
+    now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
     found = (
         _first_difference(held.get(section), now.get(section), section) for section in COMPARED
     )
