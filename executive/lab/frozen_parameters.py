@@ -21,7 +21,7 @@ import importlib
 import json
 import math
 import pkgutil
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -214,8 +214,8 @@ def parameter_differences(
         option: The option that named the folder, for an error's message.
 
     Returns:
-        None when the folder records no parameters; else the first difference of each
-        :data:`COMPARED` section (empty: they match).
+        None when the folder records no parameters; else every difference, section by section
+        of :data:`COMPARED` (empty: they match).
 
     Raises:
         ExecutiveError: An unreadable or malformed ``parameters.json``.
@@ -227,24 +227,18 @@ def parameter_differences(
     if not isinstance(held, dict):
         raise ExecutiveError(f"{option}: {path}: expected an object, got {type(held).__name__}")
     now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
-    found = (
-        _first_difference(held.get(section), now.get(section), section) for section in COMPARED
-    )
-    return [differs for differs in found if differs is not None]
+    return [found for key in COMPARED for found in _differences(held.get(key), now.get(key), key)]
 
 
-def _first_difference(held: Any, now: Any, where: str) -> str | None:
-    """Return the path of the first difference between two JSON-like values, or None."""
+def _differences(held: Any, now: Any, where: str) -> Iterator[str]:
+    """Yield the path of every difference between two JSON-like values, in sorted key order."""
     if isinstance(held, dict) and isinstance(now, dict):
         for key in sorted(set(held) | set(now)):
             if key not in held or key not in now:
-                return f"{where}.{key} only in {'the code' if key in now else 'the folder'}"
-            found = _first_difference(held[key], now[key], f"{where}.{key}")
-            if found is not None:
-                return found
-        return None
-    if held is None and isinstance(now, dict):
-        return f"{where} not recorded in the folder"
-    if held != now:
-        return f"{where} was {held!r}, is {now!r}"
-    return None
+                yield f"{where}.{key} only in {'the code' if key in now else 'the folder'}"
+            else:
+                yield from _differences(held[key], now[key], f"{where}.{key}")
+    elif held is None and isinstance(now, dict):
+        yield f"{where} not recorded in the folder"
+    elif held != now:
+        yield f"{where} was {held!r}, is {now!r}"

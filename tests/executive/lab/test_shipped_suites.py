@@ -126,15 +126,23 @@ def test_the_retired_pots_threshold_lies_between_working_and_failing_ladles() ->
 
 KNOWN_DIFFERENCES = {
     "paper-sim": [
-        # built before the verification's own source was digested, and before the meshes and
-        # the package versions were recorded (both added the same day, no physics changed)
+        # built before the verification's and the build's own sources were digested, and
+        # before the meshes and the package versions were recorded (no physics changed)
         "sources.executive/lab/scene_verification.py only in the code",
+        "sources.executive/lab/suite_build.py only in the code",
+        "sources.worlds/foreign.py",  # issue 16: shipped YCB copies for Ray workers
+        "sources.worlds/suites.py",  # adapt-sim's cook props moved (no paper-sim scene)
+        "sources.worlds/worker_pool.py",  # issue 16: the spawn bootstrap, no physics
         "meshes not recorded in the folder",
         "environment not recorded in the folder",
     ],
-    # suite_build.py changed after the build only in what it refuses (issue 16: dropping
-    # scenes, stamping unrecorded folders), not in how a scene or a trial runs
-    "adapt-sim": ["sources.executive/lab/suite_build.py"],
+    "adapt-sim": [
+        # suite_build.py changed after the build only in what it refuses (issue 16: dropping
+        # scenes, stamping unrecorded folders), not in how a scene or a trial runs
+        "sources.executive/lab/suite_build.py",
+        "sources.worlds/foreign.py",  # issue 16: shipped YCB copies for Ray workers
+        "sources.worlds/worker_pool.py",  # issue 16: the spawn bootstrap, no physics
+    ],
 }
 """How the shipped suites' recorded parameters differ from this code's, and why it is harmless.
 
