@@ -21,7 +21,7 @@ import importlib
 import json
 import math
 import pkgutil
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -187,25 +187,22 @@ def check_parameters(
     Raises:
         ExecutiveError: One line naming the first differing parameter; or an unreadable file.
     """
-    path = folder / PARAMETERS_FILE
-    held = read_json_if_any(path, option)
-    if held is None:
+    differences = parameter_differences(folder, parameters, option)
+    if differences is None:
         return
-    if not isinstance(held, dict):
-        raise ExecutiveError(f"{option}: {path}: expected an object, got {type(held).__name__}")
     check_not_updating(folder, option)
-    now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
-    for section in COMPARED:
-        differs = _first_difference(held.get(section), now.get(section), section)
-        if differs is not None:
-            advice = hint or f"nothing may change during a build; give another {option} folder"
-            raise ExecutiveError(
-                f"{option}: {folder} was built with other parameters ({differs}; see {path}): "
-                f"{advice}"
-            )
+    if differences:
+        path = folder / PARAMETERS_FILE
+        advice = hint or f"nothing may change during a build; give another {option} folder"
+        raise ExecutiveError(
+            f"{option}: {folder} was built with other parameters ({differences[0]}; see "
+            f"{path}): {advice}"
+        )
 
 
-def parameter_differences(folder: Path, parameters: Mapping[str, Any]) -> list[str] | None:
+def parameter_differences(
+    folder: Path, parameters: Mapping[str, Any], option: str = "--suite"
+) -> list[str] | None:
     """Return how a suite's recorded parameters differ from ``parameters``, section by section.
 
     What ``bench sim`` tells its user: a suite whose truth was verified under other code or
@@ -214,39 +211,34 @@ def parameter_differences(folder: Path, parameters: Mapping[str, Any]) -> list[s
     Args:
         folder: The suite folder.
         parameters: The code's :func:`frozen_parameters`.
+        option: The option that named the folder, for an error's message.
 
     Returns:
-        None when the folder records no parameters; else the first difference of each
-        :data:`COMPARED` section (empty: they match).
+        None when the folder records no parameters; else every difference, section by section
+        of :data:`COMPARED` (empty: they match).
 
     Raises:
         ExecutiveError: An unreadable or malformed ``parameters.json``.
     """
     path = folder / PARAMETERS_FILE
-    held = read_json_if_any(path, "--suite")
+    held = read_json_if_any(path, option)
     if held is None:
         return None
     if not isinstance(held, dict):
-        raise ExecutiveError(f"--suite: {path}: expected an object, got {type(held).__name__}")
-    now = json.loads(json.dumps(dict(parameters)))
-    found = (
-        _first_difference(held.get(section), now.get(section), section) for section in COMPARED
-    )
-    return [differs for differs in found if differs is not None]
+        raise ExecutiveError(f"{option}: {path}: expected an object, got {type(held).__name__}")
+    now = json.loads(json.dumps(dict(parameters)))  # tuples as lists, as the file holds them
+    return [found for key in COMPARED for found in _differences(held.get(key), now.get(key), key)]
 
 
-def _first_difference(held: Any, now: Any, where: str) -> str | None:
-    """Return the path of the first difference between two JSON-like values, or None."""
+def _differences(held: Any, now: Any, where: str) -> Iterator[str]:
+    """Yield the path of every difference between two JSON-like values, in sorted key order."""
     if isinstance(held, dict) and isinstance(now, dict):
         for key in sorted(set(held) | set(now)):
             if key not in held or key not in now:
-                return f"{where}.{key} only in {'the code' if key in now else 'the folder'}"
-            found = _first_difference(held[key], now[key], f"{where}.{key}")
-            if found is not None:
-                return found
-        return None
-    if held is None and isinstance(now, dict):
-        return f"{where} not recorded in the folder"
-    if held != now:
-        return f"{where} was {held!r}, is {now!r}"
-    return None
+                yield f"{where}.{key} only in {'the code' if key in now else 'the folder'}"
+            else:
+                yield from _differences(held[key], now[key], f"{where}.{key}")
+    elif held is None and isinstance(now, dict):
+        yield f"{where} not recorded in the folder"
+    elif held != now:
+        yield f"{where} was {held!r}, is {now!r}"
