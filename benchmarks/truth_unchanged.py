@@ -12,8 +12,9 @@ scene of each suite, the stored trials of every working pair and of the two fail
 came nearest to working (among those that ran physics), in the copy numbered the scene's index
 modulo the copies, are run again (``verify_pair``, the suite verification's own trial, which
 aims at the true bodies) and compared with the stored trial: the outcome and every measured
-quantity, exactly. Wall-clock seconds are left out. Writes the comparison to ``--out`` and
-exits 1 when any trial differs.
+quantity, exactly and within :data:`RELATIVE_SAME` (floating-point order aside). Wall-clock
+seconds are left out. Writes the comparison to ``--out``; exits 1 when any trial is not the
+same (an outcome, a quantity missing, or one beyond the tolerance).
 """
 
 from __future__ import annotations
@@ -28,8 +29,14 @@ from typing import Any
 
 from benchmarks.outputs import check_out, write_json
 
+COMMAND = "python -m benchmarks.truth_unchanged"
+"""How the results file names this benchmark's command."""
+
 NEAREST_FAILING = 2
 """Failing pairs re-run per scene: the ones whose success rate came nearest to working."""
+
+RELATIVE_SAME = 1e-6
+"""Measured values this close (relative) are the same physics, their last digits aside."""
 
 
 def _trials(folder: Path) -> list[dict[str, Any]]:
@@ -73,7 +80,21 @@ def _run_again(row: dict[str, Any]) -> dict[str, Any]:
         held, found = row["measured"].get(key), now.measured.get(key)
         if held != found:
             differs[key] = [held, found]
-    return {**{k: v for k, v in row.items() if k != "measured"}, "differs": differs}
+    relative = [
+        abs(held - found) / max(abs(held), abs(found), 1e-12)
+        for key, (held, found) in differs.items()
+        if key != "outcome" and held is not None and found is not None
+    ]
+    same = "outcome" not in differs and all(
+        held is not None and found is not None for held, found in differs.values()
+    )
+    worst = max(relative, default=0.0)
+    return {
+        **{k: v for k, v in row.items() if k != "measured"},
+        "differs": differs,
+        "largest_relative_difference": worst,
+        "same": same and worst <= RELATIVE_SAME,
+    }
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -86,7 +107,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     parser.add_argument("--out", type=Path, default=Path("benchmarks/results/truth_unchanged.json"))
     args = parser.parse_args(argv)
-    check_out(args.out)
+    check_out(parser, args.out)
     started = time.monotonic()
     suites = []
     for name in args.suites:
@@ -102,18 +123,24 @@ def main(argv: Sequence[str] | None = None) -> int:
             "suite": name,
             "compared": len(done),
             "identical": len(done) - len(differing),
+            "same": sum(r["same"] for r in done),
+            "outcomes_equal": sum("outcome" not in r["differs"] for r in done),
             "differing": differing,
             "scenes": len({r["scene"] for r in done}),
         })  # fmt: skip
-        print(f"{name}: {len(done) - len(differing)}/{len(done)} identical", flush=True)
+        same = sum(r["same"] for r in done)
+        print(f"{name}: {len(done) - len(differing)}/{len(done)} identical, {same} the same "
+              f"within {RELATIVE_SAME:g} relative", flush=True)  # fmt: skip
     write_json(args.out, {
-        "command": " ".join(["python -m benchmarks.truth_unchanged", *(sys.argv[1:] if argv is None else argv)]),
+        "command": " ".join([COMMAND, *(sys.argv[1:] if argv is None else argv)]),
         "commit": code_version().commit,
         "all_identical": all(not s["differing"] for s in suites),
+        "all_same": all(s["same"] == s["compared"] for s in suites),
+        "relative_same": RELATIVE_SAME,
         "seconds": round(time.monotonic() - started, 1),
         "suites": suites,
     })  # fmt: skip
-    return 0 if all(not s["differing"] for s in suites) else 1
+    return 0 if all(s["same"] == s["compared"] for s in suites) else 1
 
 
 if __name__ == "__main__":

@@ -124,12 +124,31 @@ def test_the_retired_pots_threshold_lies_between_working_and_failing_ladles() ->
     assert min(designated) > needed > max(others)
 
 
+ISSUE_18_SKILLS = [
+    f"sources.manipulation/skills/{name}"
+    for name in ("__init__.py", "context.py", "estimate.py only in the code", "geometry.py",
+                 "hold.py", "jaws.py", "join.py", "release.py", "relocate.py only in the code",
+                 "scan.py", "tool.py")
+]  # fmt: skip
+"""Issue 18's skill sources (aim at estimates when given, relocate, the tip's and jaws' misses):
+under truth aim, as suite verification runs, they change no stored trial re-run by
+``benchmarks/truth_unchanged.py``."""
+
 KNOWN_DIFFERENCES = {
     "paper-sim": [
+        # issue 18: the skills aim at perception's estimates when the context holds one; suite
+        # verification gives none, and 296 stored trials re-run under this code give the same
+        # outcomes and measurements (benchmarks/results/truth_unchanged.json)
+        "constants.toolsmith.manipulation.skills.estimate only in the code",
+        "constants.toolsmith.manipulation.skills.hold.VARIANT_SEED_STEP only in the code",
+        "constants.toolsmith.manipulation.skills.jaws.MOUTH_MARGIN_M only in the code",
+        "constants.toolsmith.manipulation.skills.join.TIP_MARGIN_M only in the code",
+        "constants.toolsmith.manipulation.skills.relocate only in the code",
         # built before the verification's and the build's own sources were digested, and
         # before the meshes and the package versions were recorded (no physics changed)
         "sources.executive/lab/scene_verification.py only in the code",
         "sources.executive/lab/suite_build.py only in the code",
+        *ISSUE_18_SKILLS,
         "sources.worlds/foreign.py",  # issue 16: shipped YCB copies for Ray workers
         "sources.worlds/suites.py",  # adapt-sim's cook props moved (no paper-sim scene)
         "sources.worlds/worker_pool.py",  # issue 16: the spawn bootstrap, no physics
@@ -137,9 +156,21 @@ KNOWN_DIFFERENCES = {
         "environment not recorded in the folder",
     ],
     "adapt-sim": [
+        # issue 18: the skills aim at perception's estimates when the context holds one; suite
+        # verification gives none, and 296 stored trials re-run under this code give the same
+        # outcomes and measurements (benchmarks/results/truth_unchanged.json)
+        "constants.toolsmith.manipulation.skills.estimate only in the code",
+        "constants.toolsmith.manipulation.skills.hold.VARIANT_SEED_STEP only in the code",
+        "constants.toolsmith.manipulation.skills.jaws.MOUTH_MARGIN_M only in the code",
+        "constants.toolsmith.manipulation.skills.join.TIP_MARGIN_M only in the code",
+        "constants.toolsmith.manipulation.skills.relocate only in the code",
+        # issue 18: failure_cause moved to executive/failures.py (whole-word "slid", "lost");
+        # it names why a trial failed, no outcome depends on it
+        "sources.executive/lab/scene_verification.py",
         # suite_build.py changed after the build only in what it refuses (issue 16: dropping
         # scenes, stamping unrecorded folders), not in how a scene or a trial runs
         "sources.executive/lab/suite_build.py",
+        *ISSUE_18_SKILLS,
         "sources.worlds/foreign.py",  # issue 16: shipped YCB copies for Ray workers
         "sources.worlds/worker_pool.py",  # issue 16: the spawn bootstrap, no physics
     ],
