@@ -36,6 +36,28 @@ def _label(cases: Sequence[Any], config: str, label: str) -> list[Any]:
     return [dataclasses.replace(c, config=label) for c in cases if c.config == config]
 
 
+def _truth_failed(cases: Sequence[Any]) -> dict[str, list[str]]:
+    """Kind -> the cases whose recorded truth pair failed that way (a miss of the aim apart).
+
+    ``aim_missed`` are the join's "the tip missed" and "the jaws missed": the executive counts
+    them as construction failures, though they say the skill's aim (perception's estimate) was
+    off, so they are listed on their own.
+    """
+    from toolsmith.executive.lab import sim_metrics as m
+
+    out: dict[str, set[str]] = {}
+    for case in cases:
+        truth = case.sim.truth if case.sim is not None else None
+        for attempt in m.failed_attempts(case):
+            if truth is None or (attempt.action_part, attempt.handle) != truth:
+                continue
+            missed = attempt.sim is not None and " missed " in attempt.sim.reason
+            out.setdefault("aim_missed" if missed else m.attempt_kind(attempt), set()).add(
+                case.case
+            )
+    return {kind: sorted(names) for kind, names in sorted(out.items())}
+
+
 def _summary(cases: Sequence[Any], within: int) -> dict[str, Any]:
     """One file's numbers."""
     from toolsmith.executive.lab import sim_metrics as m
@@ -52,6 +74,7 @@ def _summary(cases: Sequence[Any], within: int) -> dict[str, Any]:
         "execution_failures": interval(m.execution_failures),
         "recoveries": sum(m.recoveries(c) for c in cases),
         "truth_lost_to_execution": sorted(c.case for c in cases if m.truth_lost_to_execution(c)),
+        "truth_failed": _truth_failed(cases),
         "wall_s_total": round(sum(c.sim.wall_s for c in cases if c.sim is not None), 1),
     }
 
@@ -120,6 +143,9 @@ def _table(result: dict[str, Any], within: int) -> str:
         ("recoveries", b["recoveries"], a["recoveries"], ""),
         ("truth pair given up by the arm", len(b["truth_lost_to_execution"]),
          len(a["truth_lost_to_execution"]), ""),
+        *((f"truth pair failed: {kind}", len(b["truth_failed"].get(kind, [])),
+           len(a["truth_failed"].get(kind, [])), "")
+          for kind in sorted(set(b["truth_failed"]) | set(a["truth_failed"]))),
         ("wall time of the cases, s", b["wall_s_total"], a["wall_s_total"], ""),
     ]  # fmt: skip
     lines = ["| | before | after | after - before, paired |", "|---|---:|---:|---:|"]

@@ -10,6 +10,7 @@ fixed-pair suites (``retired/``) are checked by the same rule.
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -137,7 +138,7 @@ under truth aim, as suite verification runs, they change no stored trial re-run 
 KNOWN_DIFFERENCES = {
     "paper-sim": [
         # issue 18: the skills aim at perception's estimates when the context holds one; suite
-        # verification gives none, and 296 stored trials re-run under this code give the same
+        # verification gives none, and the stored trials re-run at 1710acf give the same
         # outcomes and measurements (benchmarks/results/truth_unchanged.json)
         "constants.toolsmith.manipulation.skills.estimate only in the code",
         "constants.toolsmith.manipulation.skills.hold.VARIANT_SEED_STEP only in the code",
@@ -157,7 +158,7 @@ KNOWN_DIFFERENCES = {
     ],
     "adapt-sim": [
         # issue 18: the skills aim at perception's estimates when the context holds one; suite
-        # verification gives none, and 296 stored trials re-run under this code give the same
+        # verification gives none, and the stored trials re-run at 1710acf give the same
         # outcomes and measurements (benchmarks/results/truth_unchanged.json)
         "constants.toolsmith.manipulation.skills.estimate only in the code",
         "constants.toolsmith.manipulation.skills.hold.VARIANT_SEED_STEP only in the code",
@@ -182,6 +183,28 @@ below: the suites' truth must then be verified again (``suite verify --update``)
 difference added here with the reason it changes no trial."""
 
 
+DIGESTS_NOW = {
+    "executive/lab/scene_verification.py": "efd2547a7b4c",
+    "executive/lab/suite_build.py": "99554544be90",
+    "manipulation/skills/__init__.py": "7b8f880fb9f6",
+    "manipulation/skills/context.py": "5c298cff2f70",
+    "manipulation/skills/geometry.py": "34e81eb40aea",
+    "manipulation/skills/hold.py": "92cc2c8f438c",
+    "manipulation/skills/jaws.py": "64e287a6fa06",
+    "manipulation/skills/join.py": "016d3286164d",
+    "manipulation/skills/release.py": "9c1cb45c160d",
+    "manipulation/skills/scan.py": "b649eac788df",
+    "manipulation/skills/tool.py": "aaa5f1f86b2c",
+    "worlds/foreign.py": "755b1c8c35cf",
+    "worlds/suites.py": "fd2fbf2a0902",
+    "worlds/worker_pool.py": "ef763b4bd45b",
+}
+"""The digest (first 12 hex digits) of each changed source the known differences were shown
+harmless for: a later change to one of these files fails the test below again."""
+
+_CHANGED = re.compile(r"sources\.(\S+) was '[0-9a-f]+', is '([0-9a-f]+)'")
+
+
 @needs_foreign
 @pytest.mark.parametrize("suite", sorted(KNOWN_DIFFERENCES))
 def test_the_shipped_truth_was_verified_under_this_codes_physics(suite: str) -> None:
@@ -193,3 +216,7 @@ def test_the_shipped_truth_was_verified_under_this_codes_physics(suite: str) -> 
     assert len(differences) == len(known), differences
     for found, expected in zip(differences, known, strict=True):
         assert found.startswith(expected), differences
+        changed = _CHANGED.match(found)
+        if changed is not None:
+            name, digest = changed.groups()
+            assert digest.startswith(DIGESTS_NOW[name]), f"{name} changed again: {found}"
