@@ -26,12 +26,21 @@ from toolsmith.worlds.object_spec import ObjectSpec
 
 logger = logging.getLogger(__name__)
 
+MIN_INLIER_SHARE = 0.5
+"""A fit is acted on only when at least this share of the cluster's points lie on the model.
+
+Set from the pose benchmark before any sweep (``benchmarks/results/pose_estimates_paper-sim.json``):
+the 16 of its 555 fits below 0.5 are all more than 1 cm off (merged or split clusters); none
+of the others is rejected. A fit with a good share can still be the wrong way round (an
+elongated object fitted end for end), which this does not catch.
+"""
+
 
 class Estimator:
     """Registers the named objects' models to what the camera saw of them.
 
     Args:
-        specs: Object name -> its model (catalogue spec; a foreign object's stand-in boxes).
+        specs: Object name -> its model (catalogue spec; a foreign object's visual mesh).
         told_yaws: Object name -> the turn the robot was told (rad): the first prior.
     """
 
@@ -50,8 +59,20 @@ class Estimator:
         fit = self.fit(obj)
         return ObjectEstimate(fit.position_m, fit.rotation, obj.points_world, fit.rms_m)
 
+    def why_not(self, obj: SceneObject) -> str | None:
+        """Return why ``obj``'s fit is too poor to act on, or None when it is good enough."""
+        fit = self.fit(obj)
+        if fit.inlier_share < MIN_INLIER_SHARE:
+            return (f"its model fits {100 * fit.inlier_share:.0f} % of the points seen, "
+                    f"under {100 * MIN_INLIER_SHARE:.0f} %")  # fmt: skip
+        return None
+
     def fit(self, obj: SceneObject) -> ModelFit:
-        """Return the model fit of ``obj``'s current points (remembered for the same points)."""
+        """Return the model fit of ``obj``'s current points (remembered for the same points).
+
+        A fit good enough to act on gives its turn to the next fit as its prior; a poor one
+        leaves the prior as it was.
+        """
         held = self._fits.get(obj.name)
         if held is not None and held[0] is obj.points_world:
             return held[1]
@@ -61,6 +82,7 @@ class Estimator:
         fit = fit_model(obj.points_world, model, self._yaws.get(obj.name))
         logger.debug("%s fitted: rms %.1f mm, %.0f %% of its points on the model", obj.name,
                      1000 * fit.rms_m, 100 * fit.inlier_share)  # fmt: skip
-        self._yaws[obj.name] = fit.yaw_rad
+        if fit.inlier_share >= MIN_INLIER_SHARE:
+            self._yaws[obj.name] = fit.yaw_rad
         self._fits[obj.name] = (obj.points_world, fit)
         return fit

@@ -10,7 +10,9 @@ Every failed attempt gets a *cause* (:data:`CAUSES`, from the failing skill's re
   came apart), the part slid out of the jaws, or the use measurement fell short.
 - ``execution``: the arm did not carry out a motion the pair may well allow: no inverse
   kinematics, a collision on the way, an unreachable pose, no room to swing, a move that did
-  not settle, a skill that timed out, fingers that found no grip on the handle. A real robot
+  not settle, a skill that timed out, fingers that found no grip on the handle; or the aim was
+  off: the tip or the jaws missed the part where perception placed it, or the executive had no
+  estimate of an object to aim at (not found, out of view, a fit too poor to act on). A real robot
   tries again another way before it gives up on the pair (:mod:`executive.behaviours.repair`
   recovers from these, up to ``ExecutiveSettings.recoveries`` times).
 
@@ -51,6 +53,9 @@ _PRECHECK = re.compile(
 _RULE = re.compile(r"no magnet on|has no tip|has no jaws", re.IGNORECASE)
 _BROKE = re.compile(r"came apart|\bslid\b|slipped|broke|dropped|\blost\b", re.IGNORECASE)
 """Words of a join that did not hold (whole words: "sliding under the egg" is a use's phase)."""
+_AIM = re.compile(r"\bmissed\b|is not perceived", re.IGNORECASE)
+"""Words of a skill that aimed where perception said the part was and found it was not there
+(the tip or the jaws beside it), or had no estimate to aim at: a look again may mend it."""
 _MOTION = re.compile(
     r"infeasible under the joint limits|no room to swing|no joint motion|no grip on|timed out",
     re.IGNORECASE,
@@ -130,5 +135,7 @@ def classify(outcome: Outcome, reason: str) -> FailureClass:
     if cause == "precheck":
         return FailureClass(cause, "rule" if _RULE.search(reason) else "construction")
     if cause == "reach" or (not _BROKE.search(reason) and _MOTION.search(reason)):
+        return FailureClass(cause, "execution")
+    if _AIM.search(reason):
         return FailureClass(cause, "execution")
     return FailureClass(cause, "construction")

@@ -1,7 +1,7 @@
 """Where a known object lies: its model registered to the points the camera saw of it.
 
 The robot is told each object's name, so it knows the object's model (the catalogue spec's
-parts, or a foreign mesh's stand-in boxes); it does not know where the object lies. An object
+parts, or a foreign object's visual mesh); it does not know where the object lies. An object
 on the table rests as it was authored (upright), so its pose is a turn about the vertical and a
 position: :func:`fit_model` finds them by iterative closest points from the seen points to
 points on the model's surface (:func:`model_points`), started from several turns, and keeps the

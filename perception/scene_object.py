@@ -96,6 +96,8 @@ class SceneObject:
         material: The estimated material (e.g. ``"metal"``), or None when unknown.
         material_confidence: Confidence in ``material``, in [0, 1]; 0 when it is None.
         features: Named scalar features (shape scores, grasp counts, ...); a read-only copy.
+        in_view: Whether the latest camera frame showed the object (False: ``points_world``
+            are from an earlier look, the object was not found again).
     """
 
     name: str
@@ -105,6 +107,7 @@ class SceneObject:
     material: str | None = None
     material_confidence: float = 0.0
     features: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    in_view: bool = True
 
     def __post_init__(self) -> None:
         """Check every field; store read-only copies of the points and features.

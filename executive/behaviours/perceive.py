@@ -100,7 +100,8 @@ def look_again(
     The clusters are bound by the last perceived positions and sizes
     (:func:`~toolsmith.perception.segmentation.seen_again`), not the declared ones; an object
     keeps what was learnt of it (its spectrum, material, features) with its new points, and an
-    object the frame does not show keeps its last view. The trace gets a ``perception`` event
+    object the frame does not show keeps its last view, marked not in view (the skills then
+    do not aim at it). The trace gets a ``perception`` event
     of stage ``again`` with how far each object moved.
 
     Args:
@@ -116,8 +117,9 @@ def look_again(
         segmentation = services.segmenter(frame, _priors(services, scene, moved or {}))
     except PerceptionError as exc:
         services.trace.emit("perception", stage="again", error=str(exc))
-        return Sight(scene, _points(o.points_world for o in scene.values()))
-    updated = dict(scene)
+        unseen = {name: dataclasses.replace(obj, in_view=False) for name, obj in scene.items()}
+        return Sight(MappingProxyType(unseen), _points(o.points_world for o in scene.values()))
+    updated = {name: dataclasses.replace(obj, in_view=False) for name, obj in scene.items()}
     shifts = {}
     for obj in segmentation.scene_objects():
         before = scene.get(obj.name)
@@ -125,7 +127,7 @@ def look_again(
             updated[obj.name] = obj
             continue
         updated[obj.name] = dataclasses.replace(before, points_world=obj.points_world,
-                                                pose=obj.pose)  # fmt: skip
+                                                pose=obj.pose, in_view=True)  # fmt: skip
         shifts[obj.name] = round(float(np.linalg.norm(obj.centroid - before.centroid)), 4)
     services.trace.emit("perception", stage="again", moved_m=shifts,
                         unmatched_objects=list(segmentation.unmatched_objects),

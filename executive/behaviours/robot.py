@@ -62,6 +62,7 @@ class SimRobot:
     ) -> None:
         self.world = world
         self.ctx = ctx
+        ctx.aim_at_truth = False  # the executive acts on what the camera saw, never the truth
         self.estimator = Estimator(ctx.specs, told_yaws or {})
         self.scene: Mapping[str, SceneObject] = MappingProxyType({})
         self.seen_at: dict[str, Frame] = {}
@@ -82,13 +83,23 @@ class SimRobot:
     def _aim(self, *names: str) -> None:
         """Give the skills the estimates of ``names`` (those perceived) and of nothing else.
 
-        An object not in the believed scene has no estimate; a skill then fails at it, or aims
-        at the simulator's truth where the skills allow it (:mod:`manipulation.skills.estimate`).
+        An object gets none when the camera never bound it, the latest frame did not show it, or
+        its model fits too few of its points (:meth:`Estimator.why_not`); a skill acting on it
+        then fails with "X is not perceived (why)", an execution failure (the robot looks again
+        and retries), never aiming at the simulator's truth (``SkillContext.aim_at_truth``).
         """
         self.ctx.estimates.clear()
+        self.ctx.unseen.clear()
         for name in names:
-            if name in self.scene:
-                estimate = self.estimator.estimate(self.scene[name])
+            obj = self.scene.get(name)
+            if obj is None:
+                self.ctx.unseen[name] = "the camera has not found it"
+            elif not obj.in_view:
+                self.ctx.unseen[name] = "not in the latest camera frame"
+            elif (why := self.estimator.why_not(obj)) is not None:
+                self.ctx.unseen[name] = why
+            else:
+                estimate = self.estimator.estimate(obj)
                 self.ctx.estimates[name] = estimate
                 self.seen_at[name] = estimate.frame
 

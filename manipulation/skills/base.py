@@ -13,7 +13,7 @@ deep can stop the skill. Neither exception leaves ``step``.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Generator, Mapping, Sequence
+from collections.abc import Callable, Generator, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -34,22 +34,13 @@ from toolsmith.manipulation.skills.keyframes import (
     plan_keyframes,
 )
 from toolsmith.manipulation.skills.results import CANCELLED, SkillResult
+from toolsmith.manipulation.skills.results import SkillFailed as SkillFailed  # the context's too
 
 if TYPE_CHECKING:
     from toolsmith.manipulation.skills.tool import HeldTool
     from toolsmith.worlds.spectrometer import SpectrumReading
 
 Steps = Generator[None, None, None]
-
-
-class SkillFailed(Exception):
-    """An expected failure inside a skill body; ``step`` turns it into a ``SkillResult``."""
-
-    def __init__(self, reason: str, measured: Mapping[str, float] | None = None) -> None:
-        """Record the reason and the measurements so far."""
-        super().__init__(reason)
-        self.reason = reason
-        self.measured = dict(measured or {})
 
 
 class SkillCancelled(Exception):

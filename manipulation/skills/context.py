@@ -22,6 +22,7 @@ from toolsmith.manipulation.grasping import GraspConfig, Grasper
 from toolsmith.manipulation.motion_generator import MotionGenerator
 from toolsmith.manipulation.skills.estimate import ObjectEstimate
 from toolsmith.manipulation.skills.geometry import Frame, body_pose
+from toolsmith.manipulation.skills.results import SkillFailed
 from toolsmith.worlds.object_spec import ObjectSpec
 from toolsmith.worlds.props.base import Prop
 from toolsmith.worlds.spectrometer import SpectrumSensor
@@ -95,8 +96,13 @@ class SkillContext:
         obstacles: static bodies and objects the arm must avoid in free motion.
         held: the tool in the hand, if any (set by ``join``).
         estimates: object name -> where perception last saw it (set by the executive before
-            each skill); the skills aim their first contact with an object at its estimate, and
-            at the simulator's truth only when it has none (:mod:`~.estimate`).
+            each skill); the skills aim their first contact with an object at its estimate.
+        aim_at_truth: whether an object without an estimate is aimed at by the simulator's
+            truth (suite verification, ``try`` and the skill tests: what a construction can do
+            when the robot knows where everything lies); when False (the executive's runs), a
+            skill acting on such an object fails with "X is not perceived" (:mod:`~.estimate`).
+        unseen: object name -> why the executive gave it no estimate (not in the latest frame,
+            a fit too poor to act on); the reason a skill acting on it fails with.
     """
 
     client_id: int
@@ -113,6 +119,8 @@ class SkillContext:
     obstacles: tuple[int, ...] = ()
     held: HeldTool | None = field(default=None)
     estimates: dict[str, ObjectEstimate] = field(default_factory=dict)
+    aim_at_truth: bool = True
+    unseen: dict[str, str] = field(default_factory=dict)
 
     @classmethod
     def from_world(
@@ -173,15 +181,29 @@ class SkillContext:
 
         Raises:
             ManipulationError: for an unknown name.
+            SkillFailed: No estimate where the truth may not be aimed at (:meth:`_estimate`).
         """
         body = self.body(name)
-        estimate = self.estimates.get(name)
+        estimate = self._estimate(name)
         return estimate.frame if estimate is not None else body_pose(self.client_id, body)
+
+    def _estimate(self, name: str) -> ObjectEstimate | None:
+        """Return ``name``'s estimate, or None where the truth may be aimed at instead.
+
+        Raises (inside a skill body):
+            SkillFailed: No estimate, and the truth may not be aimed at (or the executive said
+                why it gave none): "<name> is not perceived (<why>)".
+        """
+        estimate = self.estimates.get(name)
+        if estimate is None and (name in self.unseen or not self.aim_at_truth):
+            why = self.unseen.get(name, "no estimate")
+            raise SkillFailed(f"{name} is not perceived ({why})")
+        return estimate
 
     def top_z_of(self, name: str) -> float:
         """Return the height of object ``name``'s top (the highest seen point, else the truth's)."""
         body = self.body(name)
-        estimate = self.estimates.get(name)
+        estimate = self._estimate(name)
         if estimate is not None:
             return estimate.top_z_m
         return float(p.getAABB(body, -1, physicsClientId=self.client_id)[1][2])
@@ -201,7 +223,7 @@ class SkillContext:
         onto the body. When neither finds the object there, ``point`` itself.
         """
         body = self.body(name)
-        estimate = self.estimates.get(name)
+        estimate = self._estimate(name)
         if estimate is not None:
             seen = estimate.surface_above(point)
             return point if seen is None else seen

@@ -20,6 +20,17 @@ if TYPE_CHECKING:
     from toolsmith.manipulation.skills.tool import HeldTool
     from toolsmith.worlds.spectrometer import SpectrumReading
 
+
+class SkillFailed(Exception):
+    """An expected failure inside a skill body; ``step`` turns it into a ``SkillResult``."""
+
+    def __init__(self, reason: str, measured: Mapping[str, float] | None = None) -> None:
+        """Record the reason and the measurements so far."""
+        super().__init__(reason)
+        self.reason = reason
+        self.measured = dict(measured or {})
+
+
 CANCELLED = "cancelled"
 """Every reason of a cancelled skill starts with this word."""
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterator
 
@@ -63,3 +64,21 @@ def test_told_turns_are_the_scenarios_within_the_prior_jitter() -> None:
     offsets = [abs(math.remainder(jittered[n] - exact[n], math.tau)) for n in exact]
     assert max(offsets) <= PRIOR_JITTER_RAD and max(offsets) > 0.0
     assert told_yaws(load_scenario(DEFAULT_SCENARIO), 0.02, 3) == jittered
+
+
+def test_a_fit_of_too_few_of_its_points_is_not_acted_on_nor_a_prior(
+    seen: tuple[SkillContext, dict[str, SceneObject]],
+) -> None:
+    ctx, scene = seen
+    tongs = scene["tongs"]
+    estimator = Estimator(ctx.specs, {"tongs": 2.0})
+    assert estimator.why_not(tongs) is None
+    good_yaw = estimator.fit(tongs).yaw_rad
+    # a cluster merged with a neighbour three times its size: most points are not the tongs'
+    other = next(o for name, o in scene.items() if name != "tongs")
+    copies = [other.points_world + np.array([0.0, 0.004 * k, 0.0]) for k in range(3)]
+    blob = np.concatenate([*copies, tongs.points_world])
+    merged = dataclasses.replace(tongs, points_world=blob)
+    why = estimator.why_not(merged)
+    assert why is not None and "under 50 %" in why, estimator.fit(merged).inlier_share
+    assert estimator._yaws["tongs"] == good_yaw  # the poor fit left the prior alone

@@ -173,6 +173,11 @@ def test_construction_failures_are_not_retried(label: str, reason: str, kind: st
         (Outcome.USE_FAILED, SHORT, "use_short", "construction"),
         (Outcome.USE_FAILED, "sliding under the egg: pancake_normal_z 1 (needs < -0.5)",
          "use_short", "construction"),
+        (Outcome.ATTACH_FAILED, "the tip missed red_block (12 mm beside it)", "grasp",
+         "execution"),
+        (Outcome.ATTACH_FAILED, "the jaws missed coin (5 mm beside it)", "grasp", "execution"),
+        (Outcome.ATTACH_FAILED, "coin is not perceived (not in the latest camera frame)",
+         "grasp", "execution"),
         (Outcome.VETOED, "vetoed by the operator", "vetoed", "vetoed"),
     ],
 )  # fmt: skip

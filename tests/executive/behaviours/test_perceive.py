@@ -186,6 +186,23 @@ def test_looking_again_binds_each_object_to_where_and_how_big_it_was_last_seen()
     assert event["moved_m"]["metal_square"] == pytest.approx(0.04, abs=0.005)
 
 
+def test_an_object_the_new_frame_does_not_show_keeps_its_view_marked_out_of_view() -> None:
+    places = {"metal_square": (0.30, 0.0, 0.62), "tongs": (0.40, 0.1, 0.62),
+              "wood_comb": (0.5, 0.3, 0.62)}  # fmt: skip
+    sizes = dict.fromkeys(OBJECTS, 0.03)
+    services = scripted_services(SCENARIO, ScriptedRobot(), scripted_components({}, {}))
+    services.segmenter = world_segmenter(places, sizes)
+    services.declared = tuple(DeclaredObject(name, places[name]) for name in OBJECTS)
+    first = services.segmenter(None, services.declared)  # type: ignore[arg-type]
+    scene = {o.name: o for o in first.scene_objects()}
+    assert all(o.in_view for o in scene.values())
+    places["tongs"] = (0.40, 0.30, 0.62)  # knocked 20 cm: beyond the binding gate
+    again = look_again(services, None, scene).scene  # type: ignore[arg-type]
+    assert not again["tongs"].in_view
+    assert again["tongs"].centroid[1] == pytest.approx(0.1, abs=0.005)  # its last view
+    assert again["metal_square"].in_view and again["wood_comb"].in_view
+
+
 def test_the_robot_is_told_each_object_within_the_jitter_of_where_it_is() -> None:
     declared = declared_objects(SCENARIO)
     told = told_positions(declared, 0.02, seed=7)

@@ -14,7 +14,7 @@ from toolsmith.manipulation.errors import ManipulationError
 from toolsmith.manipulation.skills import JoinSkill, SkillContext, run_skill
 from toolsmith.manipulation.skills.estimate import ObjectEstimate
 from toolsmith.manipulation.skills.geometry import body_pose
-from toolsmith.manipulation.skills.results import SkillResult
+from toolsmith.manipulation.skills.results import SkillFailed, SkillResult
 from toolsmith.worlds.parts import local_aabb
 
 
@@ -108,6 +108,30 @@ def test_the_context_aims_at_the_estimate_when_it_has_one_and_at_the_truth_other
         assert np.allclose(ctx.surface_above("metal_square", beside), beside)
         above = ctx.surface_above("metal_square", estimate.position_m)
         assert above[2] == pytest.approx(estimate.top_z_m)
+
+
+def test_without_an_estimate_the_executives_context_fails_instead_of_aiming_at_the_truth() -> None:
+    with skill_world("woodworking-hit-nail") as (_, ctx):
+        ctx.aim_at_truth = False
+        with pytest.raises(SkillFailed, match=r"metal_square is not perceived \(no estimate\)"):
+            ctx.frame_of("metal_square")
+        ctx.unseen["metal_square"] = "not in the latest camera frame"
+        with pytest.raises(SkillFailed, match="not in the latest camera frame"):
+            ctx.top_z_of("metal_square")
+        ctx.estimates["metal_square"] = offset_estimate(ctx, "metal_square", 0.0, 0.0)
+        ctx.unseen.clear()
+        assert np.allclose(
+            ctx.frame_of("metal_square")[0], ctx.estimates["metal_square"].position_m
+        )
+
+
+def test_a_join_on_an_unperceived_part_fails_cleanly_before_it_moves() -> None:
+    with skill_world("woodworking-hit-nail") as (_, ctx):
+        ctx.aim_at_truth = False
+        ctx.estimates["wood_long_endPoint"] = offset_estimate(ctx, "wood_long_endPoint", 0.0, 0.0)
+        result = run_skill(JoinSkill(ctx, "metal_square", "wood_long_endPoint"))
+        assert not result.success
+        assert "metal_square is not perceived" in result.reason
 
 
 def test_an_estimate_checks_its_fields() -> None:

@@ -1,0 +1,55 @@
+"""The simulated robot aims its skills at what the camera saw, never at the simulator's truth."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+
+from toolsmith.executive.behaviours.robot import SimRobot, told_yaws
+from toolsmith.manipulation.skills import SkillContext, run_skill
+from toolsmith.manipulation.skills.geometry import body_pose
+from toolsmith.perception.scene_object import SceneObject
+from toolsmith.perception.segmentation import declared_objects, segment_scene
+from toolsmith.worlds.scenario import DEFAULT_SCENARIO
+from toolsmith.worlds.world import World
+
+
+@pytest.fixture
+def robot_and_scene() -> Iterator[tuple[SimRobot, dict[str, SceneObject]]]:
+    with World.create(DEFAULT_SCENARIO) as world:
+        ctx = SkillContext.from_world(world)
+        robot = SimRobot(world, ctx, told_yaws(world.scenario, 0.0, world.seed))
+        segmentation = segment_scene(world.camera.capture(), declared_objects(world.scenario))
+        yield robot, {obj.name: obj for obj in segmentation.scene_objects()}
+
+
+def test_a_skill_on_an_object_out_of_view_fails_without_moving(
+    robot_and_scene: tuple[SimRobot, dict[str, SceneObject]],
+) -> None:
+    robot, scene = robot_and_scene
+    assert robot.ctx.aim_at_truth is False
+    scene["tongs"] = dataclasses.replace(scene["tongs"], in_view=False)
+    robot.believe(scene)
+    result = run_skill(robot.relocate("tongs", (0.5, 0.2)))
+    assert not result.success
+    assert result.reason == "tongs is not perceived (not in the latest camera frame)"
+    assert result.sim_time_s == 0.0
+
+
+def test_a_skill_on_an_object_never_found_fails_and_one_seen_is_aimed_at_its_estimate(
+    robot_and_scene: tuple[SimRobot, dict[str, SceneObject]],
+) -> None:
+    robot, scene = robot_and_scene
+    del scene["tongs"]
+    robot.believe(scene)
+    result = run_skill(robot.relocate("tongs", (0.5, 0.2)))
+    assert result.reason == "tongs is not perceived (the camera has not found it)"
+    robot.relocate("metal_square", (0.5, 0.2))  # aims: the estimate is handed to the skill
+    estimate = robot.ctx.estimates["metal_square"]
+    assert robot.seen_at["metal_square"] is not None
+    truth = body_pose(robot.ctx.client_id, robot.ctx.body("metal_square"))[0]
+    assert np.linalg.norm(estimate.position_m - truth) < 0.01
+    assert set(robot.ctx.estimates) == {"metal_square"} and robot.ctx.unseen == {}
