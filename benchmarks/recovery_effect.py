@@ -6,7 +6,8 @@ Run from the repository root with the project's virtual environment::
         [--config fs+h] [--within 39] [--out benchmarks/results/recovery_effect_<name>.json]
 
 ``--before`` is a sweep without issue 18's recoveries and estimates (main before it), ``--after``
-the same suite, configs and copies with them. For each file: cases solved, solved within
+the same suite, configs and copies with them; only the cases both ran are compared (the others
+are listed as left out). For each file: cases solved, solved within
 ``--within`` failed attempts (the paper's 39 for faults-sim), mean failed attempts, physical and
 execution failures a case (the arm's, after recoveries) with 95 % intervals resampling scenes,
 recoveries, and the cases whose recorded truth pair the arm gave up on
@@ -172,7 +173,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(str(exc))
     if not before or not after:
         parser.error(f"--config {args.config}: no cases in one of the files")
-    result = compare(before, after, args.within)
+    common = {c.case for c in before} & {c.case for c in after}
+    left_out = {"before": sorted({c.case for c in before} - common),
+                "after": sorted({c.case for c in after} - common)}  # fmt: skip
+    before = [c for c in before if c.case in common]
+    after = [c for c in after if c.case in common]
+    if not common:
+        parser.error("the two files share no case")
+    result = {**compare(before, after, args.within), "left_out": left_out}
     write_json(args.out, {"before_file": str(args.before), "after_file": str(args.after),
                           "config": args.config, "within": args.within, **result})  # fmt: skip
     print(_table(result, args.within))
