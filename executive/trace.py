@@ -61,7 +61,8 @@ EVENTS: Mapping[str, str] = {
     "repair": "n: int, released: bool, reason: str (after a failed attempt, before replanning)",
     "recovery": "n, retry: int, step: str, kind: execution, reason, released: bool, "
     "release_reason, moved: str | None, spot: [x, y] | None, why: str, move_success, "
-    "move_reason, retried: bool (a plan started again after an execution failure)",
+    "move_reason, arrived: bool | None (the camera saw the moved object at its spot), "
+    "retried: bool (a plan started again after an execution failure)",
     "neighbourhood": "n: int, objects: [{object, prop}] (perceived objects in a prop's area)",
     "trajectory": "skill: str, duration_s: float",
     "summary": "success, reason, failed_attempts, nodes_expanded, wall_s, sim_s, complete",

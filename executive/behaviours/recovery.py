@@ -201,9 +201,9 @@ def choose_move(reason: str, sight: Sight, keep: Sequence[str], joining: bool = 
 class RecoveryMove:
     """Moves an obstruction aside (the relocate skill), then looks again; polled by a behaviour.
 
-    A move that fails is followed by the release skill (the hand may still hold the object);
-    a move that succeeds tells the robot where the object now lies (``moved_to``), and the new
-    frame is bound with the object expected at its new spot.
+    A move that fails is followed by the release skill (the hand may still hold the object).
+    Then the table is looked at again with the object expected at its spot; the robot is told
+    it lies there (``moved_to``) only when the camera finds it there (:meth:`_look`).
 
     Args:
         services: The run's services.
@@ -219,6 +219,8 @@ class RecoveryMove:
         self._runner: SkillRunner | None = None
         self._releasing = False
         self._frame: CameraFrame | None = None
+        self.arrived: bool | None = None
+        """Whether the camera saw the moved object at its spot (None: nothing was moved)."""
         if move.name is not None and move.spot is not None:
             services.robot.believe(sight.scene)
             self._runner = SkillRunner(services.robot.relocate(move.name, move.spot), services)
@@ -239,14 +241,33 @@ class RecoveryMove:
             self._frame = self.services.robot.capture()
             return False
         if self._frame is not None:
-            moved = {}
-            if self.result is not None and self.result.success:
-                assert self.move.name is not None and self.move.spot is not None
-                self.services.robot.moved_to(self.move.name, self.move.spot)
-                moved = {self.move.name: self.move.spot}
-            self.sight = look_again(self.services, self._frame, self.sight.scene, moved)
+            self.sight = self._look(self._frame)
             self._frame = None
         return True
+
+    def _look(self, frame: CameraFrame) -> Sight:
+        """Bind the frame after the move, the moved object expected at its spot.
+
+        Whether it arrived is what the camera says (its new cluster within
+        :data:`~toolsmith.manipulation.skills.relocate.ON_TARGET_M` of the spot), not the
+        skill's own check: only then is the robot told the object lies there (``moved_to``).
+        Otherwise the frame is bound again as if nothing had moved (the object found where it
+        was, or not at all).
+        """
+        # imported here: the skills load pybullet, which building the tree must not
+        from toolsmith.manipulation.skills.relocate import ON_TARGET_M
+
+        name, spot, scene = self.move.name, self.move.spot, self.sight.scene
+        if name is None or spot is None:
+            return look_again(self.services, frame, scene)
+        sight = look_again(self.services, frame, scene, {name: spot})
+        seen = sight.scene.get(name)
+        self.arrived = bool(seen is not None and seen.in_view
+                            and math.dist(seen.centroid[:2], spot) <= ON_TARGET_M)  # fmt: skip
+        if self.arrived:
+            self.services.robot.moved_to(name, spot)
+            return sight
+        return look_again(self.services, frame, scene)
 
     def stop(self) -> None:
         """Stop a move that is still running (an abort)."""

@@ -248,5 +248,6 @@ class Repair:
             why=move.why if move is not None else "the plan no longer reaches the goal",
             move_success=moved.success if moved is not None else None,
             move_reason=moved.reason if moved is not None else None,
+            arrived=self._move.arrived if self._move is not None else None,
             retried=retried,
         )

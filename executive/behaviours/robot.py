@@ -102,6 +102,7 @@ class SimRobot:
                 estimate = self.estimator.estimate(obj)
                 self.ctx.estimates[name] = estimate
                 self.seen_at[name] = estimate.frame
+                self.moved.pop(name, None)  # seen since it was moved: put back where seen
 
     def skill(self, step: PlanStep, variant: int = 0) -> Skill:
         """Return the join or use skill of a physical step, aimed at the believed scene.

@@ -154,8 +154,11 @@ def perceived_scores(scenario: Scenario, components: ScoringComponents) -> LiveS
 
     status = py_trees.common.Status
     with World.create(scenario) as world:
-        services = build_services(world, components, ExecutiveSettings(), AutoApprove(),
-                                  NullTrace(), None, RunClock())  # fmt: skip
+        # told the true places, as when the shipped faults-sim was derived: the faults depend
+        # on the scene's perception, not on a run's jitter
+        settings = ExecutiveSettings(prior_jitter_m=0.0)
+        services = build_services(world, components, settings, AutoApprove(), NullTrace(), None,
+                                  RunClock())  # fmt: skip
         keys.reset_blackboard(services.grounded.task.initial_state)
         tree = create_gather_tree()
         for node in tree.iterate():

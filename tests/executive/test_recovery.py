@@ -313,13 +313,17 @@ def test_a_retry_runs_the_plan_from_its_join_the_steps_before_it_being_done(
 
 
 class _Mover(ScriptedRobot):
-    """A scripted robot whose moves really move the object in the segmenter's world."""
+    """A scripted robot whose moves really move the object in the segmenter's world.
+
+    An object in ``stays`` is not moved although the skill says it was.
+    """
 
     places: dict[str, tuple[float, float, float]]
+    stays: frozenset[str] = frozenset()
 
     def relocate(self, name: str, xy_m: tuple[float, float]) -> Any:
         skill = super().relocate(name, xy_m)
-        if name not in self.relocate_fails:
+        if name not in self.relocate_fails and name not in self.stays:
             self.places[name] = (xy_m[0], xy_m[1], 0.62)
         return skill
 
@@ -345,6 +349,19 @@ def test_the_moved_object_is_found_again_at_its_new_spot() -> None:
     assert agains[1]["unmatched_objects"] == []  # bound at the spot it was put
     stick = blackboard().get(keys.SCENE)["wood_long_endPoint"]
     assert math.dist(stick.centroid[:2], recovery["spot"]) < 0.01
+    assert recovery["arrived"] is True and "moved_to wood_long_endPoint" in robot.log
+
+
+def test_a_move_the_camera_does_not_see_arrive_tells_the_robot_nothing() -> None:
+    robot, places = _mover()
+    robot.stays = frozenset({"wood_long_endPoint"})
+    before = places["wood_long_endPoint"]
+    _, trace = run_hit(robot, segmenter=world_segmenter(places, dict.fromkeys(places, 0.03)))
+    (recovery,) = trace.of("recovery")
+    assert recovery["move_success"] is True and recovery["arrived"] is False
+    assert not any(e.startswith("moved_to") for e in robot.log)
+    stick = blackboard().get(keys.SCENE)["wood_long_endPoint"]
+    assert stick.in_view and math.dist(stick.centroid[:2], before[:2]) < 0.01  # where it was
 
 
 def test_a_move_that_fails_is_released_and_the_plan_still_retried() -> None:
