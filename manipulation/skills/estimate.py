@@ -6,8 +6,9 @@ magnet's or the jaws' target on an action part, the spot a part is picked from) 
 executive from the camera's latest frame). Without one, a context that may aim at the truth
 (``SkillContext.aim_at_truth``: suite verification, ``toolsmith try`` and skill tests, which
 measure what a construction can do when the robot knows where everything is) aims at the
-simulator's body; the executive's does not, and the skill fails with "X is not perceived". Once the hand holds a tool, the skills read the
-tool's pose in the hand from the simulator: a real robot knows its grasp from its own hand.
+simulator's body; the executive's does not, and the skill fails with "X is not perceived".
+Once the hand holds a tool, the skills read the tool's pose in the hand from the simulator: a
+real robot knows its grasp from its own hand.
 """
 
 from __future__ import annotations
