@@ -127,18 +127,18 @@ def test_the_retired_pots_threshold_lies_between_working_and_failing_ladles() ->
 
 ISSUE_18_SKILLS = [
     f"sources.manipulation/skills/{name}"
-    for name in ("__init__.py", "context.py", "estimate.py only in the code", "geometry.py",
-                 "hold.py", "jaws.py", "join.py", "release.py", "relocate.py only in the code",
-                 "scan.py", "tool.py")
+    for name in ("__init__.py", "base.py", "context.py", "estimate.py only in the code",
+                 "geometry.py", "hold.py", "jaws.py", "join.py", "release.py",
+                 "relocate.py only in the code", "results.py", "scan.py", "tool.py")
 ]  # fmt: skip
-"""Issue 18's skill sources (aim at estimates when given, relocate, the tip's and jaws' misses):
-under truth aim, as suite verification runs, they change no stored trial re-run by
-``benchmarks/truth_unchanged.py``."""
+"""Issue 18's skill sources (aim at estimates when given, ``aim_at_truth``, relocate, the tip's
+and jaws' misses): under truth aim, as suite verification runs, they change no stored trial
+re-run by ``benchmarks/truth_unchanged.py``."""
 
 KNOWN_DIFFERENCES = {
     "paper-sim": [
         # issue 18: the skills aim at perception's estimates when the context holds one; suite
-        # verification gives none, and the stored trials re-run at 1710acf give the same
+        # verification gives none, and the stored trials re-run at issue18b give the same
         # outcomes and measurements (benchmarks/results/truth_unchanged.json)
         "constants.toolsmith.manipulation.skills.estimate only in the code",
         "constants.toolsmith.manipulation.skills.hold.VARIANT_SEED_STEP only in the code",
@@ -158,7 +158,7 @@ KNOWN_DIFFERENCES = {
     ],
     "adapt-sim": [
         # issue 18: the skills aim at perception's estimates when the context holds one; suite
-        # verification gives none, and the stored trials re-run at 1710acf give the same
+        # verification gives none, and the stored trials re-run at issue18b give the same
         # outcomes and measurements (benchmarks/results/truth_unchanged.json)
         "constants.toolsmith.manipulation.skills.estimate only in the code",
         "constants.toolsmith.manipulation.skills.hold.VARIANT_SEED_STEP only in the code",
@@ -187,12 +187,14 @@ DIGESTS_NOW = {
     "executive/lab/scene_verification.py": "efd2547a7b4c",
     "executive/lab/suite_build.py": "99554544be90",
     "manipulation/skills/__init__.py": "7b8f880fb9f6",
-    "manipulation/skills/context.py": "5c298cff2f70",
+    "manipulation/skills/base.py": "0044bca172ed",
+    "manipulation/skills/context.py": "64a657b4d317",
     "manipulation/skills/geometry.py": "34e81eb40aea",
     "manipulation/skills/hold.py": "92cc2c8f438c",
     "manipulation/skills/jaws.py": "64e287a6fa06",
     "manipulation/skills/join.py": "016d3286164d",
     "manipulation/skills/release.py": "9c1cb45c160d",
+    "manipulation/skills/results.py": "00f3d3f2d4bc",
     "manipulation/skills/scan.py": "b649eac788df",
     "manipulation/skills/tool.py": "aaa5f1f86b2c",
     "worlds/foreign.py": "755b1c8c35cf",
