@@ -16,7 +16,8 @@ the true bodies) is joined and used again in its copy 0, three ways, each in a f
 An estimate-aimed trial of an object the camera did not bind is counted as failed ("not
 bound"). Reported: how many pairs work each way, the pairs that work aimed at the truth and not
 at the estimate (with the failing reason and each estimate's error: the distance between the
-model's box middle placed by the estimate and by the truth), and the reasons. Writes
+model's box middle placed by the estimate and by the truth, and its x, y, z offset), and the
+reasons. Writes
 ``--out`` and prints the counts.
 """
 
@@ -79,6 +80,7 @@ def _trial(row: dict[str, Any], way: str) -> dict[str, Any]:
     with World.create(load_scenario(Path(row["file"]))) as world:
         ctx = SkillContext.from_world(world)
         errors: dict[str, float | None] = {}
+        offsets: dict[str, list[float]] = {}
         if way != "truth":
             jitter = PRIOR_JITTER_M if way == "estimate" else 0.0
             told = told_positions(declared_objects(world.scenario), jitter, world.seed)
@@ -92,11 +94,13 @@ def _trial(row: dict[str, Any], way: str) -> dict[str, Any]:
                 low, high = ctx.spec(name).aabb_local
                 middle = (np.asarray(low) + np.asarray(high)) / 2.0
                 truth = to_world(body_pose(ctx.client_id, ctx.body(name)), middle)
-                errors[name] = float(np.linalg.norm(to_world(estimate.frame, middle) - truth))
+                offset = to_world(estimate.frame, middle) - truth
+                errors[name] = float(np.linalg.norm(offset))
+                offsets[name] = [round(float(v), 5) for v in offset]
             if any(e is None for e in errors.values()):
                 unbound = ", ".join(n for n, e in errors.items() if e is None)
-                return {"way": way, "outcome": "attach_failed",
-                        "reason": f"not bound: {unbound}", "errors_m": errors}  # fmt: skip
+                return {"way": way, "outcome": "attach_failed", "reason": f"not bound: {unbound}",
+                        "errors_m": errors, "offsets_m": offsets}  # fmt: skip
         use = UseSkill(ctx, None, row["tool"])
         joined = run_skill(JoinSkill(ctx, *names))
         used = run_skill(use) if joined.success else None
@@ -105,7 +109,8 @@ def _trial(row: dict[str, Any], way: str) -> dict[str, Any]:
     else:
         assert used is not None
         outcome, reason = ("success" if used.success else "use_failed"), used.reason
-    return {"way": way, "outcome": outcome, "reason": reason, "errors_m": errors}
+    return {"way": way, "outcome": outcome, "reason": reason, "errors_m": errors,
+            "offsets_m": offsets}  # fmt: skip
 
 
 def _run_row(row: dict[str, Any]) -> dict[str, Any]:
