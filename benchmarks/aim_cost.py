@@ -6,15 +6,16 @@ Run from the repository root with the project's virtual environment::
         [--out benchmarks/results/aim_cost_<suite>.json]
 
 Every working pair of every accepted scene (the suite's truth, found with the skills aimed at
-the true bodies) is joined and used again in its copy 0, three ways, each in a fresh world:
+the true bodies) is joined and used again in its copy 0, four ways, each in a fresh world:
 
 - ``truth``: aimed at the simulator's bodies, as the suite's verification did;
-- ``estimate``: aimed at the two objects' model fits to the camera's first frame, bound by
-  places told as ``run`` tells them (within the default prior jitter, seeded by the world);
+- ``estimate``: aimed as the executive aims: at the two objects' model fits to the camera's
+  first frame, bound by places told as ``run`` tells them (within the default prior jitter,
+  seeded by the world), each fit near resting on the table plane the segmentation found set
+  down on it (:func:`toolsmith.executive.estimates.rest_on`);
 - ``estimate_exact``: the same with the true places and turns told (no jitter);
-- ``estimate_on_table``: the ``estimate`` with its height set so that the model's lowest point
-  lies on the table plane the segmentation found (a trial of the fix for flat parts fitted too
-  high; the executive does not do it).
+- ``estimate_fitted``: the ``estimate`` at the fit's own height, not set down on the table (as
+  the executive aimed before the fix for flat parts fitted too high).
 
 An estimate-aimed trial of an object the camera did not bind is counted as failed ("not
 bound"). Reported: how many pairs work each way, the pairs that work aimed at the truth and not
@@ -40,7 +41,7 @@ from benchmarks.outputs import check_out, write_json
 COMMAND = "python -m benchmarks.aim_cost"
 """How the results file names this benchmark's command."""
 
-WAYS = ("truth", "estimate", "estimate_exact", "estimate_on_table")
+WAYS = ("truth", "estimate", "estimate_exact", "estimate_fitted")
 """How each pair is aimed (see the module docstring)."""
 
 
@@ -95,9 +96,8 @@ def _trial(row: dict[str, Any], way: str) -> dict[str, Any]:
                 if name not in scene:
                     errors[name] = None
                     continue
-                estimate = ctx.estimates[name] = estimator.estimate(scene[name])
-                if way == "estimate_on_table" and plane is not None:
-                    estimate = ctx.estimates[name] = _on_table(estimate, name, ctx, plane)
+                support = None if way == "estimate_fitted" else plane
+                estimate = ctx.estimates[name] = estimator.estimate(scene[name], support)
                 low, high = ctx.spec(name).aabb_local
                 middle = (np.asarray(low) + np.asarray(high)) / 2.0
                 truth = to_world(body_pose(ctx.client_id, ctx.body(name)), middle)
@@ -118,22 +118,6 @@ def _trial(row: dict[str, Any], way: str) -> dict[str, Any]:
         outcome, reason = ("success" if used.success else "use_failed"), used.reason
     return {"way": way, "outcome": outcome, "reason": reason, "errors_m": errors,
             "offsets_m": offsets}  # fmt: skip
-
-
-def _on_table(estimate: Any, name: str, ctx: Any, plane: Any) -> Any:
-    """``estimate`` raised or lowered so its model's lowest point lies on the table plane."""
-    import dataclasses
-
-    import numpy as np
-
-    from toolsmith.perception.registration import object_model
-
-    model = object_model(ctx.spec(name))
-    lowest = float((model @ estimate.rotation.T)[:, 2].min())
-    x, y, _ = estimate.position_m
-    table_z = -(plane.offset_m + plane.normal[0] * x + plane.normal[1] * y) / plane.normal[2]
-    position = np.array([x, y, table_z - lowest])
-    return dataclasses.replace(estimate, position_m=position)
 
 
 def _run_row(row: dict[str, Any]) -> dict[str, Any]:

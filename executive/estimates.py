@@ -9,6 +9,12 @@ features are given in the model's frame. :class:`Estimator` registers the named 
 after a look the object did not change in reuses it. The turn a fit ends on is the prior of the
 next, which breaks the ties of objects that look alike both ways round; the first prior is the
 turn the robot was told.
+
+The camera sees a flat part from above: its top face fixes the height only as well as the
+points' noise and the model's thickness agree, and fits of parts a few millimetres thick came
+out 5-8 mm too high (``benchmarks/aim_cost.py``), so the jaws pushed them away. An object whose
+fit lies within :data:`REST_TOLERANCE_M` of resting on the table the segmentation found is set
+down on it (:func:`rest_on`); one further off (on another object) keeps its fitted height.
 """
 
 from __future__ import annotations
@@ -20,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from toolsmith.manipulation.skills.estimate import ObjectEstimate
+from toolsmith.perception.point_cloud import TablePlane
 from toolsmith.perception.registration import ModelFit, fit_model, object_model
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.worlds.object_spec import ObjectSpec
@@ -34,6 +41,34 @@ the 16 of its 555 fits below 0.5 are all more than 1 cm off (merged or split clu
 of the others is rejected. A fit with a good share can still be the wrong way round (an
 elongated object fitted end for end), which this does not catch.
 """
+
+REST_TOLERANCE_M = 0.015
+"""A fit whose model's lowest point is within this of the table plane is set down on the plane.
+
+Set before any sweep from ``benchmarks/results/aim_cost_paper-sim_on_table.json`` (flat parts
+fitted 5-8 mm high); an object on another object lies further up by the other's thickness.
+"""
+
+
+def rest_on(
+    estimate: ObjectEstimate, model: NDArray[np.float64], support: TablePlane
+) -> ObjectEstimate:
+    """Return ``estimate`` moved along z so its model's lowest point lies on ``support``.
+
+    Unchanged when that point is more than :data:`REST_TOLERANCE_M` from the plane (the
+    object is not lying on the table, or the fit is wrong in some other way).
+
+    Args:
+        estimate: The fitted estimate.
+        model: (M, 3) float64 its model's surface points, object frame, m.
+        support: The table plane the segmentation found.
+    """
+    world = model @ estimate.rotation.T + estimate.position_m
+    clearance = float((world @ support.normal).min() + support.offset_m)
+    if abs(clearance) > REST_TOLERANCE_M:
+        return estimate
+    position = estimate.position_m - np.array([0.0, 0.0, clearance / support.normal[2]])
+    return ObjectEstimate(position, estimate.rotation, estimate.points_world, estimate.rms_m)
 
 
 class Estimator:
@@ -50,14 +85,22 @@ class Estimator:
         self._models: dict[str, NDArray[np.float64]] = {}
         self._fits: dict[str, tuple[NDArray[np.float64], ModelFit]] = {}
 
-    def estimate(self, obj: SceneObject) -> ObjectEstimate:
+    def estimate(self, obj: SceneObject, support: TablePlane | None = None) -> ObjectEstimate:
         """Return the estimate of ``obj`` (fitted once per view of it).
+
+        Args:
+            obj: The object as perceived.
+            support: The table plane the segmentation found, if any: a fit near resting on it
+                is set down on it (:func:`rest_on`).
 
         Raises:
             KeyError: ``obj`` names no object with a model.
         """
         fit = self.fit(obj)
-        return ObjectEstimate(fit.position_m, fit.rotation, obj.points_world, fit.rms_m)
+        estimate = ObjectEstimate(fit.position_m, fit.rotation, obj.points_world, fit.rms_m)
+        if support is None:
+            return estimate
+        return rest_on(estimate, self._models[obj.name], support)
 
     def why_not(self, obj: SceneObject) -> str | None:
         """Return why ``obj``'s fit is too poor to act on, or None when it is good enough."""

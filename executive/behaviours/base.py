@@ -36,6 +36,7 @@ if TYPE_CHECKING:
     from toolsmith.executive.scenario_task import ScenarioTask
     from toolsmith.executive.trace import Trace
     from toolsmith.manipulation.skills.results import Skill
+    from toolsmith.perception.point_cloud import TablePlane
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject, SceneSegmentation
     from toolsmith.worlds.camera import CameraFrame
@@ -143,8 +144,11 @@ class Robot(Protocol):
         """
         ...
 
-    def believe(self, scene: Mapping[str, SceneObject]) -> None:
-        """Aim the skills made from now on at the objects as ``scene`` perceived them."""
+    def believe(self, scene: Mapping[str, SceneObject], support: TablePlane | None = None) -> None:
+        """Aim the skills made from now on at the objects as ``scene`` perceived them.
+
+        ``support`` is the table plane the segmentation found; None keeps the one told before.
+        """
         ...
 
     def skill(self, step: PlanStep, variant: int = 0) -> Skill:

@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     from toolsmith.executive.live_scores import ScoringComponents
     from toolsmith.executive.operator import Operator
     from toolsmith.executive.trace import Trace
+    from toolsmith.perception.point_cloud import TablePlane
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject
     from toolsmith.worlds.scenario import Scenario
@@ -65,6 +66,7 @@ class SimRobot:
         ctx.aim_at_truth = False  # the executive acts on what the camera saw, never the truth
         self.estimator = Estimator(ctx.specs, told_yaws or {})
         self.scene: Mapping[str, SceneObject] = MappingProxyType({})
+        self.support: TablePlane | None = None
         self.seen_at: dict[str, Frame] = {}
         self.moved: dict[str, Frame] = {}
 
@@ -76,9 +78,15 @@ class SimRobot:
         """Return a spectrometer scan for ``name`` over ``target_m`` (from the camera's cloud)."""
         return ScanSkill(self.ctx, name, target_m)
 
-    def believe(self, scene: Mapping[str, SceneObject]) -> None:
-        """Aim the skills from now on at the objects as ``scene`` shows them (the latest look)."""
+    def believe(self, scene: Mapping[str, SceneObject], support: TablePlane | None = None) -> None:
+        """Aim the skills from now on at the objects as ``scene`` shows them (the latest look).
+
+        ``support`` is the table plane the segmentation found; None keeps the one told before
+        (the table does not move).
+        """
         self.scene = scene
+        if support is not None:
+            self.support = support
 
     def _aim(self, *names: str) -> None:
         """Give the skills the estimates of ``names`` (those perceived) and of nothing else.
@@ -99,7 +107,7 @@ class SimRobot:
             elif (why := self.estimator.why_not(obj)) is not None:
                 self.ctx.unseen[name] = why
             else:
-                estimate = self.estimator.estimate(obj)
+                estimate = self.estimator.estimate(obj, self.support)
                 self.ctx.estimates[name] = estimate
                 self.seen_at[name] = estimate.frame
                 self.moved.pop(name, None)  # seen since it was moved: put back where seen

@@ -10,9 +10,11 @@ import numpy as np
 import pytest
 
 from toolsmith.executive.behaviours.robot import PRIOR_JITTER_RAD, told_yaws
-from toolsmith.executive.estimates import Estimator
+from toolsmith.executive.estimates import REST_TOLERANCE_M, Estimator, rest_on
 from toolsmith.manipulation.skills.context import SkillContext
+from toolsmith.manipulation.skills.estimate import ObjectEstimate
 from toolsmith.manipulation.skills.geometry import body_pose, to_world
+from toolsmith.perception.point_cloud import TablePlane
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import declared_objects, segment_scene
 from toolsmith.worlds.scenario import DEFAULT_SCENARIO, load_scenario
@@ -82,3 +84,61 @@ def test_a_fit_of_too_few_of_its_points_is_not_acted_on_nor_a_prior(
     why = estimator.why_not(merged)
     assert why is not None and "under 50 %" in why, estimator.fit(merged).inlier_share
     assert estimator._yaws["tongs"] == good_yaw  # the poor fit left the prior alone
+
+
+def _plane(scene: dict[str, SceneObject]) -> TablePlane:
+    """The table the default scene's segmentation found."""
+    with World.create(DEFAULT_SCENARIO) as world:
+        cloud = segment_scene(world.camera.capture(), declared_objects(world.scenario)).cloud
+    assert cloud is not None and cloud.plane is not None
+    return cloud.plane
+
+
+def test_a_fit_near_the_table_is_set_down_on_it_and_one_further_up_is_left(
+    seen: tuple[SkillContext, dict[str, SceneObject]],
+) -> None:
+    ctx, scene = seen
+    plane = _plane(scene)
+    name = "coin"  # 2 mm thick: its height is what the top face alone pins down worst
+    estimator = Estimator(ctx.specs, told_yaws(load_scenario(DEFAULT_SCENARIO), 0.0, 0))
+    fitted = estimator.estimate(scene[name])
+    model = estimator._models[name]
+
+    def lowest(estimate: ObjectEstimate) -> float:
+        world = model @ estimate.rotation.T + estimate.position_m
+        return float((world @ plane.normal).min() + plane.offset_m)
+
+    def raised(clearance: float) -> ObjectEstimate:
+        """``fitted`` with its lowest point ``clearance`` above the plane."""
+        up = np.array([0.0, 0.0, clearance - lowest(fitted)])
+        return dataclasses.replace(fitted, position_m=fitted.position_m + up)
+
+    for clearance in (0.006, -0.004, REST_TOLERANCE_M - 0.001):
+        high = raised(clearance)
+        down = rest_on(high, model, plane)
+        assert abs(lowest(down)) < 1e-9
+        assert np.allclose(down.position_m[:2], high.position_m[:2])
+        assert down.rotation is high.rotation or np.array_equal(down.rotation, high.rotation)
+    on_another = raised(REST_TOLERANCE_M + 0.001)
+    assert rest_on(on_another, model, plane) is on_another
+    assert abs(lowest(estimator.estimate(scene[name], plane))) < 1e-9
+
+
+def test_setting_fits_down_on_the_table_brings_them_nearer_the_truth(
+    seen: tuple[SkillContext, dict[str, SceneObject]],
+) -> None:
+    ctx, scene = seen
+    plane = _plane(scene)
+    estimator = Estimator(ctx.specs, told_yaws(load_scenario(DEFAULT_SCENARIO), 0.0, 0))
+    height_errors = {}
+    for name, obj in scene.items():
+        low, high = ctx.spec(name).aabb_local
+        middle = (low + high) / 2.0
+        truth = to_world(body_pose(ctx.client_id, ctx.body(name)), middle)
+        for support in (None, plane):
+            estimate = estimator.estimate(obj, support)
+            error = abs(float(to_world(estimate.frame, middle)[2] - truth[2]))
+            height_errors.setdefault(support is None, []).append(error)
+    fitted, rested = np.asarray(height_errors[True]), np.asarray(height_errors[False])
+    # fitted: up to 2.3 mm off in height (the coin, the plate, the square); set down: 0.2 mm
+    assert rested.max() < 0.001 < fitted.max(), (fitted, rested)
