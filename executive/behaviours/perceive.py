@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from toolsmith.executive import blackboard_keys as keys
 from toolsmith.executive.behaviours.base import ExecutiveBehaviour, Status
-from toolsmith.executive.behaviours.neighbourhood import prop_areas
+from toolsmith.executive.behaviours.neighbourhood import PROP_SEARCH_M, prop_areas
 from toolsmith.executive.behaviours.records import RunOutcome
 from toolsmith.executive.behaviours.stepping import SkillRunner
 
@@ -101,8 +101,11 @@ def look_again(
     (:func:`~toolsmith.perception.segmentation.seen_again`), not the declared ones; an object
     keeps what was learnt of it (its spectrum, material, features) with its new points, and an
     object the frame does not show keeps its last view, marked not in view (the skills then
-    do not aim at it). The trace gets a ``perception`` event
-    of stage ``again`` with how far each object moved.
+    do not aim at it). An object the binding left unbound is looked for once more
+    (:func:`~toolsmith.perception.lost_objects.find_lost`): split off a neighbour's cluster it
+    was pushed against, or in a leftover cluster of its size farther away (never within
+    :data:`PROP_SEARCH_M` of a told prop). The trace gets a ``perception`` event of stage
+    ``again`` with how far each object moved and which were found again, and how.
 
     Args:
         services: The run's services (segmenter, declared objects, trace).
@@ -112,6 +115,7 @@ def look_again(
             place (with the size last seen), not where they were seen.
     """
     from toolsmith.perception.errors import PerceptionError
+    from toolsmith.perception.lost_objects import find_lost
 
     try:
         segmentation = services.segmenter(frame, _priors(services, scene, moved or {}))
@@ -119,6 +123,8 @@ def look_again(
         services.trace.emit("perception", stage="again", error=str(exc))
         unseen = {name: dataclasses.replace(obj, in_view=False) for name, obj in scene.items()}
         return Sight(MappingProxyType(unseen), _points(o.points_world for o in scene.values()))
+    keep_out = [(x, y, PROP_SEARCH_M) for _, x, y in services.props]
+    segmentation, refound = find_lost(segmentation, scene, keep_out)
     updated = {name: dataclasses.replace(obj, in_view=False) for name, obj in scene.items()}
     shifts = {}
     for obj in segmentation.scene_objects():
@@ -131,7 +137,10 @@ def look_again(
         shifts[obj.name] = round(float(np.linalg.norm(obj.centroid - before.centroid)), 4)
     services.trace.emit("perception", stage="again", moved_m=shifts,
                         unmatched_objects=list(segmentation.unmatched_objects),
-                        unnamed_clusters=len(segmentation.unmatched_clusters))  # fmt: skip
+                        unnamed_clusters=len(segmentation.unmatched_clusters),
+                        refound={r.name: {"how": r.how, "from": r.source,
+                                          "moved_m": round(r.moved_m, 4)}
+                                 for r in refound})  # fmt: skip
     return Sight(MappingProxyType(updated), _seen(segmentation))
 
 

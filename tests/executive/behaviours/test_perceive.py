@@ -196,11 +196,30 @@ def test_an_object_the_new_frame_does_not_show_keeps_its_view_marked_out_of_view
     first = services.segmenter(None, services.declared)  # type: ignore[arg-type]
     scene = {o.name: o for o in first.scene_objects()}
     assert all(o.in_view for o in scene.values())
-    places["tongs"] = (0.40, 0.30, 0.62)  # knocked 20 cm: beyond the binding gate
+    places["tongs"] = (0.40, 0.45, 0.62)  # knocked 35 cm: beyond the gate and the far gate
     again = look_again(services, None, scene).scene  # type: ignore[arg-type]
     assert not again["tongs"].in_view
     assert again["tongs"].centroid[1] == pytest.approx(0.1, abs=0.005)  # its last view
     assert again["metal_square"].in_view and again["wood_comb"].in_view
+
+
+def test_an_object_knocked_past_the_gate_is_found_again_in_a_cluster_of_its_size() -> None:
+    places = {"metal_square": (0.30, 0.0, 0.62), "tongs": (0.40, 0.1, 0.62),
+              "wood_comb": (0.5, 0.3, 0.62)}  # fmt: skip
+    sizes = dict.fromkeys(OBJECTS, 0.03)
+    trace = RecordingTrace()
+    services = scripted_services(SCENARIO, ScriptedRobot(), scripted_components({}, {}),
+                                 trace=trace)  # fmt: skip
+    services.segmenter = world_segmenter(places, sizes)
+    services.declared = tuple(DeclaredObject(name, places[name]) for name in OBJECTS)
+    first = services.segmenter(None, services.declared)  # type: ignore[arg-type]
+    scene = {o.name: o for o in first.scene_objects()}
+    places["tongs"] = (0.40, 0.30, 0.62)  # knocked 20 cm: beyond the binding's 8 cm gate
+    again = look_again(services, None, scene).scene  # type: ignore[arg-type]
+    assert again["tongs"].in_view
+    assert again["tongs"].centroid[1] == pytest.approx(0.30, abs=0.005)
+    (event,) = trace.of("perception")
+    assert event["refound"] == {"tongs": {"how": "far", "from": None, "moved_m": 0.2}}
 
 
 def test_the_robot_is_told_each_object_within_the_jitter_of_where_it_is() -> None:

@@ -1,0 +1,96 @@
+"""Objects lost between looks are found again: split from a neighbour's cluster, or farther away."""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+import numpy as np
+from numpy.typing import NDArray
+
+from toolsmith.perception.lost_objects import find_lost
+from toolsmith.perception.scene_object import SceneObject
+from toolsmith.perception.segmentation import Binding, ObjectCluster, SceneSegmentation
+
+
+def _top(
+    centre: tuple[float, float], half: tuple[float, float], height: float
+) -> NDArray[np.float64]:
+    """A box's top face and its sides as the camera's points (3 mm apart), world frame, m."""
+    xs = np.arange(-half[0], half[0] + 1e-9, 0.003) + centre[0]
+    ys = np.arange(-half[1], half[1] + 1e-9, 0.003) + centre[1]
+    top = [(x, y, 0.6 + height) for x in xs for y in ys]
+    side = [(x, centre[1] - half[1], z) for x in xs for z in np.arange(0.603, 0.6 + height, 0.003)]
+    return np.array(top + side)
+
+
+BOARD = _top((0.50, 0.0), (0.05, 0.03), 0.02)
+PIECE = _top((0.65, 0.0), (0.02, 0.02), 0.01)
+
+
+def _last() -> dict[str, SceneObject]:
+    return {"board": SceneObject.from_points("board", BOARD),
+            "piece": SceneObject.from_points("piece", PIECE)}  # fmt: skip
+
+
+def _seen(
+    bound: dict[str, NDArray[np.float64]], left: list[NDArray[np.float64]]
+) -> SceneSegmentation:
+    bindings = {
+        n: Binding(n, ObjectCluster(i, pts), 0.0) for i, (n, pts) in enumerate(bound.items())
+    }
+    unmatched = tuple(n for n in ("board", "piece") if n not in bound)
+    clusters = tuple(ObjectCluster(10 + i, pts) for i, pts in enumerate(left))
+    return SceneSegmentation(MappingProxyType(bindings), unmatched, clusters)
+
+
+def test_a_piece_pushed_against_the_board_is_split_off_the_boards_cluster() -> None:
+    pushed = PIECE - np.array([0.08, 0.0, 0.0])  # its near edge now touches the board's
+    merged = np.vstack([BOARD, pushed])
+    segmentation, found = find_lost(_seen({"board": merged}, []), _last())
+    assert [(f.name, f.how, f.source) for f in found] == [("piece", "split", "board")]
+    piece = segmentation.bindings["piece"].cluster.points
+    board = segmentation.bindings["board"].cluster.points
+    assert len(piece) + len(board) == len(merged)
+    assert abs(len(piece) - len(pushed)) <= 0.2 * len(pushed)
+    assert np.linalg.norm(piece.mean(axis=0)[:2] - pushed.mean(axis=0)[:2]) < 0.005
+    assert abs(found[0].moved_m - 0.08) < 0.006
+    assert segmentation.unmatched_objects == ()
+
+
+def test_a_cluster_that_did_not_grow_is_not_split() -> None:
+    segmentation, found = find_lost(_seen({"board": BOARD}, []), _last())
+    assert found == () and segmentation.unmatched_objects == ("piece",)
+    assert len(segmentation.bindings["board"].cluster.points) == len(BOARD)
+
+
+def test_a_piece_pushed_past_the_gate_is_found_in_a_leftover_of_its_size() -> None:
+    far = PIECE + np.array([0.0, 0.18, 0.0])
+    other = _top((0.65, -0.15), (0.06, 0.05), 0.03)  # nearer, but another size
+    segmentation, found = find_lost(_seen({"board": BOARD}, [other, far]), _last())
+    assert [(f.name, f.how) for f in found] == [("piece", "far")]
+    assert np.array_equal(segmentation.bindings["piece"].cluster.points, far)
+    assert [len(c.points) for c in segmentation.unmatched_clusters] == [len(other)]
+
+
+def test_no_leftover_is_taken_from_a_prop_or_beyond_the_far_gate() -> None:
+    near_prop = PIECE + np.array([0.0, 0.18, 0.0])
+    segmentation, found = find_lost(
+        _seen({"board": BOARD}, [near_prop]), _last(), keep_out=[(0.65, 0.2, 0.15)]
+    )
+    assert found == () and "piece" not in segmentation.bindings
+    too_far = PIECE + np.array([0.0, 0.3, 0.0])
+    _, found = find_lost(_seen({"board": BOARD}, [too_far]), _last())
+    assert found == ()
+
+
+def test_an_object_never_seen_before_is_not_looked_for() -> None:
+    last = _last()
+    del last["piece"]
+    _, found = find_lost(_seen({"board": BOARD}, [PIECE]), last)
+    assert found == ()
+
+
+def test_a_board_that_slid_itself_is_not_cut_into_a_lost_piece() -> None:
+    slid = BOARD + np.array([0.012, 0.0, 0.0])
+    segmentation, found = find_lost(_seen({"board": slid}, []), _last())
+    assert found == () and len(segmentation.bindings["board"].cluster.points) == len(slid)
