@@ -45,8 +45,11 @@ elongated object fitted end for end), which this does not catch.
 REST_TOLERANCE_M = 0.015
 """A fit whose model's lowest point is within this of the table plane is set down on the plane.
 
-Set before any sweep from ``benchmarks/results/aim_cost_paper-sim_on_table.json`` (flat parts
-fitted 5-8 mm high); an object on another object lies further up by the other's thickness.
+Set before any sweep from the on-table trial of ``benchmarks/aim_cost.py`` at ecda1ac (flat
+parts fitted 5-8 mm high; its results file was retired when the executive took the fix up). An
+object on another object lies further up by the other's thickness, so it keeps its height when
+the one under it is thicker than this; one on a thinner part is set down into that part (not
+yet told apart: the cloud under the footprint would show it).
 """
 
 
@@ -56,12 +59,16 @@ def rest_on(
     """Return ``estimate`` moved along z so its model's lowest point lies on ``support``.
 
     Unchanged when that point is more than :data:`REST_TOLERANCE_M` from the plane (the
-    object is not lying on the table, or the fit is wrong in some other way).
+    object is not lying on the table, or the fit is wrong in some other way). The residual
+    ``rms_m`` is the fit's, not recomputed at the new height.
 
     Args:
         estimate: The fitted estimate.
         model: (M, 3) float64 its model's surface points, object frame, m.
         support: The table plane the segmentation found.
+
+    Returns:
+        The estimate set down, or ``estimate`` itself.
     """
     world = model @ estimate.rotation.T + estimate.position_m
     clearance = float((world @ support.normal).min() + support.offset_m)

@@ -13,12 +13,20 @@ that is still on the table, both after an attempt pushed it:
 that order. First in the bound clusters: the points of a cluster farther than :data:`SPLIT_M`
 from every point of its own object's last view are new to it; when they are about as many as
 the lost object showed last time, of about its size and within :data:`FAR_GATE_M` of where it
-was, they are split off and bound to the lost object (the object that did not move keeps its
-points; one that moved too is not split). Then in the
-leftover clusters within :data:`FAR_GATE_M` of where it was last seen, outside the props'
+was, they are split off and bound to the lost object, and the neighbour keeps the rest. Then in
+the leftover clusters within :data:`FAR_GATE_M` of where it was last seen, outside the props'
 places, of about its last size (each extent within :data:`SIZE_TOLERANCE` of it or 15 mm); the
-nearest is bound. Neither step guesses when two lost objects could take the same points: the
-larger object is served first, and a cluster is taken once.
+nearest is bound. The lost objects are served largest first, each takes the first match, and
+a leftover is taken once.
+
+Known limits (a review found them; not yet handled): the split does not check that the
+neighbour's cluster grew, so a neighbour that slid or turned can lose its leading band or
+corners to a lost object of that size; once a merged cluster has been bound to the neighbour,
+its view holds the lost object's points and the split cannot find them again; two lost objects
+merged into one neighbour are not told apart; a leftover may be an undeclared object or a
+fragment, and the object found in it keeps its spectrum and material; an object the recovery
+has just moved is looked for from where it was before the move; a refound binding's
+``distance_m`` is from the last view and its cluster's label is -1.
 """
 
 from __future__ import annotations
@@ -89,6 +97,10 @@ def find_lost(
         segmentation: A later frame's binding.
         last: The objects as last seen (their earlier views), by name.
         keep_out: Places no leftover cluster is taken from: (x, y, radius), m (the props').
+
+    Returns:
+        The binding with the objects found again (bound, no longer unmatched; a leftover
+        taken is no longer a leftover), and a :class:`Refound` for each.
     """
     bindings = dict(segmentation.bindings)
     leftovers = list(segmentation.unmatched_clusters)

@@ -53,3 +53,29 @@ def test_a_skill_on_an_object_never_found_fails_and_one_seen_is_aimed_at_its_est
     truth = body_pose(robot.ctx.client_id, robot.ctx.body("metal_square"))[0]
     assert np.linalg.norm(estimate.position_m - truth) < 0.01
     assert set(robot.ctx.estimates) == {"metal_square"} and robot.ctx.unseen == {}
+
+
+def test_the_plane_the_robot_is_told_sets_its_flat_estimates_down_and_is_kept_until_replaced(
+    robot_and_scene: tuple[SimRobot, dict[str, SceneObject]],
+) -> None:
+    from toolsmith.perception.point_cloud import extract_object_points
+    from toolsmith.perception.registration import object_model
+
+    robot, scene = robot_and_scene
+    plane = extract_object_points(robot.capture()).plane
+    model = object_model(robot.ctx.spec("coin"))
+
+    def clearance() -> float:
+        estimate = robot.ctx.estimates["coin"]
+        world = model @ estimate.rotation.T + estimate.position_m
+        return float((world @ plane.normal).min() + plane.offset_m)
+
+    robot.believe(scene)
+    robot.relocate("coin", (0.5, 0.2))
+    assert abs(clearance()) > 0.001  # the fit alone: the 2 mm coin sits about 2 mm high
+    robot.believe(scene, plane)
+    robot.relocate("coin", (0.5, 0.2))
+    assert abs(clearance()) < 1e-9
+    robot.believe(scene)  # no plane: the one told before is kept
+    robot.relocate("coin", (0.5, 0.2))
+    assert abs(clearance()) < 1e-9
