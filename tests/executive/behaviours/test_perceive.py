@@ -160,6 +160,18 @@ def test_interrupting_a_scan_brakes_it() -> None:
     assert skill.sim_time_s == 30 / 240
 
 
+def _first_look(
+    places: dict[str, tuple[float, float, float]], sizes: dict[str, float], trace: RecordingTrace
+) -> tuple[Services, dict[str, SceneObject]]:
+    """Services whose segmenter sees cubes at ``places`` (moved by editing it), and a first look."""
+    services = scripted_services(SCENARIO, ScriptedRobot(), scripted_components({}, {}),
+                                 trace=trace)  # fmt: skip
+    services.segmenter = world_segmenter(places, sizes)
+    services.declared = tuple(DeclaredObject(name, places[name]) for name in OBJECTS)
+    first = services.segmenter(None, services.declared)  # type: ignore[arg-type]
+    return services, {o.name: o for o in first.scene_objects()}
+
+
 def test_looking_again_binds_each_object_to_where_and_how_big_it_was_last_seen() -> None:
     # The big metal square and the small tongs swap places (nearly) while the arm works; the
     # declared priors are where they first were. Bound by the last view's places alone they
@@ -168,12 +180,7 @@ def test_looking_again_binds_each_object_to_where_and_how_big_it_was_last_seen()
               "wood_comb": (0.5, 0.3, 0.62)}  # fmt: skip
     sizes = {"metal_square": 0.06, "tongs": 0.02, "wood_comb": 0.03}
     trace = RecordingTrace()
-    services = scripted_services(SCENARIO, ScriptedRobot(), scripted_components({}, {}),
-                                 trace=trace)  # fmt: skip
-    services.segmenter = world_segmenter(places, sizes)
-    services.declared = tuple(DeclaredObject(name, places[name]) for name in OBJECTS)
-    first = services.segmenter(None, services.declared)  # type: ignore[arg-type]
-    scene = {o.name: o for o in first.scene_objects()}
+    services, scene = _first_look(places, sizes, trace)
     places.update(metal_square=(0.34, 0.0, 0.62), tongs=(0.31, 0.0, 0.62))
     sight = look_again(services, None, scene)  # type: ignore[arg-type]
     again = sight.scene
@@ -190,11 +197,7 @@ def test_an_object_the_new_frame_does_not_show_keeps_its_view_marked_out_of_view
     places = {"metal_square": (0.30, 0.0, 0.62), "tongs": (0.40, 0.1, 0.62),
               "wood_comb": (0.5, 0.3, 0.62)}  # fmt: skip
     sizes = dict.fromkeys(OBJECTS, 0.03)
-    services = scripted_services(SCENARIO, ScriptedRobot(), scripted_components({}, {}))
-    services.segmenter = world_segmenter(places, sizes)
-    services.declared = tuple(DeclaredObject(name, places[name]) for name in OBJECTS)
-    first = services.segmenter(None, services.declared)  # type: ignore[arg-type]
-    scene = {o.name: o for o in first.scene_objects()}
+    services, scene = _first_look(places, sizes, RecordingTrace())
     assert all(o.in_view for o in scene.values())
     places["tongs"] = (0.40, 0.45, 0.62)  # knocked 35 cm: beyond the gate and the far gate
     again = look_again(services, None, scene).scene  # type: ignore[arg-type]
@@ -208,12 +211,7 @@ def test_an_object_knocked_past_the_gate_is_found_again_in_a_cluster_of_its_size
               "wood_comb": (0.5, 0.3, 0.62)}  # fmt: skip
     sizes = dict.fromkeys(OBJECTS, 0.03)
     trace = RecordingTrace()
-    services = scripted_services(SCENARIO, ScriptedRobot(), scripted_components({}, {}),
-                                 trace=trace)  # fmt: skip
-    services.segmenter = world_segmenter(places, sizes)
-    services.declared = tuple(DeclaredObject(name, places[name]) for name in OBJECTS)
-    first = services.segmenter(None, services.declared)  # type: ignore[arg-type]
-    scene = {o.name: o for o in first.scene_objects()}
+    services, scene = _first_look(places, sizes, trace)
     places["tongs"] = (0.40, 0.30, 0.62)  # knocked 20 cm: beyond the binding's 8 cm gate
     again = look_again(services, None, scene).scene  # type: ignore[arg-type]
     assert again["tongs"].in_view
