@@ -1,15 +1,21 @@
-"""The prop registry and ``spawn_props``: scenario prop specs -> props in a PyBullet client."""
+"""The prop registry, ``spawn_props`` (scenario prop specs -> props) and ``told_params``.
+
+``told_params`` is what the robot is told of a prop: its kind, its fixed place and its
+dimensions, never the state of its moving part (how deep the nail is, how far the screw has
+turned, where the egg lies), which only the camera may tell it.
+"""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from toolsmith.worlds.errors import ScenarioError
 from toolsmith.worlds.pose import Pose
-from toolsmith.worlds.props.base import Prop
+from toolsmith.worlds.props.base import Prop, PropParams
 from toolsmith.worlds.props.nail import NailProp
 from toolsmith.worlds.props.pan import PanProp
 from toolsmith.worlds.props.pane import PaneProp
@@ -38,6 +44,55 @@ TOOL_PROPS: dict[str, str] = {
 """Tool -> the kind of prop whose check tells whether that tool worked."""
 
 _POSE_KEYS = ("position", "yaw")
+
+
+@dataclass(frozen=True)
+class ToldProp:
+    """A prop as the robot is told it: what it is, where its fixed body stands, its sizes.
+
+    Attributes:
+        kind: the registry name, e.g. ``"nail"`` (a key of :data:`PROP_KINDS`).
+        pose: the prop frame in the world as the scenario places it (z up, origin on the
+            supporting surface; position in m). A prop's fixed body never leaves it.
+        params: the kind's parameters (dimensions in m, thresholds), as the scenario sets them.
+    """
+
+    kind: str
+    pose: Pose
+    params: PropParams
+
+    def __post_init__(self) -> None:
+        """Check that ``kind`` is registered and ``params`` is that kind's parameter type.
+
+        Raises:
+            ScenarioError: an unknown kind (the known ones are listed) or parameters of
+                another kind.
+        """
+        if self.kind not in PROP_KINDS:
+            known = ", ".join(sorted(PROP_KINDS))
+            raise ScenarioError(f"ToldProp.kind: unknown prop kind {self.kind!r} (known: {known})")
+        if not isinstance(self.pose, Pose):
+            raise ScenarioError(f"ToldProp.pose: expected a Pose, got {type(self.pose).__name__}")
+        wanted = PROP_KINDS[self.kind].params_type
+        if not isinstance(self.params, wanted):
+            raise ScenarioError(
+                f"ToldProp.params: expected {wanted.__name__}, got {type(self.params).__name__}"
+            )
+
+
+def told_params(prop: Prop) -> ToldProp:
+    """Return what the robot is told of ``prop``: its kind, fixed pose and parameters.
+
+    Nothing of the prop's moving state is read: ``pose`` and ``params`` are set when the prop
+    is built from the scenario and never change.
+
+    Args:
+        prop: a built prop.
+
+    Returns:
+        The told prop.
+    """
+    return ToldProp(prop.kind, prop.pose, prop.params)
 
 
 def spawn_props(
