@@ -150,12 +150,16 @@ def read_props(
         previous: the last readings by kind; a screw's last slot yaw is its prior.
 
     Returns:
-        Prop kind -> reading (the first prop of a kind; the skills act on that one).
+        Prop kind -> reading (the first prop of a kind; the skills act on that one); empty,
+        and the frame left unread, when no told prop is readable.
     """
-    view = _View.of(frame)
+    readable = [prop for prop in told if prop.kind in READABLE]
     readings: dict[str, PropReading] = {}
-    for prop in told:
-        if prop.kind not in READABLE or prop.kind in readings:
+    if not readable:
+        return readings
+    view = _View.of(frame)
+    for prop in readable:
+        if prop.kind in readings:
             continue
         last = (previous or {}).get(prop.kind)
         prior = last.slot_yaw_rad if last is not None else None

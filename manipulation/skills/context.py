@@ -22,9 +22,11 @@ from toolsmith.manipulation.grasping import GraspConfig, Grasper
 from toolsmith.manipulation.motion_generator import MotionGenerator
 from toolsmith.manipulation.skills.estimate import ObjectEstimate
 from toolsmith.manipulation.skills.geometry import Frame, body_pose
+from toolsmith.manipulation.skills.prop_estimate import PropEstimate
 from toolsmith.manipulation.skills.results import SkillFailed
 from toolsmith.worlds.object_spec import ObjectSpec
 from toolsmith.worlds.props.base import Prop
+from toolsmith.worlds.props.screw import ScrewProp
 from toolsmith.worlds.spectrometer import SpectrumSensor
 
 if TYPE_CHECKING:
@@ -103,6 +105,10 @@ class SkillContext:
             skill acting on such an object fails with "X is not perceived" (:mod:`~.estimate`).
         unseen: object name -> why the executive gave it no estimate (not in the latest frame,
             a fit too poor to act on); the reason a skill acting on it fails with.
+        prop_estimates: prop kind -> its moving part as perceived (set by the executive before
+            each skill); the use skills aim at it (:meth:`prop_target`, :meth:`slot_yaw`).
+        props_unseen: prop kind -> why the executive gave it no estimate (the camera did not
+            read it); the reason a skill acting on it fails with.
     """
 
     client_id: int
@@ -121,6 +127,8 @@ class SkillContext:
     estimates: dict[str, ObjectEstimate] = field(default_factory=dict)
     aim_at_truth: bool = True
     unseen: dict[str, str] = field(default_factory=dict)
+    prop_estimates: dict[str, PropEstimate] = field(default_factory=dict)
+    props_unseen: dict[str, str] = field(default_factory=dict)
 
     @classmethod
     def from_world(
@@ -198,6 +206,59 @@ class SkillContext:
         if estimate is None and (name in self.unseen or not self.aim_at_truth):
             why = self.unseen.get(name, "no estimate")
             raise SkillFailed(f"{name} is not perceived ({why})")
+        return estimate
+
+    def prop_target(self, prop: Prop) -> NDArray[np.float64]:
+        """Return where a tool should act on ``prop``'s moving part, (3,) world frame, m.
+
+        The estimate when the context holds one, else the simulator's ``target_position``
+        (only where the truth may be aimed at).
+
+        Raises:
+            SkillFailed: No estimate where the truth may not be aimed at (:meth:`_prop_estimate`).
+        """
+        estimate = self._prop_estimate(prop)
+        if estimate is not None:
+            return np.array(estimate.target_m, dtype=np.float64)
+        return np.asarray(prop.target_position())
+
+    def prop_carried(self, prop: Prop, predicted: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Return where ``prop``'s moving part is once a skill has carried it (the egg lifted).
+
+        ``predicted`` (3,) world m, where the skill's own motion put it, when the skills aim
+        at estimates (the camera read the part before it was moved); the simulator's
+        ``target_position`` where the truth is aimed at (no estimate and ``aim_at_truth``).
+
+        Raises:
+            SkillFailed: No estimate where the truth may not be aimed at.
+        """
+        if self._prop_estimate(prop) is not None:
+            return np.array(predicted, dtype=np.float64)
+        return np.asarray(prop.target_position())
+
+    def slot_yaw(self, prop: ScrewProp) -> float:
+        """Return the screw slot's direction, yaw about world z (rad), like :meth:`prop_target`.
+
+        Raises:
+            SkillFailed: No estimate where the truth may not be aimed at.
+        """
+        estimate = self._prop_estimate(prop)
+        if estimate is not None:
+            assert estimate.slot_yaw_rad is not None
+            return estimate.slot_yaw_rad
+        return prop.slot_yaw()
+
+    def _prop_estimate(self, prop: Prop) -> PropEstimate | None:
+        """Return ``prop``'s estimate, or None where the truth may be aimed at instead.
+
+        Raises (inside a skill body):
+            SkillFailed: No estimate, and the truth may not be aimed at (or the executive said
+                why it gave none): "the <kind> is not perceived (<why>)".
+        """
+        estimate = self.prop_estimates.get(prop.kind)
+        if estimate is None and (prop.kind in self.props_unseen or not self.aim_at_truth):
+            why = self.props_unseen.get(prop.kind, "no estimate")
+            raise SkillFailed(f"the {prop.kind} is not perceived ({why})")
         return estimate
 
     def top_z_of(self, name: str) -> float:

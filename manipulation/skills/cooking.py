@@ -11,6 +11,12 @@ scoop: the bowl is turned so its opening faces the sweep direction, set 1 mm abo
 floor against one wall and swept across to the other, gathering beans; it is turned upright
 while it rises back to the pot's middle, carried over the serving bowl and tilted 100 degrees
 toward the robot (so the hand stays in reach) to pour.
+
+The pan, the pot and the serving bowl are fixed bodies: the robot is told their places and
+dimensions (their props' poses and parameters). The egg moves (a failed flip leaves it
+elsewhere): flip aims at it as perceived (``SkillContext.prop_target``), the simulator's truth
+only where the context may aim at it; once the blade has lifted it, the egg is where the blade
+carried it (:func:`_on_the_blade`; the truth where the context aims at the truth).
 """
 
 from __future__ import annotations
@@ -96,11 +102,12 @@ def flip(skill: MotionSkill, tool: HeldTool, pan: Prop) -> Generator[None, None,
     level = _level(tool.hand_frame()[1], shape)
     heading = _slide_direction(level, shape, np.asarray(pan.pose.position))
     reach = float(np.linalg.norm((level @ shape.leading(level, heading))[:2]))
-    slide = comfortable_heading(pan.target_position(), reach, heading)
+    slide = comfortable_heading(skill.ctx.prop_target(pan), reach, heading)
     level = yawed(level, math.atan2(slide[1], slide[0]) - math.atan2(heading[1], heading[0]))
     yield from _slide_under(skill, tool, pan, level, slide)
     skill.phase("turning the egg over")
-    yield from _turn_over(skill, np.asarray(pan.target_position()))
+    carried = _on_the_blade(pan, slide)
+    yield from _turn_over(skill, skill.ctx.prop_carried(pan, carried))
     skill.phase("pulling the blade away")
     yield from skill.move([skill.keyframe().moved(-slide * 0.12 + up(0.05))], speed=0.4)
 
@@ -115,7 +122,7 @@ def _slide_under(
     """Set the blade steep before the egg, slide it flattening toward the far wall, lift it."""
     prm = pan.params
     centre = np.asarray(pan.pose.position)
-    egg = np.asarray(pan.target_position())
+    egg = skill.ctx.prop_target(pan)
     off_centre = float(np.linalg.norm((egg - centre)[:2])) > OFF_CENTRE_M
     aim = -BLADE_PRESS_M if off_centre else BLADE_CLEAR_M
     floor = np.array([centre[0], centre[1], centre[2] + prm.base_thickness_m + aim])
@@ -140,6 +147,20 @@ def _slide_under(
     skill.phase("lifting the egg")
     lifted = wall - slide * 0.02 + up(FLIP_LIFT_M)
     yield from skill.move([placed(level, flat_lead, lifted, skill.keyframe().yaw)], speed=0.15)
+
+
+def _on_the_blade(pan: PanProp, slide: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Return where the lifted blade holds the egg, (3,) world frame, m (told pan dimensions).
+
+    The slide pushes the egg against the far wall, its centre one egg radius inside the wall
+    along ``slide``, on the blade; the lift moves it 2 cm back and :data:`FLIP_LIFT_M` up.
+    """
+    prm = pan.params
+    centre = np.asarray(pan.pose.position)
+    inner = prm.pan_radius_m - prm.wall_thickness_m
+    rest = prm.base_thickness_m + prm.pancake_thickness_m / 2
+    along = slide * (inner - prm.pancake_radius_m - 0.02)
+    return np.asarray(centre + along + up(rest + FLIP_LIFT_M), dtype=np.float64)
 
 
 def _turn_over(skill: MotionSkill, egg: NDArray[np.float64]) -> Generator[None, None, None]:

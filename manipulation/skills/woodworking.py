@@ -12,10 +12,14 @@ is the momentum of the tool at impact; a light foam head barely moves it. The im
 (the head's downward speed when it first touches the nail) is reported.
 
 screw: the tool is turned so the action part hangs below the grip with its widest horizontal
-extent along the slot (``ScrewProp.slot_yaw``), lowered until its lowest edge presses 1.5 mm
+extent along the slot (``SkillContext.slot_yaw``), lowered until its lowest edge presses 1.5 mm
 into the slot with at most the hand force, and the last arm joint turns 150 degrees (a straight
 joint-space move timed by toppra at a fifth of the limits). The slot is twice as wide as a
 coin, so part of the turn is play: a coin in pliers turns the screw about 110 degrees.
+
+Both aim at the prop's moving part as perceived (``SkillContext.prop_target`` and
+``slot_yaw``: the nail head, which sinks as it is driven, and the slot, which turns); the
+simulator's truth only where the context may aim at it.
 """
 
 from __future__ import annotations
@@ -59,7 +63,7 @@ def hit(skill: MotionSkill, tool: HeldTool, nail: Prop) -> Generator[None, None,
     """Swing the head down onto the nail head."""
     skill.phase("raising the head over the nail")
     frame = tool.hand_frame()[1]
-    target = np.asarray(nail.target_position())
+    target = skill.ctx.prop_target(nail)
     shape = skill.shape(tool)
     above = target + up(STRIKE_HEIGHT_M)
     yield from carry(skill, placed(frame, shape.lowest(frame), above, skill.keyframe().yaw))
@@ -125,9 +129,10 @@ def screw(skill: MotionSkill, tool: HeldTool, screw_prop: Prop) -> Generator[Non
     skill.phase("aligning the blade with the slot")
     shape = skill.shape(tool)
     frame = hanging(tool.hand_frame()[1], shape)
-    slot = np.array([math.cos(screw_prop.slot_yaw()), math.sin(screw_prop.slot_yaw()), 0.0])
+    slot_yaw = skill.ctx.slot_yaw(screw_prop)
+    slot = np.array([math.cos(slot_yaw), math.sin(slot_yaw), 0.0])
     frame = across(shape, frame, np.cross([0.0, 0.0, 1.0], slot))
-    target = np.asarray(screw_prop.target_position())
+    target = skill.ctx.prop_target(screw_prop)
     floor = target - up(screw_prop.params.ridge_height_m / 2)
     yaw = skill.keyframe().yaw
     yield from carry(skill, placed(frame, shape.lowest(frame), floor + up(0.05), yaw))
