@@ -54,6 +54,10 @@ OUTCOME = f"{NAMESPACE}/outcome"
 PROP_AREAS = f"{NAMESPACE}/prop_areas"
 """tuple[PropArea, ...]: where each prop stands and how far it reaches (the first frame)."""
 
+PROP_READINGS = f"{NAMESPACE}/prop_readings"
+"""Mapping[str, PropReading]: each task prop's moving part as the latest camera frame showed it
+(prop kind -> reading; an unread one says why)."""
+
 DEFAULTS: Mapping[str, object] = MappingProxyType(
     {
         SCENE: MappingProxyType({}),
@@ -69,6 +73,7 @@ DEFAULTS: Mapping[str, object] = MappingProxyType(
         SEARCHES: (),
         OUTCOME: None,
         PROP_AREAS: (),
+        PROP_READINGS: MappingProxyType({}),
     }
 )
 """Every key and its value at the start of a run (STATE is set to the task's initial state)."""

@@ -130,7 +130,7 @@ class RunSkillStep(_PlanStepBehaviour):
     The skill aims at the objects as last perceived (the scene on the blackboard).
     """
 
-    reads = (*_PlanStepBehaviour.reads, keys.SCENE, keys.SUPPORT)
+    reads = (*_PlanStepBehaviour.reads, keys.SCENE, keys.SUPPORT, keys.PROP_READINGS)
 
     def __init__(self, n: int, position: int, step: PlanStep, last: bool, retry: int = 0) -> None:
         if step.kind not in (JOIN, USE):
@@ -146,7 +146,10 @@ class RunSkillStep(_PlanStepBehaviour):
         """Start the skill (another variant of it when the plan is a retry)."""
         plan: CurrentPlan | None = self.bb.get(keys.PLAN)
         variant = plan.retry if plan is not None else 0
-        self.services.robot.believe(self.bb.get(keys.SCENE) or {}, self.bb.get(keys.SUPPORT))
+        bb = self.bb
+        self.services.robot.believe(
+            bb.get(keys.SCENE) or {}, bb.get(keys.SUPPORT), bb.get(keys.PROP_READINGS)
+        )
         self._runner = SkillRunner(self.services.robot.skill(self.step, variant), self.services)
 
     def poll(self) -> Status:

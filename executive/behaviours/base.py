@@ -37,10 +37,12 @@ if TYPE_CHECKING:
     from toolsmith.executive.trace import Trace
     from toolsmith.manipulation.skills.results import Skill
     from toolsmith.perception.point_cloud import TablePlane
+    from toolsmith.perception.props import PropReading
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject, SceneSegmentation
     from toolsmith.worlds.camera import CameraFrame
     from toolsmith.worlds.object_spec import GraspTool
+    from toolsmith.worlds.props.registry import ToldProp
 
 Status = py_trees.common.Status
 
@@ -144,10 +146,17 @@ class Robot(Protocol):
         """
         ...
 
-    def believe(self, scene: Mapping[str, SceneObject], support: TablePlane | None = None) -> None:
+    def believe(
+        self,
+        scene: Mapping[str, SceneObject],
+        support: TablePlane | None = None,
+        props: Mapping[str, PropReading] | None = None,
+    ) -> None:
         """Aim the skills made from now on at the objects as ``scene`` perceived them.
 
         ``support`` is the table plane the segmentation found; None keeps the one told before.
+        ``props`` are the props' moving parts as the camera read them (kind -> reading); None
+        keeps the readings given before.
         """
         ...
 
@@ -239,6 +248,8 @@ class Services:
         jaws: The jaws of the pliers or tongs on the table, if any.
         viewpoint: The camera's position (3,), world frame, m.
         props: The task's props as told to the robot: (kind, x, y), world frame, m.
+        told_props: The task's props as told to the robot in full: kind, fixed pose and
+            dimensions (what the camera's readings of their moving parts start from).
         interrupted: Set by the runner on Ctrl-C (or SIGTERM, SIGHUP): stop smoothly.
         interrupted_by: What asked to stop: ``Ctrl-C``, ``SIGTERM`` or ``SIGHUP``.
     """
@@ -257,6 +268,7 @@ class Services:
     jaws: GraspTool | None = None
     viewpoint: NDArray[np.float64] | None = None
     props: tuple[tuple[str, float, float], ...] = ()
+    told_props: tuple[ToldProp, ...] = ()
     interrupted: bool = False
     interrupted_by: str = "Ctrl-C"
 

@@ -1,7 +1,9 @@
 """The Perceive phase: camera frame -> named objects, then a spectrometer scan of each.
 
 :class:`PerceiveScene` captures one frame in a tick and segments it in the next (clusters bound
-to the declared names). :class:`ScanObjects` moves the spectrometer over each perceived object
+to the declared names); the same frame gives the props' moving parts (the nail head, the screw
+slot, the egg: :func:`~toolsmith.perception.props.read_props`), as every later look does.
+:class:`ScanObjects` moves the spectrometer over each perceived object
 in turn (a :class:`~manipulation.skills.ScanSkill`, stepped a bounded number of physics steps a
 tick); when the ray misses (a cup's opening, a bowl's inside), it tries once more over the
 object's highest perceived point, where the rim or the top is.
@@ -25,6 +27,7 @@ from toolsmith.executive.behaviours.stepping import SkillRunner
 
 if TYPE_CHECKING:
     from toolsmith.executive.behaviours.base import Services
+    from toolsmith.perception.props import PropReading
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject, SceneSegmentation
     from toolsmith.worlds.camera import CameraFrame
@@ -35,7 +38,7 @@ class PerceiveScene(ExecutiveBehaviour):
     """Capture a camera frame and bind its clusters to the declared objects."""
 
     phase = "perceive"
-    writes = (keys.SCENE, keys.SUPPORT, keys.OUTCOME, keys.PROP_AREAS)
+    writes = (keys.SCENE, keys.SUPPORT, keys.OUTCOME, keys.PROP_AREAS, keys.PROP_READINGS)
 
     def __init__(self, name: str = "Perceive scene") -> None:
         super().__init__(name)
@@ -65,6 +68,8 @@ class PerceiveScene(ExecutiveBehaviour):
         areas = prop_areas(services.props, segmentation.unmatched_clusters, scene)
         self.bb.set(keys.PROP_AREAS, areas)
         self.bb.set(keys.SUPPORT, segmentation.cloud.plane if segmentation.cloud else None)
+        readings = read_prop_parts(services, self._frame)
+        self.bb.set(keys.PROP_READINGS, readings)
         services.trace.emit(
             "perception",
             stage="segmentation",
@@ -72,9 +77,35 @@ class PerceiveScene(ExecutiveBehaviour):
             unmatched_objects=list(segmentation.unmatched_objects),
             unnamed_clusters=len(segmentation.unmatched_clusters),
             prop_areas={a.kind: round(a.radius_m, 4) for a in areas},
+            prop_readings={k: reading_summary(r) for k, r in readings.items()},
         )
         self.feedback_message = f"{len(objects)} of {len(services.declared)} objects found"
         return Status.SUCCESS
+
+
+def read_prop_parts(
+    services: Services,
+    frame: CameraFrame,
+    before: Mapping[str, PropReading] | None = None,
+) -> Mapping[str, PropReading]:
+    """Return the told props' moving parts as ``frame`` shows them (kind -> reading).
+
+    Args:
+        services: The run's services (the told props).
+        frame: The camera frame.
+        before: The last readings (a screw's last slot yaw is its prior), or None.
+    """
+    from toolsmith.perception.props import read_props
+
+    return MappingProxyType(read_props(frame, services.told_props, before))
+
+
+def reading_summary(reading: PropReading) -> dict[str, object]:
+    """The trace's view of one prop reading."""
+    target = None if reading.target_m is None else [round(float(v), 4) for v in reading.target_m]
+    yaw = None if reading.slot_yaw_rad is None else round(reading.slot_yaw_rad, 4)
+    return {"target_m": target, "slot_yaw_rad": yaw, "points": reading.points,
+            "why_not": reading.why_not}  # fmt: skip
 
 
 class Sight(NamedTuple):
@@ -83,10 +114,12 @@ class Sight(NamedTuple):
     Attributes:
         scene: The named objects as perceived (those the frame did not show as last seen).
         occupied: (N, 3) float64 every point seen above the table (objects, props), m.
+        props: The props' moving parts as the frame showed them (kind -> reading).
     """
 
     scene: Mapping[str, SceneObject]
     occupied: NDArray[np.float64]
+    props: Mapping[str, PropReading] = MappingProxyType({})
 
 
 def look_again(
@@ -94,6 +127,7 @@ def look_again(
     frame: CameraFrame,
     scene: Mapping[str, SceneObject],
     moved: Mapping[str, tuple[float, float]] | None = None,
+    props_before: Mapping[str, PropReading] | None = None,
 ) -> Sight:
     """Return the scene as a new frame shows it, each object bound to where it was last seen.
 
@@ -105,7 +139,8 @@ def look_again(
     (:func:`~toolsmith.perception.lost_objects.find_lost`): split off a neighbour's cluster it
     was pushed against, or in a leftover cluster of its size farther away (never within
     :data:`PROP_SEARCH_M` of a told prop). The trace gets a ``perception`` event of stage
-    ``again`` with how far each object moved and which were found again, and how.
+    ``again`` with how far each object moved and which were found again, and how. The props'
+    moving parts are read from the same frame (:func:`read_prop_parts`).
 
     Args:
         services: The run's services (segmenter, declared objects, trace).
@@ -113,16 +148,19 @@ def look_again(
         scene: The objects as last perceived.
         moved: Objects the robot has just moved, and where to (x, y, m): their prior is that
             place (with the size last seen), not where they were seen.
+        props_before: The props' last readings (priors of the new ones), or None.
     """
     from toolsmith.perception.errors import PerceptionError
     from toolsmith.perception.lost_objects import find_lost
 
+    props = read_prop_parts(services, frame, props_before)
     try:
         segmentation = services.segmenter(frame, _priors(services, scene, moved or {}))
     except PerceptionError as exc:
         services.trace.emit("perception", stage="again", error=str(exc))
         unseen = {name: dataclasses.replace(obj, in_view=False) for name, obj in scene.items()}
-        return Sight(MappingProxyType(unseen), _points(o.points_world for o in scene.values()))
+        every = _points(o.points_world for o in scene.values())
+        return Sight(MappingProxyType(unseen), every, props)
     keep_out = [(x, y, PROP_SEARCH_M) for _, x, y in services.props]
     segmentation, refound = find_lost(segmentation, scene, keep_out)
     updated = {name: dataclasses.replace(obj, in_view=False) for name, obj in scene.items()}
@@ -140,8 +178,10 @@ def look_again(
                         unnamed_clusters=len(segmentation.unmatched_clusters),
                         refound={r.name: {"how": r.how, "from": r.source,
                                           "moved_m": round(r.moved_m, 4)}
-                                 for r in refound})  # fmt: skip
-    return Sight(MappingProxyType(updated), _seen(segmentation))
+                                 for r in refound},
+                        prop_readings={k: reading_summary(r)
+                                       for k, r in props.items()})  # fmt: skip
+    return Sight(MappingProxyType(updated), _seen(segmentation), props)
 
 
 def _priors(

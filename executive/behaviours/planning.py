@@ -54,6 +54,7 @@ class PlanOrRepair(ExecutiveBehaviour):
         keys.ABORT,
         keys.EXPANDED,
         keys.SEARCHES,
+        keys.PROP_READINGS,
     )
 
     def __init__(self, name: str = "Plan or repair") -> None:

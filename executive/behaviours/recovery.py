@@ -222,7 +222,7 @@ class RecoveryMove:
         self.arrived: bool | None = None
         """Whether the camera saw the moved object at its spot (None: nothing was moved)."""
         if move.name is not None and move.spot is not None:
-            services.robot.believe(sight.scene)
+            services.robot.believe(sight.scene, None, sight.props)
             self._runner = SkillRunner(services.robot.relocate(move.name, move.spot), services)
 
     def poll(self) -> bool:
@@ -259,15 +259,15 @@ class RecoveryMove:
 
         name, spot, scene = self.move.name, self.move.spot, self.sight.scene
         if name is None or spot is None:
-            return look_again(self.services, frame, scene)
-        sight = look_again(self.services, frame, scene, {name: spot})
+            return look_again(self.services, frame, scene, props_before=self.sight.props)
+        sight = look_again(self.services, frame, scene, {name: spot}, self.sight.props)
         seen = sight.scene.get(name)
         self.arrived = bool(seen is not None and seen.in_view
                             and math.dist(seen.centroid[:2], spot) <= ON_TARGET_M)  # fmt: skip
         if self.arrived:
             self.services.robot.moved_to(name, spot)
             return sight
-        return look_again(self.services, frame, scene)
+        return look_again(self.services, frame, scene, props_before=self.sight.props)
 
     def stop(self) -> None:
         """Stop a move that is still running (an abort)."""

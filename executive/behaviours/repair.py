@@ -141,8 +141,10 @@ class Repair:
         """Look at the new frame, take the world's report, then give up or start a recovery."""
         owner, bb, services = self.owner, self.owner.bb, self.owner.services
         assert self._released is not None and self._frame is not None
-        sight = look_again(services, self._frame, bb.get(keys.SCENE))
+        sight = look_again(services, self._frame, bb.get(keys.SCENE),
+                           props_before=bb.get(keys.PROP_READINGS))  # fmt: skip
         bb.set(keys.SCENE, sight.scene)
+        bb.set(keys.PROP_READINGS, sight.props)
         bb.set(keys.STATE, services.world_facts.reported(bb.get(keys.STATE)))
         failure: ActionFailure = bb.get(keys.FAILURE)
         plan: CurrentPlan | None = bb.get(keys.PLAN)
@@ -217,6 +219,7 @@ class Repair:
         owner, bb = self.owner, self.owner.bb
         assert self._move is not None
         bb.set(keys.SCENE, self._move.sight.scene)
+        bb.set(keys.PROP_READINGS, self._move.sight.props)
         plan: CurrentPlan = bb.get(keys.PLAN)
         failure: ActionFailure = bb.get(keys.FAILURE)
         assert self._steps is not None

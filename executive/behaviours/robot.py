@@ -32,11 +32,13 @@ from toolsmith.manipulation.skills import (
     SkillContext,
     UseSkill,
 )
+from toolsmith.manipulation.skills.prop_estimate import PropEstimate
 from toolsmith.manipulation.skills.relocate import RelocateSkill
 from toolsmith.manipulation.skills.results import Skill
 from toolsmith.manipulation.skills.use import TASK_PROPS
 from toolsmith.worlds.camera import CameraFrame
 from toolsmith.worlds.object_spec import GraspTool
+from toolsmith.worlds.props.registry import told_params
 from toolsmith.worlds.spectrometer import LyingSpectrometer, Spectrometer, SpectrumSensor
 from toolsmith.worlds.world import World
 
@@ -45,6 +47,7 @@ if TYPE_CHECKING:
     from toolsmith.executive.operator import Operator
     from toolsmith.executive.trace import Trace
     from toolsmith.perception.point_cloud import TablePlane
+    from toolsmith.perception.props import PropReading
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject
     from toolsmith.worlds.scenario import Scenario
@@ -67,6 +70,7 @@ class SimRobot:
         self.estimator = Estimator(ctx.specs, told_yaws or {})
         self.scene: Mapping[str, SceneObject] = MappingProxyType({})
         self.support: TablePlane | None = None
+        self.props: Mapping[str, PropReading] = MappingProxyType({})
         self.seen_at: dict[str, Frame] = {}
         self.moved: dict[str, Frame] = {}
 
@@ -78,15 +82,23 @@ class SimRobot:
         """Return a spectrometer scan for ``name`` over ``target_m`` (from the camera's cloud)."""
         return ScanSkill(self.ctx, name, target_m)
 
-    def believe(self, scene: Mapping[str, SceneObject], support: TablePlane | None = None) -> None:
+    def believe(
+        self,
+        scene: Mapping[str, SceneObject],
+        support: TablePlane | None = None,
+        props: Mapping[str, PropReading] | None = None,
+    ) -> None:
         """Aim the skills from now on at the objects as ``scene`` shows them (the latest look).
 
         ``support`` is the table plane the segmentation found; None keeps the one told before
-        (the table does not move).
+        (the table does not move). ``props`` are the props' moving parts as the latest frame
+        showed them (kind -> reading); None keeps the readings given before.
         """
         self.scene = scene
         if support is not None:
             self.support = support
+        if props is not None:
+            self.props = props
 
     def _aim(self, *names: str) -> None:
         """Give the skills the estimates of ``names`` (those perceived) and of nothing else.
@@ -112,6 +124,31 @@ class SimRobot:
                 self.seen_at[name] = estimate.frame
                 self.moved.pop(name, None)  # seen since it was moved: put back where seen
 
+    def _aim_props(self) -> None:
+        """Give the skills the props' moving parts as the camera read them, and nothing else.
+
+        A prop whose moving part is read (the nail head, the screw slot, the egg) gets no
+        estimate when no frame read it, or the latest did not show it well enough; a use
+        acting on it then fails with "the nail is not perceived (why)", an execution failure,
+        never aiming at the simulator's truth. The other props' targets are their fixed bodies,
+        told to the robot.
+        """
+        from toolsmith.perception.props import READABLE
+
+        self.ctx.prop_estimates.clear()
+        self.ctx.props_unseen.clear()
+        for prop in self.ctx.props:
+            if prop.kind not in READABLE:
+                continue
+            reading = self.props.get(prop.kind)
+            if reading is None:
+                self.ctx.props_unseen[prop.kind] = "the camera has not read it"
+            elif reading.target_m is None:
+                self.ctx.props_unseen[prop.kind] = reading.why_not or "not read"
+            else:
+                estimate = PropEstimate(prop.kind, reading.target_m, reading.slot_yaw_rad)
+                self.ctx.prop_estimates[prop.kind] = estimate
+
     def skill(self, step: PlanStep, variant: int = 0) -> Skill:
         """Return the join or use skill of a physical step, aimed at the believed scene.
 
@@ -127,6 +164,7 @@ class SimRobot:
             self._aim(step.action_part, step.handle)
             return JoinSkill(self.ctx, step.action_part, step.handle, variant)
         if step.kind == USE:
+            self._aim_props()
             return UseSkill(self.ctx, None, step.tool)
         raise ValueError(f"{step.label}: a {step.kind} step has no skill")
 
@@ -302,4 +340,5 @@ def build_services(
         jaws=robot.jaws(),
         viewpoint=np.asarray(world.camera.T_world_camera[:3, 3], dtype=np.float64),
         props=told_props(world.scenario),
+        told_props=tuple(told_params(prop) for prop in world.props),
     )

@@ -30,6 +30,7 @@ from toolsmith.perception.io.score_tables import SHAPE_OUTPUTS
 from toolsmith.perception.material.data import MATERIAL_CLASSES
 from toolsmith.perception.material.model import MaterialPrediction
 from toolsmith.perception.point_cloud import TablePlane
+from toolsmith.perception.props import PropReading
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import (
     Binding,
@@ -167,7 +168,12 @@ class ScriptedRobot:
         reading = SpectrumReading(WAVELENGTHS_NM, np.full(WAVELENGTHS_NM.shape, 0.5))
         return self._skill("scan", 30, SkillResult(True, "scanned", {}, spectrum=reading))
 
-    def believe(self, scene: Mapping[str, SceneObject], support: TablePlane | None = None) -> None:
+    def believe(
+        self,
+        scene: Mapping[str, SceneObject],
+        support: TablePlane | None = None,
+        props: Mapping[str, PropReading] | None = None,
+    ) -> None:
         self.believed.append(dict(scene))
 
     def skill(self, step: PlanStep, variant: int = 0) -> ScriptedSkill:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Iterator
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -79,3 +80,28 @@ def test_the_plane_the_robot_is_told_sets_its_flat_estimates_down_and_is_kept_un
     robot.believe(scene)  # no plane: the one told before is kept
     robot.relocate("coin", (0.5, 0.2))
     assert abs(clearance()) < 1e-9
+
+
+def test_the_props_readings_reach_the_use_skill_and_an_unread_prop_says_why() -> None:
+    from toolsmith.executive.behaviours.perceive import read_prop_parts
+    from toolsmith.executive.plan_mapping import USE
+    from toolsmith.perception.props import PropReading
+    from toolsmith.worlds.props.registry import told_params
+
+    with World.create("woodworking-hit-nail") as world:
+        ctx = SkillContext.from_world(world)
+        robot = SimRobot(world, ctx, told_yaws(world.scenario, 0.0, world.seed))
+        services = SimpleNamespace(told_props=tuple(told_params(p) for p in world.props))
+        readings = read_prop_parts(services, world.camera.capture())  # type: ignore[arg-type]
+        step = SimpleNamespace(kind=USE, tool="hit", label="use hit")
+        robot.believe({}, None, readings)
+        robot.skill(step)  # type: ignore[arg-type]
+        estimate = ctx.prop_estimates["nail"]
+        truth = np.asarray(world.props[0].target_position())
+        assert np.linalg.norm(estimate.target_m - truth) < 0.002 and ctx.props_unseen == {}
+        robot.believe({}, None, {"nail": PropReading.unread("nail", 0, "no camera point")})
+        robot.skill(step)  # type: ignore[arg-type]
+        assert ctx.prop_estimates == {} and ctx.props_unseen == {"nail": "no camera point"}
+        robot.believe({})  # no readings given: the last ones are kept
+        robot.skill(step)  # type: ignore[arg-type]
+        assert ctx.props_unseen == {"nail": "no camera point"}
