@@ -135,6 +135,18 @@ ISSUE_18_SKILLS = [
 and jaws' misses): under truth aim, as suite verification runs, they change no stored trial
 re-run by ``benchmarks/truth_unchanged.py``."""
 
+PROP_READING_SKILLS = [
+    f"sources.manipulation/skills/{name}"
+    for name in ("cooking.py", "prop_estimate.py only in the code", "woodworking.py")
+]
+"""The props' readings' skill sources: the use skills aim at ``SkillContext.prop_target`` /
+``slot_yaw`` / ``prop_carried``, which under truth aim with no prop estimate (suite
+verification) call the same ``target_position`` and ``slot_yaw`` of the prop as before, so the
+same numbers reach the same motions; ``context.py`` (in :data:`ISSUE_18_SKILLS`) gains them."""
+
+SKILL_SOURCES = sorted([*ISSUE_18_SKILLS, *PROP_READING_SKILLS])
+"""The changed skill sources of both issues, in the order the differences are listed."""
+
 KNOWN_DIFFERENCES = {
     "paper-sim": [
         # issue 18: the skills aim at perception's estimates when the context holds one; suite
@@ -144,13 +156,16 @@ KNOWN_DIFFERENCES = {
         "constants.toolsmith.manipulation.skills.hold.VARIANT_SEED_STEP only in the code",
         "constants.toolsmith.manipulation.skills.jaws.MOUTH_MARGIN_M only in the code",
         "constants.toolsmith.manipulation.skills.join.TIP_MARGIN_M only in the code",
+        # the props' readings: PropEstimate's module (no constants), unused under truth aim
+        "constants.toolsmith.manipulation.skills.prop_estimate only in the code",
         "constants.toolsmith.manipulation.skills.relocate only in the code",
         # built before the verification's and the build's own sources were digested, and
         # before the meshes and the package versions were recorded (no physics changed)
         "sources.executive/lab/scene_verification.py only in the code",
         "sources.executive/lab/suite_build.py only in the code",
-        *ISSUE_18_SKILLS,
+        *SKILL_SOURCES,
         "sources.worlds/foreign.py",  # issue 16: shipped YCB copies for Ray workers
+        "sources.worlds/props/registry.py",  # ToldProp and told_params added; spawning unchanged
         "sources.worlds/suites.py",  # adapt-sim's cook props moved (no paper-sim scene)
         "sources.worlds/worker_pool.py",  # issue 16: the spawn bootstrap, no physics
         "meshes not recorded in the folder",
@@ -164,6 +179,8 @@ KNOWN_DIFFERENCES = {
         "constants.toolsmith.manipulation.skills.hold.VARIANT_SEED_STEP only in the code",
         "constants.toolsmith.manipulation.skills.jaws.MOUTH_MARGIN_M only in the code",
         "constants.toolsmith.manipulation.skills.join.TIP_MARGIN_M only in the code",
+        # the props' readings: PropEstimate's module (no constants), unused under truth aim
+        "constants.toolsmith.manipulation.skills.prop_estimate only in the code",
         "constants.toolsmith.manipulation.skills.relocate only in the code",
         # issue 18: failure_cause moved to executive/failures.py (whole-word "slid", "lost");
         # it names why a trial failed, no outcome depends on it
@@ -171,8 +188,9 @@ KNOWN_DIFFERENCES = {
         # suite_build.py changed after the build only in what it refuses (issue 16: dropping
         # scenes, stamping unrecorded folders), not in how a scene or a trial runs
         "sources.executive/lab/suite_build.py",
-        *ISSUE_18_SKILLS,
+        *SKILL_SOURCES,
         "sources.worlds/foreign.py",  # issue 16: shipped YCB copies for Ray workers
+        "sources.worlds/props/registry.py",  # ToldProp and told_params added; spawning unchanged
         "sources.worlds/worker_pool.py",  # issue 16: the spawn bootstrap, no physics
     ],
 }
@@ -188,7 +206,8 @@ DIGESTS_NOW = {
     "executive/lab/suite_build.py": "99554544be90",
     "manipulation/skills/__init__.py": "7b8f880fb9f6",
     "manipulation/skills/base.py": "0044bca172ed",
-    "manipulation/skills/context.py": "64a657b4d317",
+    "manipulation/skills/context.py": "60e2a00cfde3",
+    "manipulation/skills/cooking.py": "94ad0dab4120",
     "manipulation/skills/geometry.py": "34e81eb40aea",
     "manipulation/skills/hold.py": "92cc2c8f438c",
     "manipulation/skills/jaws.py": "64e287a6fa06",
@@ -197,7 +216,9 @@ DIGESTS_NOW = {
     "manipulation/skills/results.py": "00f3d3f2d4bc",
     "manipulation/skills/scan.py": "b649eac788df",
     "manipulation/skills/tool.py": "aaa5f1f86b2c",
+    "manipulation/skills/woodworking.py": "c7c89c807de8",
     "worlds/foreign.py": "755b1c8c35cf",
+    "worlds/props/registry.py": "b6c04d485f69",
     "worlds/suites.py": "fd2fbf2a0902",
     "worlds/worker_pool.py": "ef763b4bd45b",
 }
