@@ -20,12 +20,13 @@ down on it (:func:`rest_on`); one further off (on another object) keeps its fitt
 from __future__ import annotations
 
 import logging
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
 from toolsmith.manipulation.skills.estimate import ObjectEstimate
+from toolsmith.perception.lost_objects import KnownModels
 from toolsmith.perception.point_cloud import TablePlane
 from toolsmith.perception.registration import ModelFit, fit_model, object_model
 from toolsmith.perception.scene_object import SceneObject
@@ -109,6 +110,22 @@ class Estimator:
             return estimate
         return rest_on(estimate, self._models[obj.name], support)
 
+    def known(self, names: Iterable[str]) -> KnownModels:
+        """Return the models of ``names`` (those with a spec) and the turns last fitted or told."""
+        points = {name: self.model(name) for name in names if name in self._specs}
+        return KnownModels(points, {n: y for n, y in self._yaws.items() if n in points})
+
+    def model(self, name: str) -> NDArray[np.float64]:
+        """Return (M, 3) float64 the model points of object ``name``, object frame, m.
+
+        Raises:
+            KeyError: ``name`` has no spec.
+        """
+        model = self._models.get(name)
+        if model is None:
+            model = self._models[name] = object_model(self._specs[name])
+        return model
+
     def why_not(self, obj: SceneObject) -> str | None:
         """Return why ``obj``'s fit is too poor to act on, or None when it is good enough."""
         fit = self.fit(obj)
@@ -126,10 +143,7 @@ class Estimator:
         held = self._fits.get(obj.name)
         if held is not None and held[0] is obj.points_world:
             return held[1]
-        model = self._models.get(obj.name)
-        if model is None:
-            model = self._models[obj.name] = object_model(self._specs[obj.name])
-        fit = fit_model(obj.points_world, model, self._yaws.get(obj.name))
+        fit = fit_model(obj.points_world, self.model(obj.name), self._yaws.get(obj.name))
         logger.debug("%s fitted: rms %.1f mm, %.0f %% of its points on the model", obj.name,
                      1000 * fit.rms_m, 100 * fit.inlier_share)  # fmt: skip
         if fit.inlier_share >= MIN_INLIER_SHARE:

@@ -10,19 +10,28 @@ that is still on the table, both after an attempt pushed it:
 - it was pushed farther than the gate, and its cluster is left over, bound to no name.
 
 :func:`find_lost` looks for each object the frame left unbound but an earlier look saw, in
-that order. First in the bound clusters: the points of a cluster farther than :data:`SPLIT_M`
-from every point of its own object's last view are new to it; when they are about as many as
-the lost object showed last time, of about its size and within :data:`FAR_GATE_M` of where it
-was, they are split off and bound to the lost object, and the neighbour keeps the rest. Then in
-the leftover clusters within :data:`FAR_GATE_M` of where it was last seen, outside the props'
+that order. First in the bound clusters, by the objects' models when the robot knows them
+(:class:`KnownModels`): the neighbour's model is registered to its cluster (trimmed to the
+points nearest it, as many as the lost object leaves, so the lost object's do not drag it), the
+points farther than :data:`SPLIT_M` from it are the lost object's first guess, and then both
+models are fitted to their points and each point goes to the nearer, a few times over. When
+the lost object's share is about as many points as it showed last time, of about its size,
+within :data:`FAR_GATE_M` of where it was, and both models fit at least :data:`MODEL_SHARE` of
+their points, it is split off and bound to the lost object. This holds when the neighbour
+moved too, and on every later frame. Without the models, or where they find nothing, by the
+last views: the points of a cluster farther than :data:`SPLIT_M` from every point of its own
+object's last view are new to it, and split off on the same checks (without the models). Then
+in the leftover clusters within :data:`FAR_GATE_M` of where it was last seen, outside the props'
 places, of about its last size (each extent within :data:`SIZE_TOLERANCE` of it or 15 mm); the
 nearest is bound. The lost objects are served largest first, each takes the first match, and
 a leftover is taken once.
 
-Known limits (a review found them; not yet handled): the split does not check that the
-neighbour's cluster grew, so a neighbour that slid or turned can lose its leading band or
-corners to a lost object of that size; once a merged cluster has been bound to the neighbour,
-its view holds the lost object's points and the split cannot find them again; two lost objects
+Known limits (a review found them; not yet handled): the split by last views does not check
+that the neighbour's cluster grew, so a neighbour that slid or turned can lose its leading band
+or corners to a lost object of that size; once a merged cluster has been bound to the
+neighbour, its view holds the lost object's points and only the split by models can find them
+again; a model fitted to a merged cluster can settle on the lost object's points instead of
+its own when the two are alike in size; two lost objects
 merged into one neighbour are not told apart; a leftover may be an undeclared object or a
 fragment, and the object found in it keeps its spectrum and material; an object the recovery
 has just moved is looked for from where it was before the move; a refound binding's
@@ -32,13 +41,14 @@ has just moved is looked for from where it was before the move; a refound bindin
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from toolsmith.perception.registration import ModelFit, fit_model
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import (
     Binding,
@@ -68,6 +78,31 @@ SIZE_TOLERANCE = 0.35
 SIZE_SLACK_M = 0.015
 """... or by this much, whichever is more (a small object's extents vary by the noise)."""
 
+MODEL_SHARE = 0.5
+"""The lost object's model must fit at least this share of the points split off by models (the
+share the executive acts on, ``executive.estimates.MIN_INLIER_SHARE``)."""
+
+
+MIN_KEEP_SHARE = 0.3
+"""The neighbour's first, trimmed fit aligns at least this share of its cluster's points."""
+
+SPLIT_ROUNDS = 3
+"""How many times the split by models refits both models and shares the points anew."""
+
+
+@dataclass(frozen=True)
+class KnownModels:
+    """The objects' models the robot knows, for the split by models.
+
+    Attributes:
+        points: Object name -> (M, 3) float64 points on its model's surface, object frame, m
+            (:func:`~toolsmith.perception.registration.object_model`).
+        yaws: Object name -> the turn it was last fitted at (rad): the fits' prior.
+    """
+
+    points: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
+    yaws: Mapping[str, float] = field(default_factory=dict)
+
 
 @dataclass(frozen=True)
 class Refound:
@@ -75,7 +110,8 @@ class Refound:
 
     Attributes:
         name: The object's name.
-        how: ``split`` (from another object's cluster) or ``far`` (a leftover cluster).
+        how: ``split by model`` or ``split`` (from another object's cluster, by the models or
+            by the last views) or ``far`` (a leftover cluster).
         source: The name whose cluster it was split from, or None for a leftover.
         moved_m: How far its points' centroid lies from its last view's (horizontal, m).
     """
@@ -90,6 +126,7 @@ def find_lost(
     segmentation: SceneSegmentation,
     last: Mapping[str, SceneObject],
     keep_out: Sequence[tuple[float, float, float]] = (),
+    models: KnownModels | None = None,
 ) -> tuple[SceneSegmentation, tuple[Refound, ...]]:
     """Return ``segmentation`` with the lost objects found again, and how each was found.
 
@@ -97,6 +134,7 @@ def find_lost(
         segmentation: A later frame's binding.
         last: The objects as last seen (their earlier views), by name.
         keep_out: Places no leftover cluster is taken from: (x, y, radius), m (the props').
+        models: The objects' models, for the split by models; None splits by last views only.
 
     Returns:
         The binding with the objects found again (bound, no longer unmatched; a leftover
@@ -105,11 +143,16 @@ def find_lost(
     bindings = dict(segmentation.bindings)
     leftovers = list(segmentation.unmatched_clusters)
     found: list[Refound] = []
+    known = models or KnownModels()
     lost = [n for n in segmentation.unmatched_objects if n in last]
     lost.sort(key=lambda n: -len(last[n].points_world))
     for name in lost:
         view = last[name]
-        hit = _split(name, view, bindings, last) or _far(name, view, bindings, leftovers, keep_out)
+        hit = (
+            _split_by_model(name, view, bindings, last, known)
+            or _split(name, view, bindings, last)
+            or _far(name, view, bindings, leftovers, keep_out)
+        )
         if hit is not None:
             found.append(hit)
     unmatched = tuple(n for n in segmentation.unmatched_objects if n not in bindings)
@@ -141,6 +184,83 @@ def _split(
         bindings[name] = _binding(name, points[new], 0, view)
         return Refound(name, "split", other, bindings[name].distance_m)
     return None
+
+
+def _split_by_model(
+    name: str,
+    view: SceneObject,
+    bindings: dict[str, Binding],
+    last: Mapping[str, SceneObject],
+    known: KnownModels,
+) -> Refound | None:
+    """Split a neighbour's cluster between its model and the lost object's, if that fits.
+
+    The lost object's part must be about its size, near where it was, and fitted by its model.
+    """
+    own = known.points.get(name)
+    if own is None:
+        return None
+    for other, binding in list(bindings.items()):
+        model = known.points.get(other)
+        points = binding.cluster.points
+        if model is None or len(points) < 2 * MIN_POINTS:
+            continue
+        if np.linalg.norm(points[:, :2] - view.centroid[:2], axis=1).min() > FAR_GATE_M:
+            continue
+        pair = (model, own)
+        priors = (known.yaws.get(other), known.yaws.get(name))
+        mine, fits = _shared(points, pair, priors, len(view.points_world))
+        rest = points[~mine]
+        if np.count_nonzero(mine) < MIN_POINTS or not _looks_like(rest, view):
+            continue
+        if np.linalg.norm(rest[:, :2].mean(axis=0) - view.centroid[:2]) > FAR_GATE_M:
+            continue
+        if min(fit.inlier_share for fit in fits) < MODEL_SHARE:
+            continue
+        before = last.get(other, view)
+        bindings[other] = _binding(other, points[mine], binding.fragments, before)
+        bindings[name] = _binding(name, rest, 0, view)
+        return Refound(name, "split by model", other, bindings[name].distance_m)
+    return None
+
+
+def _shared(
+    points: NDArray[np.float64],
+    models: tuple[NDArray[np.float64], NDArray[np.float64]],
+    priors: tuple[float | None, float | None],
+    lost: int,
+) -> tuple[NDArray[np.bool_], tuple[ModelFit, ModelFit]]:
+    """Share ``points`` between the neighbour's model and the lost object's.
+
+    The neighbour's model is fitted first, trimmed to the share of the points the lost object
+    (``lost`` points last time) leaves it (at least :data:`MIN_KEEP_SHARE`), so the lost
+    object's points do not drag it; then, :data:`SPLIT_ROUNDS` times, each model is fitted to
+    its points and every point goes to the nearer fitted model.
+
+    Returns:
+        Which points are the neighbour's, and the two last fits (neighbour's, lost object's).
+    """
+    keep = min(1.0, max(MIN_KEEP_SHARE, 1.0 - lost / len(points)))
+    fit = fit_model(points, models[0], priors[0], keep_share=keep)
+    mine = _distances(points, models[0], fit) <= SPLIT_M
+    fits = (fit, fit)
+    for _ in range(SPLIT_ROUNDS):
+        if min(np.count_nonzero(mine), np.count_nonzero(~mine)) < 3:
+            break
+        fits = (fit_model(points[mine], models[0], priors[0]),
+                fit_model(points[~mine], models[1], priors[1]))  # fmt: skip
+        near = [_distances(points, model, f) for model, f in zip(models, fits, strict=True)]
+        mine = near[0] <= near[1]
+    return mine, fits
+
+
+def _distances(
+    points: NDArray[np.float64], model: NDArray[np.float64], fit: ModelFit
+) -> NDArray[np.float64]:
+    """How far each of ``points`` lies from ``model`` placed by ``fit`` (m)."""
+    local = (points - fit.position_m) @ fit.rotation
+    distances, _ = cKDTree(model).query(local)
+    return np.asarray(distances, dtype=np.float64)
 
 
 def _far(

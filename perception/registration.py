@@ -175,30 +175,41 @@ def fit_model(
     model: NDArray[np.float64],
     prior_yaw: float | None = None,
     config: RegistrationConfig | None = None,
+    keep_share: float = 1.0,
 ) -> ModelFit:
     """Register the upright ``model`` to the ``seen`` points of one object.
+
+    With ``keep_share`` < 1 the fit is trimmed: each iteration aligns only that share of the
+    points, those nearest the model, and the fit is scored on them (its ``rms_m`` and
+    ``inlier_share`` are of them), so points of something else in the cluster do not drag it
+    (it may slide a few mm along a long part, whose end rows it drops too).
 
     Args:
         seen: (N, 3) float64 points the camera saw on the object, world frame, m (N >= 3).
         model: (M, 3) float64 points on the model's surface, object frame, m (:func:`model_points`).
         prior_yaw: The turn believed before this look (rad), if any: breaks ties between alike fits.
         config: Settings; default :class:`RegistrationConfig`.
+        keep_share: The share of the points each iteration aligns, in (0, 1] (1: all of them).
 
     Returns:
         The best fit over the starts.
 
     Raises:
-        PerceptionError: Too few or malformed points.
+        PerceptionError: Too few or malformed points, or a share outside (0, 1].
     """
+    if not 0.0 < keep_share <= 1.0:
+        raise PerceptionError(f"fit_model: keep_share: expected in (0, 1], got {keep_share}")
     cfg = config or RegistrationConfig()
     cloud = as_points(seen, "fit_model: seen", min_count=3)
     shape = as_points(model, "fit_model: model", min_count=3)
     tree = cKDTree(shape)
     top = _top(shape)
     few = _subset(cloud, cfg.sample)
-    fits = [_refine(few, shape, tree, top, yaw, None, cfg) for yaw in _starts(cloud, cfg.seeds)]
+    starts = _starts(cloud, cfg.seeds)
+    fits = [_refine(few, shape, tree, top, (yaw, None), cfg, keep_share) for yaw in starts]
     best = _best(fits, prior_yaw, cfg)
-    return _refine(cloud, shape, tree, top, best.yaw_rad, best.position_m, cfg)
+    start = (best.yaw_rad, best.position_m)
+    return _refine(cloud, shape, tree, top, start, cfg, keep_share)
 
 
 def _subset(cloud: NDArray[np.float64], count: int) -> NDArray[np.float64]:
@@ -223,29 +234,39 @@ def _refine(
     model: NDArray[np.float64],
     tree: cKDTree,
     top: NDArray[np.float64],
-    yaw: float,
-    shift: NDArray[np.float64] | None,
+    start: tuple[float, NDArray[np.float64] | None],
     cfg: RegistrationConfig,
+    keep_share: float = 1.0,
 ) -> ModelFit:
-    """Closest-point iterations from ``yaw`` and ``shift``.
+    """Closest-point iterations from ``start``, a turn and a shift (trimmed to ``keep_share``).
 
     The default shift puts the model's top at the seen top, their middles above each other.
     """
+    yaw, shift = start
     if shift is None:
         turned = model @ _turn(yaw).T
         shift = np.array([*(cloud[:, :2].mean(axis=0) - turned[:, :2].mean(axis=0)),
                           cloud[:, 2].max() - turned[:, 2].max()])  # fmt: skip
     for _ in range(cfg.iterations):
         local = (cloud - shift) @ _turn(yaw)
-        _, index = tree.query(local)
-        new_yaw, new_shift = _align(model[index], cloud)
+        distances, index = tree.query(local)
+        chosen = _nearest(distances, keep_share)
+        new_yaw, new_shift = _align(model[index[chosen]], cloud[chosen])
         moved = float(np.linalg.norm(new_shift - shift)) + abs(
             math.remainder(new_yaw - yaw, math.tau)
         )
         yaw, shift = new_yaw, new_shift
         if moved < cfg.tolerance_m:
             break
-    return _scored(cloud, tree, top, yaw, shift, cfg)
+    return _scored(cloud, tree, top, yaw, shift, cfg, keep_share)
+
+
+def _nearest(distances: NDArray[np.float64], keep_share: float) -> NDArray[np.int64]:
+    """The indices of the ``keep_share`` of ``distances`` that are smallest (all when 1)."""
+    if keep_share >= 1.0:
+        return np.arange(len(distances))
+    count = max(3, round(keep_share * len(distances)))
+    return np.argsort(distances, kind="stable")[:count]
 
 
 def _align(
@@ -266,9 +287,11 @@ def _scored(
     yaw: float,
     shift: NDArray[np.float64],
     cfg: RegistrationConfig,
+    keep_share: float = 1.0,
 ) -> ModelFit:
-    """The fit at (``yaw``, ``shift``) with its residuals."""
+    """The fit at (``yaw``, ``shift``) with its residuals (of the ``keep_share`` nearest)."""
     distances, _ = tree.query((cloud - shift) @ _turn(yaw))
+    distances = distances[_nearest(distances, keep_share)]
     placed_top = top @ _turn(yaw).T + shift
     near, _ = cKDTree(cloud[:, :2]).query(placed_top[:, :2])
     return ModelFit(

@@ -36,6 +36,7 @@ if TYPE_CHECKING:
     from toolsmith.executive.scenario_task import ScenarioTask
     from toolsmith.executive.trace import Trace
     from toolsmith.manipulation.skills.results import Skill
+    from toolsmith.perception.lost_objects import KnownModels
     from toolsmith.perception.point_cloud import TablePlane
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject, SceneSegmentation
@@ -181,6 +182,13 @@ class Robot(Protocol):
 
     def prop_check(self, action: str) -> bool | None:
         """Return whether the prop of tool-use ``action`` passes its check (None: no prop)."""
+        ...
+
+    def known_models(self) -> KnownModels:
+        """Return the objects' models the robot knows and the turns they were last fitted at.
+
+        A lost object is split off a neighbour's cluster by them (``look_again``).
+        """
         ...
 
 

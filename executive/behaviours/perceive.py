@@ -103,7 +103,8 @@ def look_again(
     object the frame does not show keeps its last view, marked not in view (the skills then
     do not aim at it). An object the binding left unbound is looked for once more
     (:func:`~toolsmith.perception.lost_objects.find_lost`): split off a neighbour's cluster it
-    was pushed against, or in a leftover cluster of its size farther away (never within
+    was pushed against (by the two objects' models, ``Robot.known_models``, else by the
+    neighbour's last view), or in a leftover cluster of its size farther away (never within
     :data:`PROP_SEARCH_M` of a told prop). The trace gets a ``perception`` event of stage
     ``again`` with how far each object moved and which were found again, and how.
 
@@ -124,7 +125,7 @@ def look_again(
         unseen = {name: dataclasses.replace(obj, in_view=False) for name, obj in scene.items()}
         return Sight(MappingProxyType(unseen), _points(o.points_world for o in scene.values()))
     keep_out = [(x, y, PROP_SEARCH_M) for _, x, y in services.props]
-    segmentation, refound = find_lost(segmentation, scene, keep_out)
+    segmentation, refound = find_lost(segmentation, scene, keep_out, services.robot.known_models())
     updated = {name: dataclasses.replace(obj, in_view=False) for name, obj in scene.items()}
     shifts = {}
     for obj in segmentation.scene_objects():

@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     from toolsmith.executive.live_scores import ScoringComponents
     from toolsmith.executive.operator import Operator
     from toolsmith.executive.trace import Trace
+    from toolsmith.perception.lost_objects import KnownModels
     from toolsmith.perception.point_cloud import TablePlane
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject
@@ -69,6 +70,10 @@ class SimRobot:
         self.support: TablePlane | None = None
         self.seen_at: dict[str, Frame] = {}
         self.moved: dict[str, Frame] = {}
+
+    def known_models(self) -> KnownModels:
+        """Return the models of the world's objects and the turns they were last fitted at."""
+        return self.estimator.known(self.ctx.bodies)
 
     def capture(self) -> CameraFrame:
         """Return one frame of the fixed RGB-D camera."""

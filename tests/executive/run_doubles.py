@@ -27,6 +27,7 @@ from toolsmith.executive.trace import NullTrace, Trace
 from toolsmith.executive.trees.run_tree import create_run_tree
 from toolsmith.manipulation.skills.results import SkillResult
 from toolsmith.perception.io.score_tables import SHAPE_OUTPUTS
+from toolsmith.perception.lost_objects import KnownModels
 from toolsmith.perception.material.data import MATERIAL_CLASSES
 from toolsmith.perception.material.model import MaterialPrediction
 from toolsmith.perception.point_cloud import TablePlane
@@ -196,6 +197,9 @@ class ScriptedRobot:
 
     def held_pair(self) -> tuple[str, str] | None:
         return None if self.broken else self.held
+
+    def known_models(self) -> KnownModels:
+        return KnownModels()
 
     def came_apart(self) -> bool:
         return self.broken

@@ -7,9 +7,11 @@ from types import MappingProxyType
 import numpy as np
 from numpy.typing import NDArray
 
-from toolsmith.perception.lost_objects import find_lost
+from toolsmith.perception.lost_objects import KnownModels, find_lost
+from toolsmith.perception.registration import model_points
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import Binding, ObjectCluster, SceneSegmentation
+from toolsmith.worlds.parts import Box
 
 
 def _top(
@@ -94,3 +96,75 @@ def test_a_board_that_slid_itself_is_not_cut_into_a_lost_piece() -> None:
     slid = BOARD + np.array([0.012, 0.0, 0.0])
     segmentation, found = find_lost(_seen({"board": slid}, []), _last())
     assert found == () and len(segmentation.bindings["board"].cluster.points) == len(slid)
+
+
+def _turned(
+    points: NDArray[np.float64], about: tuple[float, float], yaw_deg: float
+) -> NDArray[np.float64]:
+    """``points`` turned by ``yaw_deg`` about the vertical through ``about``."""
+    c, s = np.cos(np.radians(yaw_deg)), np.sin(np.radians(yaw_deg))
+    centred = points - np.array([*about, 0.0])
+    turned = centred @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    return turned + np.array([*about, 0.0])
+
+
+def _models() -> KnownModels:
+    board = model_points([Box(half_extents=(0.05, 0.03, 0.01))])
+    piece = model_points([Box(half_extents=(0.02, 0.02, 0.005))])
+    return KnownModels({"board": board, "piece": piece}, {"board": 0.0, "piece": 0.0})
+
+
+def _moved_board_and_pushed_piece() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The board slid 1.5 cm and turned 12 degrees, the piece pushed against its end."""
+    board = _turned(BOARD, (0.5, 0.0), 12.0) + np.array([0.015, 0.0, 0.0])
+    piece = PIECE - np.array([0.063, 0.0, 0.0])
+    return board, piece
+
+
+def test_the_split_by_models_finds_a_piece_against_a_board_that_moved_too() -> None:
+    board, piece = _moved_board_and_pushed_piece()
+    merged = np.vstack([board, piece])
+    segmentation, found = find_lost(_seen({"board": merged}, []), _last(), models=_models())
+    assert [(f.name, f.how, f.source) for f in found] == [("piece", "split by model", "board")]
+    split = segmentation.bindings["piece"].cluster.points
+    assert abs(len(split) - len(piece)) <= 0.15 * len(piece)
+    assert np.linalg.norm(split.mean(axis=0)[:2] - piece.mean(axis=0)[:2]) < 0.004
+    kept = segmentation.bindings["board"].cluster.points
+    assert len(kept) + len(split) == len(merged)
+
+
+def test_the_split_by_last_views_alone_cuts_the_moved_board_wrongly() -> None:
+    board, piece = _moved_board_and_pushed_piece()
+    merged = np.vstack([board, piece])
+    segmentation, found = find_lost(_seen({"board": merged}, []), _last())
+    split = segmentation.bindings["piece"].cluster.points if found else np.zeros((0, 3))
+    wrong = not found or np.linalg.norm(split.mean(axis=0)[:2] - piece.mean(axis=0)[:2]) > 0.004
+    assert wrong  # why the models are tried first
+
+
+def test_the_split_by_models_works_after_the_boards_view_took_the_piece_in() -> None:
+    board, piece = _moved_board_and_pushed_piece()
+    merged = np.vstack([board, piece])
+    last = _last()
+    last["board"] = SceneObject.from_points("board", merged)  # an earlier look bound it all
+    segmentation, found = find_lost(_seen({"board": merged}, []), last, models=_models())
+    assert [(f.name, f.how) for f in found] == [("piece", "split by model")]
+    split = segmentation.bindings["piece"].cluster.points
+    assert np.linalg.norm(split.mean(axis=0)[:2] - piece.mean(axis=0)[:2]) < 0.004
+
+
+def test_the_models_split_nothing_off_a_cluster_their_model_explains() -> None:
+    board, _ = _moved_board_and_pushed_piece()
+    segmentation, found = find_lost(_seen({"board": board}, []), _last(), models=_models())
+    assert found == () and segmentation.unmatched_objects == ("piece",)
+    assert len(segmentation.bindings["board"].cluster.points) == len(board)
+
+
+def test_without_the_neighbours_model_the_split_falls_back_to_the_last_views() -> None:
+    pushed = PIECE - np.array([0.08, 0.0, 0.0])
+    models = _models()
+    only_piece = KnownModels({"piece": models.points["piece"]}, {})
+    _, found = find_lost(
+        _seen({"board": np.vstack([BOARD, pushed])}, []), _last(), models=only_piece
+    )
+    assert [(f.name, f.how) for f in found] == [("piece", "split")]

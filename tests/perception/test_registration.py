@@ -75,6 +75,21 @@ def test_points_of_something_else_fit_badly() -> None:
     assert fit.inlier_share < 0.5
 
 
+def test_a_trimmed_fit_finds_the_hammer_and_is_scored_on_the_points_it_kept() -> None:
+    at = (0.45, -0.1, 0.63)
+    seen = _seen(HAMMER, 0.3, at)
+    stray = np.random.default_rng(5).uniform((0.3, -0.3, 0.60), (0.6, 0.1, 0.63), (40, 3))
+    cloud = np.vstack([seen, stray])
+    trimmed = fit_model(cloud, model_points(HAMMER), 0.3, keep_share=0.9)
+    # trimming drops the rows at the ends too, so the fit may slide a few mm along the handle
+    assert np.linalg.norm(trimmed.position_m - np.asarray(at)) < 0.005
+    assert trimmed.inlier_share > 0.95  # of the kept points; the strays are left out
+    assert fit_model(cloud, model_points(HAMMER), 0.3).inlier_share < 0.95
+    whole = fit_model(seen, model_points(HAMMER), 0.3)
+    same = fit_model(seen, model_points(HAMMER), 0.3, keep_share=1.0)
+    assert np.array_equal(same.position_m, whole.position_m) and same.rms_m == whole.rms_m
+
+
 def test_model_points_lie_on_each_parts_surface() -> None:
     cylinder = Cylinder(radius=0.02, length=0.1, quaternion=(0.0, 0.7071068, 0.0, 0.7071068))
     points = model_points((cylinder,), 0.003)
@@ -91,6 +106,8 @@ def test_bad_input_is_an_error_naming_it() -> None:
         model_points(())
     with pytest.raises(PerceptionError, match="seen"):
         fit_model(np.zeros((2, 3)), model_points(STICK))
+    with pytest.raises(PerceptionError, match="keep_share"):
+        fit_model(np.zeros((5, 3)), model_points(STICK), keep_share=0.0)
     with pytest.raises(PerceptionError, match=r"RegistrationConfig\.seeds"):
         RegistrationConfig(seeds=0)
     with pytest.raises(PerceptionError, match="position_m"):
