@@ -91,15 +91,13 @@ AIMED_AT_ESTIMATES = pytest.mark.xfail(
     strict=True,
     reason="issue 18: the skills aim at perception's estimates and several joins and uses do "
     "not tolerate their millimetres (benchmarks/results/aim_cost_paper-sim.json: 69 of 82 "
-    "working pairs work aimed at the truth, 45 at the estimates); here adapt-sim-fasten-00's "
-    "foam_plate on tongs turns the screw 29 degrees, and faults-sim-hit-00's designated "
-    "screwdriver_large finds no grip",
+    "working pairs work aimed at the truth, 53 at the estimates); here faults-sim-hit-00's "
+    "designated screwdriver_large finds no grip",
 )
 """The sample's scenes whose stored truth the executive no longer reproduces since the skills
 aim at the estimates (strict: a fix makes these fail until the mark is removed)."""
 
 
-@AIMED_AT_ESTIMATES
 def test_the_oracle_reproduces_a_stored_working_pair_in_copy_0(tmp_path: Path) -> None:
     """The executive, told the working pair, builds it at its first try in the copy the truth
     was measured on (the truth was found with the skills aimed at the simulator's poses)."""
