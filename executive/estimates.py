@@ -111,7 +111,14 @@ class Estimator:
         return rest_on(estimate, self._models[obj.name], support)
 
     def known(self, names: Iterable[str]) -> KnownModels:
-        """Return the models of ``names`` (those with a spec) and the turns last fitted or told."""
+        """Return the models of ``names`` and the turns they were last fitted at (or told).
+
+        Args:
+            names: Object names; those without a spec are left out.
+
+        Returns:
+            Their models (object frame) and turns, for the split of a lost object by models.
+        """
         points = {name: self.model(name) for name in names if name in self._specs}
         return KnownModels(points, {n: y for n, y in self._yaws.items() if n in points})
 

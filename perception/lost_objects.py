@@ -40,6 +40,7 @@ has just moved is looked for from where it was before the move; a refound bindin
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -48,6 +49,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from toolsmith.perception.errors import PerceptionError
+from toolsmith.perception.point_cloud import as_points
 from toolsmith.perception.registration import ModelFit, fit_model
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import (
@@ -79,8 +82,8 @@ SIZE_SLACK_M = 0.015
 """... or by this much, whichever is more (a small object's extents vary by the noise)."""
 
 MODEL_SHARE = 0.5
-"""The lost object's model must fit at least this share of the points split off by models (the
-share the executive acts on, ``executive.estimates.MIN_INLIER_SHARE``)."""
+"""Both models must fit at least this share of their points for a split by models (the share
+the executive acts on, ``executive.estimates.MIN_INLIER_SHARE``)."""
 
 
 MIN_KEEP_SHARE = 0.3
@@ -100,8 +103,23 @@ class KnownModels:
         yaws: Object name -> the turn it was last fitted at (rad): the fits' prior.
     """
 
-    points: Mapping[str, NDArray[np.float64]] = field(default_factory=dict)
-    yaws: Mapping[str, float] = field(default_factory=dict)
+    points: Mapping[str, NDArray[np.float64]] = field(default_factory=lambda: MappingProxyType({}))
+    yaws: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+
+    def __post_init__(self) -> None:
+        """Check the models' shapes and the turns; store read-only copies.
+
+        Raises:
+            PerceptionError: A model that is not (M, 3) finite with M >= 3, or a non-finite turn.
+        """
+        points = {name: as_points(model, f"KnownModels.points[{name!r}]", min_count=3)
+                  for name, model in self.points.items()}  # fmt: skip
+        yaws = {name: float(yaw) for name, yaw in self.yaws.items()}
+        bad = [name for name, yaw in yaws.items() if not math.isfinite(yaw)]
+        if bad:
+            raise PerceptionError(f"KnownModels.yaws: non-finite turns for {bad}")
+        object.__setattr__(self, "points", MappingProxyType(points))
+        object.__setattr__(self, "yaws", MappingProxyType(yaws))
 
 
 @dataclass(frozen=True)
@@ -201,25 +219,24 @@ def _split_by_model(
     if own is None:
         return None
     for other, binding in list(bindings.items()):
-        model = known.points.get(other)
+        model, before = known.points.get(other), last.get(other)
         points = binding.cluster.points
-        if model is None or len(points) < 2 * MIN_POINTS:
+        if model is None or before is None or len(points) < 2 * MIN_POINTS:
             continue
         if np.linalg.norm(points[:, :2] - view.centroid[:2], axis=1).min() > FAR_GATE_M:
             continue
         pair = (model, own)
         priors = (known.yaws.get(other), known.yaws.get(name))
-        mine, fits = _shared(points, pair, priors, len(view.points_world))
-        rest = points[~mine]
-        if np.count_nonzero(mine) < MIN_POINTS or not _looks_like(rest, view):
+        neighbours, fits = _shared(points, pair, priors, len(view.points_world))
+        lost = points[~neighbours]
+        if np.count_nonzero(neighbours) < MIN_POINTS or not _looks_like(lost, view):
             continue
-        if np.linalg.norm(rest[:, :2].mean(axis=0) - view.centroid[:2]) > FAR_GATE_M:
+        if np.linalg.norm(lost[:, :2].mean(axis=0) - view.centroid[:2]) > FAR_GATE_M:
             continue
         if min(fit.inlier_share for fit in fits) < MODEL_SHARE:
             continue
-        before = last.get(other, view)
-        bindings[other] = _binding(other, points[mine], binding.fragments, before)
-        bindings[name] = _binding(name, rest, 0, view)
+        bindings[other] = _binding(other, points[neighbours], binding.fragments, before)
+        bindings[name] = _binding(name, lost, 0, view)
         return Refound(name, "split by model", other, bindings[name].distance_m)
     return None
 
@@ -242,16 +259,16 @@ def _shared(
     """
     keep = min(1.0, max(MIN_KEEP_SHARE, 1.0 - lost / len(points)))
     fit = fit_model(points, models[0], priors[0], keep_share=keep)
-    mine = _distances(points, models[0], fit) <= SPLIT_M
+    neighbours = _distances(points, models[0], fit) <= SPLIT_M
     fits = (fit, fit)
     for _ in range(SPLIT_ROUNDS):
-        if min(np.count_nonzero(mine), np.count_nonzero(~mine)) < 3:
+        if min(np.count_nonzero(neighbours), np.count_nonzero(~neighbours)) < 3:
             break
-        fits = (fit_model(points[mine], models[0], priors[0]),
-                fit_model(points[~mine], models[1], priors[1]))  # fmt: skip
+        fits = (fit_model(points[neighbours], models[0], priors[0]),
+                fit_model(points[~neighbours], models[1], priors[1]))  # fmt: skip
         near = [_distances(points, model, f) for model, f in zip(models, fits, strict=True)]
-        mine = near[0] <= near[1]
-    return mine, fits
+        neighbours = near[0] <= near[1]
+    return neighbours, fits
 
 
 def _distances(

@@ -13,15 +13,24 @@ prop's told place, taken into the prop's frame (z up from its told origin).
   spike does not set it) are its top face, and their median height is read.
 - screw: the slot's yaw. The points over the head are compared, for each yaw in 1 degree steps
   over half a turn, with the head's top as the told dimensions shape it (two ridge tops beside
-  the slot, the head disc around them); the best yaw is read, and of two distinct yaws that fit
-  alike the one nearer the prior (the told yaw, or the last reading).
-- pan: the egg's centre. The points inside the pan's rim higher than the floor by more than
-  three quarters of the egg's thickness are its top face; their centroid, re-centred on the
-  points within the egg's radius of it, is read (its height less half the thickness).
+  the slot, the head disc around them, each point probed along its camera ray); the best yaw is
+  read, and of two distinct yaws that fit alike the one nearer the prior (the told yaw, or the
+  last yaw read).
+- pan: the egg's centre. The points inside the pan's rim (5 mm in from its wall) seen less
+  than :data:`EGG_BAND_M` below the egg's told top height are its top face; each is moved along
+  its camera ray onto that plane and weighs as the patch its pixel covers; their weighted
+  centroid, re-centred three times on those within the egg's radius, is read (its height less
+  half the thickness). An egg lying against the wall loses its outer strip to the rim's margin
+  and reads toward the pan's middle (not measured: the tests and the benchmark move it 5 cm at
+  most).
+
+A nail's and a screw's target lies on its told axis: of the nail only the head's height is
+read, of the screw only the slot's turn (its target's height is told).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -80,6 +89,8 @@ class PropReading:
             was read.
         points: how many points the reading used (those near the told place when it failed).
         why_not: why nothing was read, or None when ``target_m`` holds the reading.
+        last_yaw_rad: for a screw read before but not now, the slot yaw read last (the next
+            reading's prior); None otherwise.
     """
 
     kind: str
@@ -87,6 +98,7 @@ class PropReading:
     slot_yaw_rad: float | None
     points: int
     why_not: str | None = None
+    last_yaw_rad: float | None = None
 
     def __post_init__(self) -> None:
         """Check the reading's consistency; copy the target read-only.
@@ -111,6 +123,13 @@ class PropReading:
             target.setflags(write=False)
             object.__setattr__(self, "target_m", target)
         self._check_yaw()
+        if self.last_yaw_rad is not None and (
+            self.target_m is not None or not math.isfinite(self.last_yaw_rad)
+        ):
+            raise PerceptionError(
+                f"PropReading({self.kind}).last_yaw_rad: only an unread reading carries a "
+                f"finite last yaw, got {self.last_yaw_rad}"
+            )
         if isinstance(self.points, bool) or not isinstance(self.points, int) or self.points < 0:
             raise PerceptionError(
                 f"PropReading({self.kind}).points: expected a count, got {self.points!r}"
@@ -147,7 +166,8 @@ def read_props(
         frame: the camera frame.
         told: the props as the robot is told them (kinds outside :data:`READABLE` are skipped:
             their targets are their fixed bodies).
-        previous: the last readings by kind; a screw's last slot yaw is its prior.
+        previous: the last readings by kind; a screw's last slot yaw is its prior (an unread
+            reading carries the yaw read before it, so one occluded frame keeps the prior).
 
     Returns:
         Prop kind -> reading (the first prop of a kind; the skills act on that one); empty,
@@ -161,10 +181,19 @@ def read_props(
     for prop in readable:
         if prop.kind in readings:
             continue
-        last = (previous or {}).get(prop.kind)
-        prior = last.slot_yaw_rad if last is not None else None
-        readings[prop.kind] = _read(view, prop, prior)
+        prior = _prior_yaw((previous or {}).get(prop.kind))
+        reading = _read(view, prop, prior)
+        if reading.target_m is None and prior is not None:
+            reading = dataclasses.replace(reading, last_yaw_rad=prior)
+        readings[prop.kind] = reading
     return readings
+
+
+def _prior_yaw(last: PropReading | None) -> float | None:
+    """The slot yaw a reading after ``last`` starts from: the one read last, if any."""
+    if last is None:
+        return None
+    return last.slot_yaw_rad if last.slot_yaw_rad is not None else last.last_yaw_rad
 
 
 def read_prop(
@@ -381,8 +410,12 @@ def _choose_yaw(yaws: NDArray[np.float64], scores: NDArray[np.float64], prior: f
 
 
 def _half_turn(angle: float) -> float:
-    """Return ``angle`` (rad) wrapped into [-pi/2, pi/2): a direction without a sense."""
-    return (angle + math.pi / 2) % math.pi - math.pi / 2
+    """Return ``angle`` (rad) wrapped into [-pi/2, pi/2): a direction without a sense.
+
+    The modulo can round a hair below -pi/2 up to +pi/2; that end is turned back.
+    """
+    wrapped = (angle + math.pi / 2) % math.pi - math.pi / 2
+    return wrapped - math.pi if wrapped >= math.pi / 2 else wrapped
 
 
 def _read_pan(

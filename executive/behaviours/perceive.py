@@ -94,6 +94,9 @@ def read_prop_parts(
         services: The run's services (the told props).
         frame: The camera frame.
         before: The last readings (a screw's last slot yaw is its prior), or None.
+
+    Returns:
+        Prop kind -> reading, read-only (kinds whose target is a fixed body are not read).
     """
     from toolsmith.perception.props import read_props
 
@@ -101,7 +104,7 @@ def read_prop_parts(
 
 
 def reading_summary(reading: PropReading) -> dict[str, object]:
-    """The trace's view of one prop reading."""
+    """Return the trace's view of one prop reading (rounded target, yaw, points, why not)."""
     target = None if reading.target_m is None else [round(float(v), 4) for v in reading.target_m]
     yaw = None if reading.slot_yaw_rad is None else round(reading.slot_yaw_rad, 4)
     return {"target_m": target, "slot_yaw_rad": yaw, "points": reading.points,
@@ -164,6 +167,26 @@ def look_again(
         return Sight(MappingProxyType(unseen), every, props)
     keep_out = [(x, y, PROP_SEARCH_M) for _, x, y in services.props]
     segmentation, refound = find_lost(segmentation, scene, keep_out, services.robot.known_models())
+    updated, shifts = _seen_again(segmentation, scene)
+    services.trace.emit("perception", stage="again", moved_m=shifts,
+                        unmatched_objects=list(segmentation.unmatched_objects),
+                        unnamed_clusters=len(segmentation.unmatched_clusters),
+                        refound={r.name: {"how": r.how, "from": r.source,
+                                          "moved_m": round(r.moved_m, 4)}
+                                 for r in refound},
+                        prop_readings={k: reading_summary(r)
+                                       for k, r in props.items()})  # fmt: skip
+    return Sight(MappingProxyType(updated), _seen(segmentation), props)
+
+
+def _seen_again(
+    segmentation: SceneSegmentation, scene: Mapping[str, SceneObject]
+) -> tuple[dict[str, SceneObject], dict[str, float]]:
+    """Return the objects with the new frame's points, and how far each bound one moved (m).
+
+    An object keeps what was learnt of it (spectrum, material, features) with its new points;
+    one the frame did not bind keeps its last view, marked not in view.
+    """
     updated = {name: dataclasses.replace(obj, in_view=False) for name, obj in scene.items()}
     shifts = {}
     for obj in segmentation.scene_objects():
@@ -174,15 +197,7 @@ def look_again(
         updated[obj.name] = dataclasses.replace(before, points_world=obj.points_world,
                                                 pose=obj.pose, in_view=True)  # fmt: skip
         shifts[obj.name] = round(float(np.linalg.norm(obj.centroid - before.centroid)), 4)
-    services.trace.emit("perception", stage="again", moved_m=shifts,
-                        unmatched_objects=list(segmentation.unmatched_objects),
-                        unnamed_clusters=len(segmentation.unmatched_clusters),
-                        refound={r.name: {"how": r.how, "from": r.source,
-                                          "moved_m": round(r.moved_m, 4)}
-                                 for r in refound},
-                        prop_readings={k: reading_summary(r)
-                                       for k, r in props.items()})  # fmt: skip
-    return Sight(MappingProxyType(updated), _seen(segmentation), props)
+    return updated, shifts
 
 
 def _priors(

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from types import MappingProxyType
 
 import numpy as np
+import pytest
 from numpy.typing import NDArray
 
+from toolsmith.perception.errors import PerceptionError
 from toolsmith.perception.lost_objects import KnownModels, find_lost
 from toolsmith.perception.registration import model_points
 from toolsmith.perception.scene_object import SceneObject
@@ -168,3 +171,13 @@ def test_without_the_neighbours_model_the_split_falls_back_to_the_last_views() -
         _seen({"board": np.vstack([BOARD, pushed])}, []), _last(), models=only_piece
     )
     assert [(f.name, f.how) for f in found] == [("piece", "split")]
+
+
+def test_known_models_are_checked_and_read_only() -> None:
+    with pytest.raises(PerceptionError, match=r"KnownModels.points\['board'\]"):
+        KnownModels({"board": np.zeros((2, 3))})
+    with pytest.raises(PerceptionError, match="non-finite"):
+        KnownModels({}, {"board": math.nan})
+    known = _models()
+    with pytest.raises(TypeError):
+        known.points["other"] = np.zeros((3, 3))  # type: ignore[index]

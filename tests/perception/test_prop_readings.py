@@ -75,7 +75,7 @@ def test_the_screw_slots_yaw_is_read_within_a_few_degrees(
     p.resetJointState(screw.body_id, 0, 0.0, physicsClientId=cid)
 
 
-def test_a_yaw_that_fits_as_well_as_another_goes_to_the_prior(screw_world: World) -> None:
+def test_the_prior_does_not_pull_a_clear_fit(screw_world: World) -> None:
     screw = screw_world.props[0]
     assert isinstance(screw, ScrewProp)
     told = told_params(screw)
@@ -123,6 +123,27 @@ def test_a_frame_that_does_not_show_the_prop_says_why(nail_world: World) -> None
     assert bare.target_m is None and "only" in str(bare.why_not)
 
 
+def test_an_unread_screw_keeps_the_yaw_read_before_as_the_next_prior(screw_world: World) -> None:
+    told = told_params(screw_world.props[0])
+    away = ToldProp("screw", Pose.from_xyz_yaw(0.5, 0.3, 0.6), told.params)  # nothing there
+    frame = screw_world.camera.capture()
+    before = PropReading("screw", np.array([0.5, 0.0, 0.65]), 1.2, 50)
+    unread = read_props(frame, [away], {"screw": before})["screw"]
+    assert unread.target_m is None and unread.last_yaw_rad == 1.2
+    again = read_props(frame, [away], {"screw": unread})["screw"]
+    assert again.last_yaw_rad == 1.2  # two occluded frames in a row keep it too
+    assert read_props(frame, [away])["screw"].last_yaw_rad is None
+
+
+def test_a_slot_yaw_a_hair_below_minus_a_quarter_turn_wraps_into_range() -> None:
+    from toolsmith.perception.props import _half_turn
+
+    wrapped = _half_turn(-1.5707963267948968)  # the modulo alone rounds it to +pi/2
+    assert -math.pi / 2 <= wrapped < math.pi / 2
+    assert math.isclose(abs(wrapped), math.pi / 2)
+    assert math.isclose(_half_turn(math.radians(100.0)), math.radians(-80.0))
+
+
 def test_a_reading_is_checked_on_construction(nail_world: World) -> None:
     with pytest.raises(PerceptionError, match="either a target or a reason"):
         PropReading("nail", None, None, 0)
@@ -130,6 +151,8 @@ def test_a_reading_is_checked_on_construction(nail_world: World) -> None:
         PropReading("nail", np.zeros(3), 0.1, 5)
     with pytest.raises(PerceptionError, match="needs a slot yaw"):
         PropReading("screw", np.zeros(3), None, 5)
+    with pytest.raises(PerceptionError, match="last_yaw_rad"):
+        PropReading("screw", np.zeros(3), 0.1, 5, None, 0.2)
     with pytest.raises(PerceptionError, match="3 finite"):
         PropReading("pan", np.array([0.0, math.nan, 0.0]), None, 5)
     with pytest.raises(PerceptionError, match="no moving part"):

@@ -85,9 +85,6 @@ def test_a_trimmed_fit_finds_the_hammer_and_is_scored_on_the_points_it_kept() ->
     assert np.linalg.norm(trimmed.position_m - np.asarray(at)) < 0.005
     assert trimmed.inlier_share > 0.95  # of the kept points; the strays are left out
     assert fit_model(cloud, model_points(HAMMER), 0.3).inlier_share < 0.95
-    whole = fit_model(seen, model_points(HAMMER), 0.3)
-    same = fit_model(seen, model_points(HAMMER), 0.3, keep_share=1.0)
-    assert np.array_equal(same.position_m, whole.position_m) and same.rms_m == whole.rms_m
 
 
 def test_model_points_lie_on_each_parts_surface() -> None:

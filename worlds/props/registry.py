@@ -84,7 +84,9 @@ def told_params(prop: Prop) -> ToldProp:
     """Return what the robot is told of ``prop``: its kind, fixed pose and parameters.
 
     Nothing of the prop's moving state is read: ``pose`` and ``params`` are set when the prop
-    is built from the scenario and never change.
+    is built from the scenario and never change. The parameters include the moving part's
+    starting state (the nail's ``protrusion_m``, as the scenario set it), which the readings use
+    only as a bound of where to look.
 
     Args:
         prop: a built prop.

@@ -218,7 +218,7 @@ DIGESTS_NOW = {
     "manipulation/skills/tool.py": "aaa5f1f86b2c",
     "manipulation/skills/woodworking.py": "c7c89c807de8",
     "worlds/foreign.py": "755b1c8c35cf",
-    "worlds/props/registry.py": "b6c04d485f69",
+    "worlds/props/registry.py": "36c11907c0e2",
     "worlds/suites.py": "fd2fbf2a0902",
     "worlds/worker_pool.py": "ef763b4bd45b",
 }
