@@ -11,14 +11,15 @@ that is still on the table, both after an attempt pushed it:
 
 :func:`find_lost` looks for each object the frame left unbound but an earlier look saw, in
 that order. First in the bound clusters, by the objects' models when the robot knows them
-(:class:`KnownModels`): the neighbour's model is registered to its cluster (trimmed to the
+(:class:`KnownModels`), in a neighbour's cluster that grew by at least :data:`MIN_SHARE` of the
+lost object's last point count: the neighbour's model is registered to its cluster (trimmed to the
 points nearest it, as many as the lost object leaves, so the lost object's do not drag it), the
 points farther than :data:`SPLIT_M` from it are the lost object's first guess, and then both
 models are fitted to their points and each point goes to the nearer, a few times over. When
 the lost object's share is about as many points as it showed last time, of about its size,
 within :data:`FAR_GATE_M` of where it was, and both models fit at least :data:`MODEL_SHARE` of
 their points, it is split off and bound to the lost object. This holds when the neighbour
-moved too, and on every later frame. Without the models, or where they find nothing, by the
+moved too. Without the models, or where they find nothing, by the
 last views: the points of a cluster farther than :data:`SPLIT_M` from every point of its own
 object's last view are new to it, and split off on the same checks (without the models). Then
 in the leftover clusters within :data:`FAR_GATE_M` of where it was last seen, outside the props'
@@ -29,9 +30,11 @@ a leftover is taken once.
 Known limits (a review found them; not yet handled): the split by last views does not check
 that the neighbour's cluster grew, so a neighbour that slid or turned can lose its leading band
 or corners to a lost object of that size; once a merged cluster has been bound to the
-neighbour, its view holds the lost object's points and only the split by models can find them
-again; a model fitted to a merged cluster can settle on the lost object's points instead of
-its own when the two are alike in size; two lost objects
+neighbour, its view holds the lost object's points, the cluster no longer grows, and neither
+split looks there again (the grow check keeps the split by models, a few registrations per
+neighbour, off every later frame's neighbours); a model fitted to a merged cluster can settle
+on the lost object's points instead of its own when the two are alike in size; an object the
+registration cannot fit upright (tipped, or lying on another) is not split; two lost objects
 merged into one neighbour are not told apart; a leftover may be an undeclared object or a
 fragment, and the object found in it keeps its spectrum and material; an object the recovery
 has just moved is looked for from where it was before the move; a refound binding's
@@ -223,6 +226,8 @@ def _split_by_model(
         points = binding.cluster.points
         if model is None or before is None or len(points) < 2 * MIN_POINTS:
             continue
+        if len(points) < len(before.points_world) + MIN_SHARE * len(view.points_world):
+            continue  # it did not grow by the lost object's points
         if np.linalg.norm(points[:, :2] - view.centroid[:2], axis=1).min() > FAR_GATE_M:
             continue
         pair = (model, own)

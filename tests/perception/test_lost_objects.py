@@ -145,15 +145,23 @@ def test_the_split_by_last_views_alone_cuts_the_moved_board_wrongly() -> None:
     assert wrong  # why the models are tried first
 
 
-def test_the_split_by_models_works_after_the_boards_view_took_the_piece_in() -> None:
+def test_a_neighbour_whose_view_took_the_piece_in_is_not_split_again() -> None:
     board, piece = _moved_board_and_pushed_piece()
     merged = np.vstack([board, piece])
     last = _last()
     last["board"] = SceneObject.from_points("board", merged)  # an earlier look bound it all
     segmentation, found = find_lost(_seen({"board": merged}, []), last, models=_models())
-    assert [(f.name, f.how) for f in found] == [("piece", "split by model")]
-    split = segmentation.bindings["piece"].cluster.points
-    assert np.linalg.norm(split.mean(axis=0)[:2] - piece.mean(axis=0)[:2]) < 0.004
+    assert found == ()  # it did not grow since: the known limit the grow check buys speed with
+    assert segmentation.unmatched_objects == ("piece",)
+
+
+def test_the_split_by_models_needs_the_neighbour_to_have_grown_by_the_piece() -> None:
+    board, piece = _moved_board_and_pushed_piece()
+    few = piece[: int(0.2 * len(PIECE))]  # fewer than MIN_SHARE of the piece's last points
+    segmentation, found = find_lost(
+        _seen({"board": np.vstack([board, few])}, []), _last(), models=_models()
+    )
+    assert found == () and "piece" not in segmentation.bindings
 
 
 def test_the_models_split_nothing_off_a_cluster_their_model_explains() -> None:
