@@ -141,6 +141,7 @@ class ScriptedRobot:
         silent: Steps whose skill reports success while the world shows nothing of it.
         relocate_fails: Objects a recovery's move cannot pick up.
         believed: The scenes the skills were aimed at, in order (``believe``'s calls).
+        believed_props: The prop readings the skills were aimed at, in the same order.
     """
 
     outcomes: dict[str, tuple[int, SkillResult] | list[tuple[int, SkillResult]]] = field(
@@ -157,6 +158,7 @@ class ScriptedRobot:
     skills: list[ScriptedSkill] = field(default_factory=list)
     log: list[str] = field(default_factory=list)
     believed: list[dict[str, SceneObject]] = field(default_factory=list)
+    believed_props: list[dict[str, PropReading]] = field(default_factory=list)
 
     def capture(self) -> CameraFrame:
         self.log.append("capture")
@@ -176,6 +178,7 @@ class ScriptedRobot:
         props: Mapping[str, PropReading] | None = None,
     ) -> None:
         self.believed.append(dict(scene))
+        self.believed_props.append(dict(props or {}))
 
     def skill(self, step: PlanStep, variant: int = 0) -> ScriptedSkill:
         self.log.append(step.label)

@@ -34,6 +34,7 @@ from test_run_replanning import DOMAIN as KITCHEN
 from test_run_replanning import PROBLEM as EGGS
 
 from toolsmith.executive import blackboard_keys as keys
+from toolsmith.executive.behaviours import perceive
 from toolsmith.executive.behaviours.base import ExecutiveSettings
 from toolsmith.executive.behaviours.guards import IsTaskDone
 from toolsmith.executive.behaviours.neighbourhood import (
@@ -57,6 +58,7 @@ from toolsmith.executive.failures import classify
 from toolsmith.executive.plan_mapping import PlanStep, replays
 from toolsmith.executive.runner import RunResult
 from toolsmith.executive.trees.run_tree import PLAN_SLOT
+from toolsmith.perception.props import PropReading
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import DeclaredObject, ObjectCluster
 from toolsmith.planner.construction import Construction, Outcome
@@ -100,6 +102,25 @@ def test_a_join_that_cannot_reach_is_retried_with_another_grasp_and_then_works()
     assert recovery["reason"] == NO_REACH and recovery["retried"] is True
     assert robot.log.count("release") == 2  # home after the scans, the recovery's release
     assert [_plan_slot(t) for t in trace.of("tree")][1:] == ["Plan 1", "Plan 1 (retry 1)"]
+
+
+def test_every_skill_is_aimed_at_the_props_as_the_latest_look_read_them(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    looks: list[int] = []
+
+    def read(services: object, frame: object, before: object = None) -> dict[str, PropReading]:
+        looks.append(len(looks))  # the n-th look reads the nail n mm lower
+        head = np.array([0.5, 0.0, 0.65 - 0.001 * looks[-1]])
+        return {"nail": PropReading("nail", head, None, 40)}
+
+    monkeypatch.setattr(perceive, "read_prop_parts", read)
+    robot = ScriptedRobot(outcomes={FOAM_JOIN: [(30, failed(NO_REACH)), (48, ok())]})
+    result, _ = _run(robot)
+    assert result.success and len(looks) >= 2
+    heights = [round(float(b["nail"].target_m[2]), 4) for b in robot.believed_props if b]
+    assert heights and heights[-1] == round(0.65 - 0.001 * looks[-1], 4)  # the last look's
+    assert heights[0] == 0.65 and len(set(heights)) > 1  # the first look's, then later ones
 
 
 def test_a_use_that_fails_by_motion_is_retried_from_the_join() -> None:
