@@ -11,7 +11,9 @@ state (the nail driven 0 to its full protrusion, the screw turned anywhere, the 
 is taken and read (:func:`toolsmith.perception.props.read_prop`), and the reading is compared
 with the simulator's truth: the nail head's height error (mm), the slot's yaw error (degrees,
 modulo half a turn), the egg centre's horizontal error (mm). Median and max per prop, plus the
-unread cases. Writes ``benchmarks/results/prop_readings.json``.
+unread cases. Beside each, the baseline of not reading: the error of aiming at the state the
+robot is told (the nail at its starting protrusion, the slot at the screw's told turn, the egg
+at the pan's middle). Writes ``benchmarks/results/prop_readings.json``.
 """
 
 from __future__ import annotations
@@ -39,8 +41,8 @@ EGG_OFFSET_M = 0.05
 """The egg is moved up to this far from the pan's middle (m)."""
 
 
-def _nail_case(world: Any, rng: np.random.Generator) -> float:
-    """Drive the nail a random depth; return the read head height's error, mm."""
+def _nail_case(world: Any, rng: np.random.Generator) -> tuple[float, float]:
+    """Drive the nail a random depth; return the read and the told head height's errors, mm."""
     import pybullet as p
 
     from toolsmith.perception.props import read_prop
@@ -50,29 +52,36 @@ def _nail_case(world: Any, rng: np.random.Generator) -> float:
     depth = float(rng.uniform(0.0, nail.params.protrusion_m))
     p.resetJointState(nail.body_id, 0, depth, physicsClientId=world.client_id)
     reading = read_prop(world.camera.capture(), told_params(nail))
+    told = 1000.0 * depth  # the head where it started
     if reading.target_m is None:
-        return math.nan
-    return 1000.0 * abs(float(reading.target_m[2]) - nail.target_position()[2])
+        return math.nan, told
+    return 1000.0 * abs(float(reading.target_m[2]) - nail.target_position()[2]), told
 
 
-def _screw_case(world: Any, rng: np.random.Generator) -> float:
-    """Turn the screw to a random angle; return the read slot yaw's error, degrees."""
+def _screw_case(world: Any, rng: np.random.Generator) -> tuple[float, float]:
+    """Turn the screw to a random angle; return the read and the told slot yaw's errors, deg."""
     import pybullet as p
 
-    from toolsmith.perception.props import read_prop
+    from toolsmith.perception.props import read_prop, yaw_of
     from toolsmith.worlds.props.registry import told_params
 
     screw = world.props[0]
     angle = float(rng.uniform(-math.pi, math.pi))
     p.resetJointState(screw.body_id, 0, angle, physicsClientId=world.client_id)
     reading = read_prop(world.camera.capture(), told_params(screw))
+    told = _half_turn_deg(yaw_of(screw.pose) - screw.slot_yaw())
     if reading.slot_yaw_rad is None:
-        return math.nan
-    return abs((math.degrees(reading.slot_yaw_rad - screw.slot_yaw()) + 90.0) % 180.0 - 90.0)
+        return math.nan, told
+    return _half_turn_deg(reading.slot_yaw_rad - screw.slot_yaw()), told
 
 
-def _pan_case(world: Any, rng: np.random.Generator) -> float:
-    """Move the egg to a random spot and let it settle; return the read centre's error, mm."""
+def _half_turn_deg(angle_rad: float) -> float:
+    """The size of ``angle_rad`` as a direction without a sense, degrees in [0, 90]."""
+    return abs((math.degrees(angle_rad) + 90.0) % 180.0 - 90.0)
+
+
+def _pan_case(world: Any, rng: np.random.Generator) -> tuple[float, float]:
+    """Move the egg to a random spot and let it settle; return the read and told errors, mm."""
     import pybullet as p
 
     from toolsmith.perception.props import read_prop
@@ -88,18 +97,19 @@ def _pan_case(world: Any, rng: np.random.Generator) -> float:
     for _ in range(60):
         p.stepSimulation(physicsClientId=cid)
     reading = read_prop(world.camera.capture(), told_params(pan))
-    if reading.target_m is None:
-        return math.nan
     truth = np.asarray(pan.target_position())
-    return 1000.0 * float(np.linalg.norm(reading.target_m[:2] - truth[:2]))
+    told = 1000.0 * float(np.linalg.norm(np.asarray(pan.pose.position[:2]) - truth[:2]))
+    if reading.target_m is None:
+        return math.nan, told
+    return 1000.0 * float(np.linalg.norm(reading.target_m[:2] - truth[:2])), told
 
 
-CASES: dict[str, tuple[str, Callable[[Any, np.random.Generator], float]]] = {
+CASES: dict[str, tuple[str, Callable[[Any, np.random.Generator], tuple[float, float]]]] = {
     "nail": ("nail_z_error_mm", _nail_case),
     "screw": ("screw_yaw_error_deg", _screw_case),
     "pan": ("pancake_error_mm", _pan_case),
 }
-"""Prop kind -> (the error's name, one seeded case)."""
+"""Prop kind -> (the error's name, one seeded case: the reading's and the told state's error)."""
 
 
 def _measure(kind: str, cases: int, seed: int) -> dict[str, Any]:
@@ -109,8 +119,9 @@ def _measure(kind: str, cases: int, seed: int) -> dict[str, Any]:
     name, case = CASES[kind]
     rng = np.random.default_rng([seed, len(kind)])
     with World.create(SCENARIOS[kind], seed=seed) as world:
-        errors = [case(world, rng) for _ in range(cases)]
-    read = [e for e in errors if not math.isnan(e)]
+        pairs = [case(world, rng) for _ in range(cases)]
+    read = [e for e, _ in pairs if not math.isnan(e)]
+    told = [t for _, t in pairs]
     return {
         "error": name,
         "cases": cases,
@@ -118,6 +129,8 @@ def _measure(kind: str, cases: int, seed: int) -> dict[str, Any]:
         "median": round(statistics.median(read), 3) if read else None,
         "max": round(max(read), 3) if read else None,
         "values": [round(e, 3) for e in read],
+        "told_median": round(statistics.median(told), 3),
+        "told_max": round(max(told), 3),
     }
 
 
@@ -136,7 +149,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     results = {kind: _measure(kind, args.cases, args.seed) for kind in CASES}
     for kind, r in results.items():
         print(f"{kind}: {r['error']} median {r['median']}, max {r['max']} "
-              f"({r['unread']} of {r['cases']} unread)")  # fmt: skip
+              f"({r['unread']} of {r['cases']} unread); the told state: median "
+              f"{r['told_median']}, max {r['told_max']}")  # fmt: skip
     write_json(args.out, {"command": "python -m benchmarks.prop_readings", "cases": args.cases,
                           "seed": args.seed, "seconds": round(time.perf_counter() - started, 1),
                           "props": results})  # fmt: skip
