@@ -8,12 +8,12 @@ For each prop whose moving part the skills aim at (the nail head, the screw slot
 built-in scenario's world is built once; then, case by case, the part is set to a seeded random
 state (the nail driven 0 to its full protrusion, the screw turned anywhere, the egg moved up to
 5 cm from the pan's middle and let settle), a frame of the fixed camera (with its depth noise)
-is taken and read (:func:`toolsmith.perception.props.read_prop`), and the reading is compared
-with the simulator's truth: the nail head's height error (mm), the slot's yaw error (degrees,
-modulo half a turn), the egg centre's horizontal error (mm). Median and max per prop, plus the
-unread cases. Beside each, the baseline of not reading: the error of aiming at the state the
-robot is told (the nail at its starting protrusion, the slot at the screw's told turn, the egg
-at the pan's middle). Writes ``benchmarks/results/prop_readings.json``.
+is taken and read (:func:`toolsmith.perception.prop_readings.read_prop`), and the reading is
+compared with the simulator's truth: the nail head's height error (mm), the slot's yaw error
+(degrees, modulo half a turn), the egg centre's horizontal error (mm). Median and max per prop,
+plus the unread cases. Beside each, the baseline of not reading: the error of aiming at the
+state the robot is told (the nail at its starting protrusion, the slot at the screw's told turn,
+the egg at the pan's middle). Writes ``benchmarks/results/prop_readings.json``.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ def _nail_case(world: Any, rng: np.random.Generator) -> tuple[float, float]:
     """Drive the nail a random depth; return the read and the told head height's errors, mm."""
     import pybullet as p
 
-    from toolsmith.perception.props import read_prop
+    from toolsmith.perception.prop_readings import read_prop
     from toolsmith.worlds.props.registry import told_params
 
     nail = world.props[0]
@@ -62,7 +62,7 @@ def _screw_case(world: Any, rng: np.random.Generator) -> tuple[float, float]:
     """Turn the screw to a random angle; return the read and the told slot yaw's errors, deg."""
     import pybullet as p
 
-    from toolsmith.perception.props import read_prop, yaw_of
+    from toolsmith.perception.prop_readings import read_prop, yaw_of
     from toolsmith.worlds.props.registry import told_params
 
     screw = world.props[0]
@@ -84,7 +84,7 @@ def _pan_case(world: Any, rng: np.random.Generator) -> tuple[float, float]:
     """Move the egg to a random spot and let it settle; return the read and told errors, mm."""
     import pybullet as p
 
-    from toolsmith.perception.props import read_prop
+    from toolsmith.perception.prop_readings import read_prop
     from toolsmith.worlds.props.registry import told_params
 
     pan, cid = world.props[0], world.client_id

@@ -38,7 +38,7 @@ if TYPE_CHECKING:
     from toolsmith.manipulation.skills.results import Skill
     from toolsmith.perception.lost_objects import KnownModels
     from toolsmith.perception.point_cloud import TablePlane
-    from toolsmith.perception.props import PropReading
+    from toolsmith.perception.prop_readings import PropReading
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject, SceneSegmentation
     from toolsmith.worlds.camera import CameraFrame

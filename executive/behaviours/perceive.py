@@ -2,7 +2,7 @@
 
 :class:`PerceiveScene` captures one frame in a tick and segments it in the next (clusters bound
 to the declared names); the same frame gives the props' moving parts (the nail head, the screw
-slot, the egg: :func:`~toolsmith.perception.props.read_props`), as every later look does.
+slot, the egg: :func:`~toolsmith.perception.prop_readings.read_props`), as every later look does.
 :class:`ScanObjects` moves the spectrometer over each perceived object
 in turn (a :class:`~manipulation.skills.ScanSkill`, stepped a bounded number of physics steps a
 tick); when the ray misses (a cup's opening, a bowl's inside), it tries once more over the
@@ -27,7 +27,7 @@ from toolsmith.executive.behaviours.stepping import SkillRunner
 
 if TYPE_CHECKING:
     from toolsmith.executive.behaviours.base import Services
-    from toolsmith.perception.props import PropReading
+    from toolsmith.perception.prop_readings import PropReading
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject, SceneSegmentation
     from toolsmith.worlds.camera import CameraFrame
@@ -98,7 +98,7 @@ def read_prop_parts(
     Returns:
         Prop kind -> reading, read-only (kinds whose target is a fixed body are not read).
     """
-    from toolsmith.perception.props import read_props
+    from toolsmith.perception.prop_readings import read_props
 
     return MappingProxyType(read_props(frame, services.told_props, before))
 

@@ -48,7 +48,7 @@ if TYPE_CHECKING:
     from toolsmith.executive.trace import Trace
     from toolsmith.perception.lost_objects import KnownModels
     from toolsmith.perception.point_cloud import TablePlane
-    from toolsmith.perception.props import PropReading
+    from toolsmith.perception.prop_readings import PropReading
     from toolsmith.perception.scene_object import SceneObject
     from toolsmith.perception.segmentation import DeclaredObject
     from toolsmith.worlds.scenario import Scenario
@@ -138,7 +138,7 @@ class SimRobot:
         never aiming at the simulator's truth. The other props' targets are their fixed bodies,
         told to the robot.
         """
-        from toolsmith.perception.props import READABLE
+        from toolsmith.perception.prop_readings import READABLE
 
         self.ctx.prop_estimates.clear()
         self.ctx.props_unseen.clear()

@@ -31,7 +31,7 @@ from toolsmith.perception.lost_objects import KnownModels
 from toolsmith.perception.material.data import MATERIAL_CLASSES
 from toolsmith.perception.material.model import MaterialPrediction
 from toolsmith.perception.point_cloud import TablePlane
-from toolsmith.perception.props import PropReading
+from toolsmith.perception.prop_readings import PropReading
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import (
     Binding,

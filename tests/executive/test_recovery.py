@@ -58,7 +58,7 @@ from toolsmith.executive.failures import classify
 from toolsmith.executive.plan_mapping import PlanStep, replays
 from toolsmith.executive.runner import RunResult
 from toolsmith.executive.trees.run_tree import PLAN_SLOT
-from toolsmith.perception.props import PropReading
+from toolsmith.perception.prop_readings import PropReading
 from toolsmith.perception.scene_object import SceneObject
 from toolsmith.perception.segmentation import DeclaredObject, ObjectCluster
 from toolsmith.planner.construction import Construction, Outcome

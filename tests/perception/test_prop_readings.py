@@ -15,7 +15,7 @@ import pybullet as p
 import pytest
 
 from toolsmith.perception.errors import PerceptionError
-from toolsmith.perception.props import PropReading, read_prop, read_props
+from toolsmith.perception.prop_readings import PropReading, read_prop, read_props
 from toolsmith.worlds.camera import look_at
 from toolsmith.worlds.pose import Pose
 from toolsmith.worlds.props import NailProp, PanProp, ScrewProp
@@ -136,7 +136,7 @@ def test_an_unread_screw_keeps_the_yaw_read_before_as_the_next_prior(screw_world
 
 
 def test_a_slot_yaw_a_hair_below_minus_a_quarter_turn_wraps_into_range() -> None:
-    from toolsmith.perception.props import _half_turn
+    from toolsmith.perception.prop_readings import _half_turn
 
     wrapped = _half_turn(-1.5707963267948968)  # the modulo alone rounds it to +pi/2
     assert -math.pi / 2 <= wrapped < math.pi / 2

@@ -85,7 +85,7 @@ def test_the_plane_the_robot_is_told_sets_its_flat_estimates_down_and_is_kept_un
 def test_the_props_readings_reach_the_use_skill_and_an_unread_prop_says_why() -> None:
     from toolsmith.executive.behaviours.perceive import read_prop_parts
     from toolsmith.executive.plan_mapping import USE
-    from toolsmith.perception.props import PropReading
+    from toolsmith.perception.prop_readings import PropReading
     from toolsmith.worlds.props.registry import told_params
 
     with World.create("woodworking-hit-nail") as world:
