@@ -7,13 +7,14 @@ Run from the repository root with the project's virtual environment::
 For each prop whose moving part the skills aim at (the nail head, the screw slot, the egg), the
 built-in scenario's world is built once; then, case by case, the part is set to a seeded random
 state (the nail driven 0 to its full protrusion, the screw turned anywhere, the egg moved up to
-5 cm from the pan's middle and let settle), a frame of the fixed camera (with its depth noise)
-is taken and read (:func:`toolsmith.perception.prop_readings.read_prop`), and the reading is
-compared with the simulator's truth: the nail head's height error (mm), the slot's yaw error
-(degrees, modulo half a turn), the egg centre's horizontal error (mm). Median and max per prop,
-plus the unread cases. Beside each, the baseline of not reading: the error of aiming at the
-state the robot is told (the nail at its starting protrusion, the slot at the screw's told turn,
-the egg at the pan's middle). Writes ``benchmarks/results/prop_readings.json``.
+5 cm from the pan's middle and let settle, and, as ``pan_wall``, against the pan's wall on any
+side), a frame of the fixed camera (with its depth noise) is taken and read
+(:func:`toolsmith.perception.prop_readings.read_prop`), and the reading is compared with the
+simulator's truth: the nail head's height error (mm), the slot's yaw error (degrees, modulo half
+a turn), the egg centre's horizontal error (mm). Median and max per prop, plus the unread cases.
+Beside each, the baseline of not reading: the error of aiming at the state the robot is told
+(the nail at its starting protrusion, the slot at the screw's told turn, the egg at the pan's
+middle). Writes ``benchmarks/results/prop_readings.json``.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ SCENARIOS = {
     "nail": "woodworking-hit-nail",
     "screw": "woodworking-screw-slot",
     "pan": "cooking-flip-eggs",
+    "pan_wall": "cooking-flip-eggs",
 }
 """The built-in scenario each prop is measured in."""
 
@@ -82,14 +84,25 @@ def _half_turn_deg(angle_rad: float) -> float:
 
 def _pan_case(world: Any, rng: np.random.Generator) -> tuple[float, float]:
     """Move the egg to a random spot and let it settle; return the read and told errors, mm."""
+    radius = EGG_OFFSET_M * math.sqrt(float(rng.uniform()))
+    return _egg_at(world, radius, float(rng.uniform(0.0, 2.0 * math.pi)))
+
+
+def _pan_wall_case(world: Any, rng: np.random.Generator) -> tuple[float, float]:
+    """Move the egg against the pan's wall (where a failed flip may leave it), any side."""
+    prm = world.props[0].params
+    radius = prm.pan_radius_m - prm.wall_thickness_m - prm.pancake_radius_m - 0.001
+    return _egg_at(world, radius, float(rng.uniform(0.0, 2.0 * math.pi)))
+
+
+def _egg_at(world: Any, radius: float, angle: float) -> tuple[float, float]:
+    """Put the egg ``radius`` (m) from the pan's middle toward ``angle``; read it; errors, mm."""
     import pybullet as p
 
     from toolsmith.perception.prop_readings import read_prop
     from toolsmith.worlds.props.registry import told_params
 
     pan, cid = world.props[0], world.client_id
-    radius = EGG_OFFSET_M * math.sqrt(float(rng.uniform()))
-    angle = float(rng.uniform(0.0, 2.0 * math.pi))
     x, y, z = pan.pose.position
     rest = z + pan.params.base_thickness_m + pan.params.pancake_thickness_m / 2 + 0.002
     spot = [x + radius * math.cos(angle), y + radius * math.sin(angle), rest]
@@ -108,6 +121,7 @@ CASES: dict[str, tuple[str, Callable[[Any, np.random.Generator], tuple[float, fl
     "nail": ("nail_z_error_mm", _nail_case),
     "screw": ("screw_yaw_error_deg", _screw_case),
     "pan": ("pancake_error_mm", _pan_case),
+    "pan_wall": ("pancake_error_mm", _pan_wall_case),
 }
 """Prop kind -> (the error's name, one seeded case: the reading's and the told state's error)."""
 

@@ -21,8 +21,8 @@ prop's told place, taken into the prop's frame (z up from its told origin).
   its camera ray onto that plane and weighs as the patch its pixel covers; their weighted
   centroid, re-centred three times on those within the egg's radius, is read (its height less
   half the thickness). An egg lying against the wall loses its outer strip to the rim's margin
-  and reads toward the pan's middle (not measured: the tests and the benchmark move it 5 cm at
-  most).
+  and reads toward the pan's middle (``benchmarks/prop_readings.py``'s ``pan_wall``: 2.9 mm
+  median error, 8.9 mm at most, against 2.1 and 2.9 mm within 5 cm of the middle).
 
 A nail's and a screw's target lies on its told axis: of the nail only the head's height is
 read, of the screw only the slot's turn (its target's height is told).
