@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from contextlib import contextmanager
 from types import SimpleNamespace
 from typing import Any
 
@@ -73,16 +74,24 @@ def test_a_context_that_may_not_aim_at_the_truth_fails_cleanly_without_an_estima
     nail_ctx: SkillContext,
 ) -> None:
     nail = nail_ctx.prop("nail")
-    nail_ctx.aim_at_truth = False
-    try:
+    with _not_at_truth(nail_ctx):
         with pytest.raises(SkillFailed, match=r"^the nail is not perceived \(no estimate\)$"):
             nail_ctx.prop_target(nail)
         nail_ctx.props_unseen["nail"] = "only 3 camera points on the nail head (needs 8)"
         with pytest.raises(SkillFailed, match=r"not perceived \(only 3 camera points"):
             nail_ctx.prop_target(nail)
+
+
+@contextmanager
+def _not_at_truth(ctx: SkillContext) -> Iterator[None]:
+    """Aim ``ctx`` as the executive does (never at the truth); restore it, estimates cleared."""
+    ctx.aim_at_truth = False
+    try:
+        yield
     finally:
-        nail_ctx.aim_at_truth = True
-        nail_ctx.props_unseen.clear()
+        ctx.aim_at_truth = True
+        ctx.prop_estimates.clear()
+        ctx.props_unseen.clear()
 
 
 def test_the_hit_aims_at_the_estimate_not_the_truth(
@@ -92,16 +101,12 @@ def test_the_hit_aims_at_the_estimate_not_the_truth(
     truth = np.asarray(nail.target_position())
     assert np.allclose(_first_target(monkeypatch, nail_ctx), truth + UP)
     offset = truth + np.array([0.01, -0.02, 0.03])
-    nail_ctx.prop_estimates["nail"] = PropEstimate("nail", offset)
-    nail_ctx.aim_at_truth = False
-    try:
+    with _not_at_truth(nail_ctx):
+        nail_ctx.prop_estimates["nail"] = PropEstimate("nail", offset)
         assert np.allclose(_first_target(monkeypatch, nail_ctx), offset + UP)
         nail_ctx.prop_estimates.clear()
         with pytest.raises(SkillFailed, match="the nail is not perceived"):
             _first_target(monkeypatch, nail_ctx)
-    finally:
-        nail_ctx.aim_at_truth = True
-        nail_ctx.prop_estimates.clear()
 
 
 def test_the_screw_turns_the_blade_along_the_estimated_slot(
@@ -119,14 +124,10 @@ def test_the_screw_turns_the_blade_along_the_estimated_slot(
     monkeypatch.setattr(woodworking, "across", across)
     yaw = screw.slot_yaw() + math.radians(30.0)
     target = np.asarray(screw.target_position())
-    screw_ctx.prop_estimates["screw"] = PropEstimate("screw", target, yaw)
-    screw_ctx.aim_at_truth = False
-    try:
+    with _not_at_truth(screw_ctx):
+        screw_ctx.prop_estimates["screw"] = PropEstimate("screw", target, yaw)
         with pytest.raises(_Stop):
             next(woodworking.screw(_fake_skill(screw_ctx), _fake_tool(), screw))
-    finally:
-        screw_ctx.aim_at_truth = True
-        screw_ctx.prop_estimates.clear()
     slot = np.array([math.cos(yaw), math.sin(yaw), 0.0])
     assert np.allclose(directions[0], np.cross([0.0, 0.0, 1.0], slot))
 
