@@ -26,6 +26,10 @@ the cubic spline stays close to the collision-checked straight segments."""
 GRIDPOINTS_PER_WAYPOINT = 8
 """TOPP-RA gridpoints per resampled waypoint (between 100 and 2000 in all)."""
 
+SAME_WAYPOINT_RAD = 1e-4
+"""Waypoints closer than this (largest joint difference) count as one. TOPP-RA finds a path of
+1e-6 to 1e-4 rad infeasible; a move home from a few microradians off home was refused so."""
+
 
 @dataclass(frozen=True)
 class Trajectory:
@@ -195,13 +199,20 @@ def _sample_within_limits(
 
 
 def _resample(waypoints: NDArray[np.float64], dof: int) -> NDArray[np.float64]:
-    """Drop repeated waypoints and insert points so no joint moves more than the spacing."""
+    """Drop repeated waypoints and insert points so no joint moves more than the spacing.
+
+    Waypoints within :data:`SAME_WAYPOINT_RAD` of the last kept one are dropped; a path that
+    moves at all still ends exactly at its last waypoint, and one that moves less stays at its
+    first (the trajectory is then at rest).
+    """
     if waypoints.ndim != 2 or waypoints.shape[1] != dof or waypoints.shape[0] < 1:
         raise ValueError(f"path: expected shape (N, {dof}) with N >= 1, got {waypoints.shape}")
     kept = [waypoints[0]]
     for q in waypoints[1:]:
-        if np.max(np.abs(q - kept[-1])) > 1e-9:
+        if np.max(np.abs(q - kept[-1])) > SAME_WAYPOINT_RAD:
             kept.append(q)
+    if len(kept) > 1:
+        kept[-1] = waypoints[-1]
     out = [kept[0]]
     for a, b in itertools.pairwise(kept):
         count = max(1, int(np.ceil(np.max(np.abs(b - a)) / WAYPOINT_SPACING_RAD)))

@@ -79,6 +79,23 @@ def test_time_parameterize_single_waypoint_is_at_rest() -> None:
     assert traj is not None and traj.duration == 0.0
 
 
+@pytest.mark.parametrize("offset", [1e-6, 8.8e-6, 5e-5])
+def test_time_parameterize_a_move_of_microradians_is_at_rest(offset: float) -> None:
+    # The arm a few microradians off home (as a sweep left it): TOPP-RA called such a path
+    # infeasible and the release reported "arm not home".
+    home = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    traj = time_parameterize([home, home + offset], V, A, ARM_JOINT_NAMES, DT)
+    assert traj is not None and traj.duration == 0.0
+    np.testing.assert_allclose(traj.positions[0], home)
+
+
+def test_time_parameterize_ends_on_the_last_waypoint_after_dropping_near_ones() -> None:
+    path = [np.zeros(7), np.full(7, 0.3), np.full(7, 0.3 + 5e-5)]
+    traj = time_parameterize(path, V, A, ARM_JOINT_NAMES, DT)
+    assert traj is not None
+    np.testing.assert_allclose(traj.positions[-1], path[-1], atol=1e-9)
+
+
 @pytest.mark.parametrize(
     ("vel", "acc", "match"),
     [
