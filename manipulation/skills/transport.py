@@ -59,6 +59,9 @@ TURN_CLEARANCE_M = 0.03
 COMFORT_RADIUS_M = 0.5
 """Horizontal distance from the robot base at which the hand works best over the table, m."""
 
+RISE_M = 0.03
+"""A carry first raises the hand at least this much, m."""
+
 
 def comfortable(
     rotation: NDArray[np.float64], point_m: Vector, target: Vector
@@ -89,24 +92,50 @@ def carry(
     """Bring the held tool from where it is to ``target`` over the table.
 
     The hand rises to the safe height (higher when the target is, or when the tool needs more
-    room to turn without touching the table), the wrist turns to ``target.wrist`` there, the
-    hand crosses at the height the turned tool needs (each IK waypoint checked with the tool
-    attached, else a planned collision-free path) and descends straight onto ``target`` (the
-    arm is checked, not the tool, which is meant to reach the prop).
+    room to turn without touching the table; see :func:`_rise` at the edge of reach), the wrist
+    turns to ``target.wrist`` there, the hand crosses at the height the turned tool needs
+    (each IK waypoint checked with the tool attached, else a planned collision-free path) and
+    descends straight onto ``target`` (the arm is checked, not the tool, which is meant to
+    reach the prop).
     """
     held = skill.held
     start = skill.keyframe()
     points = _held_points(skill, held)
-    clear = max(safe_z(skill), start.position[2] + 0.03, target.position[2])
-    height = max(clear, _turn_height(points, start, target))
-    up = Keyframe((start.position[0], start.position[1], height), start.yaw, start.wrist)
-    yield from skill.move([up], checker=skill.arm_checker())
+    least = max(safe_z(skill), target.position[2])
+    clear = max(least, start.position[2] + RISE_M)
+    turn = _turn_height(points, start, target)
+    height = max(clear, turn)
+    up = yield from _rise(skill, start, height, max(least, turn))
+    if up.position[2] < height:
+        clear = max(least, up.position[2])
     turned = Keyframe(up.position, target.yaw, target.wrist)
     yield from skill.move([turned], checker=skill.arm_checker())
     height = max(clear, _turn_height(points, target, target))
     over = Keyframe((target.position[0], target.position[1], height), target.yaw, target.wrist)
     yield from _cross(skill, held, over, speed)
     yield from skill.move([target], speed=speed, checker=skill.arm_checker())
+
+
+def _rise(
+    skill: SkillBase, start: Keyframe, height: float, least: float
+) -> Generator[None, None, Keyframe]:
+    """Raise the hand straight to ``height``; return where it ended (a keyframe).
+
+    At the edge of the arm's reach (a handle taken far out, the hand already high) the straight
+    rise can be out of reach. The hand then stays where it is when it is already at ``least``,
+    the height the crossing needs.
+
+    Raises:
+        SkillFailed: the rise is out of reach and the hand is below ``least``.
+    """
+    up = Keyframe((start.position[0], start.position[1], height), start.yaw, start.wrist)
+    try:
+        yield from skill.move([up], checker=skill.arm_checker())
+    except SkillFailed:
+        if start.position[2] < least:
+            raise
+        return start
+    return up
 
 
 def _held_points(skill: SkillBase, held: HeldTool) -> NDArray[np.float64]:

@@ -198,3 +198,24 @@ def test_a_handle_the_arm_cannot_set_down_in_place_is_set_down_a_little_higher()
             p.getBasePositionAndOrientation(ctx.body("pliers"), physicsClientId=ctx.client_id)[1]
         )
         assert np.allclose(np.reshape(upright, (3, 3))[:, 2], rest["pliers"][1][:, 2], atol=0.05)
+
+
+def test_a_tool_taken_at_the_edge_of_reach_is_set_down_not_dropped() -> None:
+    """In this faults-sim scene the handle lies so far out that the join ends with the hand
+    32 cm above the table at 0.78 m from the base, where rising a further 3 cm is out of reach.
+    The carry then crosses from the height the hand is at (already above the safe height):
+    both parts are set down near where they lay, not let go of in mid-air."""
+    suite = Path(__file__).parents[3] / "worlds" / "data" / "suites" / "faults-sim"
+    scene = load_scenario(suite / "faults-sim-scoop-07.copy0.json")
+    with skill_world(scene) as (_, ctx):
+        rest = object_poses(ctx)
+        joined = run_skill(JoinSkill(ctx, "steel_bowl_small", "wood_long_endPoint"))
+        assert joined.success, joined.reason
+        hand = _hand(ctx)
+        assert np.hypot(hand[0], hand[1]) > 0.75 and hand[2] > TABLE_TOP_Z_M + 0.3
+        released = run_skill(ReleaseSkill(ctx, rest))
+        assert released.success, released.reason
+        assert "where it was" not in released.reason, released.reason
+        for name in ("steel_bowl_small", "wood_long_endPoint"):
+            assert np.linalg.norm((_position(ctx, name) - rest[name][0])[:2]) < 0.03, name
+            assert _position(ctx, name)[2] < TABLE_TOP_Z_M + 0.05, name
