@@ -4,9 +4,8 @@ flip: the action part (the blade) is levelled (its thinnest axis vertical) and p
 degrees nose down along the slide direction, set on the pan floor (pressed 1 mm into it when
 the egg lies off centre) before the egg and slid under it until the blade's leading edge nears
 the far wall, where the egg rides up onto the blade.
-The blade is lifted 6 cm and levelled, then turned over by half a turn about the line from the
-hand through the egg's centre (a quick flick of the virtual wrist alone, about 0.35 s), and
-pulled away.
+The blade is lifted 6 cm and levelled, then turned over by half a turn about the slide
+direction through the egg's centre (a quick flick of the virtual wrist, 0.5 s), and pulled away.
 
 scoop: the bowl is turned so its opening faces the sweep direction, set 1 mm above the pot
 floor against one wall and swept across to the other, gathering beans; it is turned upright
@@ -165,19 +164,13 @@ def _on_the_blade(pan: PanProp, slide: NDArray[np.float64]) -> NDArray[np.float6
 
 
 def _turn_over(skill: MotionSkill, egg: NDArray[np.float64]) -> Generator[None, None, None]:
-    """Roll the blade half a turn about the line from the hand through the egg (a flick).
-
-    The virtual wrist takes the whole turn, the hand keeping its yaw: when the hand's yaw took
-    the turn's part about the vertical, the arm's joints set the pace and the flick took 1 to
-    2.6 s instead of about 0.35 s, slow enough for the egg to slide off unturned (paper-sim
-    flip-00 in the executive: 1.07 s against 0.37 s, the same pair joined on the truth).
-    """
+    """Roll the blade half a turn about the line from the hand through the egg (a flick)."""
     kf = skill.keyframe()
     axis = egg - np.asarray(kf.position)
     if float(np.linalg.norm(axis)) < 0.05:
         axis = horizontal(axis)
     axis /= np.linalg.norm(axis)
-    turns = [kf.wrist_turned(axis_angle(axis, -math.pi * k / 6), egg) for k in range(1, 7)]
+    turns = [kf.turned(axis_angle(axis, -math.pi * k / 6), egg) for k in range(1, 7)]
     yield from skill.move(turns, speed=1.0, wrist_scale=FLIP_WRIST_SCALE)
 
 

@@ -122,18 +122,6 @@ class Keyframe:
         moved = centre + rotation @ (position - centre)
         return Keyframe.for_frame(moved, rotation @ frame, self.yaw)
 
-    def wrist_turned(self, rotation: NDArray[np.float64], pivot: Vector) -> Keyframe:
-        """As :meth:`turned`, but the hand keeps its yaw and the virtual wrist takes the turn.
-
-        A fast turn (a flick) then runs at the wrist's limits whatever the arm's
-        configuration; :meth:`turned` lets the hand's yaw take the part of the turn about the
-        vertical, and the arm's joints are slower.
-        """
-        position, frame = self.frame()
-        centre = np.asarray(pivot, dtype=np.float64)
-        x, y, z = (float(v) for v in centre + rotation @ (position - centre))
-        return Keyframe((x, y, z), self.yaw, quaternion(top_down(self.yaw).T @ rotation @ frame))
-
 
 @dataclass(frozen=True)
 class WristSchedule:

@@ -119,26 +119,6 @@ def test_keyframe_gives_the_wrist_the_rest_of_a_turn() -> None:
     np.testing.assert_allclose(far.frame()[1], top_down(3.0), atol=1e-9)
 
 
-def test_a_wrist_turn_keeps_the_hand_s_yaw_where_a_turn_lets_the_hand_take_part() -> None:
-    # The tool is held tilted in the hand (as a blade levelled over the pan is).
-    held = top_down(0.3) @ axis_angle((1.0, 0.0, 0.0), 1.0)
-    start = Keyframe.for_frame((0.45, -0.1, 0.7), held, yaw_reference=0.3)
-    axis = np.array([0.6, -0.8, 0.0])  # a horizontal roll axis through the pivot
-    pivot = np.array([0.55, -0.3, 0.67])
-    for k in range(1, 7):
-        rotation = axis_angle(axis, -math.pi * k / 6)
-        wrist = start.wrist_turned(rotation, pivot)
-        assert wrist.yaw == start.yaw
-        np.testing.assert_allclose(wrist.frame()[1], rotation @ start.frame()[1], atol=1e-9)
-        moved = pivot + rotation @ (np.asarray(start.position) - pivot)
-        np.testing.assert_allclose(wrist.position, moved, atol=1e-12)
-        turned = start.turned(rotation, pivot)  # the same tool pose, the hand sharing the turn
-        np.testing.assert_allclose(turned.frame()[1], wrist.frame()[1], atol=1e-9)
-        np.testing.assert_allclose(turned.position, wrist.position, atol=1e-12)
-    yaws = [start.turned(axis_angle(axis, -math.pi * k / 6), pivot).yaw for k in range(1, 7)]
-    assert max(abs(yaw - start.yaw) for yaw in yaws) > 1.0  # the arm's slow joints take part
-
-
 def test_skill_result_is_validated_and_frozen() -> None:
     result = SkillResult(True, "ok", {"depth_mm": 7}, duration_s=1.0, sim_time_s=6.0)
     assert result.measured["depth_mm"] == 7.0
