@@ -144,7 +144,16 @@ PROP_READING_SKILLS = [
 verification) call the same ``target_position`` and ``slot_yaw`` of the prop as before, so the
 same numbers reach the same motions; ``context.py`` (in :data:`ISSUE_18_SKILLS`) gains them."""
 
-SKILL_SOURCES = sorted([*ISSUE_18_SKILLS, *PROP_READING_SKILLS])
+REACH_SKILLS = ["sources.manipulation/skills/transport.py"]
+"""The carry at the edge of reach (``transport.RISE_M``, ``_rise``): where the straight rise is
+out of reach and the hand is already above the crossing height, it crosses from there instead
+of failing; no stored trial changes (``benchmarks/truth_unchanged.py`` at 6728053)."""
+
+SAME_WAYPOINT = "sources.manipulation/trajectory.py"
+"""Waypoints within ``SAME_WAYPOINT_RAD`` count as one (a path of microradians, which TOPP-RA
+called infeasible, is a rest); no stored trial changes (the same run)."""
+
+SKILL_SOURCES = sorted([*ISSUE_18_SKILLS, *PROP_READING_SKILLS, *REACH_SKILLS])
 """The changed skill sources of both issues, in the order the differences are listed."""
 
 KNOWN_DIFFERENCES = {
@@ -159,11 +168,13 @@ KNOWN_DIFFERENCES = {
         # the props' readings: PropEstimate's module (no constants), unused under truth aim
         "constants.toolsmith.manipulation.skills.prop_estimate only in the code",
         "constants.toolsmith.manipulation.skills.relocate only in the code",
+        "constants.toolsmith.manipulation.skills.transport.RISE_M only in the code",
         # built before the verification's and the build's own sources were digested, and
         # before the meshes and the package versions were recorded (no physics changed)
         "sources.executive/lab/scene_verification.py only in the code",
         "sources.executive/lab/suite_build.py only in the code",
         *SKILL_SOURCES,
+        SAME_WAYPOINT,
         "sources.worlds/foreign.py",  # issue 16: shipped YCB copies for Ray workers
         "sources.worlds/props/registry.py",  # ToldProp and told_params added; spawning unchanged
         "sources.worlds/suites.py",  # adapt-sim's cook props moved (no paper-sim scene)
@@ -182,6 +193,7 @@ KNOWN_DIFFERENCES = {
         # the props' readings: PropEstimate's module (no constants), unused under truth aim
         "constants.toolsmith.manipulation.skills.prop_estimate only in the code",
         "constants.toolsmith.manipulation.skills.relocate only in the code",
+        "constants.toolsmith.manipulation.skills.transport.RISE_M only in the code",
         # issue 18: failure_cause moved to executive/failures.py (whole-word "slid", "lost");
         # it names why a trial failed, no outcome depends on it
         "sources.executive/lab/scene_verification.py",
@@ -189,6 +201,7 @@ KNOWN_DIFFERENCES = {
         # scenes, stamping unrecorded folders), not in how a scene or a trial runs
         "sources.executive/lab/suite_build.py",
         *SKILL_SOURCES,
+        SAME_WAYPOINT,
         "sources.worlds/foreign.py",  # issue 16: shipped YCB copies for Ray workers
         "sources.worlds/props/registry.py",  # ToldProp and told_params added; spawning unchanged
         "sources.worlds/worker_pool.py",  # issue 16: the spawn bootstrap, no physics
@@ -216,7 +229,9 @@ DIGESTS_NOW = {
     "manipulation/skills/results.py": "00f3d3f2d4bc",
     "manipulation/skills/scan.py": "b649eac788df",
     "manipulation/skills/tool.py": "aaa5f1f86b2c",
+    "manipulation/skills/transport.py": "0b41ac2f1775",
     "manipulation/skills/woodworking.py": "c7c89c807de8",
+    "manipulation/trajectory.py": "7adaa7fe3720",
     "worlds/foreign.py": "755b1c8c35cf",
     "worlds/props/registry.py": "36c11907c0e2",
     "worlds/suites.py": "fd2fbf2a0902",
