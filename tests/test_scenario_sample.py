@@ -87,17 +87,6 @@ def _working(suite: str, name: str) -> set[tuple[str, str, str]]:
     return {(p.tool, p.action_part, p.handle) for p in entry.working_pairs or ()}
 
 
-AIMED_AT_ESTIMATES = pytest.mark.xfail(
-    strict=True,
-    reason="issue 18: the skills aim at perception's estimates and several joins and uses do "
-    "not tolerate their millimetres (benchmarks/results/aim_cost_paper-sim.json: 69 of 82 "
-    "working pairs work aimed at the truth, 53 at the estimates); here faults-sim-hit-00's "
-    "designated screwdriver_large finds no grip",
-)
-"""The sample's scenes whose stored truth the executive no longer reproduces since the skills
-aim at the estimates (strict: a fix makes these fail until the mark is removed)."""
-
-
 def test_the_oracle_reproduces_a_stored_working_pair_in_copy_0(tmp_path: Path) -> None:
     """The executive, told the working pair, builds it at its first try in the copy the truth
     was measured on (the truth was found with the skills aimed at the simulator's poses)."""
@@ -129,7 +118,6 @@ def test_a_lying_sensor_hides_every_working_pair_while_the_sensors_are_trusted(
     assert working and not tried & working
 
 
-@AIMED_AT_ESTIMATES
 def test_once_the_trusted_pairs_run_out_escalation_builds_a_tool_that_does_the_job(
     tmp_path: Path,
 ) -> None:
